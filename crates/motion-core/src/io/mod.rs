@@ -1,0 +1,37 @@
+//! File formats: BVH and glTF/GLB, plus atomic file writing shared by every writer.
+
+pub mod bvh;
+
+pub mod units;
+
+use std::io::Write;
+use std::path::Path;
+
+use crate::error::MotionError;
+
+/// Writes `bytes` to `path` atomically: a temporary file in the same directory, flushed, then renamed.
+///
+/// A crash or an error midway leaves the previous file (or no file) in place, never a partial one.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), MotionError> {
+    let dir = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    let mut tmp = tempfile::Builder::new()
+        .prefix(".troupe-")
+        .suffix(".tmp")
+        .tempfile_in(dir)
+        .map_err(|e| MotionError::io(path, e))?;
+    tmp.write_all(bytes).map_err(|e| MotionError::io(path, e))?;
+    tmp.as_file()
+        .sync_all()
+        .map_err(|e| MotionError::io(path, e))?;
+    tmp.persist(path)
+        .map_err(|e| MotionError::io(path, e.error))?;
+    Ok(())
+}
+
+/// Reads a whole file, naming it in the error.
+pub fn read_file(path: &Path) -> Result<Vec<u8>, MotionError> {
+    std::fs::read(path).map_err(|e| MotionError::io(path, e))
+}

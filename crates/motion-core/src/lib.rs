@@ -1,0 +1,17 @@
+//! `motion-core`: the data and maths of Troupe, with no UI or GPU dependency.
+//!
+//! - [`skeleton`] and [`clip`]: joint hierarchies and their motion, forward kinematics, resampling;
+//! - [`io`]: BVH and glTF/GLB readers and writers, atomic file writes;
+//! - [`path`]: the decomposition of a clip into a ground-plane motion path and the rest (Section 3.1);
+//! - [`scene`]: the versioned scene file (characters, props, constraints, discrete-editing settings).
+//!
+//! Units are metres and seconds, Y is up and the ground is the XZ plane (a path point is `(x, z)`).
+
+pub mod clip;
+pub mod error;
+pub mod io;
+pub mod skeleton;
+
+pub use clip::Clip;
+pub use error::MotionError;
+pub use skeleton::Skeleton;

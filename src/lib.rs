@@ -1,0 +1,39 @@
+//! The root package of the Troupe workspace: integration tests (`tests/`) and criterion benchmarks
+//! (`benches/`) live here. It re-exports the libraries and offers helpers to find the shared data.
+
+pub use motion_core;
+
+use std::path::PathBuf;
+
+/// The workspace root (where `Cargo.toml` and `assets/` are).
+#[must_use]
+pub fn workspace_root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// The shared data directory `../shared` beside the checkout, if it is there
+/// (or where the `TROUPE_SHARED` environment variable points).
+#[must_use]
+pub fn shared_dir() -> Option<PathBuf> {
+    let dir = std::env::var_os("TROUPE_SHARED")
+        .map_or_else(|| workspace_root().join("..").join("shared"), PathBuf::from);
+    dir.join("mocap").is_dir().then_some(dir)
+}
+
+/// Every BVH file in `../shared/mocap`, sorted by name (empty if the directory is absent).
+#[must_use]
+pub fn shared_bvh_files() -> Vec<PathBuf> {
+    let Some(dir) = shared_dir() else {
+        return Vec::new();
+    };
+    let mut files: Vec<PathBuf> = std::fs::read_dir(dir.join("mocap"))
+        .map(|rd| {
+            rd.filter_map(Result::ok)
+                .map(|e| e.path())
+                .filter(|p| p.extension().is_some_and(|e| e.eq_ignore_ascii_case("bvh")))
+                .collect()
+        })
+        .unwrap_or_default();
+    files.sort();
+    files
+}
