@@ -10,6 +10,7 @@
 pub mod clip;
 pub mod error;
 pub mod io;
+pub mod path;
 pub mod skeleton;
 
 pub use clip::Clip;

@@ -1,0 +1,290 @@
+//! The motion path of a clip: ground-plane points, directions relative to the path, and the residual.
+//!
+//! Section 3.1 of the paper represents a character's motion by its path `{(p_i, θ_i)}`: the pelvis
+//! projected on the ground, `p_i ∈ ℝ²` (our `(x, z)`), and its facing direction `θ_i` measured in the
+//! path's own frame, the tangent `t_i = p_{i+1} − p_{i−1}` and normal `n_i = R t_i`. Editing moves only the
+//! points; the directions follow the deformed tangents.
+//!
+//! We split each frame's root transform `W_i` (world from root joint) as
+//!
+//! `W_i = F_i · E_i`,   `F_i = T(p_i) · R_y(φ_i + θ_i)`,
+//!
+//! where `φ_i` is the heading of the tangent `t_i`, `ψ_i = φ_i + θ_i` the body's facing (from the hip
+//! joints: forward `= (left − right) × up`), and the residual `E_i = F_i^{-1} W_i` carries the height, the
+//! tilt and the rest of the root rotation. [`RootPath::recompose`] rebuilds `W'_i = F'_i · E_i` from new
+//! points `p'_i`; with the original points it returns the original transforms to rounding error.
+//!
+//! Degenerate tangents (a character standing still, `|t_i| / 2h` below a speed threshold) take the
+//! heading interpolated linearly between the nearest good tangents (by angle, so opposite neighbours do
+//! not cancel); a path that never moves uses the facing direction. Headings are unwrapped so that `θ_i`
+//! is continuous.
+//!
+//! The path joint is the pelvis ([`Skeleton::pelvis`]); the residual is taken for the root joint (joint
+//! 0), which may be a parent of the pelvis (Bandai's `joint_Root`), so the whole body follows.
+
+use glam::{DAffine3, DQuat, DVec2, DVec3};
+
+use crate::clip::Clip;
+use crate::skeleton::Skeleton;
+
+/// Options for [`RootPath::extract`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PathOptions {
+    /// Ground speed (m/s) under which a tangent counts as degenerate.
+    pub degenerate_speed: f64,
+}
+
+impl Default for PathOptions {
+    fn default() -> Self {
+        Self {
+            degenerate_speed: 0.05,
+        }
+    }
+}
+
+/// A clip's motion path and what rides on it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RootPath {
+    /// Ground-plane pelvis positions `p_i = (x, z)`, metres.
+    pub points: Vec<DVec2>,
+    /// Facing relative to the tangent, `θ_i = ψ_i − φ_i`, radians.
+    pub directions: Vec<f64>,
+    /// Root transform relative to the facing frame, `E_i = F_i^{-1} W_i`.
+    pub residuals: Vec<DAffine3>,
+    /// Body facing `ψ_i` (unwrapped), radians; the heading used where no tangent is good.
+    pub facings: Vec<f64>,
+    /// Whether the tangent at `i` was degenerate (and interpolated).
+    pub degenerate: Vec<bool>,
+    /// Seconds between frames.
+    pub frame_time: f64,
+    /// Speed threshold used for degeneracy, m/s.
+    pub degenerate_speed: f64,
+}
+
+/// Heading angle of a ground vector `(x, z)`: the rotation about +Y taking +Z onto it.
+#[must_use]
+pub fn heading(v: DVec2) -> f64 {
+    v.x.atan2(v.y)
+}
+
+/// Brings `a` within π of `reference` by whole turns.
+#[must_use]
+pub fn unwrap_near(a: f64, reference: f64) -> f64 {
+    let tau = std::f64::consts::TAU;
+    a - tau * ((a - reference) / tau).round()
+}
+
+/// Raw tangents `t_i = p_{i+1} − p_{i−1}`, one-sided (doubled) at the ends.
+#[must_use]
+pub fn raw_tangents(points: &[DVec2]) -> Vec<DVec2> {
+    let n = points.len();
+    (0..n)
+        .map(|i| match (i, n) {
+            (_, 0 | 1) => DVec2::ZERO,
+            (0, _) => 2.0 * (points[1] - points[0]),
+            (i, n) if i == n - 1 => 2.0 * (points[n - 1] - points[n - 2]),
+            (i, _) => points[i + 1] - points[i - 1],
+        })
+        .collect()
+}
+
+/// Unwrapped tangent headings `φ_i`, with degenerate ones interpolated between good neighbours.
+///
+/// `fallback` supplies the heading where no tangent of the path is good (the facing direction).
+#[must_use]
+pub fn tangent_headings(points: &[DVec2], degenerate: &[bool], fallback: &[f64]) -> Vec<f64> {
+    let tangents = raw_tangents(points);
+    let n = points.len();
+    let good: Vec<usize> = (0..n).filter(|&i| !degenerate[i]).collect();
+    if good.is_empty() {
+        return fallback.to_vec();
+    }
+    // Unwrapped headings at good frames.
+    let mut good_heading = Vec::with_capacity(good.len());
+    let mut prev = heading(tangents[good[0]]);
+    for &i in &good {
+        let h = unwrap_near(heading(tangents[i]), prev);
+        good_heading.push(h);
+        prev = h;
+    }
+    let mut out = vec![0.0; n];
+    let mut g = 0; // index into `good` of the next good frame at or after i
+    for (i, slot) in out.iter_mut().enumerate() {
+        while g < good.len() && good[g] < i {
+            g += 1;
+        }
+        *slot = if g < good.len() && good[g] == i {
+            good_heading[g]
+        } else if g == 0 {
+            good_heading[0]
+        } else if g == good.len() {
+            good_heading[good.len() - 1]
+        } else {
+            let (a, b) = (good[g - 1], good[g]);
+            let s = (i - a) as f64 / (b - a) as f64;
+            good_heading[g - 1] + s * (good_heading[g] - good_heading[g - 1])
+        };
+    }
+    out
+}
+
+/// Facing heading `ψ` of the body from its world joint transforms.
+fn facing(hips: Option<(usize, usize)>, world: &[DAffine3], path_joint: usize) -> Option<f64> {
+    let forward = match hips {
+        Some((l, r)) => (world[l].translation - world[r].translation).cross(DVec3::Y),
+        None => world[path_joint].transform_vector3(DVec3::Z),
+    };
+    let g = DVec2::new(forward.x, forward.z);
+    (g.length() > 1e-9).then(|| heading(g))
+}
+
+fn frame_transform(p: DVec2, yaw: f64) -> DAffine3 {
+    DAffine3::from_rotation_translation(DQuat::from_rotation_y(yaw), DVec3::new(p.x, 0.0, p.y))
+}
+
+impl RootPath {
+    /// Decomposes `clip` into its motion path (Section 3.1).
+    #[must_use]
+    pub fn extract(skeleton: &Skeleton, clip: &Clip, options: &PathOptions) -> Self {
+        let n = clip.frame_count();
+        let pelvis = skeleton.pelvis();
+        let hips = skeleton.hip_pair();
+        let mut world = Vec::new();
+        let mut points = Vec::with_capacity(n);
+        let mut facings = Vec::with_capacity(n);
+        let mut roots = Vec::with_capacity(n);
+        let mut prev_facing = 0.0;
+        for f in 0..n {
+            clip.world_transforms(skeleton, f, &mut world);
+            let p = world[pelvis].translation;
+            points.push(DVec2::new(p.x, p.z));
+            let psi = facing(hips, &world, pelvis).unwrap_or(prev_facing);
+            let psi = if f == 0 {
+                psi
+            } else {
+                unwrap_near(psi, prev_facing)
+            };
+            prev_facing = psi;
+            facings.push(psi);
+            roots.push(world[0]);
+        }
+        let h = clip.frame_time();
+        let tangents = raw_tangents(&points);
+        let degenerate: Vec<bool> = tangents
+            .iter()
+            .map(|t| t.length() / (2.0 * h) < options.degenerate_speed)
+            .collect();
+        let phi = tangent_headings(&points, &degenerate, &facings);
+        let mut directions = Vec::with_capacity(n);
+        let mut residuals = Vec::with_capacity(n);
+        for i in 0..n {
+            let reference = directions.last().copied().unwrap_or(0.0);
+            let theta = unwrap_near(facings[i] - phi[i], reference);
+            directions.push(theta);
+            let frame = frame_transform(points[i], phi[i] + theta);
+            residuals.push(frame.inverse() * roots[i]);
+        }
+        Self {
+            points,
+            directions,
+            residuals,
+            facings,
+            degenerate,
+            frame_time: h,
+            degenerate_speed: options.degenerate_speed,
+        }
+    }
+
+    /// Number of frames.
+    #[must_use]
+    pub fn len(&self) -> usize {
+        self.points.len()
+    }
+
+    /// Whether the path has no frames.
+    #[must_use]
+    pub fn is_empty(&self) -> bool {
+        self.points.is_empty()
+    }
+
+    /// Root (joint 0) world transforms along new path points `p'_i`: `W'_i = T(p'_i) R_y(φ'_i + θ_i) E_i`.
+    ///
+    /// Tangents of `new_points` are degenerate where the original's were, and interpolated the same way.
+    #[must_use]
+    pub fn recompose(&self, new_points: &[DVec2]) -> Vec<DAffine3> {
+        assert_eq!(
+            new_points.len(),
+            self.points.len(),
+            "recompose needs one point per frame"
+        );
+        let phi = tangent_headings(new_points, &self.degenerate, &self.facings);
+        (0..new_points.len())
+            .map(|i| {
+                frame_transform(new_points[i], phi[i] + self.directions[i]) * self.residuals[i]
+            })
+            .collect()
+    }
+
+    /// Writes the clip's root along new points into a copy of `clip` (the rest of the body rides along).
+    #[must_use]
+    pub fn apply(&self, clip: &Clip, new_points: &[DVec2]) -> Clip {
+        let roots = self.recompose(new_points);
+        let mut out = clip.clone();
+        for (f, w) in roots.iter().enumerate() {
+            let (_, r, t) = w.to_scale_rotation_translation();
+            out.translations_mut(f)[0] = t;
+            out.rotations_mut(f)[0] = r.normalize();
+        }
+        out.make_rotations_continuous();
+        out
+    }
+
+    /// Total length `Σ |p_{i+1} − p_i|`, metres.
+    #[must_use]
+    pub fn length(&self) -> f64 {
+        self.points.windows(2).map(|w| (w[1] - w[0]).length()).sum()
+    }
+
+    /// Ground speeds per frame step, m/s.
+    #[must_use]
+    pub fn speeds(&self) -> Vec<f64> {
+        self.points
+            .windows(2)
+            .map(|w| (w[1] - w[0]).length() / self.frame_time)
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn degenerate_headings_interpolate_by_angle() {
+        // Good tangents heading +Z then +X, with a stop in between.
+        let pts: Vec<DVec2> = [
+            (0.0, 0.0),
+            (0.0, 1.0),
+            (0.0, 2.0),
+            (0.0, 2.0),
+            (0.0, 2.0),
+            (0.0, 2.0),
+            (1.0, 2.0),
+            (2.0, 2.0),
+        ]
+        .iter()
+        .map(|&(x, z)| DVec2::new(x, z))
+        .collect();
+        let deg = vec![false, false, false, true, true, false, false, false];
+        let h = tangent_headings(&pts, &deg, &[0.0; 8]);
+        assert!((h[0] - 0.0).abs() < 1e-12);
+        assert!(h[3] > h[2] && h[3] < h[5], "{h:?}");
+        assert!((h[7] - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+    }
+
+    #[test]
+    fn unwrap_keeps_within_half_turn() {
+        let a = unwrap_near(-3.1, 3.1);
+        assert!((a - 3.1).abs() < 0.2);
+    }
+}
