@@ -11,6 +11,7 @@ pub mod clip;
 pub mod error;
 pub mod io;
 pub mod path;
+pub mod scene;
 pub mod skeleton;
 
 pub use clip::Clip;

@@ -35,3 +35,13 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), MotionError> {
 pub fn read_file(path: &Path) -> Result<Vec<u8>, MotionError> {
     std::fs::read(path).map_err(|e| MotionError::io(path, e))
 }
+
+/// Loads one animation of a glTF/GLB file as a skeleton and clip (resampled to `fps` when given).
+pub fn gltf_clip(
+    path: &Path,
+    animation: Option<&str>,
+    fps: Option<f64>,
+) -> Result<(crate::skeleton::Skeleton, crate::clip::Clip), MotionError> {
+    let _ = (animation, fps);
+    Err(MotionError::Format { file: path.display().to_string(), message: "glTF reader not linked yet".into() })
+}

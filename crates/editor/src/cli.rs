@@ -1,0 +1,447 @@
+//! The headless command line: `troupe inspect`, `troupe convert`, and friends.
+//!
+//! The CLI only parses arguments, calls the libraries and prints. Errors print one line naming the file
+//! (and line or JSON path) and exit with status 2; nothing is written unless the whole output is ready
+//! (writers go through a temporary file and a rename).
+#![allow(clippy::print_stdout)]
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use clap::{Args, Parser, Subcommand};
+use motion_core::io::bvh::{self, BvhOptions, BvhWriteOptions, TPoseMode};
+use motion_core::path::{PathOptions, RootPath};
+use motion_core::{Clip, MotionError, Skeleton};
+use serde::Serialize;
+
+/// Prints a line to stdout; a closed pipe (`troupe inspect … | head`) is not an error.
+macro_rules! say {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout().lock(), $($t)*);
+    }};
+}
+
+/// Troupe: synchronized multi-character motion editing.
+#[derive(Debug, Parser)]
+#[command(name = "troupe", version, about, long_about = None)]
+pub struct Cli {
+    /// What to do.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// Subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Print what a BVH, GLB or glTF file holds: joints, frames, rate, units, quirks, root path.
+    Inspect(InspectArgs),
+    /// Convert between BVH and GLB (and rescale or resample on the way).
+    Convert(ConvertArgs),
+    /// Check a scene file: load every clip and validate every reference.
+    Scene(SceneArgs),
+}
+
+/// Import options shared by the subcommands that read motion files.
+#[derive(Debug, Clone, Args)]
+pub struct ImportArgs {
+    /// Metres per file unit (default: detected from the figure's height).
+    #[arg(long)]
+    pub scale: Option<f64>,
+    /// Frame rate of the input, overriding its header (e.g. 60 for the CMU salsa files).
+    #[arg(long)]
+    pub fps: Option<f64>,
+    /// Keep a T-pose first frame (it is dropped when detected by default).
+    #[arg(long, conflicts_with = "drop_tpose")]
+    pub keep_tpose: bool,
+    /// Drop the first frame even if it does not look like a T-pose.
+    #[arg(long)]
+    pub drop_tpose: bool,
+    /// Animation to read from a glTF file (default: all for inspect, the first for convert).
+    #[arg(long)]
+    pub animation: Option<String>,
+}
+
+impl ImportArgs {
+    fn bvh_options(&self) -> BvhOptions {
+        BvhOptions {
+            scale: self.scale,
+            fps: self.fps,
+            tpose: if self.keep_tpose {
+                TPoseMode::Keep
+            } else if self.drop_tpose {
+                TPoseMode::Drop
+            } else {
+                TPoseMode::Auto
+            },
+        }
+    }
+}
+
+/// `troupe inspect`.
+#[derive(Debug, Args)]
+pub struct InspectArgs {
+    /// The file to inspect (.bvh, .glb, .gltf).
+    pub file: PathBuf,
+    /// Print JSON instead of text.
+    #[arg(long)]
+    pub json: bool,
+    /// List every joint with its parent and offset.
+    #[arg(long)]
+    pub joints: bool,
+    /// Import options.
+    #[command(flatten)]
+    pub import: ImportArgs,
+}
+
+/// `troupe convert`.
+#[derive(Debug, Args)]
+pub struct ConvertArgs {
+    /// Input file (.bvh, .glb, .gltf).
+    pub input: PathBuf,
+    /// Output file (.bvh or .glb).
+    pub output: PathBuf,
+    /// Import options.
+    #[command(flatten)]
+    pub import: ImportArgs,
+    /// Resample the output to this frame rate.
+    #[arg(long)]
+    pub resample: Option<f64>,
+    /// Units per metre in a BVH output (1 = metres, 100 = centimetres).
+    #[arg(long, default_value_t = 1.0)]
+    pub units_per_metre: f64,
+    /// Add a generated mannequin mesh to a GLB output made from a BVH.
+    #[arg(long)]
+    pub mesh: bool,
+}
+
+/// `troupe scene`.
+#[derive(Debug, Args)]
+pub struct SceneArgs {
+    /// The scene file.
+    pub file: PathBuf,
+    /// Print JSON instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Runs the command line and maps errors to exit status 2.
+#[must_use]
+pub fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            esay!("troupe: {e:#}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+/// Runs a parsed command line.
+pub fn run(cli: Cli) -> anyhow::Result<()> {
+    match cli.command {
+        Command::Inspect(args) => inspect(&args),
+        Command::Convert(args) => convert(&args),
+        Command::Scene(args) => scene(&args),
+    }
+}
+
+/// One clip of a file, as the CLI sees it.
+struct LoadedClip {
+    name: String,
+    skeleton: Skeleton,
+    clip: Clip,
+}
+
+/// What `inspect` found in a file.
+#[derive(Debug, Serialize)]
+pub struct Inspection {
+    /// The file as given.
+    pub file: String,
+    /// "bvh" or "gltf".
+    pub format: String,
+    /// Joint count.
+    pub joints: usize,
+    /// Joint names (with `--joints`: parents and offsets too).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub joint_list: Vec<JointInfo>,
+    /// BVH import report (units, T-pose, quirks), for BVH files.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bvh: Option<bvh::ImportReport>,
+    /// Skinned meshes (glTF).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub meshes: Vec<MeshInfo>,
+    /// One entry per clip (a BVH has one, a glTF one per animation).
+    pub clips: Vec<ClipInfo>,
+}
+
+/// A joint of `inspect --joints`.
+#[derive(Debug, Serialize)]
+pub struct JointInfo {
+    /// Name.
+    pub name: String,
+    /// Parent name.
+    pub parent: Option<String>,
+    /// Rest offset, metres.
+    pub offset: [f64; 3],
+}
+
+/// A mesh of `inspect`.
+#[derive(Debug, Serialize)]
+pub struct MeshInfo {
+    /// Vertices.
+    pub vertices: usize,
+    /// Triangles.
+    pub triangles: usize,
+}
+
+/// A clip of `inspect`.
+#[derive(Debug, Serialize)]
+pub struct ClipInfo {
+    /// Name ("motion" for a BVH).
+    pub name: String,
+    /// Frames.
+    pub frames: usize,
+    /// Frames per second.
+    pub fps: f64,
+    /// Seconds from first to last frame.
+    pub duration_s: f64,
+    /// Pelvis path length on the ground, metres.
+    pub root_path_length_m: f64,
+    /// Ground speed range over frame steps, m/s: minimum, median, maximum.
+    pub root_speed_m_s: [f64; 3],
+    /// Frames whose tangent is degenerate (standing still).
+    pub stationary_frames: usize,
+    /// Root height range, metres.
+    pub root_height_m: [f64; 2],
+}
+
+fn clip_info(name: &str, skeleton: &Skeleton, clip: &Clip) -> ClipInfo {
+    let path = RootPath::extract(skeleton, clip, &PathOptions::default());
+    let mut speeds = path.speeds();
+    speeds.sort_by(f64::total_cmp);
+    let speed = if speeds.is_empty() {
+        [0.0; 3]
+    } else {
+        [speeds[0], speeds[speeds.len() / 2], speeds[speeds.len() - 1]]
+    };
+    let mut world = Vec::new();
+    let pelvis = skeleton.pelvis();
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for f in 0..clip.frame_count() {
+        clip.world_positions(skeleton, f, &mut world);
+        lo = lo.min(world[pelvis].y);
+        hi = hi.max(world[pelvis].y);
+    }
+    ClipInfo {
+        name: name.to_owned(),
+        frames: clip.frame_count(),
+        fps: clip.fps(),
+        duration_s: clip.duration(),
+        root_path_length_m: path.length(),
+        root_speed_m_s: speed,
+        stationary_frames: path.degenerate.iter().filter(|d| **d).count(),
+        root_height_m: [lo, hi],
+    }
+}
+
+fn extension(path: &Path) -> String {
+    path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).unwrap_or_default()
+}
+
+fn unknown_format(path: &Path) -> MotionError {
+    MotionError::Format {
+        file: path.display().to_string(),
+        message: "unknown file type (expected .bvh, .glb or .gltf)".into(),
+    }
+}
+
+fn inspect(args: &InspectArgs) -> anyhow::Result<()> {
+    let report = inspect_file(&args.file, &args.import, args.joints)?;
+    if args.json {
+        say!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        print_inspection(&report);
+    }
+    Ok(())
+}
+
+/// Inspects a file (the work behind `troupe inspect`).
+pub fn inspect_file(path: &Path, import: &ImportArgs, joints: bool) -> Result<Inspection, MotionError> {
+    let (format, bvh_report, meshes, clips) = match extension(path).as_str() {
+        "bvh" => {
+            let imp = bvh::read_file(path, &import.bvh_options())?;
+            let clip = LoadedClip { name: "motion".into(), skeleton: imp.skeleton, clip: imp.clip };
+            ("bvh", Some(imp.report), Vec::new(), vec![clip])
+        }
+        "glb" | "gltf" => {
+            let (clips, meshes) = gltf_clips(path, import)?;
+            ("gltf", None, meshes, clips)
+        }
+        _ => return Err(unknown_format(path)),
+    };
+    let skeleton = clips.first().map(|c| c.skeleton.clone());
+    let joint_list = match (&skeleton, joints) {
+        (Some(s), true) => (0..s.joint_count())
+            .map(|j| JointInfo {
+                name: s.names()[j].clone(),
+                parent: s.parents()[j].map(|p| s.names()[p].clone()),
+                offset: s.offsets()[j].to_array(),
+            })
+            .collect(),
+        _ => Vec::new(),
+    };
+    Ok(Inspection {
+        file: path.display().to_string(),
+        format: format.into(),
+        joints: skeleton.as_ref().map_or(0, Skeleton::joint_count),
+        joint_list,
+        bvh: bvh_report,
+        meshes,
+        clips: clips.iter().map(|c| clip_info(&c.name, &c.skeleton, &c.clip)).collect(),
+    })
+}
+
+fn print_inspection(r: &Inspection) {
+    say!("{} ({})", r.file, r.format);
+    say!("  joints: {}", r.joints);
+    for j in &r.joint_list {
+        let o = j.offset;
+        say!(
+            "    {:<28} parent {:<28} offset ({:.4}, {:.4}, {:.4}) m",
+            j.name,
+            j.parent.as_deref().unwrap_or("-"),
+            o[0],
+            o[1],
+            o[2]
+        );
+    }
+    if let Some(b) = &r.bvh {
+        say!(
+            "  units: {} ({} m per unit, {}), figure height {:.3} m",
+            b.unit,
+            b.metres_per_unit,
+            if b.unit_detected { "detected" } else { "given" },
+            b.figure_height_m
+        );
+        say!(
+            "  file: {} frames at {:.3} fps, {} channels, {} end sites",
+            b.file_frames,
+            1.0 / b.file_frame_time,
+            b.channels,
+            b.end_sites
+        );
+        for q in &b.quirks {
+            say!("  quirk: {q}");
+        }
+    }
+    for (i, m) in r.meshes.iter().enumerate() {
+        say!("  mesh {i}: {} vertices, {} triangles", m.vertices, m.triangles);
+    }
+    for c in &r.clips {
+        say!(
+            "  clip \"{}\": {} frames, {:.3} fps, {:.3} s",
+            c.name, c.frames, c.fps, c.duration_s
+        );
+        say!(
+            "    root path {:.3} m, speed {:.3} / {:.3} / {:.3} m/s (min / median / max), {} stationary frames, root height {:.3}–{:.3} m",
+            c.root_path_length_m,
+            c.root_speed_m_s[0],
+            c.root_speed_m_s[1],
+            c.root_speed_m_s[2],
+            c.stationary_frames,
+            c.root_height_m[0],
+            c.root_height_m[1]
+        );
+    }
+}
+
+fn gltf_clips(path: &Path, import: &ImportArgs) -> Result<(Vec<LoadedClip>, Vec<MeshInfo>), MotionError> {
+    let _ = import;
+    Err(unknown_format(path))
+}
+
+fn convert(args: &ConvertArgs) -> anyhow::Result<()> {
+    let mut clips = match extension(&args.input).as_str() {
+        "bvh" => {
+            let imp = bvh::read_file(&args.input, &args.import.bvh_options())?;
+            vec![LoadedClip { name: "motion".into(), skeleton: imp.skeleton, clip: imp.clip }]
+        }
+        "glb" | "gltf" => gltf_clips(&args.input, &args.import)?.0,
+        _ => return Err(unknown_format(&args.input).into()),
+    };
+    if let Some(fps) = args.resample {
+        if !(fps.is_finite() && fps > 0.0) {
+            anyhow::bail!("--resample {fps} is not a positive frame rate");
+        }
+        for c in &mut clips {
+            c.clip = c.clip.resampled(1.0 / fps)?;
+        }
+    }
+    match extension(&args.output).as_str() {
+        "bvh" => {
+            let Some(first) = clips.first() else { anyhow::bail!("{}: no animation to write", args.input.display()) };
+            if !(args.units_per_metre.is_finite() && args.units_per_metre > 0.0) {
+                anyhow::bail!("--units-per-metre must be a positive number");
+            }
+            let opts = BvhWriteOptions { units_per_metre: args.units_per_metre, crlf: false };
+            bvh::write_file(&args.output, &first.skeleton, &first.clip, &opts)?;
+            say!(
+                "wrote {} ({} joints, {} frames at {:.3} fps)",
+                args.output.display(),
+                first.skeleton.joint_count(),
+                first.clip.frame_count(),
+                first.clip.fps()
+            );
+        }
+        _ => return Err(MotionError::Format {
+            file: args.output.display().to_string(),
+            message: "unknown output type (expected .bvh or .glb)".into(),
+        }
+        .into()),
+    }
+    Ok(())
+}
+
+fn scene(args: &SceneArgs) -> anyhow::Result<()> {
+    let loaded = motion_core::scene::Scene::load(&args.file)?;
+    #[derive(Serialize)]
+    struct CharacterSummary {
+        name: String,
+        joints: usize,
+        frames: usize,
+        duration_s: f64,
+        time_offset_s: f64,
+    }
+    let summary: Vec<CharacterSummary> = loaded
+        .characters
+        .iter()
+        .zip(&loaded.scene.characters)
+        .map(|(c, spec)| CharacterSummary {
+            name: c.name.clone(),
+            joints: c.skeleton.joint_count(),
+            frames: c.clip.frame_count(),
+            duration_s: c.clip.duration(),
+            time_offset_s: spec.time_offset,
+        })
+        .collect();
+    if args.json {
+        say!(
+            "{}",
+            serde_json::to_string_pretty(&serde_json::json!({
+                "file": args.file.display().to_string(),
+                "characters": summary,
+                "props": loaded.scene.props.len(),
+                "constraints": loaded.scene.constraints.len(),
+                "discrete_enabled": loaded.scene.discrete.enabled,
+            }))?
+        );
+    } else {
+        say!("{}: {} characters, {} props, {} constraints", args.file.display(), summary.len(), loaded.scene.props.len(), loaded.scene.constraints.len());
+        for c in &summary {
+            say!("  {}: {} joints, {} frames ({:.2} s) from t = {:.2} s", c.name, c.joints, c.frames, c.duration_s, c.time_offset_s);
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,1054 @@
+//! The scene file: characters built from clip segments, props, constraints and discrete-editing settings.
+//!
+//! A scene is versioned JSON ([`SCENE_VERSION`]), documented in `docs/scene-format.md`. [`Scene::from_json`]
+//! checks the structure (unknown fields are errors, so a typo never passes silently) and reports the JSON
+//! path of the first problem; [`Scene::load`] also reads every clip (paths relative to the scene file),
+//! builds each character's motion, and validates every reference: characters, props, joints and frames.
+//!
+//! Frames in constraints index a character's own motion (its segments concatenated, at the scene's frame
+//! rate), from 0. A constraint is *instant* (`"frame": i`) or *variational* (`"frames": [a, b]`, both
+//! ends included, sampled as soft rows every `sample_every` frames, 10 by default as in the paper).
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use glam::{DAffine3, DQuat, DVec2, DVec3};
+use serde::{Deserialize, Serialize};
+
+use crate::clip::Clip;
+use crate::error::MotionError;
+use crate::io::bvh::{self, BvhOptions, TPoseMode};
+use crate::path::{PathOptions, RootPath};
+use crate::skeleton::Skeleton;
+
+/// The scene format version this library writes and reads.
+pub const SCENE_VERSION: u32 = 1;
+
+fn default_fps() -> f64 {
+    30.0
+}
+fn default_weight() -> f64 {
+    1.0
+}
+fn default_sample_every() -> usize {
+    10
+}
+fn is_false(b: &bool) -> bool {
+    !*b
+}
+
+/// A scene as stored on disk.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scene {
+    /// Format version; must be [`SCENE_VERSION`].
+    pub version: u32,
+    /// Display name.
+    #[serde(default, skip_serializing_if = "String::is_empty")]
+    pub name: String,
+    /// Editing frame rate (frames per second); clips are resampled to it.
+    #[serde(default = "default_fps")]
+    pub frame_rate: f64,
+    /// The characters.
+    pub characters: Vec<CharacterSpec>,
+    /// Props (boxes, chairs).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub props: Vec<PropSpec>,
+    /// Constraints on paths, times and end effectors.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub constraints: Vec<Constraint>,
+    /// Discrete-editing settings (Section 5).
+    #[serde(default)]
+    pub discrete: DiscreteSettings,
+}
+
+/// A character: a sequence of clip segments, placed on the ground and in time.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CharacterSpec {
+    /// Unique name, used by constraints.
+    pub name: String,
+    /// Clip segments played one after another (each later one aligned to the end of the previous).
+    pub segments: Vec<Segment>,
+    /// Where the first frame stands and faces; absent keeps the clip's own coordinates (as captured pairs need).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub placement: Option<Placement>,
+    /// Time on the scene clock at which frame 0 plays, seconds.
+    #[serde(default)]
+    pub time_offset: f64,
+    /// Display colour (linear RGB, 0–1), optional.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub color: Option<[f32; 3]>,
+}
+
+/// A frame range of one clip file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Segment {
+    /// Clip file (BVH, or GLB/glTF), relative to the scene file.
+    pub clip: String,
+    /// Animation name inside a glTF file (first animation when absent).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub animation: Option<String>,
+    /// First frame (at the scene frame rate), included. Default 0.
+    #[serde(default)]
+    pub from: usize,
+    /// Frame after the last one (exclusive). Default: the end of the clip.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub to: Option<usize>,
+    /// Import settings for the file.
+    #[serde(default, skip_serializing_if = "ImportSettings::is_default")]
+    pub import: ImportSettings,
+}
+
+/// How a clip file is imported.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ImportSettings {
+    /// Metres per file unit (detected when absent).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub scale: Option<f64>,
+    /// Frame rate overriding the file's header.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fps: Option<f64>,
+    /// Keep a T-pose first frame (it is dropped when detected by default).
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub keep_tpose: bool,
+}
+
+impl ImportSettings {
+    fn is_default(&self) -> bool {
+        *self == Self::default()
+    }
+}
+
+/// A ground-plane placement.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Placement {
+    /// Ground position `(x, z)`, metres.
+    pub position: [f64; 2],
+    /// Facing, degrees: 0 faces +Z, 90 faces +X.
+    #[serde(default)]
+    pub heading_deg: f64,
+}
+
+/// Kinds of props.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PropKind {
+    /// A box, carried in both hands.
+    Box,
+    /// A chair.
+    Chair,
+}
+
+/// A prop and where it starts.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PropSpec {
+    /// Unique name.
+    pub name: String,
+    /// What it is.
+    pub kind: PropKind,
+    /// Size `(x, y, z)` in metres.
+    pub size: [f64; 3],
+    /// Where it rests at the start.
+    pub placement: Placement,
+    /// Height of its base above the ground, metres.
+    #[serde(default)]
+    pub height: f64,
+}
+
+/// Instant (`frame`) or variational (`frames`) timing of a constraint.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum Frames {
+    /// One frame.
+    Instant {
+        /// The frame.
+        frame: usize,
+    },
+    /// A frame range (both ends included), sampled as soft rows.
+    Range {
+        /// First and last frame.
+        frames: [usize; 2],
+        /// Sample every this many frames (the paper uses 10).
+        #[serde(default = "default_sample_every")]
+        sample_every: usize,
+    },
+}
+
+impl Frames {
+    /// The constrained frames (one, or the samples of the range with both ends).
+    #[must_use]
+    pub fn samples(&self) -> Vec<usize> {
+        match *self {
+            Self::Instant { frame } => vec![frame],
+            Self::Range { frames: [a, b], sample_every } => {
+                let step = sample_every.max(1);
+                let mut v: Vec<usize> = (a..=b).step_by(step).collect();
+                if v.last() != Some(&b) {
+                    v.push(b);
+                }
+                v
+            }
+        }
+    }
+
+    /// First and last frame.
+    #[must_use]
+    pub fn bounds(&self) -> (usize, usize) {
+        match *self {
+            Self::Instant { frame } => (frame, frame),
+            Self::Range { frames: [a, b], .. } => (a, b),
+        }
+    }
+}
+
+/// How strongly a constraint holds.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Strength {
+    /// Exact (a Lagrange multiplier) rather than least squares.
+    #[serde(default)]
+    pub hard: bool,
+    /// Weight of a soft constraint, relative to the shape-preservation rows (1 = as strong as keeping one
+    /// frame step's shape; see `docs/scene-format.md`).
+    #[serde(default = "default_weight")]
+    pub weight: f64,
+}
+
+impl Default for Strength {
+    fn default() -> Self {
+        Self { hard: false, weight: 1.0 }
+    }
+}
+
+/// Where an end effector should be.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum EffectorTarget {
+    /// A world position `(x, y, z)`.
+    World([f64; 3]),
+    /// An offset in a prop's frame.
+    Prop {
+        /// The prop.
+        prop: String,
+        /// Offset from the prop's origin in its frame, metres.
+        #[serde(default)]
+        offset: [f64; 3],
+    },
+    /// An offset from a joint of another character.
+    Joint {
+        /// The other character.
+        character: String,
+        /// Its joint.
+        joint: String,
+        /// Offset in that joint's frame, metres.
+        #[serde(default)]
+        offset: [f64; 3],
+        /// The other character's frame (defaults to the same frame on the scene clock).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        frame: Option<usize>,
+    },
+}
+
+/// One constraint. Every kind of the paper (Sections 3.1 and 3.2) has a variant.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+// `deny_unknown_fields` does not work with `flatten`; [`check_constraint_keys`] rejects unknown fields instead.
+#[serde(tag = "type", rename_all = "snake_case")]
+pub enum Constraint {
+    /// `p_i = c`.
+    PinPosition {
+        /// Character.
+        character: String,
+        /// Timing.
+        #[serde(flatten)]
+        frames: Frames,
+        /// Ground target `(x, z)`.
+        target: [f64; 2],
+        /// Strength.
+        #[serde(flatten)]
+        strength: Strength,
+    },
+    /// `p_{i+1} − p_{i−1} = d` (the direction is normalised and scaled by the original tangent length).
+    PinDirection {
+        /// Character.
+        character: String,
+        /// Timing.
+        #[serde(flatten)]
+        frames: Frames,
+        /// Ground direction `(x, z)`.
+        direction: [f64; 2],
+        /// Strength.
+        #[serde(flatten)]
+        strength: Strength,
+    },
+    /// Eq. (1): the character's position in the partner's local frame.
+    RelativePosition {
+        /// Character.
+        character: String,
+        /// Timing.
+        #[serde(flatten)]
+        frames: Frames,
+        /// The partner.
+        other: String,
+        /// Partner's frame (for a range: the partner's first frame; frames advance together).
+        other_frame: usize,
+        /// `(forward, left)` in metres in the partner's frame; absent keeps the current relation.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        offset: Option<[f64; 2]>,
+        /// Strength.
+        #[serde(flatten)]
+        strength: Strength,
+    },
+    /// Eq. (2): the character's direction in the partner's local frame.
+    RelativeDirection {
+        /// Character.
+        character: String,
+        /// Timing.
+        #[serde(flatten)]
+        frames: Frames,
+        /// The partner.
+        other: String,
+        /// Partner's frame.
+        other_frame: usize,
+        /// Angle from the partner's direction, radians; absent keeps the current relation.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        angle: Option<f64>,
+        /// Strength.
+        #[serde(flatten)]
+        strength: Strength,
+    },
+    /// A joint's position (and optionally orientation) at a target; solved by full-body refinement.
+    EndEffector {
+        /// Character.
+        character: String,
+        /// Joint name.
+        joint: String,
+        /// Timing.
+        #[serde(flatten)]
+        frames: Frames,
+        /// Target.
+        target: EffectorTarget,
+        /// Orientation as a quaternion `(x, y, z, w)` in the target's frame, optional.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        orientation: Option<[f64; 4]>,
+        /// Strength.
+        #[serde(flatten)]
+        strength: Strength,
+    },
+    /// `t_i = c`.
+    AbsoluteTime {
+        /// Character.
+        character: String,
+        /// Frame.
+        frame: usize,
+        /// Scene time, seconds.
+        time: f64,
+        /// Strength.
+        #[serde(flatten)]
+        strength: Strength,
+    },
+    /// `t_j − t_i = d`.
+    Duration {
+        /// Character.
+        character: String,
+        /// Frame `i`.
+        from: usize,
+        /// Frame `j > i`.
+        to: usize,
+        /// Seconds.
+        duration: f64,
+        /// Strength.
+        #[serde(flatten)]
+        strength: Strength,
+    },
+    /// `t_i^a = t_k^b + e`.
+    Sync {
+        /// Character `a`.
+        character: String,
+        /// Frame `i`.
+        frame: usize,
+        /// Character `b`.
+        other: String,
+        /// Frame `k`.
+        other_frame: usize,
+        /// `e`, seconds.
+        #[serde(default)]
+        offset: f64,
+        /// Strength.
+        #[serde(flatten)]
+        strength: Strength,
+    },
+}
+
+impl Constraint {
+    /// The type name as written in JSON.
+    #[must_use]
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Self::PinPosition { .. } => "pin_position",
+            Self::PinDirection { .. } => "pin_direction",
+            Self::RelativePosition { .. } => "relative_position",
+            Self::RelativeDirection { .. } => "relative_direction",
+            Self::EndEffector { .. } => "end_effector",
+            Self::AbsoluteTime { .. } => "absolute_time",
+            Self::Duration { .. } => "duration",
+            Self::Sync { .. } => "sync",
+        }
+    }
+
+    /// The constrained character.
+    #[must_use]
+    pub fn character(&self) -> &str {
+        match self {
+            Self::PinPosition { character, .. }
+            | Self::PinDirection { character, .. }
+            | Self::RelativePosition { character, .. }
+            | Self::RelativeDirection { character, .. }
+            | Self::EndEffector { character, .. }
+            | Self::AbsoluteTime { character, .. }
+            | Self::Duration { character, .. }
+            | Self::Sync { character, .. } => character,
+        }
+    }
+
+    /// Strength.
+    #[must_use]
+    pub fn strength(&self) -> &Strength {
+        match self {
+            Self::PinPosition { strength, .. }
+            | Self::PinDirection { strength, .. }
+            | Self::RelativePosition { strength, .. }
+            | Self::RelativeDirection { strength, .. }
+            | Self::EndEffector { strength, .. }
+            | Self::AbsoluteTime { strength, .. }
+            | Self::Duration { strength, .. }
+            | Self::Sync { strength, .. } => strength,
+        }
+    }
+}
+
+/// A rectangle on the ground.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Region {
+    /// Minimum corner `(x, z)`.
+    pub min: [f64; 2],
+    /// Maximum corner `(x, z)`.
+    pub max: [f64; 2],
+}
+
+/// Settings of discrete editing (Section 5) and its locality.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DiscreteSettings {
+    /// Discrete editing on or off.
+    #[serde(default)]
+    pub enabled: bool,
+    /// Shortest interval a transformation may span, seconds (paper: 0.3).
+    #[serde(default = "DiscreteSettings::default_min")]
+    pub min_interval_s: f64,
+    /// Longest interval, seconds (paper: 2.0).
+    #[serde(default = "DiscreteSettings::default_max")]
+    pub max_interval_s: f64,
+    /// Allow insertion and duplication (backward transitions).
+    #[serde(default = "yes")]
+    pub insertion: bool,
+    /// Allow deletion (forward transitions).
+    #[serde(default = "yes")]
+    pub deletion: bool,
+    /// Allow replacement.
+    #[serde(default = "yes")]
+    pub replacement: bool,
+    /// Characters that may change (all when empty).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub characters: Vec<String>,
+    /// Scene-time zones `[t0, t1]` where changes may happen (anywhere when empty).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub time_zones: Vec<[f64; 2]>,
+    /// Ground regions where changes may happen (anywhere when empty).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub regions: Vec<Region>,
+}
+
+fn yes() -> bool {
+    true
+}
+
+impl DiscreteSettings {
+    fn default_min() -> f64 {
+        0.3
+    }
+    fn default_max() -> f64 {
+        2.0
+    }
+}
+
+impl Default for DiscreteSettings {
+    fn default() -> Self {
+        Self {
+            enabled: false,
+            min_interval_s: 0.3,
+            max_interval_s: 2.0,
+            insertion: true,
+            deletion: true,
+            replacement: true,
+            characters: Vec::new(),
+            time_zones: Vec::new(),
+            regions: Vec::new(),
+        }
+    }
+}
+
+/// A character with its motion built.
+#[derive(Clone, Debug)]
+pub struct LoadedCharacter {
+    /// Name.
+    pub name: String,
+    /// Skeleton (of the first segment; later segments must match it joint for joint).
+    pub skeleton: Skeleton,
+    /// The motion at the scene frame rate, segments concatenated and placed.
+    pub clip: Clip,
+    /// Resolved clip files, one per segment.
+    pub files: Vec<PathBuf>,
+}
+
+/// A scene with every clip loaded and every reference checked.
+#[derive(Clone, Debug)]
+pub struct LoadedScene {
+    /// The scene as written.
+    pub scene: Scene,
+    /// Characters, in scene order.
+    pub characters: Vec<LoadedCharacter>,
+    /// Directory clip paths are relative to.
+    pub base_dir: PathBuf,
+}
+
+impl LoadedScene {
+    /// Index of the character called `name`.
+    #[must_use]
+    pub fn character_index(&self, name: &str) -> Option<usize> {
+        self.characters.iter().position(|c| c.name == name)
+    }
+}
+
+fn json_err(file: &str, path: impl Into<String>, message: impl Into<String>) -> MotionError {
+    MotionError::Json { file: file.to_owned(), path: path.into(), message: message.into() }
+}
+
+impl Scene {
+    /// Parses scene JSON; `file` names it in errors, which carry the JSON path.
+    pub fn from_json(text: &str, file: &str) -> Result<Self, MotionError> {
+        if let Ok(value) = serde_json::from_str::<serde_json::Value>(text) {
+            check_constraint_keys(&value, file)?;
+        }
+        let de = &mut serde_json::Deserializer::from_str(text);
+        let scene: Self = serde_path_to_error::deserialize(de).map_err(|e| {
+            let path = e.path().to_string();
+            let inner = e.into_inner();
+            let path = if path == "." { String::from("(document)") } else { path };
+            json_err(file, path, format!("{inner}"))
+        })?;
+        scene.check_structure(file)?;
+        Ok(scene)
+    }
+
+    /// Serialises to pretty JSON.
+    pub fn to_json(&self) -> Result<String, MotionError> {
+        serde_json::to_string_pretty(self).map_err(|e| MotionError::invalid(e.to_string()))
+    }
+
+    /// Writes the scene atomically.
+    pub fn save(&self, path: &Path) -> Result<(), MotionError> {
+        let mut text = self.to_json()?;
+        text.push('\n');
+        crate::io::write_atomic(path, text.as_bytes())
+    }
+
+    /// Checks what can be checked without loading clips: version, names, numbers, references.
+    #[allow(clippy::too_many_lines)]
+    pub fn check_structure(&self, file: &str) -> Result<(), MotionError> {
+        if self.version != SCENE_VERSION {
+            return Err(json_err(
+                file,
+                "version",
+                format!("unsupported scene version {} (this build reads version {SCENE_VERSION})", self.version),
+            ));
+        }
+        if !(self.frame_rate.is_finite() && self.frame_rate > 0.0 && self.frame_rate <= 1000.0) {
+            return Err(json_err(file, "frame_rate", format!("{} is not a frame rate in (0, 1000]", self.frame_rate)));
+        }
+        let mut names = BTreeMap::new();
+        for (i, c) in self.characters.iter().enumerate() {
+            let at = |field: &str| format!("characters[{i}].{field}");
+            if c.name.trim().is_empty() {
+                return Err(json_err(file, at("name"), "a character needs a name"));
+            }
+            if let Some(first) = names.insert(c.name.as_str(), i) {
+                return Err(json_err(
+                    file,
+                    at("name"),
+                    format!("character name \"{}\" is already used by characters[{first}]", c.name),
+                ));
+            }
+            if c.segments.is_empty() {
+                return Err(json_err(file, at("segments"), format!("character \"{}\" has no segments", c.name)));
+            }
+            for (k, s) in c.segments.iter().enumerate() {
+                if let Some(to) = s.to {
+                    if to <= s.from {
+                        return Err(json_err(
+                            file,
+                            format!("characters[{i}].segments[{k}].to"),
+                            format!("segment end {to} is not after its start {}", s.from),
+                        ));
+                    }
+                }
+                if let Some(sc) = s.import.scale {
+                    if !(sc.is_finite() && sc > 0.0) {
+                        return Err(json_err(file, format!("characters[{i}].segments[{k}].import.scale"), "scale must be a positive number"));
+                    }
+                }
+                if let Some(fps) = s.import.fps {
+                    if !(fps.is_finite() && fps > 0.0) {
+                        return Err(json_err(file, format!("characters[{i}].segments[{k}].import.fps"), "fps must be a positive number"));
+                    }
+                }
+            }
+            if let Some(p) = &c.placement {
+                if !(p.position.iter().all(|v| v.is_finite()) && p.heading_deg.is_finite()) {
+                    return Err(json_err(file, at("placement"), "placement must be finite"));
+                }
+            }
+            if !c.time_offset.is_finite() {
+                return Err(json_err(file, at("time_offset"), "time offset must be finite"));
+            }
+        }
+        let mut props = BTreeMap::new();
+        for (i, p) in self.props.iter().enumerate() {
+            if let Some(first) = props.insert(p.name.as_str(), i) {
+                return Err(json_err(
+                    file,
+                    format!("props[{i}].name"),
+                    format!("prop name \"{}\" is already used by props[{first}]", p.name),
+                ));
+            }
+            if !p.size.iter().all(|s| s.is_finite() && *s > 0.0) {
+                return Err(json_err(file, format!("props[{i}].size"), "sizes must be positive numbers"));
+            }
+            if !(p.placement.position.iter().all(|v| v.is_finite()) && p.placement.heading_deg.is_finite() && p.height.is_finite()) {
+                return Err(json_err(file, format!("props[{i}].placement"), "placement must be finite"));
+            }
+        }
+        for (i, c) in self.constraints.iter().enumerate() {
+            let at = |field: &str| format!("constraints[{i}].{field}");
+            let character_ref = |name: &str, field: &str| -> Result<(), MotionError> {
+                if names.contains_key(name) {
+                    Ok(())
+                } else {
+                    Err(json_err(file, at(field), format!("{} refers to unknown character \"{name}\"", c.kind())))
+                }
+            };
+            character_ref(c.character(), "character")?;
+            let s = c.strength();
+            if !(s.weight.is_finite() && s.weight > 0.0) {
+                return Err(json_err(file, at("weight"), format!("weight {} must be a positive number", s.weight)));
+            }
+            let check_frames = |frames: &Frames| -> Result<(), MotionError> {
+                if let Frames::Range { frames: [a, b], sample_every } = frames {
+                    if a >= b {
+                        return Err(json_err(file, at("frames"), format!("range [{a}, {b}] is empty or reversed")));
+                    }
+                    if *sample_every == 0 {
+                        return Err(json_err(file, at("sample_every"), "must be at least 1"));
+                    }
+                }
+                Ok(())
+            };
+            let finite = |v: &[f64], field: &str| -> Result<(), MotionError> {
+                if v.iter().all(|x| x.is_finite()) { Ok(()) } else { Err(json_err(file, at(field), "values must be finite")) }
+            };
+            match c {
+                Constraint::PinPosition { frames, target, .. } => {
+                    check_frames(frames)?;
+                    finite(target, "target")?;
+                }
+                Constraint::PinDirection { frames, direction, .. } => {
+                    check_frames(frames)?;
+                    finite(direction, "direction")?;
+                    if DVec2::from(*direction).length() < 1e-9 {
+                        return Err(json_err(file, at("direction"), "direction must not be zero"));
+                    }
+                }
+                Constraint::RelativePosition { frames, other, offset, .. } => {
+                    check_frames(frames)?;
+                    character_ref(other, "other")?;
+                    if other == c.character() {
+                        return Err(json_err(file, at("other"), "a relative constraint needs two different characters"));
+                    }
+                    if let Some(o) = offset {
+                        finite(o, "offset")?;
+                    }
+                }
+                Constraint::RelativeDirection { frames, other, angle, .. } => {
+                    check_frames(frames)?;
+                    character_ref(other, "other")?;
+                    if other == c.character() {
+                        return Err(json_err(file, at("other"), "a relative constraint needs two different characters"));
+                    }
+                    if let Some(a) = angle {
+                        finite(&[*a], "angle")?;
+                    }
+                }
+                Constraint::EndEffector { frames, target, orientation, .. } => {
+                    check_frames(frames)?;
+                    match target {
+                        EffectorTarget::World(p) => finite(p, "target.world")?,
+                        EffectorTarget::Prop { prop, offset } => {
+                            finite(offset, "target.prop.offset")?;
+                            if !props.contains_key(prop.as_str()) {
+                                return Err(json_err(file, at("target.prop.prop"), format!("unknown prop \"{prop}\"")));
+                            }
+                        }
+                        EffectorTarget::Joint { character, offset, .. } => {
+                            finite(offset, "target.joint.offset")?;
+                            character_ref(character, "target.joint.character")?;
+                        }
+                    }
+                    if let Some(q) = orientation {
+                        finite(q, "orientation")?;
+                        if DQuat::from_array(*q).length() < 1e-9 {
+                            return Err(json_err(file, at("orientation"), "orientation quaternion must not be zero"));
+                        }
+                    }
+                }
+                Constraint::AbsoluteTime { time, .. } => finite(&[*time], "time")?,
+                Constraint::Duration { from, to, duration, .. } => {
+                    finite(&[*duration], "duration")?;
+                    if to <= from {
+                        return Err(json_err(file, at("to"), format!("frame {to} is not after frame {from}")));
+                    }
+                    if *duration <= 0.0 {
+                        return Err(json_err(file, at("duration"), "duration must be positive"));
+                    }
+                }
+                Constraint::Sync { other, offset, .. } => {
+                    character_ref(other, "other")?;
+                    finite(&[*offset], "offset")?;
+                }
+            }
+        }
+        let d = &self.discrete;
+        if !(d.min_interval_s.is_finite() && d.max_interval_s.is_finite() && 0.0 < d.min_interval_s && d.min_interval_s <= d.max_interval_s) {
+            return Err(json_err(file, "discrete.min_interval_s", "intervals must satisfy 0 < min_interval_s <= max_interval_s"));
+        }
+        for (i, name) in d.characters.iter().enumerate() {
+            if !names.contains_key(name.as_str()) {
+                return Err(json_err(file, format!("discrete.characters[{i}]"), format!("unknown character \"{name}\"")));
+            }
+        }
+        for (i, z) in d.time_zones.iter().enumerate() {
+            if !(z[0].is_finite() && z[1].is_finite() && z[0] < z[1]) {
+                return Err(json_err(file, format!("discrete.time_zones[{i}]"), "a time zone is [t0, t1] with t0 < t1"));
+            }
+        }
+        for (i, r) in d.regions.iter().enumerate() {
+            if !(r.min.iter().chain(&r.max).all(|v| v.is_finite()) && r.min[0] < r.max[0] && r.min[1] < r.max[1]) {
+                return Err(json_err(file, format!("discrete.regions[{i}]"), "a region needs finite min < max"));
+            }
+        }
+        Ok(())
+    }
+
+    /// Reads a scene file, loads its clips and checks every reference.
+    pub fn load(path: &Path) -> Result<LoadedScene, MotionError> {
+        let bytes = crate::io::read_file(path)?;
+        let file = path.display().to_string();
+        let text = std::str::from_utf8(&bytes).map_err(|_| json_err(&file, "(document)", "not UTF-8 text"))?;
+        let scene = Self::from_json(text, &file)?;
+        let base = path.parent().map_or_else(|| PathBuf::from("."), Path::to_path_buf);
+        scene.resolve(&base, &file)
+    }
+
+    /// Loads the clips relative to `base_dir` and validates frame and joint references.
+    pub fn resolve(self, base_dir: &Path, file: &str) -> Result<LoadedScene, MotionError> {
+        let frame_time = 1.0 / self.frame_rate;
+        let mut characters = Vec::with_capacity(self.characters.len());
+        for (i, spec) in self.characters.iter().enumerate() {
+            let mut skeleton: Option<Skeleton> = None;
+            let mut clip: Option<Clip> = None;
+            let mut files = Vec::new();
+            for (k, seg) in spec.segments.iter().enumerate() {
+                let at = format!("characters[{i}].segments[{k}]");
+                let path = base_dir.join(&seg.clip);
+                let (skel, raw) = load_clip(&path, seg).map_err(|e| json_err(file, format!("{at}.clip"), e.to_string()))?;
+                let resampled = if (raw.frame_time() - frame_time).abs() > 1e-9 { raw.resampled(frame_time)? } else { raw };
+                let n = resampled.frame_count();
+                let to = seg.to.unwrap_or(n);
+                if seg.from >= n || to > n {
+                    return Err(json_err(
+                        file,
+                        format!("{at}.{}", if seg.from >= n { "from" } else { "to" }),
+                        format!(
+                            "frame range {}..{to} is outside 0..{n} of \"{}\" for character \"{}\"",
+                            seg.from, seg.clip, spec.name
+                        ),
+                    ));
+                }
+                let part = resampled.trimmed(seg.from..to)?;
+                match (&skeleton, &mut clip) {
+                    (None, _) => {
+                        skeleton = Some(skel);
+                        clip = Some(part);
+                    }
+                    (Some(s), Some(c)) => {
+                        if s.names() != skel.names() || s.parents() != skel.parents() {
+                            return Err(json_err(
+                                file,
+                                format!("{at}.clip"),
+                                format!("\"{}\" has a different skeleton from the character's first segment", seg.clip),
+                            ));
+                        }
+                        append_aligned(s, c, &part)?;
+                    }
+                    (Some(_), None) => unreachable!("skeleton and clip are set together"),
+                }
+                files.push(path);
+            }
+            let (Some(skeleton), Some(mut clip)) = (skeleton, clip) else {
+                return Err(json_err(file, format!("characters[{i}].segments"), "no segments"));
+            };
+            if let Some(p) = &spec.placement {
+                place(&skeleton, &mut clip, p);
+            }
+            characters.push(LoadedCharacter { name: spec.name.clone(), skeleton, clip, files });
+        }
+        let loaded = LoadedScene { scene: self, characters, base_dir: base_dir.to_path_buf() };
+        check_frames(&loaded, file)?;
+        Ok(loaded)
+    }
+}
+
+/// Fields each constraint type accepts (besides `type`).
+fn constraint_fields(kind: &str) -> Option<&'static [&'static str]> {
+    Some(match kind {
+        "pin_position" => &["character", "frame", "frames", "sample_every", "target", "hard", "weight"],
+        "pin_direction" => &["character", "frame", "frames", "sample_every", "direction", "hard", "weight"],
+        "relative_position" => {
+            &["character", "frame", "frames", "sample_every", "other", "other_frame", "offset", "hard", "weight"]
+        }
+        "relative_direction" => {
+            &["character", "frame", "frames", "sample_every", "other", "other_frame", "angle", "hard", "weight"]
+        }
+        "end_effector" => {
+            &["character", "joint", "frame", "frames", "sample_every", "target", "orientation", "hard", "weight"]
+        }
+        "absolute_time" => &["character", "frame", "time", "hard", "weight"],
+        "duration" => &["character", "from", "to", "duration", "hard", "weight"],
+        "sync" => &["character", "frame", "other", "other_frame", "offset", "hard", "weight"],
+        _ => return None,
+    })
+}
+
+/// Rejects unknown fields in constraints, naming the JSON path (serde cannot, through `flatten`).
+fn check_constraint_keys(value: &serde_json::Value, file: &str) -> Result<(), MotionError> {
+    let Some(list) = value.get("constraints").and_then(|c| c.as_array()) else { return Ok(()) };
+    for (i, c) in list.iter().enumerate() {
+        let Some(obj) = c.as_object() else { continue };
+        let Some(kind) = obj.get("type").and_then(|t| t.as_str()) else { continue };
+        let Some(allowed) = constraint_fields(kind) else { continue };
+        for key in obj.keys() {
+            if key != "type" && !allowed.contains(&key.as_str()) {
+                return Err(json_err(
+                    file,
+                    format!("constraints[{i}].{key}"),
+                    format!("unknown field for a {kind} constraint (expected one of: {})", allowed.join(", ")),
+                ));
+            }
+        }
+        if obj.contains_key("frame") && obj.contains_key("frames") {
+            return Err(json_err(file, format!("constraints[{i}].frames"), "give either \"frame\" or \"frames\", not both"));
+        }
+    }
+    Ok(())
+}
+
+fn load_clip(path: &Path, seg: &Segment) -> Result<(Skeleton, Clip), MotionError> {
+    let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).unwrap_or_default();
+    match ext.as_str() {
+        "bvh" => {
+            let opts = BvhOptions {
+                scale: seg.import.scale,
+                fps: seg.import.fps,
+                tpose: if seg.import.keep_tpose { TPoseMode::Keep } else { TPoseMode::Auto },
+            };
+            let imp = bvh::read_file(path, &opts)?;
+            Ok((imp.skeleton, imp.clip))
+        }
+        "glb" | "gltf" => crate::io::gltf_clip(path, seg.animation.as_deref(), seg.import.fps),
+        _ => Err(MotionError::Format {
+            file: path.display().to_string(),
+            message: "unknown clip format (expected .bvh, .glb or .gltf)".into(),
+        }),
+    }
+}
+
+/// Ground-plane frame (position and facing) of the path at frame `f`.
+fn ground_frame(path: &RootPath, f: usize) -> DAffine3 {
+    let p = path.points[f];
+    DAffine3::from_rotation_translation(DQuat::from_rotation_y(path.facings[f]), DVec3::new(p.x, 0.0, p.y))
+}
+
+/// Appends `part` after `clip`, moved on the ground so that its first frame continues from the last one.
+fn append_aligned(skeleton: &Skeleton, clip: &mut Clip, part: &Clip) -> Result<(), MotionError> {
+    let opts = PathOptions::default();
+    let a = RootPath::extract(skeleton, clip, &opts);
+    let b = RootPath::extract(skeleton, &part.trimmed(0..1.min(part.frame_count()).max(1))?, &opts);
+    let last = a.len() - 1;
+    // Continue with the previous segment's last step so that the joint between segments moves on.
+    let step = if last > 0 { a.points[last] - a.points[last - 1] } else { DVec2::ZERO };
+    let mut target = ground_frame(&a, last);
+    target.translation += DVec3::new(step.x, 0.0, step.y);
+    let world_from_part = target * ground_frame(&b, 0).inverse();
+    let mut moved = part.clone();
+    moved.transform_root(world_from_part);
+    clip.concatenate(&moved)
+}
+
+/// Moves the clip on the ground so that frame 0 stands at the placement, facing its heading.
+fn place(skeleton: &Skeleton, clip: &mut Clip, placement: &Placement) {
+    let path = RootPath::extract(skeleton, &clip.trimmed(0..1).unwrap_or_else(|_| clip.clone()), &PathOptions::default());
+    let target = DAffine3::from_rotation_translation(
+        DQuat::from_rotation_y(placement.heading_deg.to_radians()),
+        DVec3::new(placement.position[0], 0.0, placement.position[1]),
+    );
+    clip.transform_root(target * ground_frame(&path, 0).inverse());
+}
+
+fn check_frames(scene: &LoadedScene, file: &str) -> Result<(), MotionError> {
+    let count = |name: &str| scene.character_index(name).map_or(0, |i| scene.characters[i].clip.frame_count());
+    let out_of_range = |i: usize, field: &str, frame: usize, name: &str| {
+        json_err(
+            file,
+            format!("constraints[{i}].{field}"),
+            format!("frame {frame} out of range 0..{} for character \"{name}\"", count(name)),
+        )
+    };
+    for (i, c) in scene.scene.constraints.iter().enumerate() {
+        let me = c.character();
+        let n = count(me);
+        let frames_field = |f: &Frames| if matches!(f, Frames::Instant { .. }) { "frame" } else { "frames" };
+        let check = |f: &Frames| -> Result<(), MotionError> {
+            let (_, b) = f.bounds();
+            if b >= n { Err(out_of_range(i, frames_field(f), b, me)) } else { Ok(()) }
+        };
+        match c {
+            Constraint::PinPosition { frames, .. } | Constraint::PinDirection { frames, .. } => check(frames)?,
+            Constraint::RelativePosition { frames, other, other_frame, .. }
+            | Constraint::RelativeDirection { frames, other, other_frame, .. } => {
+                check(frames)?;
+                let (a, b) = frames.bounds();
+                let last = other_frame + (b - a);
+                if last >= count(other) {
+                    return Err(out_of_range(i, "other_frame", last, other));
+                }
+            }
+            Constraint::EndEffector { frames, joint, target, .. } => {
+                check(frames)?;
+                let ci = scene.character_index(me).unwrap_or(0);
+                if scene.characters[ci].skeleton.find(joint).is_none() {
+                    return Err(json_err(file, format!("constraints[{i}].joint"), format!("character \"{me}\" has no joint \"{joint}\"")));
+                }
+                if let EffectorTarget::Joint { character, joint, frame, .. } = target {
+                    let oi = scene.character_index(character).unwrap_or(0);
+                    if scene.characters[oi].skeleton.find(joint).is_none() {
+                        return Err(json_err(
+                            file,
+                            format!("constraints[{i}].target.joint.joint"),
+                            format!("character \"{character}\" has no joint \"{joint}\""),
+                        ));
+                    }
+                    if let Some(f) = frame {
+                        if *f >= count(character) {
+                            return Err(out_of_range(i, "target.joint.frame", *f, character));
+                        }
+                    }
+                }
+            }
+            Constraint::AbsoluteTime { frame, .. } => {
+                if *frame >= n {
+                    return Err(out_of_range(i, "frame", *frame, me));
+                }
+            }
+            Constraint::Duration { from, to, .. } => {
+                if *to >= n {
+                    return Err(out_of_range(i, "to", *to, me));
+                }
+                let _ = from;
+            }
+            Constraint::Sync { frame, other, other_frame, .. } => {
+                if *frame >= n {
+                    return Err(out_of_range(i, "frame", *frame, me));
+                }
+                if *other_frame >= count(other) {
+                    return Err(out_of_range(i, "other_frame", *other_frame, other));
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const SCENE: &str = r#"{
+        "version": 1,
+        "characters": [
+            {"name": "A", "segments": [{"clip": "a.bvh"}]},
+            {"name": "B", "segments": [{"clip": "b.bvh", "from": 5, "to": 50}], "placement": {"position": [1, 2], "heading_deg": 90}}
+        ],
+        "props": [{"name": "box", "kind": "box", "size": [0.4, 0.3, 0.3], "placement": {"position": [0, 1]}}],
+        "constraints": [
+            {"type": "pin_position", "character": "A", "frame": 3, "target": [0, 1], "hard": true},
+            {"type": "relative_position", "character": "A", "frames": [0, 20], "other": "B", "other_frame": 0},
+            {"type": "sync", "character": "A", "frame": 3, "other": "B", "other_frame": 4, "offset": 0.5, "weight": 2},
+            {"type": "end_effector", "character": "A", "joint": "LeftHand", "frame": 2, "target": {"prop": {"prop": "box", "offset": [0.2, 0, 0]}}}
+        ],
+        "discrete": {"enabled": true, "time_zones": [[0, 2]]}
+    }"#;
+
+    #[test]
+    fn parses_and_round_trips() {
+        let s = Scene::from_json(SCENE, "s.json").unwrap();
+        assert_eq!(s.constraints.len(), 4);
+        assert!(s.constraints[0].strength().hard);
+        assert_eq!(s.constraints[2].strength().weight, 2.0);
+        assert_eq!(
+            match &s.constraints[1] {
+                Constraint::RelativePosition { frames, .. } => frames.samples(),
+                _ => vec![],
+            },
+            vec![0, 10, 20]
+        );
+        let again = Scene::from_json(&s.to_json().unwrap(), "s.json").unwrap();
+        assert_eq!(again, s);
+    }
+
+    #[test]
+    fn errors_carry_json_paths() {
+        let bad = SCENE.replace("\"character\": \"A\", \"frame\": 3, \"other\"", "\"character\": \"C\", \"frame\": 3, \"other\"");
+        let e = Scene::from_json(&bad, "s.json").unwrap_err().to_string();
+        assert_eq!(e, "s.json: constraints[2].character: sync refers to unknown character \"C\"");
+        let bad = SCENE.replace("\"size\": [0.4, 0.3, 0.3]", "\"size\": [0.4, \"x\", 0.3]");
+        let e = Scene::from_json(&bad, "s.json").unwrap_err().to_string();
+        assert!(e.starts_with("s.json: props[0].size[1]:"), "{e}");
+        let bad = SCENE.replace("\"hard\": true", "\"hardd\": true");
+        let e = Scene::from_json(&bad, "s.json").unwrap_err().to_string();
+        assert!(e.contains("constraints[0]"), "{e}");
+    }
+}
