@@ -132,7 +132,7 @@ pub fn main() -> ExitCode {
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            esay!("troupe: {e:#}");
+            eprintln!("troupe: {e:#}");
             ExitCode::from(2)
         }
     }
