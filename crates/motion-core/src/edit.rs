@@ -1,0 +1,282 @@
+//! The interactive path editor: constraints in, edited paths and time warps out, cheap drags.
+//!
+//! ```
+//! use glam::DVec2;
+//! use motion_core::constraints::{Constraint, Frames, Strength, Target};
+//! use motion_core::edit::PathEditor;
+//! use motion_core::laplacian::{Options, PathSpec};
+//!
+//! // A straight walk along +Z, 1.2 m/s at 30 fps, pinned at both ends.
+//! let points: Vec<DVec2> = (0..90).map(|i| DVec2::new(0.0, i as f64 * 0.04)).collect();
+//! let path = PathSpec::new(points, 1.0 / 30.0);
+//! let pin = |frame, target| Constraint::PinPosition {
+//!     path: 0, frames: Frames::Instant { frame }, target, strength: Strength::hard(),
+//! };
+//! let constraints = vec![pin(0, DVec2::ZERO), pin(89, DVec2::new(0.0, 3.56))];
+//! let mut editor = PathEditor::new(vec![path], constraints, Options::default()).unwrap();
+//! // Drag the end pin sideways: only right-hand sides change, factors are reused.
+//! editor.begin_drag(1).unwrap();
+//! for step in 1..=10 {
+//!     let result = editor.drag_to(Target::Point(DVec2::new(0.1 * step as f64, 3.56))).unwrap();
+//!     assert!((result.paths[0].points[89] - DVec2::new(0.1 * step as f64, 3.56)).length() < 1e-9);
+//! }
+//! editor.end_drag();
+//! ```
+
+use std::time::Instant;
+
+use glam::DVec2;
+
+use crate::constraints::{Constraint, Target};
+use crate::laplacian::{EditError, Options, PathSpec, SpatialPath, SpatialStats, SpatialSystem};
+use crate::timewarp::{self, TimeResult};
+
+/// One edited path.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct EditedPath {
+    /// Final ground points.
+    pub points: Vec<DVec2>,
+    /// Time of every frame on the reference clock.
+    pub times: Vec<f64>,
+    /// Frames treated as rigid (stationary).
+    pub rigid: Vec<bool>,
+    /// Rotation (radians) of each rigid frame's run.
+    pub rigid_rotation: Vec<Option<f64>>,
+    /// Frames flagged for tangent flipping (their headings are interpolated).
+    pub flipped: Vec<bool>,
+}
+
+/// Wall-clock cost of the last update, milliseconds.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct Timings {
+    /// Building structure (rows, patterns, symbolic analysis) when it changed.
+    pub structure_ms: f64,
+    /// Spatial phases (assembly, factorisation when needed, solves).
+    pub spatial_ms: f64,
+    /// Time warp.
+    pub time_ms: f64,
+    /// Everything.
+    pub total_ms: f64,
+}
+
+/// Everything an update produced.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct EditResult {
+    /// Per path.
+    pub paths: Vec<EditedPath>,
+    /// Spatial energies and residuals.
+    pub spatial: SpatialStats,
+    /// Time-warp energies and residuals (times themselves are in `paths`).
+    pub time_energy: f64,
+    /// Largest hard temporal residual (s).
+    pub time_hard_max: f64,
+    /// RMS of soft temporal residuals (s).
+    pub time_soft_rms: f64,
+    /// Rounds of the inequality active set.
+    pub inequality_iterations: usize,
+    /// Steps held at `h_min` or `h_max`.
+    pub active_steps: usize,
+    /// Paths whose points or times changed in this update.
+    pub changed: Vec<usize>,
+    /// Timings.
+    pub timings: Timings,
+}
+
+/// Holds paths, constraints, cached factorisations and the latest result.
+#[derive(Debug)]
+pub struct PathEditor {
+    paths: Vec<PathSpec>,
+    constraints: Vec<Constraint>,
+    options: Options,
+    spatial: SpatialSystem,
+    result: EditResult,
+    dragging: Option<usize>,
+}
+
+impl PathEditor {
+    /// Builds the systems and solves once.
+    pub fn new(paths: Vec<PathSpec>, constraints: Vec<Constraint>, options: Options) -> Result<Self, EditError> {
+        let start = Instant::now();
+        let spatial = SpatialSystem::build(&paths, &constraints, &options)?;
+        let structure_ms = ms(start);
+        let mut editor = Self { paths, constraints, options, spatial, result: EditResult::default(), dragging: None };
+        editor.update(true, true)?;
+        editor.result.timings.structure_ms = structure_ms;
+        editor.result.timings.total_ms += structure_ms;
+        Ok(editor)
+    }
+
+    /// The latest result.
+    #[must_use]
+    pub fn result(&self) -> &EditResult {
+        &self.result
+    }
+
+    /// The constraints.
+    #[must_use]
+    pub fn constraints(&self) -> &[Constraint] {
+        &self.constraints
+    }
+
+    /// The input paths.
+    #[must_use]
+    pub fn paths(&self) -> &[PathSpec] {
+        &self.paths
+    }
+
+    /// The options.
+    #[must_use]
+    pub fn options(&self) -> &Options {
+        &self.options
+    }
+
+    /// Replaces every constraint (rebuilds the structure) and solves. On error the previous result stays.
+    pub fn set_constraints(&mut self, constraints: Vec<Constraint>) -> Result<&EditResult, EditError> {
+        let start = Instant::now();
+        let spatial = SpatialSystem::build(&self.paths, &constraints, &self.options)?;
+        let old_constraints = std::mem::replace(&mut self.constraints, constraints);
+        let old_spatial = std::mem::replace(&mut self.spatial, spatial);
+        let structure_ms = ms(start);
+        if let Err(e) = self.update(true, true) {
+            self.constraints = old_constraints;
+            self.spatial = old_spatial;
+            return Err(e);
+        }
+        self.result.timings.structure_ms = structure_ms;
+        self.result.timings.total_ms += structure_ms;
+        Ok(&self.result)
+    }
+
+    /// Moves the target of constraint `index` and solves. Pins, directions and temporal targets change
+    /// right-hand sides only; a relative constraint's offset or angle changes coefficients (a numeric
+    /// refactorisation with the cached symbolic analysis).
+    pub fn set_target(&mut self, index: usize, target: Target) -> Result<&EditResult, EditError> {
+        let Some(old) = self.constraints.get(index).cloned() else {
+            return Err(EditError::Invalid { index, kind: "constraint", message: format!("no constraint {index}") });
+        };
+        let updated = retargeted(&old, target).ok_or_else(|| EditError::Invalid {
+            index,
+            kind: old.kind(),
+            message: "this target kind does not fit the constraint".into(),
+        })?;
+        self.constraints[index] = updated.clone();
+        let temporal = updated.is_temporal();
+        let result = if temporal {
+            self.update(false, true)
+        } else {
+            match self.spatial.retarget(index, &updated, &self.paths, &self.options) {
+                Ok(true) => self.update(true, false),
+                Ok(false) => match SpatialSystem::build(&self.paths, &self.constraints, &self.options) {
+                    Ok(s) => {
+                        // Keep the old factorisations when the pattern did not change.
+                        let old = std::mem::replace(&mut self.spatial, s);
+                        self.spatial.adopt_factors(old);
+                        self.update(true, false)
+                    }
+                    Err(e) => Err(e),
+                },
+                Err(e) => Err(e),
+            }
+        };
+        if let Err(e) = result {
+            self.constraints[index] = old;
+            let _ = self.spatial.retarget(index, &self.constraints[index], &self.paths, &self.options);
+            return Err(e);
+        }
+        Ok(&self.result)
+    }
+
+    /// Starts dragging constraint `index`.
+    pub fn begin_drag(&mut self, index: usize) -> Result<(), EditError> {
+        if index >= self.constraints.len() {
+            return Err(EditError::Invalid { index, kind: "constraint", message: format!("no constraint {index}") });
+        }
+        self.dragging = Some(index);
+        Ok(())
+    }
+
+    /// Moves the dragged constraint's target.
+    pub fn drag_to(&mut self, target: Target) -> Result<&EditResult, EditError> {
+        let Some(index) = self.dragging else {
+            return Err(EditError::Invalid { index: usize::MAX, kind: "drag", message: "no drag in progress".into() });
+        };
+        self.set_target(index, target)
+    }
+
+    /// Ends the drag.
+    pub fn end_drag(&mut self) {
+        self.dragging = None;
+    }
+
+    fn update(&mut self, spatial: bool, temporal: bool) -> Result<(), EditError> {
+        let start = Instant::now();
+        let mut next = self.result.clone();
+        if next.paths.len() != self.paths.len() {
+            next.paths = self
+                .paths
+                .iter()
+                .map(|p| EditedPath {
+                    points: p.points.clone(),
+                    times: (0..p.points.len()).map(|i| p.t0 + i as f64 * p.frame_time).collect(),
+                    rigid: vec![false; p.points.len()],
+                    rigid_rotation: vec![None; p.points.len()],
+                    flipped: vec![false; p.points.len()],
+                })
+                .collect();
+        }
+        let before: Vec<EditedPath> = next.paths.clone();
+        let mut timings = Timings::default();
+        if spatial {
+            let t = Instant::now();
+            let (paths, stats): (Vec<SpatialPath>, SpatialStats) = self.spatial.solve(&self.paths, &self.options)?;
+            for (out, sp) in next.paths.iter_mut().zip(paths) {
+                out.points = sp.points;
+                out.rigid = sp.rigid;
+                out.rigid_rotation = sp.rigid_rotation;
+                out.flipped = sp.flipped;
+            }
+            next.spatial = stats;
+            timings.spatial_ms = ms(t);
+        }
+        if temporal {
+            let t = Instant::now();
+            let TimeResult { times, energy, hard_max, soft_rms, iterations, active_steps } =
+                timewarp::solve(&self.paths, &self.constraints, &self.options)?;
+            for (out, t) in next.paths.iter_mut().zip(times) {
+                out.times = t;
+            }
+            next.time_energy = energy;
+            next.time_hard_max = hard_max;
+            next.time_soft_rms = soft_rms;
+            next.inequality_iterations = iterations;
+            next.active_steps = active_steps;
+            timings.time_ms = ms(t);
+        }
+        next.changed = before.iter().zip(&next.paths).enumerate().filter(|(_, (a, b))| a.points != b.points || a.times != b.times).map(|(k, _)| k).collect();
+        timings.total_ms = ms(start);
+        next.timings = timings;
+        self.result = next;
+        Ok(())
+    }
+}
+
+fn ms(start: Instant) -> f64 {
+    start.elapsed().as_secs_f64() * 1e3
+}
+
+/// A copy of `c` with its target replaced, if the kinds fit.
+#[must_use]
+pub fn retargeted(c: &Constraint, target: Target) -> Option<Constraint> {
+    let mut c = c.clone();
+    match (&mut c, target) {
+        (Constraint::PinPosition { target: t, .. }, Target::Point(p)) => *t = p,
+        (Constraint::PinDirection { direction, .. }, Target::Point(p)) => *direction = p,
+        (Constraint::RelativePosition { offset, .. }, Target::Point(p)) => *offset = Some(p),
+        (Constraint::RelativeDirection { angle, .. }, Target::Scalar(a)) => *angle = Some(a),
+        (Constraint::AbsoluteTime { time, .. }, Target::Scalar(s)) => *time = s,
+        (Constraint::Duration { duration, .. }, Target::Scalar(s)) => *duration = s,
+        (Constraint::Sync { offset, .. }, Target::Scalar(s)) => *offset = s,
+        _ => return None,
+    }
+    Some(c)
+}

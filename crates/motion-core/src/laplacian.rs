@@ -1,0 +1,1105 @@
+//! Laplacian path editing of many characters at once (Sections 4.1 and 4.2).
+//!
+//! The unknowns are the stacked ground points of all paths, `p = (p_0^α p_1^α ⋯ p_0^β ⋯)`, solved for as
+//! displacements from the original points. Two least-squares problems run one after the other, each
+//! subject to the hard constraints `H_s p = h_s` through the KKT system of Eq. (6) ([`crate::sparse`]):
+//!
+//! 1. **Shape-preserving phase.** Every interior point keeps its local coordinates `(x_i, y_i)` of
+//!    Eq. (3), `p_i = p_{i−1} + x_i (p_{i+1} − p_{i−1}) + y_i R (p_{i+1} − p_{i−1})`, where `R` turns a
+//!    ground vector 90° to the left. These rows `A^k`, stacked with the weighted soft constraints `B_s`,
+//!    form `M_s` of Eq. (4); we minimise Eq. (5).
+//! 2. **Scale compensation.** With `v̄_i = (p̄_{i+1} − p̄_i) ‖p_{i+1} − p_i‖ / ‖p̄_{i+1} − p̄_i‖` (the
+//!    phase-1 segment rescaled to its *original* length; the paper's text garbles the numerator), the
+//!    segment rows `v̂_i = v̄_i` (weight 1) and the rows of Eq. (7), `v̂_i − v̂_{i−1} = v̄_i − v̄_{i−1}`
+//!    (weight [`Options::scale_smoothing`], 4 by default), replace the shape rows; the same constraints
+//!    apply. Why both: with Eq. (7) alone the correction `v̂ − v̄` is as smooth as possible, hence
+//!    constant along any stretch without constraints, so a free tail beyond a dragged handle inherits the
+//!    handle's stretch and the length error hardly falls (we measured 1.92 m → 1.76 m on a 6.5 m arc pulled
+//!    30% at a third of its length). The segment rows are Igarashi et al.'s edge fitting, which Eq. (7)
+//!    cites: they give each free segment its length back, and the second-difference rows keep the
+//!    correction smooth near pins (it decays over a few frames instead of kinking). A straight path
+//!    stretched between two pins still keeps phase 1's uniform stretch: no row can shorten it (only
+//!    discrete editing adds steps).
+//!
+//! Degenerate cases (Section 4.2):
+//! - **Stationary sub-paths** (ground speed under a threshold, or frames the caller marks as both feet
+//!   planted, for at least a minimum duration) are rigid. In phase 1 each of their points is written in
+//!   the frame of two *anchor* points outside the run (the nearest moving frames on either side, or two
+//!   on one side for a run at a path's end, widened until they are apart), and these Eq. (3)-like rows
+//!   are hard; this couples the headings across a stop, which the literal rows `p_i = p_{i−1}` would not
+//!   (the singular case of DESIGN.md's pitfalls). In phase 2 the run keeps its original segment vectors
+//!   rotated by the anchors' phase-1 rotation `α`, `p̂_{i+1} − p̂_i = R(α) (p_{i+1} − p_i)`, hard: it moves
+//!   exactly rigidly. Rows of a run are independent of each other by construction (no duplicates).
+//! - **Tangent flipping**: after phase 2, `φ_i = ∠(t_i, t̂_i)`; a jump `|φ_{i+1} − φ_i|` beyond a threshold
+//!   marks the frames, whose headings are then interpolated in reconstruction ([`crate::path`]).
+//!
+//! Paths that no relative constraint links are separate systems (components). Each component keeps its
+//! factorisations: the phase-1 and phase-2 matrices depend only on the original paths, the constraint
+//! structure and the relative-constraint coefficients, so moving a pin or a direction target changes
+//! right-hand sides only, and a drag costs one back-substitution per phase.
+
+use glam::DVec2;
+
+use crate::constraints::{Constraint, Frames, Strength};
+use crate::sparse::{Kkt, KktError, RowMatrix};
+
+/// Turns a ground vector `(x, z)` 90° to the left of a character facing along it: `R(x, z) = (z, −x)`.
+#[must_use]
+pub fn rot_left(v: DVec2) -> DVec2 {
+    DVec2::new(v.y, -v.x)
+}
+
+/// A path to edit.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PathSpec {
+    /// Ground points `(x, z)`, metres.
+    pub points: Vec<DVec2>,
+    /// Seconds between frames.
+    pub frame_time: f64,
+    /// Time of frame 0 on the reference clock, seconds.
+    pub t0: f64,
+    /// Facing headings (radians, [`crate::path::heading`] convention), used for relative offsets in a
+    /// partner's frame; the tangent heading when absent.
+    pub facings: Option<Vec<f64>>,
+    /// Frames with both feet planted (counted as stationary), if known.
+    pub planted: Option<Vec<bool>>,
+    /// Extra rigid frame ranges (both ends included).
+    pub rigid: Vec<[usize; 2]>,
+}
+
+impl PathSpec {
+    /// A path from points alone.
+    #[must_use]
+    pub fn new(points: Vec<DVec2>, frame_time: f64) -> Self {
+        Self { points, frame_time, t0: 0.0, facings: None, planted: None, rigid: Vec::new() }
+    }
+}
+
+/// Solver settings.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Options {
+    /// Smallest time step as a fraction of the original (`h_min = ratio · h`).
+    pub h_min_ratio: f64,
+    /// Largest time step as a multiple of the original.
+    pub h_max_ratio: f64,
+    /// Detect stationary sub-paths automatically.
+    pub auto_stationary: bool,
+    /// Ground speed (m/s, averaged over ±5 frames) under which a frame is stationary.
+    pub stationary_speed: f64,
+    /// Shortest stationary run made rigid, seconds.
+    pub min_stationary_s: f64,
+    /// Weight of the second-difference rows of Eq. (7) against the first-difference (segment) rows in
+    /// scale compensation; 0 keeps only segments (Igarashi et al.'s edge fitting), large values approach
+    /// the literal Eq. (7). See the module docs.
+    pub scale_smoothing: f64,
+    /// Angle jump (degrees) between successive `φ_i` that counts as tangent flipping.
+    pub flip_threshold_deg: f64,
+    /// Anchors of a rigid run are widened until at least this far apart, metres.
+    pub anchor_separation: f64,
+    /// Most rounds of the time-warp active set.
+    pub max_inequality_iterations: usize,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Self {
+            h_min_ratio: 0.5,
+            h_max_ratio: 2.0,
+            auto_stationary: true,
+            stationary_speed: 0.2,
+            min_stationary_s: 0.25,
+            scale_smoothing: 4.0,
+            flip_threshold_deg: 45.0,
+            anchor_separation: 0.1,
+            max_inequality_iterations: 200,
+        }
+    }
+}
+
+/// Why an edit failed; names the constraints (by index in the caller's list) at fault.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum EditError {
+    /// A constraint refers to a path or frame that does not exist, or is malformed.
+    #[error("constraint {index} ({kind}): {message}")]
+    Invalid {
+        /// Index of the constraint.
+        index: usize,
+        /// Its type.
+        kind: &'static str,
+        /// What is wrong.
+        message: String,
+    },
+    /// A path is unusable (too short, non-finite).
+    #[error("path {path}: {message}")]
+    Path {
+        /// The path.
+        path: usize,
+        /// What is wrong.
+        message: String,
+    },
+    /// Hard constraints contradict each other (or the rigid segments): the system is singular.
+    #[error("hard constraints {constraints:?} conflict ({detail})")]
+    Conflict {
+        /// A minimal set of conflicting constraints.
+        constraints: Vec<usize>,
+        /// Detail (condition estimate, phase).
+        detail: String,
+    },
+    /// The time-warp bounds cannot be met together with these hard temporal constraints.
+    #[error("time constraints {constraints:?} cannot be met with steps in [h_min, h_max] ({detail})")]
+    TimeBounds {
+        /// The temporal constraints involved.
+        constraints: Vec<usize>,
+        /// Detail.
+        detail: String,
+    },
+}
+
+/// How a constraint frame's local tangent is measured: `T = p_hi − p_lo`, or a fixed vector for a path
+/// that never moves.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) enum Stencil {
+    /// Two frames of the same path.
+    Frames {
+        /// Lower frame.
+        lo: usize,
+        /// Upper frame.
+        hi: usize,
+    },
+    /// A constant direction (the path is one rigid body).
+    Fixed(DVec2),
+}
+
+/// The rigid structure of one path: stationary runs and their anchors.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RigidRuns {
+    /// Rigid runs `[a, b]` (both included), sorted, disjoint.
+    pub runs: Vec<[usize; 2]>,
+    /// Anchor frames `(lo, hi)` of each run; `None` when the whole path is one rigid body.
+    pub anchors: Vec<Option<(usize, usize)>>,
+    /// Per frame: index of its run.
+    pub run_of: Vec<Option<usize>>,
+    /// The path never moves (all frames rigid with no anchors): it may only translate.
+    pub whole: bool,
+}
+
+fn smoothed_speeds(points: &[DVec2], h: f64) -> Vec<f64> {
+    let n = points.len();
+    let half = 5usize;
+    (0..n)
+        .map(|i| {
+            let a = i.saturating_sub(half);
+            let b = (i + half).min(n - 1);
+            if b == a { 0.0 } else { (points[b] - points[a]).length() / ((b - a) as f64 * h) }
+        })
+        .collect()
+}
+
+impl RigidRuns {
+    /// Finds the rigid runs of `path` under `options`.
+    #[must_use]
+    pub fn detect(path: &PathSpec, options: &Options) -> Self {
+        let n = path.points.len();
+        let mut rigid = vec![false; n];
+        if options.auto_stationary && n > 1 {
+            let speeds = smoothed_speeds(&path.points, path.frame_time);
+            for i in 0..n {
+                let planted = path.planted.as_ref().is_some_and(|p| p.get(i).copied().unwrap_or(false));
+                rigid[i] = speeds[i] < options.stationary_speed || planted;
+            }
+            // Keep runs of at least the minimum duration; merge gaps shorter than a few frames.
+            let min_len = ((options.min_stationary_s / path.frame_time).ceil() as usize).max(2);
+            close_gaps(&mut rigid, 3);
+            drop_short_runs(&mut rigid, min_len);
+        }
+        for r in &path.rigid {
+            for f in r[0]..=r[1].min(n.saturating_sub(1)) {
+                rigid[f] = true;
+            }
+        }
+        let mut runs = Vec::new();
+        let mut i = 0;
+        while i < n {
+            if rigid[i] {
+                let a = i;
+                while i + 1 < n && rigid[i + 1] {
+                    i += 1;
+                }
+                runs.push([a, i]);
+            }
+            i += 1;
+        }
+        let mut run_of = vec![None; n];
+        for (k, r) in runs.iter().enumerate() {
+            for slot in &mut run_of[r[0]..=r[1]] {
+                *slot = Some(k);
+            }
+        }
+        let extent_ok = {
+            let (mut lo, mut hi) = (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY));
+            for p in &path.points {
+                lo = lo.min(*p);
+                hi = hi.max(*p);
+            }
+            n > 1 && (hi - lo).length() >= options.anchor_separation
+        };
+        let mut anchors = Vec::with_capacity(runs.len());
+        let mut whole = !extent_ok || runs.first().is_some_and(|r| r[0] == 0 && r[1] == n - 1);
+        if !whole {
+            for r in &runs {
+                let a = find_anchors(&path.points, &run_of, *r, options.anchor_separation);
+                if a.is_none() {
+                    whole = true;
+                }
+                anchors.push(a);
+            }
+        }
+        if whole {
+            return Self { runs: vec![[0, n.saturating_sub(1)]], anchors: vec![None], run_of: vec![Some(0); n], whole: true };
+        }
+        Self { runs, anchors, run_of, whole: false }
+    }
+
+    /// Whether frame `i` is rigid.
+    #[must_use]
+    pub fn is_rigid(&self, i: usize) -> bool {
+        self.run_of.get(i).is_some_and(Option::is_some)
+    }
+}
+
+fn close_gaps(flags: &mut [bool], max_gap: usize) {
+    let n = flags.len();
+    let mut i = 0;
+    while i < n {
+        if !flags[i] {
+            let a = i;
+            while i < n && !flags[i] {
+                i += 1;
+            }
+            // Gap [a, i) between two rigid frames.
+            if a > 0 && i < n && i - a <= max_gap {
+                flags[a..i].iter_mut().for_each(|f| *f = true);
+            }
+        } else {
+            i += 1;
+        }
+    }
+}
+
+fn drop_short_runs(flags: &mut [bool], min_len: usize) {
+    let n = flags.len();
+    let mut i = 0;
+    while i < n {
+        if flags[i] {
+            let a = i;
+            while i < n && flags[i] {
+                i += 1;
+            }
+            if i - a < min_len {
+                flags[a..i].iter_mut().for_each(|f| *f = false);
+            }
+        } else {
+            i += 1;
+        }
+    }
+}
+
+/// Two non-rigid frames around (or beside) run `[a, b]`, at least `sep` apart if possible.
+fn find_anchors(points: &[DVec2], run_of: &[Option<usize>], run: [usize; 2], sep: f64) -> Option<(usize, usize)> {
+    let n = points.len();
+    let free = |i: usize| run_of[i].is_none();
+    let mut lo = (run[0] > 0 && free(run[0] - 1)).then(|| run[0] - 1);
+    let mut hi = (run[1] + 1 < n && free(run[1] + 1)).then(|| run[1] + 1);
+    let step_down = |f: usize| -> Option<usize> { (f > 0 && free(f - 1)).then(|| f - 1) };
+    let step_up = |f: usize| -> Option<usize> { (f + 1 < n && free(f + 1)).then(|| f + 1) };
+    match (lo, hi) {
+        (None, None) => return None,
+        (Some(l), None) => {
+            // Both anchors before the run: hi = l, lo walks down.
+            hi = Some(l);
+            lo = step_down(l);
+            lo?;
+        }
+        (None, Some(h)) => {
+            lo = Some(h);
+            hi = step_up(h);
+            hi?;
+        }
+        _ => {}
+    }
+    let (mut l, mut h) = (lo?, hi?);
+    let before_run = h < run[0];
+    let after_run = l > run[1];
+    while (points[h] - points[l]).length() < sep {
+        let moved = if before_run {
+            step_down(l).map(|x| l = x).is_some()
+        } else if after_run {
+            step_up(h).map(|x| h = x).is_some()
+        } else {
+            let a = step_down(l).map(|x| l = x).is_some();
+            let b = step_up(h).map(|x| h = x).is_some();
+            a || b
+        };
+        if !moved {
+            break;
+        }
+    }
+    ((points[h] - points[l]).length() > 1e-9).then_some((l, h))
+}
+
+/// Row builder for one component: maps (path, frame, axis) to columns.
+#[derive(Debug)]
+struct Layout {
+    /// Column base of each path in the component (or `usize::MAX` when not in it).
+    base: Vec<usize>,
+    n: usize,
+}
+
+impl Layout {
+    fn col(&self, path: usize, frame: usize, axis: usize) -> usize {
+        self.base[path] + 2 * frame + axis
+    }
+}
+
+/// One (2-D) linear row pair `Σ_k c_k · p_{path_k, frame_k}` with 2×2 coefficient blocks.
+#[derive(Clone, Debug, Default)]
+struct Row2 {
+    /// `(path, frame, [[a, b], [c, d]])`: contributes `[a b; c d] · p` to the (x, z) rows.
+    terms: Vec<(usize, usize, [[f64; 2]; 2])>,
+    /// Target `(x, z)` of `Σ c_k p_k` (in absolute coordinates).
+    target: DVec2,
+}
+
+const I2: [[f64; 2]; 2] = [[1.0, 0.0], [0.0, 1.0]];
+
+fn scale2(m: [[f64; 2]; 2], s: f64) -> [[f64; 2]; 2] {
+    [[m[0][0] * s, m[0][1] * s], [m[1][0] * s, m[1][1] * s]]
+}
+fn add2(a: [[f64; 2]; 2], b: [[f64; 2]; 2]) -> [[f64; 2]; 2] {
+    [[a[0][0] + b[0][0], a[0][1] + b[0][1]], [a[1][0] + b[1][0], a[1][1] + b[1][1]]]
+}
+/// Matrix of `v ↦ x v + y R v` with `R(x, z) = (z, −x)`.
+fn local2(x: f64, y: f64) -> [[f64; 2]; 2] {
+    [[x, y], [-y, x]]
+}
+fn apply2(m: [[f64; 2]; 2], v: DVec2) -> DVec2 {
+    DVec2::new(m[0][0] * v.x + m[0][1] * v.y, m[1][0] * v.x + m[1][1] * v.y)
+}
+fn rotation2(alpha: f64) -> [[f64; 2]; 2] {
+    // Rotation by alpha about +Y expressed on (x, z): heading a ↦ a + alpha.
+    let (s, c) = alpha.sin_cos();
+    [[c, s], [-s, c]]
+}
+
+impl Row2 {
+    fn term(mut self, path: usize, frame: usize, m: [[f64; 2]; 2]) -> Self {
+        self.terms.push((path, frame, m));
+        self
+    }
+    fn target(mut self, t: DVec2) -> Self {
+        self.target = t;
+        self
+    }
+    /// Value of the left-hand side at points `p`.
+    fn eval(&self, p: &[Vec<DVec2>]) -> DVec2 {
+        self.terms.iter().map(|(k, f, m)| apply2(*m, p[*k][*f])).sum()
+    }
+    /// Pushes the two scalar rows (scaled by `w`) in displacement form about `base` into `mat`/`rhs`.
+    fn push(&self, layout: &Layout, w: f64, base: &[Vec<DVec2>], mat: &mut RowMatrix, rhs: &mut Vec<f64>) {
+        let r = (self.target - self.eval(base)) * w;
+        for axis in 0..2 {
+            let mut entries: Vec<(usize, f64)> = Vec::with_capacity(self.terms.len() * 2);
+            for (k, f, m) in &self.terms {
+                for (c, coef) in m[axis].iter().enumerate() {
+                    if *coef != 0.0 {
+                        entries.push((layout.col(*k, *f, c), coef * w));
+                    }
+                }
+            }
+            mat.push(&entries);
+            rhs.push(if axis == 0 { r.x } else { r.y });
+        }
+    }
+}
+
+/// Where each user constraint's rows are, to update right-hand sides and name conflicts.
+#[derive(Clone, Debug)]
+struct ConstraintRows {
+    /// Index in the caller's list.
+    index: usize,
+    /// Soft row pairs (indices into the component's soft `Row2` list) and hard ones.
+    soft: Vec<usize>,
+    hard: Vec<usize>,
+}
+
+/// One independent system: paths linked by relative constraints.
+#[derive(Debug)]
+pub(crate) struct Component {
+    paths: Vec<usize>,
+    layout: Layout,
+    /// Phase-1 rows: shape (soft, weight 1), rigid (hard), then constraint rows.
+    soft1: Vec<(Row2, f64)>,
+    hard1: Vec<Row2>,
+    /// Phase-2 constraint rows are the same `Row2`s; phase-2 shape rows are built per solve.
+    soft_constraint_rows: Vec<(Row2, f64)>,
+    hard_constraint_rows: Vec<Row2>,
+    constraint_rows: Vec<ConstraintRows>,
+    kkt1: Option<Kkt>,
+    kkt2: Option<Kkt>,
+    /// Patterns kept for right-hand-side-only updates.
+    mats1: Option<(RowMatrix, RowMatrix)>,
+    mats2: Option<(RowMatrix, RowMatrix)>,
+    /// Phase-2 structural rows (second differences, soft) and rigid rows (hard), as matrices of `Row2`
+    /// without targets.
+    shape2: Vec<(usize, usize, bool, f64)>,
+    rigid2: Vec<(usize, usize)>,
+}
+
+/// Result of the spatial solve for one path.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SpatialPath {
+    /// Final points (after phase 2).
+    pub points: Vec<DVec2>,
+    /// Phase-1 points.
+    pub phase1: Vec<DVec2>,
+    /// Rigid frames.
+    pub rigid: Vec<bool>,
+    /// Rotation `α` of each rigid run's frames (radians), per frame.
+    pub rigid_rotation: Vec<Option<f64>>,
+    /// Frames flagged for tangent flipping.
+    pub flipped: Vec<bool>,
+}
+
+/// Energies and residuals of a spatial solve.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SpatialStats {
+    /// Phase-1 shape energy `Σ ‖A p̄‖²` (m²).
+    pub shape: f64,
+    /// Phase-2 scale energy `Σ ‖Â p̂ − â‖²` (m²).
+    pub scale: f64,
+    /// Largest hard-row residual (m).
+    pub hard_max: f64,
+    /// Root mean square of the (unweighted) soft constraint residuals (m).
+    pub soft_rms: f64,
+    /// Number of soft constraint rows.
+    pub soft_rows: usize,
+    /// Number of hard rows (constraints and rigid segments).
+    pub hard_rows: usize,
+    /// Largest condition estimate of the factorisations.
+    pub condition: f64,
+}
+
+/// Spatial side of the editor: structure, cached factorisations and the latest result.
+#[derive(Debug)]
+pub struct SpatialSystem {
+    pub(crate) rigid: Vec<RigidRuns>,
+    pub(crate) components: Vec<Component>,
+}
+
+fn local_coords(v: DVec2, t: DVec2) -> (f64, f64) {
+    let l2 = t.length_squared();
+    (v.dot(t) / l2, v.dot(rot_left(t)) / l2)
+}
+
+/// Local tangent stencil of `path` at `frame`.
+fn stencil(points: &[DVec2], rigid: &RigidRuns, frame: usize, sep: f64) -> Stencil {
+    let n = points.len();
+    if rigid.whole {
+        return Stencil::Fixed(DVec2::Y);
+    }
+    if let Some(r) = rigid.run_of[frame] {
+        if let Some((lo, hi)) = rigid.anchors[r] {
+            return Stencil::Frames { lo, hi };
+        }
+    }
+    let (mut lo, mut hi) = match frame {
+        0 => (0, 1.min(n - 1)),
+        f if f == n - 1 => (f - 1, f),
+        f => (f - 1, f + 1),
+    };
+    while (points[hi] - points[lo]).length() < sep.min(1e-3) && (lo > 0 || hi + 1 < n) {
+        lo = lo.saturating_sub(1);
+        hi = (hi + 1).min(n - 1);
+    }
+    Stencil::Frames { lo, hi }
+}
+
+impl SpatialSystem {
+    /// Builds the structure (components, rows, factorisations) for `paths` under `constraints`.
+    #[allow(clippy::too_many_lines)]
+    pub fn build(paths: &[PathSpec], constraints: &[Constraint], options: &Options) -> Result<Self, EditError> {
+        let np = paths.len();
+        for (k, p) in paths.iter().enumerate() {
+            if p.points.len() < 3 {
+                return Err(EditError::Path { path: k, message: format!("needs at least 3 points, has {}", p.points.len()) });
+            }
+            if !p.points.iter().all(|q| q.is_finite()) || !(p.frame_time.is_finite() && p.frame_time > 0.0) {
+                return Err(EditError::Path { path: k, message: "points and frame time must be finite".into() });
+            }
+        }
+        let rigid: Vec<RigidRuns> = paths.iter().map(|p| RigidRuns::detect(p, options)).collect();
+        // Union-find over paths linked by relative constraints.
+        let mut parent: Vec<usize> = (0..np).collect();
+        fn find(parent: &mut [usize], mut x: usize) -> usize {
+            while parent[x] != x {
+                parent[x] = parent[parent[x]];
+                x = parent[x];
+            }
+            x
+        }
+        let mut constrained = vec![false; np];
+        for c in constraints.iter().filter(|c| !c.is_temporal()) {
+            let a = c.path();
+            constrained[a] = true;
+            if let Some(b) = c.other() {
+                constrained[b] = true;
+                let (ra, rb) = (find(&mut parent, a), find(&mut parent, b));
+                parent[ra.max(rb)] = ra.min(rb);
+            }
+        }
+        let mut groups: std::collections::BTreeMap<usize, Vec<usize>> = std::collections::BTreeMap::new();
+        for k in 0..np {
+            if constrained[k] {
+                let r = find(&mut parent, k);
+                groups.entry(r).or_default().push(k);
+            }
+        }
+        let originals: Vec<Vec<DVec2>> = paths.iter().map(|p| p.points.clone()).collect();
+        let mut components = Vec::new();
+        for (_, members) in groups {
+            let mut base = vec![usize::MAX; np];
+            let mut n = 0;
+            for &k in &members {
+                base[k] = n;
+                n += 2 * paths[k].points.len();
+            }
+            let layout = Layout { base, n };
+            let mut soft1 = Vec::new();
+            let mut hard1 = Vec::new();
+            let mut shape2 = Vec::new();
+            let mut rigid2 = Vec::new();
+            for &k in &members {
+                let pts = &paths[k].points;
+                let rr = &rigid[k];
+                let nk = pts.len();
+                for i in 0..nk {
+                    if rr.whole {
+                        if i > 0 {
+                            // Translation only: p_i − p_{i−1} = original difference (hard).
+                            hard1.push(Row2::default().term(k, i, I2).term(k, i - 1, scale2(I2, -1.0)).target(pts[i] - pts[i - 1]));
+                            rigid2.push((k, i - 1));
+                        }
+                        continue;
+                    }
+                    if let Some(r) = rr.run_of[i] {
+                        let Some((lo, hi)) = rr.anchors[r] else { continue };
+                        let (x, y) = local_coords(pts[i] - pts[lo], pts[hi] - pts[lo]);
+                        // p_i − p_lo − (xI + yR)(p_hi − p_lo) = 0
+                        let l = local2(x, y);
+                        let row = Row2::default()
+                            .term(k, i, I2)
+                            .term(k, lo, add2(scale2(I2, -1.0), l))
+                            .term(k, hi, scale2(l, -1.0));
+                        hard1.push(row);
+                        if i < rr.runs[r][1] {
+                            rigid2.push((k, i));
+                        }
+                        continue;
+                    }
+                    if i == 0 || i == nk - 1 {
+                        continue;
+                    }
+                    let Stencil::Frames { lo, hi } = stencil(pts, rr, i, options.anchor_separation) else { continue };
+                    let t = pts[hi] - pts[lo];
+                    if t.length() < 1e-12 {
+                        continue;
+                    }
+                    let (x, y) = local_coords(pts[i] - pts[lo], t);
+                    let l = local2(x, y);
+                    let row = Row2::default().term(k, i, I2).term(k, lo, add2(scale2(I2, -1.0), l)).term(k, hi, scale2(l, -1.0));
+                    soft1.push((row, 1.0));
+                }
+                // Eq. (7) rows: each segment keeps its rescaled phase-1 vector (first differences, weight
+                // 1) and the correction stays smooth (second differences, weight `scale_smoothing`).
+                for i in 0..nk - 1 {
+                    if !(rr.is_rigid(i) && rr.is_rigid(i + 1)) {
+                        shape2.push((k, i, false, 1.0));
+                    }
+                    if i > 0 && options.scale_smoothing > 0.0 && !(rr.is_rigid(i) && rr.is_rigid(i - 1) && rr.is_rigid(i + 1)) {
+                        shape2.push((k, i, true, options.scale_smoothing));
+                    }
+                }
+            }
+            // User constraint rows.
+            let mut soft_constraint_rows = Vec::new();
+            let mut hard_constraint_rows = Vec::new();
+            let mut constraint_rows = Vec::new();
+            for (index, c) in constraints.iter().enumerate() {
+                if c.is_temporal() || layout.base[c.path()] == usize::MAX {
+                    continue;
+                }
+                let rows = constraint_rows2(index, c, paths, &originals, &rigid, options)?;
+                let strength = c.strength();
+                let mut cr = ConstraintRows { index, soft: Vec::new(), hard: Vec::new() };
+                let n_rows = rows.len();
+                for (s, row) in rows.into_iter().enumerate() {
+                    let boundary = s == 0 || s + 1 == n_rows;
+                    if strength.hard && boundary {
+                        cr.hard.push(hard_constraint_rows.len());
+                        hard_constraint_rows.push(row);
+                    } else {
+                        let w = soft_weight(strength, paths[c.path()].frame_time);
+                        cr.soft.push(soft_constraint_rows.len());
+                        soft_constraint_rows.push((row, w));
+                    }
+                }
+                constraint_rows.push(cr);
+            }
+            components.push(Component {
+                paths: members,
+                layout,
+                soft1,
+                hard1,
+                soft_constraint_rows,
+                hard_constraint_rows,
+                constraint_rows,
+                kkt1: None,
+                kkt2: None,
+                mats1: None,
+                mats2: None,
+                shape2,
+                rigid2,
+            });
+        }
+        Ok(Self { rigid, components })
+    }
+
+    /// Solves both phases for every component. Factorisations are made when missing and reused otherwise.
+    pub fn solve(&mut self, paths: &[PathSpec], options: &Options) -> Result<(Vec<SpatialPath>, SpatialStats), EditError> {
+        let originals: Vec<Vec<DVec2>> = paths.iter().map(|p| p.points.clone()).collect();
+        let mut out: Vec<SpatialPath> = paths
+            .iter()
+            .zip(&self.rigid)
+            .map(|(p, r)| SpatialPath {
+                points: p.points.clone(),
+                phase1: p.points.clone(),
+                rigid: (0..p.points.len()).map(|i| r.is_rigid(i)).collect(),
+                rigid_rotation: (0..p.points.len()).map(|i| r.is_rigid(i).then_some(0.0)).collect(),
+                flipped: vec![false; p.points.len()],
+            })
+            .collect();
+        let mut stats = SpatialStats::default();
+        let mut soft_sq = 0.0;
+        for comp in &mut self.components {
+            solve_component(comp, &originals, &self.rigid, &mut out, &mut stats, &mut soft_sq)?;
+        }
+        stats.soft_rms = if stats.soft_rows > 0 { (soft_sq / stats.soft_rows as f64).sqrt() } else { 0.0 };
+        for (k, sp) in out.iter_mut().enumerate() {
+            sp.flipped = detect_flips(&originals[k], &sp.points, &self.rigid[k], options.flip_threshold_deg.to_radians());
+        }
+        Ok((out, stats))
+    }
+
+    /// Takes over the factorisations of `old` for components over the same paths (their patterns are
+    /// checked before reuse, so a changed structure simply refactors).
+    pub(crate) fn adopt_factors(&mut self, old: SpatialSystem) {
+        for (new, old) in self.components.iter_mut().zip(old.components) {
+            if new.paths == old.paths {
+                new.kkt1 = old.kkt1;
+                new.kkt2 = old.kkt2;
+            }
+        }
+    }
+
+    /// Replaces the target of constraint `index` (rows keep their coefficients: right-hand side only).
+    ///
+    /// Returns `false` when the constraint's coefficients depend on the target (relative constraints with
+    /// an offset or angle), in which case the caller rebuilds.
+    pub fn retarget(&mut self, index: usize, constraint: &Constraint, paths: &[PathSpec], options: &Options) -> Result<bool, EditError> {
+        if matches!(constraint, Constraint::RelativePosition { .. } | Constraint::RelativeDirection { .. }) {
+            return Ok(false);
+        }
+        let originals: Vec<Vec<DVec2>> = paths.iter().map(|p| p.points.clone()).collect();
+        for comp in &mut self.components {
+            let Some(cr) = comp.constraint_rows.iter().find(|c| c.index == index) else { continue };
+            let rows = constraint_rows2(index, constraint, paths, &originals, &self.rigid, options)?;
+            let n_rows = rows.len();
+            if n_rows != cr.soft.len() + cr.hard.len() {
+                return Ok(false);
+            }
+            let strength = constraint.strength();
+            let (mut si, mut hi) = (0, 0);
+            for (s, row) in rows.into_iter().enumerate() {
+                let boundary = s == 0 || s + 1 == n_rows;
+                if strength.hard && boundary {
+                    comp.hard_constraint_rows[cr.hard[hi]].target = row.target;
+                    hi += 1;
+                } else {
+                    comp.soft_constraint_rows[cr.soft[si]].0.target = row.target;
+                    si += 1;
+                }
+            }
+            return Ok(true);
+        }
+        Ok(true)
+    }
+}
+
+/// Row weight of a soft constraint: `weight · h`.
+fn soft_weight(strength: &Strength, frame_time: f64) -> f64 {
+    strength.weight * frame_time
+}
+
+fn invalid(index: usize, c: &Constraint, message: impl Into<String>) -> EditError {
+    EditError::Invalid { index, kind: c.kind(), message: message.into() }
+}
+
+/// Facing unit vector of `path` at `frame` (facing heading, or tangent direction).
+fn facing_dir(path: &PathSpec, points: &[DVec2], rigid: &RigidRuns, frame: usize, sep: f64) -> DVec2 {
+    if let Some(f) = path.facings.as_ref().and_then(|f| f.get(frame)) {
+        return DVec2::new(f.sin(), f.cos());
+    }
+    match stencil(points, rigid, frame, sep) {
+        Stencil::Frames { lo, hi } => (points[hi] - points[lo]).normalize_or(DVec2::Y),
+        Stencil::Fixed(d) => d,
+    }
+}
+
+/// Builds the `Row2`s of one constraint (one per sample frame).
+#[allow(clippy::too_many_lines)]
+fn constraint_rows2(
+    index: usize,
+    c: &Constraint,
+    paths: &[PathSpec],
+    originals: &[Vec<DVec2>],
+    rigid: &[RigidRuns],
+    options: &Options,
+) -> Result<Vec<Row2>, EditError> {
+    let sep = options.anchor_separation;
+    let check_path = |k: usize| -> Result<(), EditError> {
+        if k < paths.len() { Ok(()) } else { Err(invalid(index, c, format!("path {k} does not exist ({} paths)", paths.len()))) }
+    };
+    let check_frames = |k: usize, frames: &Frames| -> Result<Vec<usize>, EditError> {
+        let n = paths[k].points.len();
+        if let Frames::Range { frames: [a, b], sample_every } = frames {
+            if a >= b || *sample_every == 0 {
+                return Err(invalid(index, c, format!("frame range [{a}, {b}] every {sample_every} is empty")));
+            }
+        }
+        let (_, b) = frames.bounds();
+        if b >= n {
+            return Err(invalid(index, c, format!("frame {b} out of range 0..{n} for path {k}")));
+        }
+        Ok(frames.samples())
+    };
+    let tangent = |k: usize, f: usize| -> (Stencil, DVec2) {
+        let st = stencil(&originals[k], &rigid[k], f, sep);
+        let t = match st {
+            Stencil::Frames { lo, hi } => originals[k][hi] - originals[k][lo],
+            Stencil::Fixed(d) => d,
+        };
+        (st, t)
+    };
+    // Σ terms representing the stencil vector T of path k (zero terms for a fixed stencil).
+    let stencil_terms = |row: Row2, k: usize, st: Stencil, m: [[f64; 2]; 2]| -> Row2 {
+        match st {
+            Stencil::Frames { lo, hi } => row.term(k, hi, m).term(k, lo, scale2(m, -1.0)),
+            Stencil::Fixed(_) => row,
+        }
+    };
+    check_path(c.path())?;
+    if let Some(o) = c.other() {
+        check_path(o)?;
+        if o == c.path() {
+            return Err(invalid(index, c, "a relative constraint needs two different paths"));
+        }
+    }
+    let mut rows = Vec::new();
+    match c {
+        Constraint::PinPosition { path, frames, target, .. } => {
+            if !target.is_finite() {
+                return Err(invalid(index, c, "target must be finite"));
+            }
+            for f in check_frames(*path, frames)? {
+                rows.push(Row2::default().term(*path, f, I2).target(*target));
+            }
+        }
+        Constraint::PinDirection { path, frames, direction, .. } => {
+            if !(direction.is_finite() && direction.length() > 1e-12) {
+                return Err(invalid(index, c, "direction must be a finite non-zero vector"));
+            }
+            if rigid[*path].whole {
+                return Err(invalid(index, c, format!("path {path} never moves: it has no tangent to direct")));
+            }
+            for f in check_frames(*path, frames)? {
+                let (st, t) = tangent(*path, f);
+                let d = direction.normalize() * t.length();
+                rows.push(stencil_terms(Row2::default(), *path, st, I2).target(d));
+            }
+        }
+        Constraint::RelativePosition { path, frames, other, other_frame, offset, .. } => {
+            let samples = check_frames(*path, frames)?;
+            let (first, last) = frames.bounds();
+            let n_other = paths[*other].points.len();
+            if other_frame + (last - first) >= n_other {
+                return Err(invalid(index, c, format!("partner frame {} out of range 0..{n_other} for path {other}", other_frame + (last - first))));
+            }
+            if let Some(o) = offset {
+                if !o.is_finite() {
+                    return Err(invalid(index, c, "offset must be finite"));
+                }
+            }
+            for f in samples {
+                let j = other_frame + (f - first);
+                let (st, t) = tangent(*other, j);
+                let world_offset = match offset {
+                    None => originals[*path][f] - originals[*other][j],
+                    Some(o) => {
+                        let fwd = facing_dir(&paths[*other], &originals[*other], &rigid[*other], j, sep);
+                        fwd * o.x + rot_left(fwd) * o.y
+                    }
+                };
+                // p_i^a − p_j^b − (c_x I + c_y R) T = 0, or with a fixed partner frame p_i^a − p_j^b = offset.
+                let row = Row2::default().term(*path, f, I2).term(*other, j, scale2(I2, -1.0));
+                let row = match st {
+                    Stencil::Frames { .. } => {
+                        let (cx, cy) = local_coords(world_offset, t);
+                        stencil_terms(row, *other, st, scale2(local2(cx, cy), -1.0))
+                    }
+                    Stencil::Fixed(_) => row.target(world_offset),
+                };
+                rows.push(row);
+            }
+        }
+        Constraint::RelativeDirection { path, frames, other, other_frame, angle, .. } => {
+            let samples = check_frames(*path, frames)?;
+            let (first, last) = frames.bounds();
+            let n_other = paths[*other].points.len();
+            if other_frame + (last - first) >= n_other {
+                return Err(invalid(index, c, format!("partner frame {} out of range 0..{n_other} for path {other}", other_frame + (last - first))));
+            }
+            if rigid[*path].whole {
+                return Err(invalid(index, c, format!("path {path} never moves: it has no tangent to direct")));
+            }
+            if let Some(a) = angle {
+                if !a.is_finite() {
+                    return Err(invalid(index, c, "angle must be finite"));
+                }
+            }
+            for f in samples {
+                let j = other_frame + (f - first);
+                let (sa, ta) = tangent(*path, f);
+                let (sb, tb) = tangent(*other, j);
+                let d = match angle {
+                    None => local_coords(ta, tb),
+                    Some(a) => {
+                        let s = ta.length() / tb.length();
+                        (s * a.cos(), s * a.sin())
+                    }
+                };
+                let row = stencil_terms(Row2::default(), *path, sa, I2);
+                let row = match sb {
+                    Stencil::Frames { .. } => stencil_terms(row, *other, sb, scale2(local2(d.0, d.1), -1.0)),
+                    Stencil::Fixed(v) => row.target(apply2(local2(d.0, d.1), v)),
+                };
+                rows.push(row);
+            }
+        }
+        Constraint::AbsoluteTime { .. } | Constraint::Duration { .. } | Constraint::Sync { .. } => {}
+    }
+    Ok(rows)
+}
+
+fn to_matrix(rows: &[(Row2, f64)], hard: &[Row2], layout: &Layout, base: &[Vec<DVec2>]) -> (RowMatrix, Vec<f64>, RowMatrix, Vec<f64>) {
+    let mut soft_m = RowMatrix::new();
+    let mut soft_rhs = Vec::new();
+    for (r, w) in rows {
+        r.push(layout, *w, base, &mut soft_m, &mut soft_rhs);
+    }
+    let mut hard_m = RowMatrix::new();
+    let mut hard_rhs = Vec::new();
+    for r in hard {
+        r.push(layout, 1.0, base, &mut hard_m, &mut hard_rhs);
+    }
+    (soft_m, soft_rhs, hard_m, hard_rhs)
+}
+
+fn conflict_error(comp: &Component, phase: &str, err: &KktError, layout_n: usize, rows_soft: &[(Row2, f64)], base_hard: &[Row2], originals: &[Vec<DVec2>]) -> EditError {
+    // Deletion filter over the user's hard constraints: keep those whose removal makes the system regular.
+    let user: Vec<&ConstraintRows> = comp.constraint_rows.iter().filter(|c| !c.hard.is_empty()).collect();
+    let singular_with = |keep: &[usize]| -> bool {
+        let mut hard: Vec<Row2> = base_hard.to_vec();
+        for cr in &user {
+            if keep.contains(&cr.index) {
+                hard.extend(cr.hard.iter().map(|&h| comp.hard_constraint_rows[h].clone()));
+            }
+        }
+        let (s, _, h, _) = to_matrix(rows_soft, &hard, &comp.layout, originals);
+        Kkt::new(layout_n, &s, &h).is_err()
+    };
+    let mut set: Vec<usize> = user.iter().map(|c| c.index).collect();
+    if !singular_with(&set) {
+        return EditError::Conflict { constraints: set, detail: format!("{phase}: {err}") };
+    }
+    if singular_with(&[]) {
+        return EditError::Conflict { constraints: Vec::new(), detail: format!("{phase}: the rigid segments alone are singular: {err}") };
+    }
+    let mut i = 0;
+    while i < set.len() {
+        let trial: Vec<usize> = set.iter().copied().enumerate().filter(|(j, _)| *j != i).map(|(_, c)| c).collect();
+        if singular_with(&trial) {
+            set = trial;
+        } else {
+            i += 1;
+        }
+    }
+    EditError::Conflict { constraints: set, detail: format!("{phase}: {err}") }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn solve_component(
+    comp: &mut Component,
+    originals: &[Vec<DVec2>],
+    rigid: &[RigidRuns],
+    out: &mut [SpatialPath],
+    stats: &mut SpatialStats,
+    soft_sq: &mut f64,
+) -> Result<(), EditError> {
+    // ---- Phase 1 (Eq. 4–6) ----
+    let mut soft_rows: Vec<(Row2, f64)> = comp.soft1.clone();
+    soft_rows.extend(comp.soft_constraint_rows.iter().cloned());
+    let mut hard_rows: Vec<Row2> = comp.hard1.clone();
+    hard_rows.extend(comp.hard_constraint_rows.iter().cloned());
+    let (s1, r1, h1, hr1) = to_matrix(&soft_rows, &hard_rows, &comp.layout, originals);
+    let n = comp.layout.n;
+    let reuse = comp.kkt1.as_ref().is_some_and(|k| k.matches(n, &s1, &h1))
+        && comp.mats1.as_ref().is_some_and(|(s, h)| s.values() == s1.values() && h.values() == h1.values());
+    if !reuse {
+        let kkt = match comp.kkt1.take() {
+            Some(mut k) if k.matches(n, &s1, &h1) => k.refactor(&s1, &h1).map(|()| k),
+            _ => Kkt::new(n, &s1, &h1),
+        };
+        let kkt = kkt.map_err(|e| conflict_error(comp, "shape phase", &e, n, &soft_rows, &comp.hard1, originals))?;
+        comp.kkt1 = Some(kkt);
+        comp.mats1 = Some((s1.clone(), h1.clone()));
+    }
+    let Some(kkt1) = comp.kkt1.as_ref() else { unreachable!("factored above") };
+    stats.condition = stats.condition.max(kkt1.condition());
+    let (x1, _) = kkt1.solve(&s1, &r1, &h1, &hr1).map_err(|e| conflict_error(comp, "shape phase", &e, n, &soft_rows, &comp.hard1, originals))?;
+    let mut bar: Vec<Vec<DVec2>> = originals.to_vec();
+    for &k in &comp.paths {
+        for (f, p) in bar[k].iter_mut().enumerate() {
+            *p += DVec2::new(x1[comp.layout.col(k, f, 0)], x1[comp.layout.col(k, f, 1)]);
+        }
+    }
+    for (row, _) in &comp.soft1 {
+        stats.shape += row.eval(&bar).length_squared();
+    }
+
+    // ---- Phase 2 (Eq. 7) ----
+    let mut soft2: Vec<(Row2, f64)> = Vec::with_capacity(comp.shape2.len() + comp.soft_constraint_rows.len());
+    for &(k, i, second, w) in &comp.shape2 {
+        let o = &originals[k];
+        let b = &bar[k];
+        let vbar = |j: usize| -> DVec2 {
+            let d = b[j + 1] - b[j];
+            let len = d.length();
+            if len < 1e-12 { o[j + 1] - o[j] } else { d * ((o[j + 1] - o[j]).length() / len) }
+        };
+        let row = if second {
+            Row2::default().term(k, i + 1, I2).term(k, i, scale2(I2, -2.0)).term(k, i - 1, I2).target(vbar(i) - vbar(i - 1))
+        } else {
+            Row2::default().term(k, i + 1, I2).term(k, i, scale2(I2, -1.0)).target(vbar(i))
+        };
+        soft2.push((row, w));
+    }
+    soft2.extend(comp.soft_constraint_rows.iter().cloned());
+    let mut hard2: Vec<Row2> = Vec::with_capacity(comp.rigid2.len() + comp.hard_constraint_rows.len());
+    let mut alpha_of: Vec<(usize, usize, f64)> = Vec::new();
+    for &(k, i) in &comp.rigid2 {
+        let rr = &rigid[k];
+        let alpha = match rr.run_of[i].and_then(|r| rr.anchors[r]) {
+            Some((lo, hi)) => {
+                let a = originals[k][hi] - originals[k][lo];
+                let b = bar[k][hi] - bar[k][lo];
+                crate::path::heading(b) - crate::path::heading(a)
+            }
+            None => 0.0,
+        };
+        alpha_of.push((k, i, alpha));
+        let target = apply2(rotation2(alpha), originals[k][i + 1] - originals[k][i]);
+        hard2.push(Row2::default().term(k, i + 1, I2).term(k, i, scale2(I2, -1.0)).target(target));
+    }
+    hard2.extend(comp.hard_constraint_rows.iter().cloned());
+    let (s2, r2, h2, hr2) = to_matrix(&soft2, &hard2, &comp.layout, &bar);
+    let reuse2 = comp.kkt2.as_ref().is_some_and(|k| k.matches(n, &s2, &h2))
+        && comp.mats2.as_ref().is_some_and(|(s, h)| s.values() == s2.values() && h.values() == h2.values());
+    if !reuse2 {
+        let kkt = match comp.kkt2.take() {
+            Some(mut k) if k.matches(n, &s2, &h2) => k.refactor(&s2, &h2).map(|()| k),
+            _ => Kkt::new(n, &s2, &h2),
+        };
+        let kkt = kkt.map_err(|e| EditError::Conflict { constraints: comp.constraint_rows.iter().filter(|c| !c.hard.is_empty()).map(|c| c.index).collect(), detail: format!("scale phase: {e}") })?;
+        comp.kkt2 = Some(kkt);
+        comp.mats2 = Some((s2.clone(), h2.clone()));
+    }
+    let Some(kkt2) = comp.kkt2.as_ref() else { unreachable!("factored above") };
+    stats.condition = stats.condition.max(kkt2.condition());
+    let (x2, _) = kkt2.solve(&s2, &r2, &h2, &hr2).map_err(|e| EditError::Conflict { constraints: Vec::new(), detail: format!("scale phase: {e}") })?;
+    let mut hat = bar.clone();
+    for &k in &comp.paths {
+        for (f, p) in hat[k].iter_mut().enumerate() {
+            *p += DVec2::new(x2[comp.layout.col(k, f, 0)], x2[comp.layout.col(k, f, 1)]);
+        }
+    }
+    for (row, w) in soft2.iter().take(comp.shape2.len()) {
+        stats.scale += w * w * (row.eval(&hat) - row.target).length_squared();
+    }
+    for row in &hard2 {
+        stats.hard_max = stats.hard_max.max((row.eval(&hat) - row.target).abs().max_element());
+    }
+    stats.hard_rows += hard2.len() * 2;
+    for (row, _) in &comp.soft_constraint_rows {
+        *soft_sq += (row.eval(&hat) - row.target).length_squared();
+        stats.soft_rows += 2;
+    }
+    for &k in &comp.paths {
+        out[k].points.clone_from(&hat[k]);
+        out[k].phase1.clone_from(&bar[k]);
+    }
+    for (k, i, alpha) in alpha_of {
+        out[k].rigid_rotation[i] = Some(alpha);
+        out[k].rigid_rotation[i + 1] = Some(alpha);
+    }
+    Ok(())
+}
+
+/// Frames whose tangent turned abruptly relative to its neighbours' (Section 4.2, tangent flipping).
+fn detect_flips(original: &[DVec2], edited: &[DVec2], rigid: &RigidRuns, threshold: f64) -> Vec<bool> {
+    let n = original.len();
+    let mut flipped = vec![false; n];
+    if n < 3 || rigid.whole {
+        return flipped;
+    }
+    let t0 = crate::path::raw_tangents(original);
+    let t1 = crate::path::raw_tangents(edited);
+    let mut phi: Vec<Option<f64>> = Vec::with_capacity(n);
+    for i in 0..n {
+        if rigid.is_rigid(i) || t0[i].length() < 1e-9 || t1[i].length() < 1e-9 {
+            phi.push(None);
+            continue;
+        }
+        let a = crate::path::heading(t1[i]) - crate::path::heading(t0[i]);
+        phi.push(Some(crate::path::unwrap_near(a, 0.0)));
+    }
+    for i in 0..n - 1 {
+        if let (Some(a), Some(b)) = (phi[i], phi[i + 1]) {
+            if crate::path::unwrap_near(b - a, 0.0).abs() > threshold {
+                flipped[i] = true;
+                flipped[i + 1] = true;
+            }
+        }
+    }
+    flipped
+}

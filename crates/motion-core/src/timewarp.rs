@@ -1,0 +1,251 @@
+//! Interactive time warping of many tracks (Section 4.4).
+//!
+//! Each track's frames are originally uniform, `t_{i+1} − t_i = h`. The warp keeps that as well as it
+//! can, rows `T^k t^k = h` of Eq. (8), stacked with the weighted soft temporal constraints `B_t t = b_t`
+//! into `M_t`, subject to the hard ones `H_t t = h_t`: the KKT system of Eq. (9), solved for the
+//! displacement from the uniform times. Only the first (shape) phase is used: scale compensation is
+//! harmful in one dimension (the paper's remark).
+//!
+//! Monotonicity and bounded slow-down: `h_min ≤ t_{i+1} − t_i ≤ h_max`. As the paper does, we solve
+//! without them, then add the equality `t_{i+1} − t_i = h_min` (or `h_max`) for every violated step as a
+//! hard row and solve again, until no step is out of bounds (an active set that only grows, so it ends).
+//! Tracks that no synchronisation links are separate systems.
+
+use crate::constraints::Constraint;
+use crate::laplacian::{EditError, Options, PathSpec};
+use crate::sparse::{Kkt, RowMatrix};
+
+#[derive(Clone, Debug)]
+struct Row1 {
+    terms: Vec<(usize, usize, f64)>,
+    target: f64,
+    /// Index of the user constraint, if any.
+    constraint: Option<usize>,
+}
+
+impl Row1 {
+    fn eval(&self, t: &[Vec<f64>]) -> f64 {
+        self.terms.iter().map(|(k, i, c)| c * t[*k][*i]).sum()
+    }
+}
+
+/// Result of the time warp.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct TimeResult {
+    /// Per track, the time of every frame.
+    pub times: Vec<Vec<f64>>,
+    /// Energy `‖M_t t − m_t‖²` of the uniformity rows (s²).
+    pub energy: f64,
+    /// Largest hard residual (s).
+    pub hard_max: f64,
+    /// RMS of the soft constraint residuals (s).
+    pub soft_rms: f64,
+    /// Rounds of the active set (1 when no bound was hit).
+    pub iterations: usize,
+    /// Steps held at a bound.
+    pub active_steps: usize,
+}
+
+fn weight(c: &Constraint, h: f64) -> f64 {
+    c.strength().weight * h
+}
+
+/// Time-warps `paths` under the temporal constraints among `constraints`.
+#[allow(clippy::too_many_lines)]
+pub fn solve(paths: &[PathSpec], constraints: &[Constraint], options: &Options) -> Result<TimeResult, EditError> {
+    let np = paths.len();
+    let uniform: Vec<Vec<f64>> = paths
+        .iter()
+        .map(|p| (0..p.points.len()).map(|i| p.t0 + i as f64 * p.frame_time).collect())
+        .collect();
+    let mut result = TimeResult { times: uniform.clone(), iterations: 0, ..Default::default() };
+    if !(options.h_min_ratio.is_finite() && options.h_max_ratio.is_finite() && 0.0 < options.h_min_ratio && options.h_min_ratio <= 1.0 && options.h_max_ratio >= 1.0) {
+        return Err(EditError::Invalid { index: usize::MAX, kind: "options", message: "need 0 < h_min_ratio ≤ 1 ≤ h_max_ratio".into() });
+    }
+    // Components linked by sync.
+    let mut parent: Vec<usize> = (0..np).collect();
+    fn find(parent: &mut [usize], mut x: usize) -> usize {
+        while parent[x] != x {
+            parent[x] = parent[parent[x]];
+            x = parent[x];
+        }
+        x
+    }
+    let mut constrained = vec![false; np];
+    let mut rows_of: Vec<(usize, Row1, bool, f64)> = Vec::new(); // (constraint index, row, hard, weight)
+    for (index, c) in constraints.iter().enumerate() {
+        if !c.is_temporal() {
+            continue;
+        }
+        let bad = |m: String| EditError::Invalid { index, kind: c.kind(), message: m };
+        let k = c.path();
+        if k >= np {
+            return Err(bad(format!("path {k} does not exist ({np} paths)")));
+        }
+        let n = paths[k].points.len();
+        let h = paths[k].frame_time;
+        let frame_ok = |k: usize, f: usize| -> Result<(), EditError> {
+            let n = paths[k].points.len();
+            if f < n { Ok(()) } else { Err(bad(format!("frame {f} out of range 0..{n} for path {k}"))) }
+        };
+        constrained[k] = true;
+        let row = match c {
+            Constraint::AbsoluteTime { frame, time, .. } => {
+                frame_ok(k, *frame)?;
+                if !time.is_finite() {
+                    return Err(bad("time must be finite".into()));
+                }
+                Row1 { terms: vec![(k, *frame, 1.0)], target: *time, constraint: Some(index) }
+            }
+            Constraint::Duration { from, to, duration, .. } => {
+                frame_ok(k, *to)?;
+                if from >= to {
+                    return Err(bad(format!("frame {to} is not after frame {from}")));
+                }
+                if !(duration.is_finite() && *duration > 0.0) {
+                    return Err(bad("duration must be a positive number".into()));
+                }
+                let _ = n;
+                Row1 { terms: vec![(k, *to, 1.0), (k, *from, -1.0)], target: *duration, constraint: Some(index) }
+            }
+            Constraint::Sync { frame, other, other_frame, offset, .. } => {
+                if *other >= np {
+                    return Err(bad(format!("path {other} does not exist ({np} paths)")));
+                }
+                if *other == k {
+                    return Err(bad("a synchronisation needs two different paths".into()));
+                }
+                frame_ok(k, *frame)?;
+                frame_ok(*other, *other_frame)?;
+                if !offset.is_finite() {
+                    return Err(bad("offset must be finite".into()));
+                }
+                constrained[*other] = true;
+                let (ra, rb) = (find(&mut parent, k), find(&mut parent, *other));
+                parent[ra.max(rb)] = ra.min(rb);
+                Row1 { terms: vec![(k, *frame, 1.0), (*other, *other_frame, -1.0)], target: *offset, constraint: Some(index) }
+            }
+            _ => continue,
+        };
+        rows_of.push((index, row, c.strength().hard, weight(c, h)));
+    }
+    let mut groups: std::collections::BTreeMap<usize, Vec<usize>> = std::collections::BTreeMap::new();
+    for k in 0..np {
+        if constrained[k] {
+            let r = find(&mut parent, k);
+            groups.entry(r).or_default().push(k);
+        }
+    }
+    let mut soft_sq = 0.0;
+    let mut soft_n = 0usize;
+    result.iterations = usize::from(!groups.is_empty());
+    for (_, members) in groups {
+        let mut base = vec![usize::MAX; np];
+        let mut n = 0;
+        for &k in &members {
+            base[k] = n;
+            n += paths[k].points.len();
+        }
+        let col = |k: usize, i: usize| base[k] + i;
+        let mut soft: Vec<(Row1, f64)> = Vec::new();
+        for &k in &members {
+            let h = paths[k].frame_time;
+            for i in 0..paths[k].points.len() - 1 {
+                soft.push((Row1 { terms: vec![(k, i + 1, 1.0), (k, i, -1.0)], target: h, constraint: None }, 1.0));
+            }
+        }
+        let mut hard: Vec<Row1> = Vec::new();
+        for (_, row, is_hard, w) in &rows_of {
+            if base[row.terms[0].0] == usize::MAX {
+                continue;
+            }
+            if *is_hard { hard.push(row.clone()) } else { soft.push((row.clone(), *w)) }
+        }
+        let user_hard = hard.len();
+        let build = |soft: &[(Row1, f64)], hard: &[Row1]| -> (RowMatrix, Vec<f64>, RowMatrix, Vec<f64>) {
+            let mut sm = RowMatrix::new();
+            let mut sr = Vec::with_capacity(soft.len());
+            for (r, w) in soft {
+                let e: Vec<(usize, f64)> = r.terms.iter().map(|(k, i, c)| (col(*k, *i), c * w)).collect();
+                sm.push(&e);
+                sr.push(w * (r.target - r.eval(&uniform)));
+            }
+            let mut hm = RowMatrix::new();
+            let mut hr = Vec::with_capacity(hard.len());
+            for r in hard {
+                let e: Vec<(usize, f64)> = r.terms.iter().map(|(k, i, c)| (col(*k, *i), *c)).collect();
+                hm.push(&e);
+                hr.push(r.target - r.eval(&uniform));
+            }
+            (sm, sr, hm, hr)
+        };
+        let user_ids: Vec<usize> = hard.iter().filter_map(|r| r.constraint).collect();
+        let mut active: std::collections::BTreeSet<(usize, usize)> = std::collections::BTreeSet::new();
+        let mut times = uniform.clone();
+        let mut rounds = 0usize;
+        loop {
+            rounds += 1;
+            if rounds > options.max_inequality_iterations {
+                return Err(EditError::TimeBounds { constraints: user_ids, detail: format!("no feasible warp after {} rounds", rounds - 1) });
+            }
+            let (sm, sr, hm, hr) = build(&soft, &hard);
+            let kkt = Kkt::new(n, &sm, &hm).map_err(|e| {
+                if rounds == 1 {
+                    EditError::Conflict { constraints: user_ids.clone(), detail: format!("time warp: {e}") }
+                } else {
+                    EditError::TimeBounds { constraints: user_ids.clone(), detail: format!("{} steps held at a bound: {e}", active.len()) }
+                }
+            })?;
+            let (x, _) = kkt.solve(&sm, &sr, &hm, &hr).map_err(|e| EditError::Conflict { constraints: user_ids.clone(), detail: format!("time warp: {e}") })?;
+            for &k in &members {
+                for (i, t) in times[k].iter_mut().enumerate() {
+                    *t = uniform[k][i] + x[col(k, i)];
+                }
+            }
+            let mut added = false;
+            for &k in &members {
+                let h = paths[k].frame_time;
+                let (lo, hi) = (options.h_min_ratio * h, options.h_max_ratio * h);
+                let tol = 1e-12 * h.max(1.0);
+                for i in 0..times[k].len() - 1 {
+                    let step = times[k][i + 1] - times[k][i];
+                    let bound = if step < lo - tol {
+                        Some(lo)
+                    } else if step > hi + tol {
+                        Some(hi)
+                    } else {
+                        None
+                    };
+                    if let Some(b) = bound {
+                        if active.insert((k, i)) {
+                            hard.push(Row1 { terms: vec![(k, i + 1, 1.0), (k, i, -1.0)], target: b, constraint: None });
+                            added = true;
+                        }
+                    }
+                }
+            }
+            if !added {
+                break;
+            }
+        }
+        result.iterations = result.iterations.max(rounds);
+        result.active_steps += active.len();
+        for (r, w) in soft.iter() {
+            let e = r.eval(&times) - r.target;
+            if r.constraint.is_some() {
+                soft_sq += e * e;
+                soft_n += 1;
+            } else {
+                result.energy += w * w * e * e;
+            }
+        }
+        for r in &hard[..user_hard] {
+            result.hard_max = result.hard_max.max((r.eval(&times) - r.target).abs());
+        }
+        for &k in &members {
+            result.times[k].clone_from(&times[k]);
+        }
+    }
+    result.soft_rms = if soft_n > 0 { (soft_sq / soft_n as f64).sqrt() } else { 0.0 };
+    Ok(result)
+}
