@@ -10,6 +10,7 @@ use std::process::ExitCode;
 
 use clap::{Args, Parser, Subcommand};
 use motion_core::io::bvh::{self, BvhOptions, BvhWriteOptions, TPoseMode};
+use motion_core::io::gltf;
 use motion_core::path::{PathOptions, RootPath};
 use motion_core::{Clip, MotionError, Skeleton};
 use serde::Serialize;
@@ -132,10 +133,24 @@ pub fn main() -> ExitCode {
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("troupe: {e:#}");
+            eprintln!("troupe: {}", one_line(&e));
             ExitCode::from(2)
         }
     }
+}
+
+/// The error and its causes as one line: a cause already spelt out by the message before it (a
+/// [`MotionError::Io`] shows its OS error) is not repeated, and line breaks become spaces.
+fn one_line(e: &anyhow::Error) -> String {
+    let mut line = e.to_string();
+    for cause in e.chain().skip(1) {
+        let cause = cause.to_string();
+        if !line.contains(&cause) {
+            line.push_str(": ");
+            line.push_str(&cause);
+        }
+    }
+    line.replace(['\r', '\n'], " ")
 }
 
 /// Runs a parsed command line.
@@ -357,9 +372,41 @@ fn print_inspection(r: &Inspection) {
     }
 }
 
+fn gltf_import(path: &Path, import: &ImportArgs) -> Result<gltf::GltfImport, MotionError> {
+    if import.scale.is_some() || import.keep_tpose || import.drop_tpose {
+        return Err(MotionError::Format {
+            file: path.display().to_string(),
+            message: "--scale, --keep-tpose and --drop-tpose apply to BVH input only (glTF is in metres)".into(),
+        });
+    }
+    let options = gltf::GltfOptions { fps: import.fps.unwrap_or(gltf::DEFAULT_FPS), ..Default::default() };
+    gltf::read_file(path, &options)
+}
+
 fn gltf_clips(path: &Path, import: &ImportArgs) -> Result<(Vec<LoadedClip>, Vec<MeshInfo>), MotionError> {
-    let _ = import;
-    Err(unknown_format(path))
+    let imp = gltf_import(path, import)?;
+    let meshes = imp.meshes.iter().map(|m| MeshInfo { vertices: m.vertex_count(), triangles: m.triangle_count() }).collect();
+    let mut clips: Vec<LoadedClip> = imp
+        .clips
+        .iter()
+        .filter(|(name, _)| import.animation.as_ref().is_none_or(|a| a == name))
+        .map(|(name, clip)| LoadedClip { name: name.clone(), skeleton: imp.skeleton.clone(), clip: clip.clone() })
+        .collect();
+    if let Some(a) = &import.animation {
+        if clips.is_empty() {
+            return Err(MotionError::Format {
+                file: path.display().to_string(),
+                message: format!(
+                    "no animation \"{a}\" (the file has: {})",
+                    imp.clips.iter().map(|(n, _)| n.as_str()).collect::<Vec<_>>().join(", ")
+                ),
+            });
+        }
+    }
+    if clips.is_empty() {
+        clips.push(LoadedClip { name: "rest pose".into(), skeleton: imp.skeleton.clone(), clip: imp.rest_pose.clone() });
+    }
+    Ok((clips, meshes))
 }
 
 fn convert(args: &ConvertArgs) -> anyhow::Result<()> {
@@ -395,11 +442,37 @@ fn convert(args: &ConvertArgs) -> anyhow::Result<()> {
                 first.clip.fps()
             );
         }
-        _ => return Err(MotionError::Format {
-            file: args.output.display().to_string(),
-            message: "unknown output type (expected .bvh or .glb)".into(),
+        "glb" => {
+            let Some(first) = clips.first() else { anyhow::bail!("{}: no animation to write", args.input.display()) };
+            let skeleton = first.skeleton.clone();
+            let named: Vec<(String, Clip)> = clips.iter().map(|c| (c.name.clone(), c.clip.clone())).collect();
+            let mesh = if args.mesh { Some(gltf::mannequin_mesh(&skeleton, gltf::DEFAULT_MANNEQUIN_RADIUS)) } else { None };
+            // A glTF input keeps its own meshes and rest pose.
+            let source = if matches!(extension(&args.input).as_str(), "glb" | "gltf") { Some(gltf_import(&args.input, &args.import)?) } else { None };
+            let bytes = match &source {
+                Some(imp) => {
+                    let mut character = gltf::GlbCharacter::from_import(imp);
+                    character.clips = &named;
+                    gltf::write_scene_glb(&[character])?
+                }
+                None => gltf::write_glb(&skeleton, &named, mesh.as_ref())?,
+            };
+            motion_core::io::write_atomic(&args.output, &bytes)?;
+            say!(
+                "wrote {} ({} joints, {} animation(s), {} bytes)",
+                args.output.display(),
+                skeleton.joint_count(),
+                named.len(),
+                bytes.len()
+            );
         }
-        .into()),
+        _ => {
+            return Err(MotionError::Format {
+                file: args.output.display().to_string(),
+                message: "unknown output type (expected .bvh or .glb)".into(),
+            }
+            .into());
+        }
     }
     Ok(())
 }

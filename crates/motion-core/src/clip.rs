@@ -10,6 +10,11 @@ use glam::{DAffine3, DMat3, DQuat, DVec3};
 use crate::error::MotionError;
 use crate::skeleton::Skeleton;
 
+/// Largest number of joint transforms (`frames × joints`) that readers and [`Clip::resampled`] will
+/// produce: 2^26, about 3.8 GB of translations and rotations (an hour at 120 fps of a 150-joint body
+/// is 65 million). Beyond it the input is taken as corrupt rather than exhausting memory.
+pub const MAX_TRANSFORMS: usize = 1 << 26;
+
 /// Local transforms of every joint over time. Lengths in metres, time in seconds.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Clip {
@@ -303,8 +308,17 @@ impl Clip {
         }
         let n_old = self.frame_count();
         let duration = self.duration();
-        let n_new = ((duration / frame_time) + 1e-6).floor() as usize + 1;
+        let n_new = ((duration / frame_time) + 1e-6).floor() as usize;
+        let n_new = n_new.saturating_add(1);
         let j = self.joint_count;
+        if n_new.saturating_mul(j) > MAX_TRANSFORMS {
+            return Err(MotionError::invalid(format!(
+                "resampling {:.3} s at {:.3} fps gives {n_new} frames of {j} joints, more than the \
+                 {MAX_TRANSFORMS} joint transforms a clip may hold",
+                duration,
+                1.0 / frame_time
+            )));
+        }
         let mut translations = Vec::with_capacity(n_new * j);
         let mut rotations = Vec::with_capacity(n_new * j);
         let mut scales = self.scales.as_ref().map(|_| Vec::with_capacity(n_new * j));

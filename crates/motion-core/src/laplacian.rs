@@ -423,6 +423,35 @@ impl Row2 {
     }
 }
 
+/// A constraint row in both phases. Phase 2 re-linearises relative constraints about the current
+/// result: their rows become `p_i^a − p_j^b = R(Δ_j) o` (position) or `T_i^a = R(Δ_j) d` (direction),
+/// where `o`/`d` is the original relation in the world and `Δ_j` the partner's heading change at frame
+/// `j` (its rigid run's rotation, or the turn of its tangent). This keeps the relation in metres in the
+/// partner's facing frame, where Eq. (1) alone would scale it with the partner's tangent length.
+#[derive(Clone, Debug)]
+struct Sample {
+    /// The phase-1 row (the paper's Eq. 1 or 2 for relative constraints).
+    row1: Row2,
+    /// The phase-2 row; `None` when it is `row1`.
+    relative: Option<Relative2>,
+}
+
+#[derive(Clone, Debug)]
+struct Relative2 {
+    /// Left-hand side of the phase-2 row (its target is set per solve).
+    lhs: Row2,
+    /// Original relation vector in the world.
+    base: DVec2,
+    /// Partner path and frame whose heading change rotates `base`.
+    partner: (usize, usize),
+}
+
+impl Sample {
+    fn plain(row1: Row2) -> Self {
+        Self { row1, relative: None }
+    }
+}
+
 /// Where each user constraint's rows are, to update right-hand sides and name conflicts.
 #[derive(Clone, Debug)]
 struct ConstraintRows {
@@ -444,6 +473,9 @@ pub(crate) struct Component {
     /// Phase-2 constraint rows are the same `Row2`s; phase-2 shape rows are built per solve.
     soft_constraint_rows: Vec<(Row2, f64)>,
     hard_constraint_rows: Vec<Row2>,
+    /// Phase-2 forms of the constraint rows (parallel to the two lists above).
+    soft_relative2: Vec<Option<Relative2>>,
+    hard_relative2: Vec<Option<Relative2>>,
     constraint_rows: Vec<ConstraintRows>,
     kkt1: Option<Kkt>,
     kkt2: Option<Kkt>,
@@ -634,6 +666,8 @@ impl SpatialSystem {
             // User constraint rows.
             let mut soft_constraint_rows = Vec::new();
             let mut hard_constraint_rows = Vec::new();
+            let mut soft_relative2 = Vec::new();
+            let mut hard_relative2 = Vec::new();
             let mut constraint_rows = Vec::new();
             for (index, c) in constraints.iter().enumerate() {
                 if c.is_temporal() || layout.base[c.path()] == usize::MAX {
@@ -643,15 +677,17 @@ impl SpatialSystem {
                 let strength = c.strength();
                 let mut cr = ConstraintRows { index, soft: Vec::new(), hard: Vec::new() };
                 let n_rows = rows.len();
-                for (s, row) in rows.into_iter().enumerate() {
+                for (s, sample) in rows.into_iter().enumerate() {
                     let boundary = s == 0 || s + 1 == n_rows;
                     if strength.hard && boundary {
                         cr.hard.push(hard_constraint_rows.len());
-                        hard_constraint_rows.push(row);
+                        hard_constraint_rows.push(sample.row1);
+                        hard_relative2.push(sample.relative);
                     } else {
                         let w = soft_weight(strength, paths[c.path()].frame_time);
                         cr.soft.push(soft_constraint_rows.len());
-                        soft_constraint_rows.push((row, w));
+                        soft_constraint_rows.push((sample.row1, w));
+                        soft_relative2.push(sample.relative);
                     }
                 }
                 constraint_rows.push(cr);
@@ -663,6 +699,8 @@ impl SpatialSystem {
                 hard1,
                 soft_constraint_rows,
                 hard_constraint_rows,
+                soft_relative2,
+                hard_relative2,
                 constraint_rows,
                 kkt1: None,
                 kkt2: None,
@@ -730,7 +768,8 @@ impl SpatialSystem {
             }
             let strength = constraint.strength();
             let (mut si, mut hi) = (0, 0);
-            for (s, row) in rows.into_iter().enumerate() {
+            for (s, sample) in rows.into_iter().enumerate() {
+                let row = sample.row1;
                 let boundary = s == 0 || s + 1 == n_rows;
                 if strength.hard && boundary {
                     comp.hard_constraint_rows[cr.hard[hi]].target = row.target;
@@ -775,7 +814,7 @@ fn constraint_rows2(
     originals: &[Vec<DVec2>],
     rigid: &[RigidRuns],
     options: &Options,
-) -> Result<Vec<Row2>, EditError> {
+) -> Result<Vec<Sample>, EditError> {
     let sep = options.anchor_separation;
     let check_path = |k: usize| -> Result<(), EditError> {
         if k < paths.len() { Ok(()) } else { Err(invalid(index, c, format!("path {k} does not exist ({} paths)", paths.len()))) }
@@ -822,7 +861,7 @@ fn constraint_rows2(
                 return Err(invalid(index, c, "target must be finite"));
             }
             for f in check_frames(*path, frames)? {
-                rows.push(Row2::default().term(*path, f, I2).target(*target));
+                rows.push(Sample::plain(Row2::default().term(*path, f, I2).target(*target)));
             }
         }
         Constraint::PinDirection { path, frames, direction, .. } => {
@@ -835,7 +874,7 @@ fn constraint_rows2(
             for f in check_frames(*path, frames)? {
                 let (st, t) = tangent(*path, f);
                 let d = direction.normalize() * t.length();
-                rows.push(stencil_terms(Row2::default(), *path, st, I2).target(d));
+                rows.push(Sample::plain(stencil_terms(Row2::default(), *path, st, I2).target(d)));
             }
         }
         Constraint::RelativePosition { path, frames, other, other_frame, offset, .. } => {
@@ -861,15 +900,17 @@ fn constraint_rows2(
                     }
                 };
                 // p_i^a − p_j^b − (c_x I + c_y R) T = 0, or with a fixed partner frame p_i^a − p_j^b = offset.
-                let row = Row2::default().term(*path, f, I2).term(*other, j, scale2(I2, -1.0));
-                let row = match st {
+                let lhs = Row2::default().term(*path, f, I2).term(*other, j, scale2(I2, -1.0));
+                rows.push(match st {
                     Stencil::Frames { .. } => {
                         let (cx, cy) = local_coords(world_offset, t);
-                        stencil_terms(row, *other, st, scale2(local2(cx, cy), -1.0))
+                        Sample {
+                            row1: stencil_terms(lhs.clone(), *other, st, scale2(local2(cx, cy), -1.0)),
+                            relative: Some(Relative2 { lhs, base: world_offset, partner: (*other, j) }),
+                        }
                     }
-                    Stencil::Fixed(_) => row.target(world_offset),
-                };
-                rows.push(row);
+                    Stencil::Fixed(_) => Sample::plain(lhs.target(world_offset)),
+                });
             }
         }
         Constraint::RelativeDirection { path, frames, other, other_frame, angle, .. } => {
@@ -898,12 +939,14 @@ fn constraint_rows2(
                         (s * a.cos(), s * a.sin())
                     }
                 };
-                let row = stencil_terms(Row2::default(), *path, sa, I2);
-                let row = match sb {
-                    Stencil::Frames { .. } => stencil_terms(row, *other, sb, scale2(local2(d.0, d.1), -1.0)),
-                    Stencil::Fixed(v) => row.target(apply2(local2(d.0, d.1), v)),
-                };
-                rows.push(row);
+                let lhs = stencil_terms(Row2::default(), *path, sa, I2);
+                rows.push(match sb {
+                    Stencil::Frames { .. } => Sample {
+                        row1: stencil_terms(lhs.clone(), *other, sb, scale2(local2(d.0, d.1), -1.0)),
+                        relative: Some(Relative2 { lhs, base: apply2(local2(d.0, d.1), tb), partner: (*other, j) }),
+                    },
+                    Stencil::Fixed(v) => Sample::plain(lhs.target(apply2(local2(d.0, d.1), v))),
+                });
             }
         }
         Constraint::AbsoluteTime { .. } | Constraint::Duration { .. } | Constraint::Sync { .. } => {}
@@ -1014,53 +1057,103 @@ fn solve_component(
         };
         soft2.push((row, w));
     }
-    soft2.extend(comp.soft_constraint_rows.iter().cloned());
-    let mut hard2: Vec<Row2> = Vec::with_capacity(comp.rigid2.len() + comp.hard_constraint_rows.len());
+    let shape_rows = soft2.len();
+    // Rotation of each rigid run, from its anchors' phase-1 turn.
+    let run_alpha: Vec<Vec<f64>> = (0..rigid.len())
+        .map(|k| {
+            let rr = &rigid[k];
+            if comp.layout.base[k] == usize::MAX {
+                return Vec::new();
+            }
+            rr.anchors
+                .iter()
+                .map(|a| match a {
+                    Some((lo, hi)) => crate::path::unwrap_near(
+                        crate::path::heading(bar[k][*hi] - bar[k][*lo]) - crate::path::heading(originals[k][*hi] - originals[k][*lo]),
+                        0.0,
+                    ),
+                    None => 0.0,
+                })
+                .collect()
+        })
+        .collect();
+    let mut hard_rigid: Vec<Row2> = Vec::with_capacity(comp.rigid2.len());
     let mut alpha_of: Vec<(usize, usize, f64)> = Vec::new();
     for &(k, i) in &comp.rigid2 {
-        let rr = &rigid[k];
-        let alpha = match rr.run_of[i].and_then(|r| rr.anchors[r]) {
-            Some((lo, hi)) => {
-                let a = originals[k][hi] - originals[k][lo];
-                let b = bar[k][hi] - bar[k][lo];
-                crate::path::heading(b) - crate::path::heading(a)
-            }
-            None => 0.0,
-        };
+        let alpha = rigid[k].run_of[i].map_or(0.0, |r| run_alpha[k].get(r).copied().unwrap_or(0.0));
         alpha_of.push((k, i, alpha));
         let target = apply2(rotation2(alpha), originals[k][i + 1] - originals[k][i]);
-        hard2.push(Row2::default().term(k, i + 1, I2).term(k, i, scale2(I2, -1.0)).target(target));
+        hard_rigid.push(Row2::default().term(k, i + 1, I2).term(k, i, scale2(I2, -1.0)).target(target));
     }
-    hard2.extend(comp.hard_constraint_rows.iter().cloned());
-    let (s2, r2, h2, hr2) = to_matrix(&soft2, &hard2, &comp.layout, &bar);
-    let reuse2 = comp.kkt2.as_ref().is_some_and(|k| k.matches(n, &s2, &h2))
-        && comp.mats2.as_ref().is_some_and(|(s, h)| s.values() == s2.values() && h.values() == h2.values());
-    if !reuse2 {
-        let kkt = match comp.kkt2.take() {
-            Some(mut k) if k.matches(n, &s2, &h2) => k.refactor(&s2, &h2).map(|()| k),
-            _ => Kkt::new(n, &s2, &h2),
-        };
-        let kkt = kkt.map_err(|e| EditError::Conflict { constraints: comp.constraint_rows.iter().filter(|c| !c.hard.is_empty()).map(|c| c.index).collect(), detail: format!("scale phase: {e}") })?;
-        comp.kkt2 = Some(kkt);
-        comp.mats2 = Some((s2.clone(), h2.clone()));
-    }
-    let Some(kkt2) = comp.kkt2.as_ref() else { unreachable!("factored above") };
-    stats.condition = stats.condition.max(kkt2.condition());
-    let (x2, _) = kkt2.solve(&s2, &r2, &h2, &hr2).map_err(|e| EditError::Conflict { constraints: Vec::new(), detail: format!("scale phase: {e}") })?;
+    // Heading change of path k at frame j in the current iterate.
+    let delta = |k: usize, j: usize, cur: &[Vec<DVec2>]| -> f64 {
+        let rr = &rigid[k];
+        if rr.whole {
+            return 0.0;
+        }
+        if let Some(r) = rr.run_of[j] {
+            return run_alpha[k].get(r).copied().unwrap_or(0.0);
+        }
+        match stencil(&originals[k], rr, j, 0.0) {
+            Stencil::Frames { lo, hi } => crate::path::unwrap_near(
+                crate::path::heading(cur[k][hi] - cur[k][lo]) - crate::path::heading(originals[k][hi] - originals[k][lo]),
+                0.0,
+            ),
+            Stencil::Fixed(_) => 0.0,
+        }
+    };
+    let phase2_row = |row1: &Row2, rel: &Option<Relative2>, cur: &[Vec<DVec2>]| -> Row2 {
+        match rel {
+            None => row1.clone(),
+            Some(r) => r.lhs.clone().target(apply2(rotation2(delta(r.partner.0, r.partner.1, cur)), r.base)),
+        }
+    };
+    let relinearise = comp.soft_relative2.iter().chain(&comp.hard_relative2).any(Option::is_some);
+    let rounds = if relinearise { 3 } else { 1 };
     let mut hat = bar.clone();
-    for &k in &comp.paths {
-        for (f, p) in hat[k].iter_mut().enumerate() {
-            *p += DVec2::new(x2[comp.layout.col(k, f, 0)], x2[comp.layout.col(k, f, 1)]);
+    let mut hard2: Vec<Row2> = Vec::new();
+    for _ in 0..rounds {
+        soft2.truncate(shape_rows);
+        for ((row, w), rel) in comp.soft_constraint_rows.iter().zip(&comp.soft_relative2) {
+            soft2.push((phase2_row(row, rel, &hat), *w));
+        }
+        hard2 = hard_rigid.clone();
+        for (row, rel) in comp.hard_constraint_rows.iter().zip(&comp.hard_relative2) {
+            hard2.push(phase2_row(row, rel, &hat));
+        }
+        let (s2, r2, h2, hr2) = to_matrix(&soft2, &hard2, &comp.layout, &bar);
+        let reuse2 = comp.kkt2.as_ref().is_some_and(|k| k.matches(n, &s2, &h2))
+            && comp.mats2.as_ref().is_some_and(|(s, h)| s.values() == s2.values() && h.values() == h2.values());
+        if !reuse2 {
+            let kkt = match comp.kkt2.take() {
+                Some(mut k) if k.matches(n, &s2, &h2) => k.refactor(&s2, &h2).map(|()| k),
+                _ => Kkt::new(n, &s2, &h2),
+            };
+            let kkt = kkt.map_err(|e| EditError::Conflict {
+                constraints: comp.constraint_rows.iter().filter(|c| !c.hard.is_empty()).map(|c| c.index).collect(),
+                detail: format!("scale phase: {e}"),
+            })?;
+            comp.kkt2 = Some(kkt);
+            comp.mats2 = Some((s2.clone(), h2.clone()));
+        }
+        let Some(kkt2) = comp.kkt2.as_ref() else { unreachable!("factored above") };
+        stats.condition = stats.condition.max(kkt2.condition());
+        let (x2, _) = kkt2.solve(&s2, &r2, &h2, &hr2).map_err(|e| EditError::Conflict { constraints: Vec::new(), detail: format!("scale phase: {e}") })?;
+        hat.clone_from(&bar);
+        for &k in &comp.paths {
+            for (f, p) in hat[k].iter_mut().enumerate() {
+                *p += DVec2::new(x2[comp.layout.col(k, f, 0)], x2[comp.layout.col(k, f, 1)]);
+            }
         }
     }
-    for (row, w) in soft2.iter().take(comp.shape2.len()) {
+    for (row, w) in soft2.iter().take(shape_rows) {
         stats.scale += w * w * (row.eval(&hat) - row.target).length_squared();
     }
     for row in &hard2 {
         stats.hard_max = stats.hard_max.max((row.eval(&hat) - row.target).abs().max_element());
     }
     stats.hard_rows += hard2.len() * 2;
-    for (row, _) in &comp.soft_constraint_rows {
+    for (row, _) in &soft2[shape_rows..] {
         *soft_sq += (row.eval(&hat) - row.target).length_squared();
         stats.soft_rows += 2;
     }

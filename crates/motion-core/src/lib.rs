@@ -2,17 +2,26 @@
 //!
 //! - [`skeleton`] and [`clip`]: joint hierarchies and their motion, forward kinematics, resampling;
 //! - [`io`]: BVH and glTF/GLB readers and writers, atomic file writes;
+//! - [`procedural`]: a standard biped skeleton and a deterministic library of procedural gait clips;
 //! - [`path`]: the decomposition of a clip into a ground-plane motion path and the rest (Section 3.1);
 //! - [`scene`]: the versioned scene file (characters, props, constraints, discrete-editing settings).
 //!
 //! Units are metres and seconds, Y is up and the ground is the XZ plane (a path point is `(x, z)`).
 
 pub mod clip;
+pub mod constraints;
+pub mod contact;
+pub mod edit;
 pub mod error;
 pub mod io;
+pub mod laplacian;
 pub mod path;
+pub mod procedural;
+pub mod reconstruct;
 pub mod scene;
 pub mod skeleton;
+pub mod sparse;
+pub mod timewarp;
 
 pub use clip::Clip;
 pub use error::MotionError;

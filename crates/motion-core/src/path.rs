@@ -225,6 +225,29 @@ impl RootPath {
             .collect()
     }
 
+    /// Like [`RootPath::recompose`], with frames whose heading is interpolated (`interpolate`, e.g. tangent
+    /// flipping) and frames that turn rigidly by a given angle (`rotation`, radians: rigid stationary runs,
+    /// whose facing becomes `ψ_i + α`).
+    #[must_use]
+    pub fn recompose_with(&self, new_points: &[DVec2], interpolate: &[bool], rotation: &[Option<f64>]) -> Vec<DAffine3> {
+        assert_eq!(new_points.len(), self.points.len(), "recompose needs one point per frame");
+        let mut mask = self.degenerate.clone();
+        for (m, x) in mask.iter_mut().zip(interpolate) {
+            *m |= *x;
+        }
+        let phi_new = tangent_headings(new_points, &mask, &self.facings);
+        let phi_old = tangent_headings(&self.points, &mask, &self.facings);
+        (0..new_points.len())
+            .map(|i| {
+                let yaw = match rotation.get(i).copied().flatten() {
+                    Some(alpha) => self.facings[i] + alpha,
+                    None => phi_new[i] + (self.facings[i] - phi_old[i]),
+                };
+                frame_transform(new_points[i], yaw) * self.residuals[i]
+            })
+            .collect()
+    }
+
     /// Writes the clip's root along new points into a copy of `clip` (the rest of the body rides along).
     #[must_use]
     pub fn apply(&self, clip: &Clip, new_points: &[DVec2]) -> Clip {

@@ -16,6 +16,7 @@ use glam::{DAffine3, DQuat, DVec2, DVec3};
 use serde::{Deserialize, Serialize};
 
 use crate::clip::Clip;
+pub use crate::constraints::{Frames, Strength};
 use crate::error::MotionError;
 use crate::io::bvh::{self, BvhOptions, TPoseMode};
 use crate::path::{PathOptions, RootPath};
@@ -26,12 +27,6 @@ pub const SCENE_VERSION: u32 = 1;
 
 fn default_fps() -> f64 {
     30.0
-}
-fn default_weight() -> f64 {
-    1.0
-}
-fn default_sample_every() -> usize {
-    10
 }
 fn is_false(b: &bool) -> bool {
     !*b
@@ -158,71 +153,6 @@ pub struct PropSpec {
     /// Height of its base above the ground, metres.
     #[serde(default)]
     pub height: f64,
-}
-
-/// Instant (`frame`) or variational (`frames`) timing of a constraint.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(untagged)]
-pub enum Frames {
-    /// One frame.
-    Instant {
-        /// The frame.
-        frame: usize,
-    },
-    /// A frame range (both ends included), sampled as soft rows.
-    Range {
-        /// First and last frame.
-        frames: [usize; 2],
-        /// Sample every this many frames (the paper uses 10).
-        #[serde(default = "default_sample_every")]
-        sample_every: usize,
-    },
-}
-
-impl Frames {
-    /// The constrained frames (one, or the samples of the range with both ends).
-    #[must_use]
-    pub fn samples(&self) -> Vec<usize> {
-        match *self {
-            Self::Instant { frame } => vec![frame],
-            Self::Range { frames: [a, b], sample_every } => {
-                let step = sample_every.max(1);
-                let mut v: Vec<usize> = (a..=b).step_by(step).collect();
-                if v.last() != Some(&b) {
-                    v.push(b);
-                }
-                v
-            }
-        }
-    }
-
-    /// First and last frame.
-    #[must_use]
-    pub fn bounds(&self) -> (usize, usize) {
-        match *self {
-            Self::Instant { frame } => (frame, frame),
-            Self::Range { frames: [a, b], .. } => (a, b),
-        }
-    }
-}
-
-/// How strongly a constraint holds.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Strength {
-    /// Exact (a Lagrange multiplier) rather than least squares.
-    #[serde(default)]
-    pub hard: bool,
-    /// Weight of a soft constraint, relative to the shape-preservation rows (1 = as strong as keeping one
-    /// frame step's shape; see `docs/scene-format.md`).
-    #[serde(default = "default_weight")]
-    pub weight: f64,
-}
-
-impl Default for Strength {
-    fn default() -> Self {
-        Self { hard: false, weight: 1.0 }
-    }
 }
 
 /// Where an end effector should be.
@@ -549,7 +479,9 @@ impl Scene {
         let scene: Self = serde_path_to_error::deserialize(de).map_err(|e| {
             let path = e.path().to_string();
             let inner = e.into_inner();
-            let path = if path == "." { String::from("(document)") } else { path };
+            // A syntax error inside an object before its key is known ends the path in `?`: drop it.
+            let path = path.trim_end_matches('?').trim_end_matches('.');
+            let path = if path.is_empty() { String::from("(document)") } else { path.to_owned() };
             json_err(file, path, format!("{inner}"))
         })?;
         scene.check_structure(file)?;
@@ -785,7 +717,11 @@ impl Scene {
                 let at = format!("characters[{i}].segments[{k}]");
                 let path = base_dir.join(&seg.clip);
                 let (skel, raw) = load_clip(&path, seg).map_err(|e| json_err(file, format!("{at}.clip"), e.to_string()))?;
-                let resampled = if (raw.frame_time() - frame_time).abs() > 1e-9 { raw.resampled(frame_time)? } else { raw };
+                let resampled = if (raw.frame_time() - frame_time).abs() > 1e-9 {
+                    raw.resampled(frame_time).map_err(|e| json_err(file, format!("{at}.clip"), format!("\"{}\": {e}", seg.clip)))?
+                } else {
+                    raw
+                };
                 let n = resampled.frame_count();
                 let to = seg.to.unwrap_or(n);
                 if seg.from >= n || to > n {
@@ -951,7 +887,7 @@ fn check_frames(scene: &LoadedScene, file: &str) -> Result<(), MotionError> {
             | Constraint::RelativeDirection { frames, other, other_frame, .. } => {
                 check(frames)?;
                 let (a, b) = frames.bounds();
-                let last = other_frame + (b - a);
+                let last = other_frame.saturating_add(b - a);
                 if last >= count(other) {
                     return Err(out_of_range(i, "other_frame", last, other));
                 }

@@ -34,6 +34,10 @@ use crate::skeleton::Skeleton;
 /// Largest magnitude accepted for any number in a BVH file; beyond it a file is taken as corrupt.
 pub const MAX_ABS_VALUE: f64 = 1e9;
 
+/// Largest `frames × joints` a BVH file may hold (see [`crate::clip::MAX_TRANSFORMS`]): joints without
+/// channels cost no text per frame, so without this cap a small file could demand terabytes.
+pub const MAX_CLIP_TRANSFORMS: usize = crate::clip::MAX_TRANSFORMS;
+
 /// One channel of a BVH joint.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 pub enum Channel {
@@ -247,12 +251,14 @@ fn parse_number(token: &str, file: &str, line: usize) -> Result<f64, MotionError
     Ok(v)
 }
 
+/// A token as quoted in an error message: at most 24 characters, control characters escaped (so that a
+/// binary file cannot put a terminal escape sequence or a NUL into the one-line message).
 fn truncate(s: &str) -> String {
-    if s.chars().count() > 24 {
-        format!("{}…", s.chars().take(24).collect::<String>())
-    } else {
-        s.to_owned()
+    let mut out: String = s.chars().take(24).flat_map(char::escape_debug).collect();
+    if s.chars().nth(24).is_some() {
+        out.push('…');
     }
+    out
 }
 
 fn parse_vec3(tokens: &[&str], file: &str, line: usize) -> Result<DVec3, MotionError> {
@@ -469,14 +475,21 @@ pub fn parse_raw(text: &str, file: &str) -> Result<RawBvh, MotionError> {
         return Err(err(last_line, "no MOTION section (truncated file?)".into()));
     };
     if !tokens[0].eq_ignore_ascii_case("MOTION") {
-        return Err(err(
-            line,
-            format!("expected MOTION, found \"{}\"", truncate(tokens[0])),
-        ));
+        let message = match tokens[0].to_ascii_uppercase().as_str() {
+            "ROOT" => "a second ROOT: only one skeleton per file is supported".into(),
+            "}" => "unbalanced \"}\": the ROOT's braces are already closed".into(),
+            "JOINT" | "END" | "OFFSET" | "CHANNELS" | "{" => format!(
+                "\"{}\" after the ROOT's closing brace (unbalanced braces?)",
+                truncate(tokens[0])
+            ),
+            _ => format!("expected MOTION, found \"{}\"", truncate(tokens[0])),
+        };
+        return Err(err(line, message));
     }
     let Some((line, tokens)) = lines.next_tokens() else {
         return Err(err(line, "no \"Frames:\" line (truncated file?)".into()));
     };
+    let frames_line = line;
     let frames = match tokens.as_slice() {
         [key, n] if key.eq_ignore_ascii_case("Frames:") => n.parse::<usize>().ok(),
         [key, colon, n] if key.eq_ignore_ascii_case("Frames") && *colon == ":" => {
@@ -506,12 +519,19 @@ pub fn parse_raw(text: &str, file: &str) -> Result<RawBvh, MotionError> {
     let header_line = line;
 
     let channel_count: usize = joints.iter().map(|j| j.channels.len()).sum();
-    if channel_count == 0 && frames > 0 {
+    if frames == 0 {
+        return Err(err(
+            frames_line,
+            "\"Frames: 0\": the file has no motion".into(),
+        ));
+    }
+    if channel_count == 0 {
         return Err(err(header_line, "no joint has CHANNELS".into()));
     }
-    // Guard the allocation against a header claiming absurd frame counts: grow as lines arrive instead.
+    // Guard the allocation against a header claiming absurd frame counts: every number takes at least two
+    // bytes of text (a digit and a separator), so the text bounds what can arrive.
     let mut values: Vec<f64> =
-        Vec::with_capacity(channel_count.saturating_mul(frames.min(1 << 16)));
+        Vec::with_capacity(channel_count.saturating_mul(frames).min(text.len() / 2 + 1));
     let mut read = 0usize;
     let mut last = header_line;
     for (i, raw_line) in lines.inner.by_ref() {
@@ -552,6 +572,16 @@ pub fn parse_raw(text: &str, file: &str) -> Result<RawBvh, MotionError> {
             format!("file ends after {read} of {frames} frames (truncated file?)"),
         ));
     }
+    // Checked once the frames are there (a header may lie), before `import` allocates for every joint.
+    if frames.saturating_mul(joints.len()) > MAX_CLIP_TRANSFORMS {
+        return Err(err(
+            frames_line,
+            format!(
+                "{frames} frames of {} joints is more than the {MAX_CLIP_TRANSFORMS} joint transforms a clip may hold",
+                joints.len()
+            ),
+        ));
+    }
     Ok(RawBvh {
         joints,
         frame_time,
@@ -582,6 +612,16 @@ fn euler_to_quat(channels: &[Channel], values: &[f64]) -> DQuat {
 pub fn import(raw: &RawBvh, file: &str, options: &BvhOptions) -> Result<BvhImport, MotionError> {
     let n = raw.joints.len();
     let channel_count = raw.channel_count();
+    // `RawBvh` has public fields: check what the loops below index by before trusting it.
+    if raw.frames.checked_mul(channel_count) != Some(raw.values.len())
+        || raw.frames.saturating_mul(n) > MAX_CLIP_TRANSFORMS
+    {
+        return Err(MotionError::invalid(format!(
+            "{file}: raw BVH holds {} values for {} frames of {channel_count} channels ({n} joints)",
+            raw.values.len(),
+            raw.frames
+        )));
+    }
     let mut quirks = Vec::new();
 
     // Raw (file-unit) local transforms per frame.

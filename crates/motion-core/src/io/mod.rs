@@ -1,6 +1,7 @@
 //! File formats: BVH and glTF/GLB, plus atomic file writing shared by every writer.
 
 pub mod bvh;
+pub mod gltf;
 
 pub mod units;
 
@@ -36,12 +37,27 @@ pub fn read_file(path: &Path) -> Result<Vec<u8>, MotionError> {
     std::fs::read(path).map_err(|e| MotionError::io(path, e))
 }
 
-/// Loads one animation of a glTF/GLB file as a skeleton and clip (resampled to `fps` when given).
+/// Loads one animation of a glTF/GLB file as a skeleton and clip, sampled at `fps` (30 when absent).
+///
+/// `animation` names the animation; the first one is taken when it is `None`. A file without animations
+/// gives its rest pose as a one-frame clip.
 pub fn gltf_clip(
     path: &Path,
     animation: Option<&str>,
     fps: Option<f64>,
 ) -> Result<(crate::skeleton::Skeleton, crate::clip::Clip), MotionError> {
-    let _ = (animation, fps);
-    Err(MotionError::Format { file: path.display().to_string(), message: "glTF reader not linked yet".into() })
+    let options = gltf::GltfOptions { fps: fps.unwrap_or(gltf::DEFAULT_FPS), ..Default::default() };
+    let import = gltf::read_file(path, &options)?;
+    let file = path.display().to_string();
+    let clip = match animation {
+        Some(name) => import.clips.iter().find(|(n, _)| n == name).map(|(_, c)| c.clone()).ok_or_else(|| MotionError::Format {
+            file: file.clone(),
+            message: format!(
+                "no animation \"{name}\" (the file has: {})",
+                import.clips.iter().map(|(n, _)| n.as_str()).collect::<Vec<_>>().join(", ")
+            ),
+        })?,
+        None => import.clips.first().map_or_else(|| import.rest_pose.clone(), |(_, c)| c.clone()),
+    };
+    Ok((import.skeleton, clip))
 }

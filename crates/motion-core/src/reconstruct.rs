@@ -1,0 +1,173 @@
+//! From a scene to path-editing problems, and from edited paths and time warps back to full-body motion.
+//!
+//! [`ScenePaths::new`] extracts every character's motion path ([`crate::path`]), detects its planted
+//! frames ([`crate::contact`]) and converts the scene's constraints (named characters) into solver
+//! constraints (path indices). [`ScenePaths::edited_clip`] rebuilds a character's motion along its edited
+//! path at its own frames; [`sample_on_clock`] then plays it through its time warp on the common
+//! reference clock, which is what the editor shows and the exporters write.
+
+use glam::{DAffine3, DVec2};
+
+use crate::clip::{Clip, slerp_short};
+use crate::constraints::Constraint;
+use crate::contact::{self, ContactOptions};
+use crate::edit::EditedPath;
+use crate::error::MotionError;
+use crate::laplacian::PathSpec;
+use crate::path::{PathOptions, RootPath};
+use crate::scene::{self, LoadedScene};
+
+/// Every character's path, as the solver needs them.
+#[derive(Clone, Debug)]
+pub struct ScenePaths {
+    /// Root-path decomposition per character.
+    pub root_paths: Vec<RootPath>,
+    /// Solver input per character.
+    pub specs: Vec<PathSpec>,
+    /// Solver constraints.
+    pub constraints: Vec<Constraint>,
+    /// For each solver constraint, the index of the scene constraint it came from.
+    pub scene_index: Vec<usize>,
+}
+
+impl ScenePaths {
+    /// Builds the paths and constraints of `scene` (end-effector constraints are left to full-body
+    /// refinement and do not appear here).
+    pub fn new(scene: &LoadedScene) -> Result<Self, MotionError> {
+        let mut root_paths = Vec::new();
+        let mut specs = Vec::new();
+        for (c, spec) in scene.characters.iter().zip(&scene.scene.characters) {
+            let rp = RootPath::extract(&c.skeleton, &c.clip, &PathOptions::default());
+            let contacts = contact::detect(&c.skeleton, &c.clip, &ContactOptions::default());
+            specs.push(PathSpec {
+                points: rp.points.clone(),
+                frame_time: c.clip.frame_time(),
+                t0: spec.time_offset,
+                facings: Some(rp.facings.clone()),
+                planted: contacts.found_feet.then(|| contacts.both()),
+                rigid: Vec::new(),
+            });
+            root_paths.push(rp);
+        }
+        let index = |name: &str| scene.character_index(name).ok_or_else(|| MotionError::invalid(format!("unknown character \"{name}\"")));
+        let mut constraints = Vec::new();
+        let mut scene_index = Vec::new();
+        for (i, c) in scene.scene.constraints.iter().enumerate() {
+            let converted = match c {
+                scene::Constraint::PinPosition { character, frames, target, strength } => Constraint::PinPosition {
+                    path: index(character)?,
+                    frames: frames.clone(),
+                    target: DVec2::from(*target),
+                    strength: strength.clone(),
+                },
+                scene::Constraint::PinDirection { character, frames, direction, strength } => Constraint::PinDirection {
+                    path: index(character)?,
+                    frames: frames.clone(),
+                    direction: DVec2::from(*direction),
+                    strength: strength.clone(),
+                },
+                scene::Constraint::RelativePosition { character, frames, other, other_frame, offset, strength } => {
+                    Constraint::RelativePosition {
+                        path: index(character)?,
+                        frames: frames.clone(),
+                        other: index(other)?,
+                        other_frame: *other_frame,
+                        offset: offset.map(DVec2::from),
+                        strength: strength.clone(),
+                    }
+                }
+                scene::Constraint::RelativeDirection { character, frames, other, other_frame, angle, strength } => {
+                    Constraint::RelativeDirection {
+                        path: index(character)?,
+                        frames: frames.clone(),
+                        other: index(other)?,
+                        other_frame: *other_frame,
+                        angle: *angle,
+                        strength: strength.clone(),
+                    }
+                }
+                scene::Constraint::AbsoluteTime { character, frame, time, strength } => Constraint::AbsoluteTime {
+                    path: index(character)?,
+                    frame: *frame,
+                    time: *time,
+                    strength: strength.clone(),
+                },
+                scene::Constraint::Duration { character, from, to, duration, strength } => Constraint::Duration {
+                    path: index(character)?,
+                    from: *from,
+                    to: *to,
+                    duration: *duration,
+                    strength: strength.clone(),
+                },
+                scene::Constraint::Sync { character, frame, other, other_frame, offset, strength } => Constraint::Sync {
+                    path: index(character)?,
+                    frame: *frame,
+                    other: index(other)?,
+                    other_frame: *other_frame,
+                    offset: *offset,
+                    strength: strength.clone(),
+                },
+                scene::Constraint::EndEffector { .. } => continue,
+            };
+            constraints.push(converted);
+            scene_index.push(i);
+        }
+        Ok(Self { root_paths, specs, constraints, scene_index })
+    }
+
+    /// Character `k`'s motion along its edited path, at its own (unwarped) frames.
+    #[must_use]
+    pub fn edited_clip(&self, k: usize, clip: &Clip, edited: &EditedPath) -> Clip {
+        let roots = self.root_paths[k].recompose_with(&edited.points, &edited.flipped, &edited.rigid_rotation);
+        with_roots(clip, &roots)
+    }
+}
+
+/// A copy of `clip` whose root (joint 0) follows `roots`.
+#[must_use]
+pub fn with_roots(clip: &Clip, roots: &[DAffine3]) -> Clip {
+    let mut out = clip.clone();
+    for (f, w) in roots.iter().enumerate().take(out.frame_count()) {
+        let (_, r, t) = w.to_scale_rotation_translation();
+        out.translations_mut(f)[0] = t;
+        out.rotations_mut(f)[0] = r.normalize();
+    }
+    out.make_rotations_continuous();
+    out
+}
+
+/// Plays `clip`, whose frame `i` happens at `times[i]` (increasing), on a uniform clock: frames at
+/// `start + m · frame_time` for every such instant within `[times[0], times[last]]`.
+///
+/// Between two frames, translations are interpolated linearly and rotations by slerp.
+pub fn sample_on_clock(clip: &Clip, times: &[f64], start: f64, frame_time: f64) -> Result<Clip, MotionError> {
+    let n = clip.frame_count();
+    if times.len() != n || n == 0 {
+        return Err(MotionError::invalid(format!("{} times for {n} frames", times.len())));
+    }
+    if !(frame_time.is_finite() && frame_time > 0.0) || times.windows(2).any(|w| !(w[1] > w[0])) {
+        return Err(MotionError::invalid("times must increase and the frame time must be positive"));
+    }
+    let first = ((times[0] - start) / frame_time - 1e-9).ceil() as i64;
+    let last = ((times[n - 1] - start) / frame_time + 1e-9).floor() as i64;
+    let j = clip.joint_count();
+    let count = (last - first + 1).max(1) as usize;
+    let mut translations = Vec::with_capacity(count * j);
+    let mut rotations = Vec::with_capacity(count * j);
+    let mut k = 0usize;
+    for m in first..=last.max(first) {
+        let tau = (start + m as f64 * frame_time).clamp(times[0], times[n - 1]);
+        while k + 2 < n && times[k + 1] < tau {
+            k += 1;
+        }
+        let (a, b) = if n == 1 { (0, 0) } else { (k, k + 1) };
+        let s = if a == b { 0.0 } else { ((tau - times[a]) / (times[b] - times[a])).clamp(0.0, 1.0) };
+        let (ta, tb) = (clip.translations(a), clip.translations(b));
+        let (ra, rb) = (clip.rotations(a), clip.rotations(b));
+        for i in 0..j {
+            translations.push(ta[i].lerp(tb[i], s));
+            rotations.push(slerp_short(ra[i], rb[i], s));
+        }
+    }
+    Clip::new(frame_time, j, translations, rotations, None)
+}
