@@ -37,3 +37,41 @@ pub fn shared_bvh_files() -> Vec<PathBuf> {
     files.sort();
     files
 }
+
+/// Root paths (at frame time `h`) of the long clips used by the benchmarks: the shared captured clips
+/// when `../shared` is present, else the project's own `assets/clips`.
+#[must_use]
+pub fn bench_sources(h: f64) -> Vec<Vec<glam::DVec2>> {
+    use motion_core::io::bvh::{self, BvhOptions};
+    use motion_core::path::{PathOptions, RootPath};
+    let shared = [
+        ("cmu_01_01_forward_jumps_turn_around.bvh", None),
+        ("cmu_131_03_start_hop_stop.bvh", None),
+        ("cmu_131_01_start_walk_stop.bvh", None),
+        ("cmu_salsa_t10_dancer1.bvh", Some(60.0)),
+        ("cmu_salsa_t12_dancer2.bvh", Some(60.0)),
+        ("cmu_iclone_02_06_bend_scoop_up_lift_arm.bvh", None),
+        ("cmu_16_11_walk_veer_left.bvh", None),
+        ("bandai1_walk_normal_001.bvh", None),
+    ];
+    let mut files: Vec<(std::path::PathBuf, Option<f64>)> = match shared_dir() {
+        Some(dir) => shared.iter().map(|(f, fps)| (dir.join("mocap").join(f), *fps)).collect(),
+        None => Vec::new(),
+    };
+    if files.is_empty() {
+        let own = workspace_root().join("assets").join("clips");
+        let mut v: Vec<_> = std::fs::read_dir(own)
+            .map(|rd| rd.filter_map(Result::ok).map(|e| e.path()).filter(|p| p.extension().is_some_and(|e| e == "bvh")).collect())
+            .unwrap_or_default();
+        v.sort();
+        files = v.into_iter().map(|p| (p, None)).collect();
+    }
+    files
+        .iter()
+        .filter_map(|(path, fps)| {
+            let imp = bvh::read_file(path, &BvhOptions { fps: *fps, ..Default::default() }).ok()?;
+            let clip = imp.clip.resampled(h).ok()?;
+            Some(RootPath::extract(&imp.skeleton, &clip, &PathOptions::default()).points)
+        })
+        .collect()
+}

@@ -41,6 +41,59 @@ pub enum Command {
     Convert(ConvertArgs),
     /// Check a scene file: load every clip and validate every reference.
     Scene(SceneArgs),
+    /// Solve a path-editing problem given as JSON (see docs/solve-format.md).
+    Solve(SolveArgs),
+    /// Apply a scene's constraints: one BVH per character, one GLB of the scene, and report.json.
+    Edit(EditArgs),
+    /// Measure the solver on benchmark scenes (medians over repeated runs).
+    Bench(BenchArgs),
+}
+
+/// `troupe solve`.
+#[derive(Debug, Args)]
+pub struct SolveArgs {
+    /// The problem file (JSON).
+    pub problem: PathBuf,
+    /// Write the result here (default: standard output).
+    #[arg(short, long)]
+    pub output: Option<PathBuf>,
+}
+
+/// `troupe edit`.
+#[derive(Debug, Args)]
+pub struct EditArgs {
+    /// The scene file.
+    pub scene: PathBuf,
+    /// Output directory (created if missing).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Skip the generated mannequin mesh in the GLB.
+    #[arg(long)]
+    pub no_mesh: bool,
+}
+
+/// What `troupe bench` measures.
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+pub enum BenchKind {
+    /// The continuous core: full update and drag update on Table-1-shaped scenes.
+    Laplacian,
+}
+
+/// `troupe bench`.
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    /// What to measure.
+    #[arg(value_enum)]
+    pub kind: BenchKind,
+    /// Clip files or directories of BVH clips whose root paths build the scenes (default: assets/clips).
+    #[arg(long, num_args = 1..)]
+    pub clips: Vec<PathBuf>,
+    /// Repetitions per measurement.
+    #[arg(long, default_value_t = 30)]
+    pub runs: usize,
+    /// Print JSON instead of a table.
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// Import options shared by the subcommands that read motion files.
@@ -159,6 +212,9 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Inspect(args) => inspect(&args),
         Command::Convert(args) => convert(&args),
         Command::Scene(args) => scene(&args),
+        Command::Solve(args) => solve(&args),
+        Command::Edit(args) => edit(&args),
+        Command::Bench(args) => bench(&args),
     }
 }
 
@@ -514,6 +570,177 @@ fn scene(args: &SceneArgs) -> anyhow::Result<()> {
         say!("{}: {} characters, {} props, {} constraints", args.file.display(), summary.len(), loaded.scene.props.len(), loaded.scene.constraints.len());
         for c in &summary {
             say!("  {}: {} joints, {} frames ({:.2} s) from t = {:.2} s", c.name, c.joints, c.frames, c.duration_s, c.time_offset_s);
+        }
+    }
+    Ok(())
+}
+
+fn solve(args: &SolveArgs) -> anyhow::Result<()> {
+    let file = args.problem.display().to_string();
+    let bytes = motion_core::io::read_file(&args.problem)?;
+    let text = std::str::from_utf8(&bytes)
+        .map_err(|_| MotionError::Json { file: file.clone(), path: "(document)".into(), message: "not UTF-8 text".into() })?;
+    let problem = motion_core::solve_format::Problem::from_json(text, &file)?;
+    let solution = problem.solve(&file)?;
+    let mut json = serde_json::to_string_pretty(&solution)?;
+    json.push('\n');
+    match &args.output {
+        Some(path) => motion_core::io::write_atomic(path, json.as_bytes())?,
+        None => say!("{}", json.trim_end()),
+    }
+    Ok(())
+}
+
+fn edit(args: &EditArgs) -> anyhow::Result<()> {
+    let file = args.scene.display().to_string();
+    let loaded = motion_core::scene::Scene::load(&args.scene)?;
+    let edit = motion_core::reconstruct::SceneEdit::new(&loaded, motion_core::laplacian::Options::default(), &file)?;
+    std::fs::create_dir_all(&args.out).map_err(|e| MotionError::io(&args.out, e))?;
+    // Everything is computed before anything is written.
+    let mut clips = Vec::with_capacity(loaded.characters.len());
+    for k in 0..loaded.characters.len() {
+        clips.push(edit.character_on_clock(&loaded, k)?);
+    }
+    let meshes: Vec<Vec<gltf::SkinnedMesh>> = loaded
+        .characters
+        .iter()
+        .map(|c| if args.no_mesh { Vec::new() } else { vec![gltf::mannequin_mesh(&c.skeleton, gltf::DEFAULT_MANNEQUIN_RADIUS)] })
+        .collect();
+    let named: Vec<Vec<(String, Clip)>> = clips.iter().map(|c| vec![("edited".to_owned(), c.clone())]).collect();
+    let characters: Vec<gltf::GlbCharacter<'_>> = loaded
+        .characters
+        .iter()
+        .enumerate()
+        .map(|(k, c)| {
+            let mut g = gltf::GlbCharacter::new(&c.name, &c.skeleton);
+            g.clips = &named[k];
+            g.meshes = &meshes[k];
+            g
+        })
+        .collect();
+    let glb = gltf::write_scene_glb(&characters)?;
+    let report = edit.report(&loaded);
+    let mut report_json = serde_json::to_string_pretty(&report)?;
+    report_json.push('\n');
+    let mut written = Vec::new();
+    for (k, c) in loaded.characters.iter().enumerate() {
+        let name: String = c.name.chars().map(|ch| if ch.is_ascii_alphanumeric() || ch == '-' || ch == '_' { ch } else { '_' }).collect();
+        let path = args.out.join(format!("{name}.bvh"));
+        bvh::write_file(&path, &c.skeleton, &clips[k], &BvhWriteOptions::default())?;
+        written.push(path);
+    }
+    let glb_path = args.out.join("scene.glb");
+    motion_core::io::write_atomic(&glb_path, &glb)?;
+    let report_path = args.out.join("report.json");
+    motion_core::io::write_atomic(&report_path, report_json.as_bytes())?;
+    say!("{}: {} characters edited, {:.3} s of motion", file, loaded.characters.len(), edit.end_time());
+    for c in &report.characters {
+        say!(
+            "  {}: path {:.2} m -> {:.2} m, time {:.2}-{:.2} s, steps x{:.2}-x{:.2}, {} rigid frames",
+            c.name, c.path_length_m[0], c.path_length_m[1], c.time_span_s[0], c.time_span_s[1], c.time_step_ratio[0], c.time_step_ratio[1], c.rigid_frames
+        );
+    }
+    say!(
+        "  hard residual {:.1e}, soft rms {:.1e} m, solve {:.2} ms",
+        report.solution.residuals.hard_max, report.solution.residuals.soft_rms, report.solution.timing_ms.total_ms
+    );
+    say!("wrote {} BVH files, {}, {}", written.len(), glb_path.display(), report_path.display());
+    Ok(())
+}
+
+fn bench_clip_paths(paths: &[PathBuf]) -> Result<Vec<Vec<glam::DVec2>>, MotionError> {
+    let mut files = Vec::new();
+    let inputs: Vec<PathBuf> = if paths.is_empty() { vec![PathBuf::from("assets/clips")] } else { paths.to_vec() };
+    for p in inputs {
+        if p.is_dir() {
+            let mut v: Vec<PathBuf> = std::fs::read_dir(&p)
+                .map_err(|e| MotionError::io(&p, e))?
+                .filter_map(Result::ok)
+                .map(|e| e.path())
+                .filter(|f| f.extension().is_some_and(|e| e.eq_ignore_ascii_case("bvh")))
+                .collect();
+            v.sort();
+            files.extend(v);
+        } else {
+            files.push(p);
+        }
+    }
+    let mut out = Vec::new();
+    for f in &files {
+        let imp = bvh::read_file(f, &BvhOptions::default())?;
+        let clip = imp.clip.resampled(1.0 / 30.0)?;
+        out.push(RootPath::extract(&imp.skeleton, &clip, &PathOptions::default()).points);
+    }
+    if out.is_empty() {
+        return Err(MotionError::invalid("no clips to build benchmark scenes from (pass --clips DIR)"));
+    }
+    Ok(out)
+}
+
+fn percentile(sorted: &[f64], q: f64) -> f64 {
+    if sorted.is_empty() {
+        return f64::NAN;
+    }
+    sorted[((sorted.len() - 1) as f64 * q).round() as usize]
+}
+
+fn bench(args: &BenchArgs) -> anyhow::Result<()> {
+    use motion_core::benchmark::laplacian_scene;
+    use motion_core::edit::PathEditor;
+    use std::time::Instant;
+    motion_core::sparse::use_one_thread();
+    let BenchKind::Laplacian = args.kind;
+    let sources = bench_clip_paths(&args.clips)?;
+    let runs = args.runs.max(3);
+    let mut rows = Vec::new();
+    for (characters, frames) in [(4usize, 150usize), (8, 250), (10, 250), (78, 200)] {
+        let s = laplacian_scene(&sources, characters, frames, 1.0 / 30.0);
+        let options = motion_core::laplacian::Options::default();
+        let mut full = Vec::with_capacity(runs);
+        let mut editor = None;
+        for _ in 0..runs {
+            let t = Instant::now();
+            let ed = PathEditor::new(s.paths.clone(), s.constraints.clone(), options.clone())?;
+            full.push(t.elapsed().as_secs_f64() * 1e3);
+            editor = Some(ed);
+        }
+        let Some(mut ed) = editor else { continue };
+        ed.begin_drag(s.drag_constraint)?;
+        let mut drag = Vec::new();
+        for k in 0..runs.max(s.drag_targets.len()) {
+            let t = Instant::now();
+            ed.drag_to(s.drag_targets[k % s.drag_targets.len()])?;
+            drag.push(t.elapsed().as_secs_f64() * 1e3);
+        }
+        full.sort_by(f64::total_cmp);
+        drag.sort_by(f64::total_cmp);
+        let counts = s.counts();
+        rows.push(serde_json::json!({
+            "scene": format!("{characters}x{frames}"),
+            "characters": characters,
+            "frames": s.frames(),
+            "spatial_soft": counts[0], "spatial_hard": counts[1], "temporal_soft": counts[2], "temporal_hard": counts[3],
+            "full_ms": {"median": percentile(&full, 0.5), "p95": percentile(&full, 0.95)},
+            "drag_ms": {"median": percentile(&drag, 0.5), "p95": percentile(&drag, 0.95)},
+            "hard_residual": ed.result().spatial.hard_max.max(ed.result().time_hard_max),
+        }));
+    }
+    if args.json {
+        say!("{}", serde_json::to_string_pretty(&rows)?);
+    } else {
+        say!("{:<8} {:>7} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10}", "scene", "frames", "soft/hard", "full med", "full p95", "drag med", "drag p95", "hard res");
+        for r in &rows {
+            say!(
+                "{:<8} {:>7} {:>10} {:>8.3}ms {:>8.3}ms {:>8.3}ms {:>8.3}ms {:>10.1e}",
+                r["scene"].as_str().unwrap_or(""),
+                r["frames"],
+                format!("{}/{}", r["spatial_soft"].as_u64().unwrap_or(0) + r["temporal_soft"].as_u64().unwrap_or(0), r["spatial_hard"].as_u64().unwrap_or(0) + r["temporal_hard"].as_u64().unwrap_or(0)),
+                r["full_ms"]["median"].as_f64().unwrap_or(f64::NAN),
+                r["full_ms"]["p95"].as_f64().unwrap_or(f64::NAN),
+                r["drag_ms"]["median"].as_f64().unwrap_or(f64::NAN),
+                r["drag_ms"]["p95"].as_f64().unwrap_or(f64::NAN),
+                r["hard_residual"].as_f64().unwrap_or(f64::NAN)
+            );
         }
     }
     Ok(())

@@ -47,7 +47,7 @@ pub struct EditedPath {
 }
 
 /// Wall-clock cost of the last update, milliseconds.
-#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Timings {
     /// Building structure (rows, patterns, symbolic analysis) when it changed.
     pub structure_ms: f64,

@@ -8,6 +8,7 @@
 //!
 //! Units are metres and seconds, Y is up and the ground is the XZ plane (a path point is `(x, z)`).
 
+pub mod benchmark;
 pub mod clip;
 pub mod constraints;
 pub mod contact;
@@ -20,6 +21,7 @@ pub mod procedural;
 pub mod reconstruct;
 pub mod scene;
 pub mod skeleton;
+pub mod solve_format;
 pub mod sparse;
 pub mod timewarp;
 

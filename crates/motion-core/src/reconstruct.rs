@@ -142,14 +142,28 @@ pub fn with_roots(clip: &Clip, roots: &[DAffine3]) -> Clip {
 /// Between two frames, translations are interpolated linearly and rotations by slerp.
 pub fn sample_on_clock(clip: &Clip, times: &[f64], start: f64, frame_time: f64) -> Result<Clip, MotionError> {
     let n = clip.frame_count();
+    if times.is_empty() || !(frame_time.is_finite() && frame_time > 0.0) {
+        return Err(MotionError::invalid("no times, or a frame time that is not positive"));
+    }
+    let first = ((times[0] - start) / frame_time - 1e-9).ceil() as i64;
+    let last = ((times[times.len() - 1] - start) / frame_time + 1e-9).floor() as i64;
+    if times.len() != n {
+        return Err(MotionError::invalid(format!("{} times for {n} frames", times.len())));
+    }
+    sample_frames(clip, times, start, frame_time, first..last.max(first) + 1)
+}
+
+/// Clock frames `m` in `range` (at `start + m · frame_time`) of `clip` played through `times`; instants
+/// before the first or after the last frame hold that frame's pose.
+pub fn sample_frames(clip: &Clip, times: &[f64], start: f64, frame_time: f64, range: std::ops::Range<i64>) -> Result<Clip, MotionError> {
+    let n = clip.frame_count();
     if times.len() != n || n == 0 {
         return Err(MotionError::invalid(format!("{} times for {n} frames", times.len())));
     }
     if !(frame_time.is_finite() && frame_time > 0.0) || times.windows(2).any(|w| !(w[1] > w[0])) {
         return Err(MotionError::invalid("times must increase and the frame time must be positive"));
     }
-    let first = ((times[0] - start) / frame_time - 1e-9).ceil() as i64;
-    let last = ((times[n - 1] - start) / frame_time + 1e-9).floor() as i64;
+    let (first, last) = (range.start, range.end - 1);
     let j = clip.joint_count();
     let count = (last - first + 1).max(1) as usize;
     let mut translations = Vec::with_capacity(count * j);
@@ -170,4 +184,110 @@ pub fn sample_on_clock(clip: &Clip, times: &[f64], start: f64, frame_time: f64) 
         }
     }
     Clip::new(frame_time, j, translations, rotations, None)
+}
+
+/// A scene with its continuous edit solved: paths, editor (for further drags) and results.
+#[derive(Debug)]
+pub struct SceneEdit {
+    /// Paths and converted constraints.
+    pub paths: ScenePaths,
+    /// The editor holding factorisations, for drags.
+    pub editor: crate::edit::PathEditor,
+}
+
+/// Per-character figures of an edit, as `troupe edit` reports them.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct CharacterReport {
+    /// Name.
+    pub name: String,
+    /// Frames of the character's own motion.
+    pub frames: usize,
+    /// Path length before and after, metres.
+    pub path_length_m: [f64; 2],
+    /// Time of the first and last frame after the warp, seconds.
+    pub time_span_s: [f64; 2],
+    /// Smallest and largest time step after the warp, as multiples of the original step.
+    pub time_step_ratio: [f64; 2],
+    /// Frames treated as rigid (stationary).
+    pub rigid_frames: usize,
+    /// Frames flagged for tangent flipping.
+    pub flipped_frames: usize,
+}
+
+/// The whole report of `troupe edit`.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct EditReport {
+    /// Per character.
+    pub characters: Vec<CharacterReport>,
+    /// Spatial and temporal residuals and energies.
+    pub solution: crate::solve_format::Solution,
+    /// Scene constraints that the continuous core does not handle (end effectors go to full-body
+    /// refinement), by index.
+    pub deferred_constraints: Vec<usize>,
+}
+
+impl SceneEdit {
+    /// Converts and solves `scene`'s path and time constraints. Errors name the scene constraint.
+    pub fn new(scene: &LoadedScene, options: crate::laplacian::Options, file: &str) -> Result<Self, MotionError> {
+        let paths = ScenePaths::new(scene)?;
+        let editor = crate::edit::PathEditor::new(paths.specs.clone(), paths.constraints.clone(), options)
+            .map_err(|e| crate::solve_format::edit_error(&e, file, |i| format!("constraints[{}]", paths.scene_index.get(i).copied().unwrap_or(i))))?;
+        Ok(Self { paths, editor })
+    }
+
+    /// Character `k` along its edited path, at its own frames.
+    #[must_use]
+    pub fn character_clip(&self, scene: &LoadedScene, k: usize) -> Clip {
+        self.paths.edited_clip(k, &scene.characters[k].clip, &self.editor.result().paths[k])
+    }
+
+    /// End of the scene on the reference clock: the latest warped frame of any character.
+    #[must_use]
+    pub fn end_time(&self) -> f64 {
+        self.editor.result().paths.iter().filter_map(|p| p.times.last().copied()).fold(0.0, f64::max)
+    }
+
+    /// Character `k` on the reference clock from time 0 to [`SceneEdit::end_time`] at the scene rate,
+    /// holding its first pose before it starts and its last pose after it ends.
+    pub fn character_on_clock(&self, scene: &LoadedScene, k: usize) -> Result<Clip, MotionError> {
+        let frame_time = 1.0 / scene.scene.frame_rate;
+        let edited = self.character_clip(scene, k);
+        let total = (self.end_time() / frame_time + 1e-9).floor() as usize + 1;
+        sample_frames(&edited, &self.editor.result().paths[k].times, 0.0, frame_time, 0..total as i64)
+    }
+
+    /// The figures of this edit.
+    #[must_use]
+    pub fn report(&self, scene: &LoadedScene) -> EditReport {
+        let r = self.editor.result();
+        let characters = scene
+            .characters
+            .iter()
+            .enumerate()
+            .map(|(k, c)| {
+                let p = &r.paths[k];
+                let len = |pts: &[DVec2]| pts.windows(2).map(|w| (w[1] - w[0]).length()).sum::<f64>();
+                let h = c.clip.frame_time();
+                let (lo, hi) = p.times.windows(2).map(|w| (w[1] - w[0]) / h).fold((f64::INFINITY, 0.0f64), |(a, b), s| (a.min(s), b.max(s)));
+                CharacterReport {
+                    name: c.name.clone(),
+                    frames: p.points.len(),
+                    path_length_m: [len(&self.paths.specs[k].points), len(&p.points)],
+                    time_span_s: [p.times.first().copied().unwrap_or(0.0), p.times.last().copied().unwrap_or(0.0)],
+                    time_step_ratio: if lo.is_finite() { [lo, hi] } else { [1.0, 1.0] },
+                    rigid_frames: p.rigid.iter().filter(|x| **x).count(),
+                    flipped_frames: p.flipped.iter().filter(|x| **x).count(),
+                }
+            })
+            .collect();
+        let deferred = scene
+            .scene
+            .constraints
+            .iter()
+            .enumerate()
+            .filter(|(_, c)| matches!(c, scene::Constraint::EndEffector { .. }))
+            .map(|(i, _)| i)
+            .collect();
+        EditReport { characters, solution: crate::solve_format::Solution::from_result(r), deferred_constraints: deferred }
+    }
 }
