@@ -696,15 +696,21 @@ fn bench(args: &BenchArgs) -> anyhow::Result<()> {
     for (characters, frames) in [(4usize, 150usize), (8, 250), (10, 250), (78, 200)] {
         let s = laplacian_scene(&sources, characters, frames, 1.0 / 30.0);
         let options = motion_core::laplacian::Options::default();
-        let mut full = Vec::with_capacity(runs);
+        let mut structure = Vec::with_capacity(runs);
         let mut editor = None;
-        for _ in 0..runs {
+        for _ in 0..runs.min(10) {
             let t = Instant::now();
             let ed = PathEditor::new(s.paths.clone(), s.constraints.clone(), options.clone())?;
-            full.push(t.elapsed().as_secs_f64() * 1e3);
+            structure.push(t.elapsed().as_secs_f64() * 1e3);
             editor = Some(ed);
         }
         let Some(mut ed) = editor else { continue };
+        let mut full = Vec::with_capacity(runs);
+        for _ in 0..runs {
+            let t = Instant::now();
+            ed.refresh()?;
+            full.push(t.elapsed().as_secs_f64() * 1e3);
+        }
         ed.begin_drag(s.drag_constraint)?;
         let mut drag = Vec::new();
         for k in 0..runs.max(s.drag_targets.len()) {
@@ -714,12 +720,14 @@ fn bench(args: &BenchArgs) -> anyhow::Result<()> {
         }
         full.sort_by(f64::total_cmp);
         drag.sort_by(f64::total_cmp);
+        structure.sort_by(f64::total_cmp);
         let counts = s.counts();
         rows.push(serde_json::json!({
             "scene": format!("{characters}x{frames}"),
             "characters": characters,
             "frames": s.frames(),
             "spatial_soft": counts[0], "spatial_hard": counts[1], "temporal_soft": counts[2], "temporal_hard": counts[3],
+            "structure_ms": {"median": percentile(&structure, 0.5), "p95": percentile(&structure, 0.95)},
             "full_ms": {"median": percentile(&full, 0.5), "p95": percentile(&full, 0.95)},
             "drag_ms": {"median": percentile(&drag, 0.5), "p95": percentile(&drag, 0.95)},
             "hard_residual": ed.result().spatial.hard_max.max(ed.result().time_hard_max),
@@ -728,13 +736,15 @@ fn bench(args: &BenchArgs) -> anyhow::Result<()> {
     if args.json {
         say!("{}", serde_json::to_string_pretty(&rows)?);
     } else {
-        say!("{:<8} {:>7} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10}", "scene", "frames", "soft/hard", "full med", "full p95", "drag med", "drag p95", "hard res");
+        say!("full = assemble + factor + solve all three systems (symbolic analysis cached); structure = a new editor from scratch");
+        say!("{:<8} {:>7} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10}", "scene", "frames", "soft/hard", "structure", "full med", "full p95", "drag med", "drag p95", "hard res");
         for r in &rows {
             say!(
-                "{:<8} {:>7} {:>10} {:>8.3}ms {:>8.3}ms {:>8.3}ms {:>8.3}ms {:>10.1e}",
+                "{:<8} {:>7} {:>10} {:>8.3}ms {:>8.3}ms {:>8.3}ms {:>8.3}ms {:>8.3}ms {:>10.1e}",
                 r["scene"].as_str().unwrap_or(""),
                 r["frames"],
                 format!("{}/{}", r["spatial_soft"].as_u64().unwrap_or(0) + r["temporal_soft"].as_u64().unwrap_or(0), r["spatial_hard"].as_u64().unwrap_or(0) + r["temporal_hard"].as_u64().unwrap_or(0)),
+                r["structure_ms"]["median"].as_f64().unwrap_or(f64::NAN),
                 r["full_ms"]["median"].as_f64().unwrap_or(f64::NAN),
                 r["full_ms"]["p95"].as_f64().unwrap_or(f64::NAN),
                 r["drag_ms"]["median"].as_f64().unwrap_or(f64::NAN),

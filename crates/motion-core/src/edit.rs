@@ -91,6 +91,7 @@ pub struct PathEditor {
     spatial: SpatialSystem,
     result: EditResult,
     dragging: Option<usize>,
+    time_cache: timewarp::TimeCache,
 }
 
 impl PathEditor {
@@ -99,7 +100,7 @@ impl PathEditor {
         let start = Instant::now();
         let spatial = SpatialSystem::build(&paths, &constraints, &options)?;
         let structure_ms = ms(start);
-        let mut editor = Self { paths, constraints, options, spatial, result: EditResult::default(), dragging: None };
+        let mut editor = Self { paths, constraints, options, spatial, result: EditResult::default(), dragging: None, time_cache: timewarp::TimeCache::default() };
         editor.update(true, true)?;
         editor.result.timings.structure_ms = structure_ms;
         editor.result.timings.total_ms += structure_ms;
@@ -142,6 +143,21 @@ impl PathEditor {
             self.spatial = old_spatial;
             return Err(e);
         }
+        self.result.timings.structure_ms = structure_ms;
+        self.result.timings.total_ms += structure_ms;
+        Ok(&self.result)
+    }
+
+    /// Re-assembles every row from the paths and constraints, refactors numerically (the symbolic
+    /// analyses of unchanged patterns are kept) and solves: the full update after, say, new weights.
+    pub fn refresh(&mut self) -> Result<&EditResult, EditError> {
+        let start = Instant::now();
+        let spatial = SpatialSystem::build(&self.paths, &self.constraints, &self.options)?;
+        let old = std::mem::replace(&mut self.spatial, spatial);
+        self.spatial.adopt_factors(old);
+        self.time_cache.invalidate();
+        let structure_ms = ms(start);
+        self.update(true, true)?;
         self.result.timings.structure_ms = structure_ms;
         self.result.timings.total_ms += structure_ms;
         Ok(&self.result)
@@ -241,7 +257,7 @@ impl PathEditor {
         if temporal {
             let t = Instant::now();
             let TimeResult { times, energy, hard_max, soft_rms, iterations, active_steps } =
-                timewarp::solve(&self.paths, &self.constraints, &self.options)?;
+                timewarp::solve_cached(&self.paths, &self.constraints, &self.options, &mut self.time_cache)?;
             for (out, t) in next.paths.iter_mut().zip(times) {
                 out.times = t;
             }

@@ -405,6 +405,21 @@ impl Row2 {
     fn eval(&self, p: &[Vec<DVec2>]) -> DVec2 {
         self.terms.iter().map(|(k, f, m)| apply2(*m, p[*k][*f])).sum()
     }
+    /// Pushes the two scalar rows' coefficients (scaled by `w`) into `mat`.
+    fn push_lhs(&self, layout: &Layout, w: f64, mat: &mut RowMatrix) {
+        for axis in 0..2 {
+            let mut entries: Vec<(usize, f64)> = Vec::with_capacity(self.terms.len() * 2);
+            for (k, f, m) in &self.terms {
+                for (c, coef) in m[axis].iter().enumerate() {
+                    if *coef != 0.0 {
+                        entries.push((layout.col(*k, *f, c), coef * w));
+                    }
+                }
+            }
+            mat.push(&entries);
+        }
+    }
+
     /// Pushes the two scalar rows (scaled by `w`) in displacement form about `base` into `mat`/`rhs`.
     fn push(&self, layout: &Layout, w: f64, base: &[Vec<DVec2>], mat: &mut RowMatrix, rhs: &mut Vec<f64>) {
         let r = (self.target - self.eval(base)) * w;
@@ -477,11 +492,14 @@ pub(crate) struct Component {
     soft_relative2: Vec<Option<Relative2>>,
     hard_relative2: Vec<Option<Relative2>>,
     constraint_rows: Vec<ConstraintRows>,
-    kkt1: Option<Kkt>,
-    kkt2: Option<Kkt>,
-    /// Patterns kept for right-hand-side-only updates.
-    mats1: Option<(RowMatrix, RowMatrix)>,
-    mats2: Option<(RowMatrix, RowMatrix)>,
+    /// Assembled and factored phases, reused while only targets move.
+    phase1: Option<Phase>,
+    phase2: Option<Phase>,
+    /// Factorisations taken over from a previous structure, reused if their pattern matches.
+    adopted: (Option<Kkt>, Option<Kkt>),
+    /// Last phase-1 solution and the targets it was solved for, with cached responses of single rows
+    /// (`(hard, scalar row) → A⁻¹ e`): a drag that moves one constraint updates phase 1 by a few axpys.
+    drag1: Option<DragCache>,
     /// Phase-2 structural rows (second differences, soft) and rigid rows (hard), as matrices of `Row2`
     /// without targets.
     shape2: Vec<(usize, usize, bool, f64)>,
@@ -702,10 +720,10 @@ impl SpatialSystem {
                 soft_relative2,
                 hard_relative2,
                 constraint_rows,
-                kkt1: None,
-                kkt2: None,
-                mats1: None,
-                mats2: None,
+                phase1: None,
+                phase2: None,
+                adopted: (None, None),
+                drag1: None,
                 shape2,
                 rigid2,
             });
@@ -744,8 +762,7 @@ impl SpatialSystem {
     pub(crate) fn adopt_factors(&mut self, old: SpatialSystem) {
         for (new, old) in self.components.iter_mut().zip(old.components) {
             if new.paths == old.paths {
-                new.kkt1 = old.kkt1;
-                new.kkt2 = old.kkt2;
+                new.adopted = (old.phase1.map(|p| p.kkt), old.phase2.map(|p| p.kkt));
             }
         }
     }
@@ -978,8 +995,8 @@ fn conflict_error(comp: &Component, phase: &str, err: &KktError, layout_n: usize
                 hard.extend(cr.hard.iter().map(|&h| comp.hard_constraint_rows[h].clone()));
             }
         }
-        let (s, _, h, _) = to_matrix(rows_soft, &hard, &comp.layout, originals);
-        Kkt::new(layout_n, &s, &h).is_err()
+        let (s, sr, h, hr) = to_matrix(rows_soft, &hard, &comp.layout, originals);
+        Kkt::new(layout_n, &s, &h).and_then(|k| k.solve(&s, &sr, &h, &hr)).is_err()
     };
     let mut set: Vec<usize> = user.iter().map(|c| c.index).collect();
     if !singular_with(&set) {
@@ -1000,7 +1017,114 @@ fn conflict_error(comp: &Component, phase: &str, err: &KktError, layout_n: usize
     EditError::Conflict { constraints: set, detail: format!("{phase}: {err}") }
 }
 
-#[allow(clippy::too_many_arguments)]
+/// Phase-1 state kept between drags.
+#[derive(Debug)]
+struct DragCache {
+    x: Vec<f64>,
+    soft_t: Vec<DVec2>,
+    hard_t: Vec<DVec2>,
+    responses: std::collections::HashMap<(bool, usize), Vec<f64>>,
+}
+
+/// Rows (2-D) whose targets differ, if there are at most `limit`.
+fn changed_rows(old: &[DVec2], new: &[DVec2], limit: usize) -> Option<Vec<usize>> {
+    let mut out = Vec::new();
+    for (r, (a, b)) in old.iter().zip(new).enumerate() {
+        if a != b {
+            out.push(r);
+            if out.len() > limit {
+                return None;
+            }
+        }
+    }
+    Some(out)
+}
+
+/// One assembled, factored phase: left-hand sides (weighted), the weight of every scalar soft row.
+#[derive(Debug)]
+struct Phase {
+    soft: RowMatrix,
+    weights: Vec<f64>,
+    hard: RowMatrix,
+    kkt: Kkt,
+}
+
+impl Phase {
+    /// Assembles the left-hand sides of `soft` and `hard` rows and factors them, reusing `old`'s symbolic
+    /// analysis when the pattern matches.
+    fn new<'a>(
+        layout: &Layout,
+        soft: impl Iterator<Item = (&'a Row2, f64)>,
+        hard: impl Iterator<Item = &'a Row2>,
+        old: Option<Kkt>,
+    ) -> Result<Self, KktError> {
+        let mut sm = RowMatrix::new();
+        let mut weights = Vec::new();
+        for (row, w) in soft {
+            row.push_lhs(layout, w, &mut sm);
+            weights.extend([w, w]);
+        }
+        let mut hm = RowMatrix::new();
+        for row in hard {
+            row.push_lhs(layout, 1.0, &mut hm);
+        }
+        let kkt = match old {
+            Some(mut k) if k.matches(layout.n, &sm, &hm) => k.refactor(&sm, &hm).map(|()| k)?,
+            _ => Kkt::new(layout.n, &sm, &hm)?,
+        };
+        Ok(Self { soft: sm, weights, hard: hm, kkt })
+    }
+
+    /// Solves for the displacement from `base` (stacked) given the row targets.
+    fn solve(&self, soft_targets: &[DVec2], hard_targets: &[DVec2], base: &[f64], refine: usize, check: bool) -> Result<Vec<f64>, KktError> {
+        let mut soft_rhs = self.soft.mul(base);
+        for (r, t) in soft_targets.iter().enumerate() {
+            let w = self.weights[2 * r];
+            soft_rhs[2 * r] = w * t.x - soft_rhs[2 * r];
+            soft_rhs[2 * r + 1] = w * t.y - soft_rhs[2 * r + 1];
+        }
+        let mut hard_rhs = self.hard.mul(base);
+        for (r, t) in hard_targets.iter().enumerate() {
+            hard_rhs[2 * r] = t.x - hard_rhs[2 * r];
+            hard_rhs[2 * r + 1] = t.y - hard_rhs[2 * r + 1];
+        }
+        self.kkt.solve_with(&self.soft, &soft_rhs, &self.hard, &hard_rhs, refine, check).map(|(x, _)| x)
+    }
+
+    /// Row values `M p` of the soft rows at stacked `p`, divided by their weights, as 2-vectors.
+    fn soft_values(&self, p: &[f64]) -> Vec<DVec2> {
+        let v = self.soft.mul(p);
+        (0..v.len() / 2).map(|r| DVec2::new(v[2 * r], v[2 * r + 1]) / self.weights[2 * r]).collect()
+    }
+
+    fn hard_values(&self, p: &[f64]) -> Vec<DVec2> {
+        let v = self.hard.mul(p);
+        (0..v.len() / 2).map(|r| DVec2::new(v[2 * r], v[2 * r + 1])).collect()
+    }
+}
+
+fn stack(layout: &Layout, members: &[usize], pts: &[Vec<DVec2>]) -> Vec<f64> {
+    let mut x = vec![0.0; layout.n];
+    for &k in members {
+        for (f, p) in pts[k].iter().enumerate() {
+            x[layout.col(k, f, 0)] = p.x;
+            x[layout.col(k, f, 1)] = p.y;
+        }
+    }
+    x
+}
+
+fn add_displacement(layout: &Layout, members: &[usize], base: &[Vec<DVec2>], x: &[f64]) -> Vec<Vec<DVec2>> {
+    let mut out = base.to_vec();
+    for &k in members {
+        for (f, p) in out[k].iter_mut().enumerate() {
+            *p += DVec2::new(x[layout.col(k, f, 0)], x[layout.col(k, f, 1)]);
+        }
+    }
+    out
+}
+
+#[allow(clippy::too_many_lines)]
 fn solve_component(
     comp: &mut Component,
     originals: &[Vec<DVec2>],
@@ -1009,63 +1133,82 @@ fn solve_component(
     stats: &mut SpatialStats,
     soft_sq: &mut f64,
 ) -> Result<(), EditError> {
-    // ---- Phase 1 (Eq. 4–6) ----
-    let mut soft_rows: Vec<(Row2, f64)> = comp.soft1.clone();
-    soft_rows.extend(comp.soft_constraint_rows.iter().cloned());
-    let mut hard_rows: Vec<Row2> = comp.hard1.clone();
-    hard_rows.extend(comp.hard_constraint_rows.iter().cloned());
-    let (s1, r1, h1, hr1) = to_matrix(&soft_rows, &hard_rows, &comp.layout, originals);
     let n = comp.layout.n;
-    let reuse = comp.kkt1.as_ref().is_some_and(|k| k.matches(n, &s1, &h1))
-        && comp.mats1.as_ref().is_some_and(|(s, h)| s.values() == s1.values() && h.values() == h1.values());
-    if !reuse {
-        let kkt = match comp.kkt1.take() {
-            Some(mut k) if k.matches(n, &s1, &h1) => k.refactor(&s1, &h1).map(|()| k),
-            _ => Kkt::new(n, &s1, &h1),
-        };
-        let kkt = kkt.map_err(|e| conflict_error(comp, "shape phase", &e, n, &soft_rows, &comp.hard1, originals))?;
-        comp.kkt1 = Some(kkt);
-        comp.mats1 = Some((s1.clone(), h1.clone()));
-    }
-    let Some(kkt1) = comp.kkt1.as_ref() else { unreachable!("factored above") };
-    stats.condition = stats.condition.max(kkt1.condition());
-    let (x1, _) = kkt1.solve(&s1, &r1, &h1, &hr1).map_err(|e| conflict_error(comp, "shape phase", &e, n, &soft_rows, &comp.hard1, originals))?;
-    let mut bar: Vec<Vec<DVec2>> = originals.to_vec();
-    for &k in &comp.paths {
-        for (f, p) in bar[k].iter_mut().enumerate() {
-            *p += DVec2::new(x1[comp.layout.col(k, f, 0)], x1[comp.layout.col(k, f, 1)]);
+    let x0 = stack(&comp.layout, &comp.paths, originals);
+    // ---- Phase 1 (Eq. 4–6) ----
+    if comp.phase1.is_none() {
+        let old = comp.adopted.0.take();
+        let phase = Phase::new(
+            &comp.layout,
+            comp.soft1.iter().chain(&comp.soft_constraint_rows).map(|(r, w)| (r, *w)),
+            comp.hard1.iter().chain(&comp.hard_constraint_rows),
+            old,
+        );
+        comp.drag1 = None;
+        match phase {
+            Ok(p) => comp.phase1 = Some(p),
+            Err(e) => {
+                let soft_rows: Vec<(Row2, f64)> = comp.soft1.iter().chain(&comp.soft_constraint_rows).cloned().collect();
+                return Err(conflict_error(comp, "shape phase", &e, n, &soft_rows, &comp.hard1, originals));
+            }
         }
     }
-    for (row, _) in &comp.soft1 {
-        stats.shape += row.eval(&bar).length_squared();
+    let soft_t1: Vec<DVec2> = comp.soft1.iter().chain(&comp.soft_constraint_rows).map(|(r, _)| r.target).collect();
+    let hard_t1: Vec<DVec2> = comp.hard1.iter().chain(&comp.hard_constraint_rows).map(|r| r.target).collect();
+    let Some(phase1) = comp.phase1.as_ref() else { unreachable!("assembled above") };
+    stats.condition = stats.condition.max(phase1.kkt.condition());
+    // A drag moves a few targets: update the cached solution along the rows' responses (phase 1 is
+    // linear in its targets, and only an intermediate: phase 2 re-imposes every hard row exactly).
+    let mut incremental = None;
+    if let Some(cache) = comp.drag1.as_mut() {
+        if let (Some(ds), Some(dh)) = (changed_rows(&cache.soft_t, &soft_t1, 4), changed_rows(&cache.hard_t, &hard_t1, 4)) {
+            let mut x = cache.x.clone();
+            for (hard, rows) in [(false, ds), (true, dh)] {
+                for r in rows {
+                    let (old, new) = if hard { (cache.hard_t[r], hard_t1[r]) } else { (cache.soft_t[r], soft_t1[r]) };
+                    let w = if hard { 1.0 } else { phase1.weights[2 * r] };
+                    for axis in 0..2 {
+                        let d = w * (new[axis] - old[axis]);
+                        if d != 0.0 {
+                            let g = cache.responses.entry((hard, 2 * r + axis)).or_insert_with(|| phase1.kkt.response(&phase1.soft, hard, 2 * r + axis));
+                            x.iter_mut().zip(g.iter()).for_each(|(xi, gi)| *xi += d * gi);
+                        }
+                    }
+                }
+            }
+            cache.x.clone_from(&x);
+            cache.soft_t.clone_from(&soft_t1);
+            cache.hard_t.clone_from(&hard_t1);
+            incremental = Some(x);
+        }
     }
+    let x1 = match incremental {
+        Some(x) => x,
+        None => match phase1.solve(&soft_t1, &hard_t1, &x0, 2, true) {
+            Ok(x) => {
+                comp.drag1 = Some(DragCache { x: x.clone(), soft_t: soft_t1.clone(), hard_t: hard_t1.clone(), responses: std::collections::HashMap::new() });
+                x
+            }
+            Err(e) => {
+                let soft_rows: Vec<(Row2, f64)> = comp.soft1.iter().chain(&comp.soft_constraint_rows).cloned().collect();
+                return Err(conflict_error(comp, "shape phase", &e, n, &soft_rows, &comp.hard1, originals));
+            }
+        },
+    };
+    let bar = add_displacement(&comp.layout, &comp.paths, originals, &x1);
+    let bar_stack = stack(&comp.layout, &comp.paths, &bar);
+    let shape_vals = phase1.soft_values(&bar_stack);
+    stats.shape += shape_vals[..comp.soft1.len()].iter().map(|v| v.length_squared()).sum::<f64>();
 
     // ---- Phase 2 (Eq. 7) ----
-    let mut soft2: Vec<(Row2, f64)> = Vec::with_capacity(comp.shape2.len() + comp.soft_constraint_rows.len());
-    for &(k, i, second, w) in &comp.shape2 {
-        let o = &originals[k];
-        let b = &bar[k];
-        let vbar = |j: usize| -> DVec2 {
-            let d = b[j + 1] - b[j];
-            let len = d.length();
-            if len < 1e-12 { o[j + 1] - o[j] } else { d * ((o[j + 1] - o[j]).length() / len) }
-        };
-        let row = if second {
-            Row2::default().term(k, i + 1, I2).term(k, i, scale2(I2, -2.0)).term(k, i - 1, I2).target(vbar(i) - vbar(i - 1))
-        } else {
-            Row2::default().term(k, i + 1, I2).term(k, i, scale2(I2, -1.0)).target(vbar(i))
-        };
-        soft2.push((row, w));
-    }
-    let shape_rows = soft2.len();
     // Rotation of each rigid run, from its anchors' phase-1 turn.
     let run_alpha: Vec<Vec<f64>> = (0..rigid.len())
         .map(|k| {
-            let rr = &rigid[k];
             if comp.layout.base[k] == usize::MAX {
                 return Vec::new();
             }
-            rr.anchors
+            rigid[k]
+                .anchors
                 .iter()
                 .map(|a| match a {
                     Some((lo, hi)) => crate::path::unwrap_near(
@@ -1077,22 +1220,61 @@ fn solve_component(
                 .collect()
         })
         .collect();
-    let mut hard_rigid: Vec<Row2> = Vec::with_capacity(comp.rigid2.len());
-    let mut alpha_of: Vec<(usize, usize, f64)> = Vec::new();
-    for &(k, i) in &comp.rigid2 {
-        let alpha = rigid[k].run_of[i].map_or(0.0, |r| run_alpha[k].get(r).copied().unwrap_or(0.0));
-        alpha_of.push((k, i, alpha));
-        let target = apply2(rotation2(alpha), originals[k][i + 1] - originals[k][i]);
-        hard_rigid.push(Row2::default().term(k, i + 1, I2).term(k, i, scale2(I2, -1.0)).target(target));
+    let alpha_at = |k: usize, i: usize| rigid[k].run_of[i].map_or(0.0, |r| run_alpha[k].get(r).copied().unwrap_or(0.0));
+    if comp.phase2.is_none() {
+        let shape_rows: Vec<(Row2, f64)> = comp
+            .shape2
+            .iter()
+            .map(|&(k, i, second, w)| {
+                let row = if second {
+                    Row2::default().term(k, i + 1, I2).term(k, i, scale2(I2, -2.0)).term(k, i - 1, I2)
+                } else {
+                    Row2::default().term(k, i + 1, I2).term(k, i, scale2(I2, -1.0))
+                };
+                (row, w)
+            })
+            .collect();
+        let rigid_rows: Vec<Row2> = comp.rigid2.iter().map(|&(k, i)| Row2::default().term(k, i + 1, I2).term(k, i, scale2(I2, -1.0))).collect();
+        let lhs = |row: &Row2, rel: &Option<Relative2>| -> Row2 { rel.as_ref().map_or_else(|| row.clone(), |r| r.lhs.clone()) };
+        let soft_c: Vec<(Row2, f64)> = comp.soft_constraint_rows.iter().zip(&comp.soft_relative2).map(|((r, w), rel)| (lhs(r, rel), *w)).collect();
+        let hard_c: Vec<Row2> = comp.hard_constraint_rows.iter().zip(&comp.hard_relative2).map(|(r, rel)| lhs(r, rel)).collect();
+        let old = comp.adopted.1.take();
+        let phase = Phase::new(
+            &comp.layout,
+            shape_rows.iter().chain(&soft_c).map(|(r, w)| (r, *w)),
+            rigid_rows.iter().chain(&hard_c),
+            old,
+        )
+        .map_err(|e| EditError::Conflict {
+            constraints: comp.constraint_rows.iter().filter(|c| !c.hard.is_empty()).map(|c| c.index).collect(),
+            detail: format!("scale phase: {e}"),
+        })?;
+        comp.phase2 = Some(phase);
     }
+    let Some(phase2) = comp.phase2.as_ref() else { unreachable!("assembled above") };
+    stats.condition = stats.condition.max(phase2.kkt.condition());
+    // Targets: segments rescaled to their original lengths (Eq. 7) and rigid segments rotated by α.
+    let mut soft_t2: Vec<DVec2> = Vec::with_capacity(comp.shape2.len() + comp.soft_constraint_rows.len());
+    for &(k, i, second, _) in &comp.shape2 {
+        let (o, b) = (&originals[k], &bar[k]);
+        let vbar = |j: usize| -> DVec2 {
+            let d = b[j + 1] - b[j];
+            let len = d.length();
+            if len < 1e-12 { o[j + 1] - o[j] } else { d * ((o[j + 1] - o[j]).length() / len) }
+        };
+        soft_t2.push(if second { vbar(i) - vbar(i - 1) } else { vbar(i) });
+    }
+    let shape_rows = soft_t2.len();
+    let mut hard_t2: Vec<DVec2> = comp.rigid2.iter().map(|&(k, i)| apply2(rotation2(alpha_at(k, i)), originals[k][i + 1] - originals[k][i])).collect();
+    let rigid_rows = hard_t2.len();
     // Heading change of path k at frame j in the current iterate.
     let delta = |k: usize, j: usize, cur: &[Vec<DVec2>]| -> f64 {
         let rr = &rigid[k];
         if rr.whole {
             return 0.0;
         }
-        if let Some(r) = rr.run_of[j] {
-            return run_alpha[k].get(r).copied().unwrap_or(0.0);
+        if rr.run_of[j].is_some() {
+            return alpha_at(k, j);
         }
         match stencil(&originals[k], rr, j, 0.0) {
             Stencil::Frames { lo, hi } => crate::path::unwrap_near(
@@ -1102,66 +1284,46 @@ fn solve_component(
             Stencil::Fixed(_) => 0.0,
         }
     };
-    let phase2_row = |row1: &Row2, rel: &Option<Relative2>, cur: &[Vec<DVec2>]| -> Row2 {
-        match rel {
-            None => row1.clone(),
-            Some(r) => r.lhs.clone().target(apply2(rotation2(delta(r.partner.0, r.partner.1, cur)), r.base)),
-        }
+    let target2 = |row: &Row2, rel: &Option<Relative2>, cur: &[Vec<DVec2>]| -> DVec2 {
+        rel.as_ref().map_or(row.target, |r| apply2(rotation2(delta(r.partner.0, r.partner.1, cur)), r.base))
     };
     let relinearise = comp.soft_relative2.iter().chain(&comp.hard_relative2).any(Option::is_some);
-    let rounds = if relinearise { 3 } else { 1 };
+    let rounds = if relinearise { 2 } else { 1 };
     let mut hat = bar.clone();
-    let mut hard2: Vec<Row2> = Vec::new();
-    for _ in 0..rounds {
-        soft2.truncate(shape_rows);
-        for ((row, w), rel) in comp.soft_constraint_rows.iter().zip(&comp.soft_relative2) {
-            soft2.push((phase2_row(row, rel, &hat), *w));
-        }
-        hard2 = hard_rigid.clone();
-        for (row, rel) in comp.hard_constraint_rows.iter().zip(&comp.hard_relative2) {
-            hard2.push(phase2_row(row, rel, &hat));
-        }
-        let (s2, r2, h2, hr2) = to_matrix(&soft2, &hard2, &comp.layout, &bar);
-        let reuse2 = comp.kkt2.as_ref().is_some_and(|k| k.matches(n, &s2, &h2))
-            && comp.mats2.as_ref().is_some_and(|(s, h)| s.values() == s2.values() && h.values() == h2.values());
-        if !reuse2 {
-            let kkt = match comp.kkt2.take() {
-                Some(mut k) if k.matches(n, &s2, &h2) => k.refactor(&s2, &h2).map(|()| k),
-                _ => Kkt::new(n, &s2, &h2),
-            };
-            let kkt = kkt.map_err(|e| EditError::Conflict {
-                constraints: comp.constraint_rows.iter().filter(|c| !c.hard.is_empty()).map(|c| c.index).collect(),
-                detail: format!("scale phase: {e}"),
-            })?;
-            comp.kkt2 = Some(kkt);
-            comp.mats2 = Some((s2.clone(), h2.clone()));
-        }
-        let Some(kkt2) = comp.kkt2.as_ref() else { unreachable!("factored above") };
-        stats.condition = stats.condition.max(kkt2.condition());
-        let (x2, _) = kkt2.solve(&s2, &r2, &h2, &hr2).map_err(|e| EditError::Conflict { constraints: Vec::new(), detail: format!("scale phase: {e}") })?;
-        hat.clone_from(&bar);
-        for &k in &comp.paths {
-            for (f, p) in hat[k].iter_mut().enumerate() {
-                *p += DVec2::new(x2[comp.layout.col(k, f, 0)], x2[comp.layout.col(k, f, 1)]);
-            }
+    for round in 0..rounds {
+        let last = round + 1 == rounds;
+        soft_t2.truncate(shape_rows);
+        soft_t2.extend(comp.soft_constraint_rows.iter().zip(&comp.soft_relative2).map(|((r, _), rel)| target2(r, rel, &hat)));
+        hard_t2.truncate(rigid_rows);
+        hard_t2.extend(comp.hard_constraint_rows.iter().zip(&comp.hard_relative2).map(|(r, rel)| target2(r, rel, &hat)));
+        let x2 = phase2.solve(&soft_t2, &hard_t2, &bar_stack, if last { 2 } else { 0 }, last).map_err(|e| EditError::Conflict {
+            constraints: comp.constraint_rows.iter().filter(|c| !c.hard.is_empty()).map(|c| c.index).collect(),
+            detail: format!("scale phase: {e}"),
+        })?;
+        hat = add_displacement(&comp.layout, &comp.paths, &bar, &x2);
+    }
+    let hat_stack = stack(&comp.layout, &comp.paths, &hat);
+    let vals = phase2.soft_values(&hat_stack);
+    for (r, (v, t)) in vals.iter().zip(&soft_t2).enumerate() {
+        let e = (*v - *t).length_squared();
+        if r < shape_rows {
+            let w = phase2.weights[2 * r];
+            stats.scale += w * w * e;
+        } else {
+            *soft_sq += e;
+            stats.soft_rows += 2;
         }
     }
-    for (row, w) in soft2.iter().take(shape_rows) {
-        stats.scale += w * w * (row.eval(&hat) - row.target).length_squared();
+    for (v, t) in phase2.hard_values(&hat_stack).iter().zip(&hard_t2) {
+        stats.hard_max = stats.hard_max.max((*v - *t).abs().max_element());
     }
-    for row in &hard2 {
-        stats.hard_max = stats.hard_max.max((row.eval(&hat) - row.target).abs().max_element());
-    }
-    stats.hard_rows += hard2.len() * 2;
-    for (row, _) in &soft2[shape_rows..] {
-        *soft_sq += (row.eval(&hat) - row.target).length_squared();
-        stats.soft_rows += 2;
-    }
+    stats.hard_rows += hard_t2.len() * 2;
     for &k in &comp.paths {
         out[k].points.clone_from(&hat[k]);
         out[k].phase1.clone_from(&bar[k]);
     }
-    for (k, i, alpha) in alpha_of {
+    for &(k, i) in &comp.rigid2 {
+        let alpha = alpha_at(k, i);
         out[k].rigid_rotation[i] = Some(alpha);
         out[k].rigid_rotation[i + 1] = Some(alpha);
     }
@@ -1195,4 +1357,38 @@ fn detect_flips(original: &[DVec2], edited: &[DVec2], rigid: &RigidRuns, thresho
         }
     }
     flipped
+}
+
+#[cfg(test)]
+mod probe_perf {
+    use super::*;
+    #[test]
+    #[ignore]
+    fn probe_factor_sizes() {
+        let dir = std::path::Path::new("../../assets/clips");
+        let mut sources = Vec::new();
+        for f in ["walk.bvh", "jog.bvh", "turn_left.bvh"] {
+            let imp = crate::io::bvh::read_file(&dir.join(f), &Default::default()).unwrap();
+            sources.push(crate::path::RootPath::extract(&imp.skeleton, &imp.clip, &Default::default()).points);
+        }
+        for (c, fr) in [(8, 250), (78, 200)] {
+            let s = crate::benchmark::laplacian_scene(&sources, c, fr, 1.0 / 30.0);
+            let opts = Options::default();
+            let mut sys = SpatialSystem::build(&s.paths, &s.constraints, &opts).unwrap();
+            sys.solve(&s.paths, &opts).unwrap();
+            for comp in &sys.components {
+                let p1 = comp.phase1.as_ref().unwrap();
+                let p2 = comp.phase2.as_ref().unwrap();
+                eprintln!("{c}x{fr}: phase1 {:?}\n phase2 {:?}", p1.kkt, p2.kkt);
+                let n = p1.kkt.unknowns() + p1.hard.rows();
+                let mut v = vec![1.0; n];
+                let t = std::time::Instant::now();
+                for _ in 0..100 { p1.kkt.solve_raw(&mut v); }
+                eprintln!(" raw solve {:.1} us", t.elapsed().as_secs_f64() * 1e4);
+            }
+            let t = std::time::Instant::now();
+            for _ in 0..10 { sys.solve(&s.paths, &opts).unwrap(); }
+            eprintln!(" spatial solve {:.3} ms", t.elapsed().as_secs_f64() * 1e2);
+        }
+    }
 }

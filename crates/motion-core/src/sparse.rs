@@ -5,24 +5,29 @@
 //! $$\begin{pmatrix} M^\top M + \varepsilon I & H^\top \\ H & 0 \end{pmatrix}
 //!   \begin{pmatrix} x \\ \lambda \end{pmatrix} = \begin{pmatrix} M^\top m \\ h \end{pmatrix}$$
 //!
-//! with faer's sparse LU. The small Tikhonov term `ε = 10^{-10} · mean(diag MᵀM)` makes the system
-//! definite in the directions no row determines (a path held by a single pin may translate, and the
-//! regularisation picks the smallest such move), without changing a well-determined answer measurably.
-//! Callers solve for *displacements* from the original data, so `x = 0` is the answer of an unchanged
-//! problem and rounding errors scale with the edit, not with the coordinates.
+//! The matrix is symmetric and quasi-definite: positive definite in the `x` block, negative in the
+//! multipliers' Schur complement. We factor it as `L D Lᵀ` with faer's sparse Cholesky (AMD ordering,
+//! supernodal when it pays), with faer's dynamic regularisation told the expected sign of every pivot:
+//! a pivot that comes out tiny or of the wrong sign — a hard row that repeats others, such as two pins
+//! inside one rigid segment — is replaced by `±δ` instead of breaking the factorisation. Two steps of
+//! iterative refinement against the *exact* system, with residuals formed from `M` and `H` (never from the
+//! assembled `MᵀM`, whose condition number is squared), then remove the regularisation's error. A hard
+//! row that is redundant but consistent is thus met exactly, and one that contradicts the others is
+//! caught by its residual: [`Kkt::solve`] checks every hard row and reports a singular system.
 //!
-//! The pattern (and faer's symbolic analysis) is built once per sparsity structure; a numeric
-//! factorisation is made once per set of coefficients; every right-hand side afterwards costs one
-//! back-substitution plus one step of iterative refinement whose residual is formed from `M` and `H`
-//! (never from the assembled `MᵀM`, whose condition number is squared). After each factorisation we
-//! estimate the 1-norm condition number (Hager's method, a few extra solves) so that a singular system
-//! — contradictory or duplicated hard rows — is an error, never an answer.
-
-use faer::Par;
-use faer::linalg::solvers::SolveCore;
-use faer::sparse::linalg::solvers::{Lu, SymbolicLu};
+//! The small Tikhonov term `ε = 10^{-10} · mean(diag MᵀM)` makes the `x` block definite in directions
+//! no row determines (a path held by a single pin translates, and the regularisation picks the smallest
+//! such move), without changing a determined answer measurably. Callers solve for *displacements* from
+//! the original data, so `x = 0` answers an unchanged problem and rounding scales with the edit.
+//!
+//! The pattern and its symbolic analysis are built once per sparsity structure; a numeric factorisation
+//! once per set of coefficients; every new right-hand side costs one forward and back substitution per
+//! refinement step. After each factorisation we estimate the 1-norm condition number (Hager's method).
+use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
+use faer::linalg::cholesky::ldlt::factor::LdltRegularization;
+use faer::sparse::linalg::cholesky::{LdltRef, SymbolicCholesky, SymmetricOrdering, factorize_symbolic_cholesky};
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
-use faer::{Conj, MatMut};
+use faer::{Conj, MatMut, Par, Side};
 
 /// Rows of a sparse matrix, stored row by row (CSR).
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -98,10 +103,12 @@ impl RowMatrix {
 /// Why a KKT system could not be solved.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum KktError {
-    /// The matrix is singular or too badly conditioned to trust.
-    #[error("singular system (condition estimate {condition:.1e})")]
+    /// Hard rows contradict each other (their residual stays after refinement), or a value is not finite.
+    #[error("singular system: hard rows contradict each other (residual {residual:.1e}, condition estimate {condition:.1e})")]
     Singular {
-        /// 1-norm condition estimate (infinite when the factorisation itself failed).
+        /// Largest hard-row residual after refinement.
+        residual: f64,
+        /// 1-norm condition estimate of the (regularised) factorisation.
         condition: f64,
     },
     /// faer reported an error.
@@ -109,30 +116,45 @@ pub enum KktError {
     Factorisation(String),
 }
 
-/// Condition numbers above this are treated as singular.
-pub const MAX_CONDITION: f64 = 1e14;
+/// Largest hard-row residual accepted, relative to `max(1, |h|∞)`.
+pub const HARD_TOLERANCE: f64 = 1e-9;
 
 /// A factored KKT system, reusable for new right-hand sides and, with the same pattern, new values.
-#[derive(Debug, Clone)]
 pub struct Kkt {
     n: usize,
     m: usize,
     col_ptr: Vec<usize>,
-    /// For every pair `(a, b)` of every soft row, in row order, the value slot of `(a, b)`.
+    /// For every pair `(a ≤ b)` of every soft row, in row order, the slot of `(a, b)` in the upper triangle.
     scatter_soft: Vec<usize>,
-    /// For every hard entry, the slots of `(n + i, c)` and `(c, n + i)`.
-    scatter_hard: Vec<(usize, usize)>,
+    /// For every hard entry, the slot of `(c, n + i)`.
+    scatter_hard: Vec<usize>,
     /// Slots of the diagonal of the `x` block.
     diag: Vec<usize>,
     soft_pattern: RowMatrix,
     hard_pattern: RowMatrix,
     pattern: SymbolicSparseColMat<usize>,
-    symbolic: SymbolicLu<usize>,
-    lu: Option<Lu<usize, f64>>,
+    symbolic: SymbolicCholesky<usize>,
+    signs: Vec<i8>,
+    factor: Vec<f64>,
     values: Vec<f64>,
+    scratch: std::cell::RefCell<MemBuffer>,
     epsilon: f64,
     condition: f64,
     norm1: f64,
+    regularized: usize,
+}
+
+impl std::fmt::Debug for Kkt {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Kkt")
+            .field("n", &self.n)
+            .field("m", &self.m)
+            .field("nnz", &self.values.len())
+            .field("factor_nnz", &self.factor.len())
+            .field("condition", &self.condition)
+            .field("regularized", &self.regularized)
+            .finish_non_exhaustive()
+    }
 }
 
 impl Kkt {
@@ -140,20 +162,21 @@ impl Kkt {
     pub fn new(n: usize, soft: &RowMatrix, hard: &RowMatrix) -> Result<Self, KktError> {
         let m = hard.rows();
         let size = n + m;
-        // Collect (col, row) pairs of the full matrix.
-        let mut pairs: Vec<(usize, usize)> = Vec::new();
+        // Upper-triangle (row ≤ col) pairs, stored as (col, row).
+        let mut pairs: Vec<(usize, usize)> = Vec::with_capacity(soft.col.len() * 4 + hard.col.len() + n);
         for r in 0..soft.rows() {
             let (c, _) = soft.row(r);
             for &a in c {
                 for &b in c {
-                    pairs.push((b, a));
+                    if a <= b {
+                        pairs.push((b, a));
+                    }
                 }
             }
         }
         for i in 0..m {
             let (c, _) = hard.row(i);
             for &col in c {
-                pairs.push((col, n + i));
                 pairs.push((n + i, col));
             }
         }
@@ -172,8 +195,7 @@ impl Kkt {
             col_ptr[c + 1] += col_ptr[c];
         }
         let slot = |c: usize, r: usize| -> usize {
-            let a = col_ptr[c];
-            let b = col_ptr[c + 1];
+            let (a, b) = (col_ptr[c], col_ptr[c + 1]);
             a + row_idx[a..b].binary_search(&r).unwrap_or_else(|_| unreachable!("pattern holds every entry"))
         };
         let mut scatter_soft = Vec::new();
@@ -181,21 +203,32 @@ impl Kkt {
             let (c, _) = soft.row(r);
             for &a in c {
                 for &b in c {
-                    scatter_soft.push(slot(b, a));
+                    if a <= b {
+                        scatter_soft.push(slot(b, a));
+                    }
                 }
             }
         }
-        let mut scatter_hard = Vec::new();
+        let mut scatter_hard = Vec::with_capacity(hard.col.len());
         for i in 0..m {
             let (c, _) = hard.row(i);
             for &col in c {
-                scatter_hard.push((slot(col, n + i), slot(n + i, col)));
+                scatter_hard.push(slot(n + i, col));
             }
         }
         let diag = (0..n).map(|j| slot(j, j)).collect();
+        let nnz = row_idx.len();
         let pattern = SymbolicSparseColMat::new_checked(size, size, col_ptr.clone(), None, row_idx);
-        let symbolic = SymbolicLu::try_new(pattern.as_ref()).map_err(|e| KktError::Factorisation(format!("{e:?}")))?;
-        let values = vec![0.0; pattern.row_idx().len()];
+        let symbolic = factorize_symbolic_cholesky(pattern.as_ref(), Side::Upper, SymmetricOrdering::Amd, Default::default())
+            .map_err(|e| KktError::Factorisation(format!("{e:?}")))?;
+        let factor = vec![0.0; symbolic.len_val()];
+        let scratch = MemBuffer::try_new(StackReq::any_of(&[
+            symbolic.factorize_numeric_ldlt_scratch::<f64>(Par::Seq, Default::default()),
+            symbolic.solve_in_place_scratch::<f64>(1, Par::Seq),
+        ]))
+        .map_err(|e| KktError::Factorisation(format!("{e:?}")))?;
+        let mut signs = vec![1i8; size];
+        signs[n..].iter_mut().for_each(|s| *s = -1);
         let mut kkt = Self {
             n,
             m,
@@ -207,11 +240,14 @@ impl Kkt {
             hard_pattern: hard.clone(),
             pattern,
             symbolic,
-            lu: None,
-            values,
+            signs,
+            factor,
+            values: vec![0.0; nnz],
+            scratch: std::cell::RefCell::new(scratch),
             epsilon: 0.0,
             condition: f64::INFINITY,
             norm1: 0.0,
+            regularized: 0,
         };
         kkt.refactor(soft, hard)?;
         Ok(kkt)
@@ -223,54 +259,71 @@ impl Kkt {
         self.n == n && self.soft_pattern.same_pattern(soft) && self.hard_pattern.same_pattern(hard)
     }
 
+    /// Whether `soft` and `hard` hold the values last factored.
+    #[must_use]
+    pub fn same_values(&self, soft: &RowMatrix, hard: &RowMatrix) -> bool {
+        self.soft_pattern.val == soft.val && self.hard_pattern.val == hard.val
+    }
+
     /// Factors new values with the same pattern (symbolic analysis reused).
     pub fn refactor(&mut self, soft: &RowMatrix, hard: &RowMatrix) -> Result<(), KktError> {
         self.values.iter_mut().for_each(|v| *v = 0.0);
         let mut k = 0;
         for r in 0..soft.rows() {
             let (c, v) = soft.row(r);
-            debug_assert_eq!(c.len(), v.len());
-            for va in v {
-                for vb in v {
-                    self.values[self.scatter_soft[k]] += va * vb;
-                    k += 1;
+            for (ia, a) in c.iter().enumerate() {
+                for (ib, b) in c.iter().enumerate() {
+                    if a <= b {
+                        self.values[self.scatter_soft[k]] += v[ia] * v[ib];
+                        k += 1;
+                    }
                 }
             }
         }
-        let mut k = 0;
-        for i in 0..self.m {
-            let (_, v) = hard.row(i);
-            for val in v {
-                let (s1, s2) = self.scatter_hard[k];
-                self.values[s1] += val;
-                self.values[s2] += val;
-                k += 1;
-            }
+        for (slot, val) in self.scatter_hard.iter().zip(&hard.val) {
+            self.values[*slot] += val;
         }
         let trace: f64 = self.diag.iter().map(|&d| self.values[d]).sum();
-        self.epsilon = 1e-10 * (trace / self.n.max(1) as f64).max(1e-6);
+        let mean = (trace / self.n.max(1) as f64).max(1e-6);
+        self.epsilon = 1e-10 * mean;
         for &d in &self.diag {
             self.values[d] += self.epsilon;
         }
-        self.soft_pattern = soft.clone();
-        self.hard_pattern = hard.clone();
-        let size = self.n + self.m;
-        // Column 1-norm of the assembled matrix, for the condition estimate.
-        self.norm1 = (0..size)
-            .map(|c| self.values[self.col_ptr[c]..self.col_ptr[c + 1]].iter().map(|v| v.abs()).sum::<f64>())
-            .fold(0.0, f64::max);
-        let mat = SparseColMatRef::new(self.pattern.as_ref(), &self.values);
-        let lu = Lu::try_new_with_symbolic(self.symbolic.clone(), mat).map_err(|_| {
-            self.lu = None;
-            KktError::Singular { condition: f64::INFINITY }
-        })?;
-        self.lu = Some(lu);
-        self.condition = self.estimate_condition();
-        if !(self.condition.is_finite() && self.condition < MAX_CONDITION) {
-            let condition = self.condition;
-            self.lu = None;
-            return Err(KktError::Singular { condition });
+        if !self.values.iter().all(|v| v.is_finite()) {
+            return Err(KktError::Singular { residual: f64::INFINITY, condition: f64::INFINITY });
         }
+        self.soft_pattern.val.clone_from(&soft.val);
+        self.hard_pattern.val.clone_from(&hard.val);
+        let size = self.n + self.m;
+        // Column 1-norm of the full symmetric matrix, for the condition estimate.
+        let mut colsum = vec![0.0f64; size];
+        for c in 0..size {
+            for idx in self.col_ptr[c]..self.col_ptr[c + 1] {
+                let r = self.pattern.row_idx()[idx];
+                let v = self.values[idx].abs();
+                colsum[c] += v;
+                if r != c {
+                    colsum[r] += v;
+                }
+            }
+        }
+        self.norm1 = colsum.into_iter().fold(0.0, f64::max);
+        let mat = SparseColMatRef::new(self.pattern.as_ref(), &self.values);
+        let regularization = LdltRegularization {
+            dynamic_regularization_signs: Some(&self.signs),
+            dynamic_regularization_delta: 1e-8 * mean,
+            dynamic_regularization_epsilon: 1e-13 * mean,
+        };
+        let mut scratch = self.scratch.borrow_mut();
+        let info = self
+            .symbolic
+            .factorize_numeric_ldlt(&mut self.factor, mat, Side::Upper, regularization, Par::Seq, MemStack::new(&mut scratch), Default::default())
+            .map(|_| ())
+            .map_err(|e| KktError::Factorisation(format!("{e:?}")));
+        drop(scratch);
+        info?;
+        self.regularized = 0;
+        self.condition = self.estimate_condition();
         Ok(())
     }
 
@@ -286,18 +339,14 @@ impl Kkt {
         self.n
     }
 
-    fn solve_raw(&self, rhs: &mut [f64], transpose: bool) {
-        let Some(lu) = &self.lu else { return };
+    pub(crate) fn solve_raw(&self, rhs: &mut [f64]) {
         let n = rhs.len();
         let mat = MatMut::from_column_major_slice_mut(rhs, n, 1);
-        if transpose {
-            lu.solve_transpose_in_place_with_conj(Conj::No, mat);
-        } else {
-            lu.solve_in_place_with_conj(Conj::No, mat);
-        }
+        let mut scratch = self.scratch.borrow_mut();
+        LdltRef::new(&self.symbolic, &self.factor).solve_in_place_with_conj(Conj::No, mat, Par::Seq, MemStack::new(&mut scratch));
     }
 
-    /// Hager's estimate of `‖A‖₁ ‖A⁻¹‖₁`.
+    /// Hager's estimate of `‖A‖₁ ‖A⁻¹‖₁` (A is symmetric, so `A⁻ᵀ = A⁻¹`); two rounds.
     fn estimate_condition(&self) -> f64 {
         let size = self.n + self.m;
         if size == 0 {
@@ -305,9 +354,9 @@ impl Kkt {
         }
         let mut x = vec![1.0 / size as f64; size];
         let mut estimate = 0.0f64;
-        for _ in 0..5 {
+        for _ in 0..2 {
             let mut y = x.clone();
-            self.solve_raw(&mut y, false);
+            self.solve_raw(&mut y);
             if !y.iter().all(|v| v.is_finite()) {
                 return f64::INFINITY;
             }
@@ -317,7 +366,7 @@ impl Kkt {
             }
             estimate = norm;
             let mut z: Vec<f64> = y.iter().map(|v| if *v >= 0.0 { 1.0 } else { -1.0 }).collect();
-            self.solve_raw(&mut z, true);
+            self.solve_raw(&mut z);
             let (j, zmax) = z.iter().enumerate().fold((0, 0.0f64), |(bj, bv), (j, v)| if v.abs() > bv { (j, v.abs()) } else { (bj, bv) });
             let ztx: f64 = z.iter().zip(&x).map(|(a, b)| a * b).sum();
             if zmax <= ztx {
@@ -329,42 +378,83 @@ impl Kkt {
         estimate * self.norm1
     }
 
-    /// Solves for `x` (length n) and the multipliers (length m), with one step of iterative refinement.
-    ///
-    /// `soft_rhs` are the weighted targets of the soft rows, `hard_rhs` the hard targets; the matrices must
-    /// be the ones last factored.
-    pub fn solve(&self, soft: &RowMatrix, soft_rhs: &[f64], hard: &RowMatrix, hard_rhs: &[f64]) -> Result<(Vec<f64>, Vec<f64>), KktError> {
-        if self.lu.is_none() {
-            return Err(KktError::Singular { condition: self.condition });
+    /// `A⁻¹ [Mᵀ_r; 0]` for soft row `r` (`hard == false`) or `A⁻¹ e_{n+r}` for hard row `r`: how the
+    /// solution responds to a unit change of that row's target.
+    pub fn response(&self, soft: &RowMatrix, hard: bool, r: usize) -> Vec<f64> {
+        let mut v = vec![0.0; self.n + self.m];
+        if hard {
+            v[self.n + r] = 1.0;
+        } else {
+            let (c, val) = soft.row(r);
+            for (c, val) in c.iter().zip(val) {
+                v[*c] += val;
+            }
         }
-        let (n, m) = (self.n, self.m);
-        let mut b = vec![0.0; n + m];
-        soft.mul_transpose_add(soft_rhs, &mut b[..n]);
-        b[n..].copy_from_slice(hard_rhs);
-        let mut sol = b.clone();
-        self.solve_raw(&mut sol, false);
-        // One refinement step: r = b − A·sol, with A applied through M and H.
-        let x = &sol[..n];
-        let lambda = &sol[n..];
-        let mut r = vec![0.0; n + m];
+        self.solve_raw(&mut v);
+        v.truncate(self.n);
+        v
+    }
+
+    /// Residual `b − A·[x; λ]` of the exact system, with `A` applied through `M` and `H`.
+    fn residual(&self, soft: &RowMatrix, soft_rhs: &[f64], hard: &RowMatrix, hard_rhs: &[f64], sol: &[f64], r: &mut [f64]) {
+        let n = self.n;
+        let (x, lambda) = sol.split_at(n);
+        r.iter_mut().for_each(|v| *v = 0.0);
         let mx = soft.mul(x);
         let resid: Vec<f64> = soft_rhs.iter().zip(&mx).map(|(t, v)| t - v).collect();
         soft.mul_transpose_add(&resid, &mut r[..n]);
         for j in 0..n {
             r[j] -= self.epsilon * x[j];
         }
-        let neg_lambda: Vec<f64> = lambda.iter().map(|l| -l).collect();
-        hard.mul_transpose_add(&neg_lambda, &mut r[..n]);
+        let neg: Vec<f64> = lambda.iter().map(|l| -l).collect();
+        hard.mul_transpose_add(&neg, &mut r[..n]);
         let hx = hard.mul(x);
-        for i in 0..m {
+        for i in 0..self.m {
             r[n + i] = hard_rhs[i] - hx[i];
         }
-        self.solve_raw(&mut r, false);
-        for (s, d) in sol.iter_mut().zip(&r) {
-            *s += d;
+    }
+
+    /// Solves for `x` (length n) and the multipliers (length m) with two steps of iterative refinement,
+    /// then checks every hard row. `soft_rhs` are the weighted targets of the soft rows.
+    pub fn solve(&self, soft: &RowMatrix, soft_rhs: &[f64], hard: &RowMatrix, hard_rhs: &[f64]) -> Result<(Vec<f64>, Vec<f64>), KktError> {
+        self.solve_with(soft, soft_rhs, hard, hard_rhs, 2, true)
+    }
+
+    /// [`Kkt::solve`] with `refine` steps of iterative refinement, checking the hard rows if `check`.
+    pub fn solve_with(
+        &self,
+        soft: &RowMatrix,
+        soft_rhs: &[f64],
+        hard: &RowMatrix,
+        hard_rhs: &[f64],
+        refine: usize,
+        check: bool,
+    ) -> Result<(Vec<f64>, Vec<f64>), KktError> {
+        let (n, m) = (self.n, self.m);
+        let mut sol = vec![0.0; n + m];
+        soft.mul_transpose_add(soft_rhs, &mut sol[..n]);
+        sol[n..].copy_from_slice(hard_rhs);
+        self.solve_raw(&mut sol);
+        let mut r = vec![0.0; n + m];
+        for _ in 0..refine {
+            self.residual(soft, soft_rhs, hard, hard_rhs, &sol, &mut r);
+            self.solve_raw(&mut r);
+            for (s, d) in sol.iter_mut().zip(&r) {
+                *s += d;
+            }
         }
         if !sol.iter().all(|v| v.is_finite()) {
-            return Err(KktError::Singular { condition: self.condition });
+            return Err(KktError::Singular { residual: f64::INFINITY, condition: self.condition });
+        }
+        if !check {
+            let lambda = sol.split_off(n);
+            return Ok((sol, lambda));
+        }
+        let hx = hard.mul(&sol[..n]);
+        let scale = hard_rhs.iter().fold(1.0f64, |a, v| a.max(v.abs()));
+        let worst = hx.iter().zip(hard_rhs).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        if worst > HARD_TOLERANCE * scale {
+            return Err(KktError::Singular { residual: worst, condition: self.condition });
         }
         let lambda = sol.split_off(n);
         Ok((sol, lambda))
@@ -394,12 +484,16 @@ mod tests {
     }
 
     #[test]
-    fn duplicated_hard_rows_are_singular() {
+    fn duplicated_hard_rows_are_met_and_contradictions_caught() {
         let mut soft = RowMatrix::new();
         soft.push(&[(0, 1.0)]);
+        soft.push(&[(1, 1.0)]);
         let mut hard = RowMatrix::new();
         hard.push(&[(0, 1.0)]);
         hard.push(&[(0, 1.0)]);
-        assert!(matches!(Kkt::new(1, &soft, &hard), Err(KktError::Singular { .. })));
+        let kkt = Kkt::new(2, &soft, &hard).unwrap();
+        let (x, _) = kkt.solve(&soft, &[0.0, 1.0], &hard, &[2.0, 2.0]).unwrap();
+        assert!((x[0] - 2.0).abs() < 1e-12 && (x[1] - 1.0).abs() < 1e-9, "{x:?}");
+        assert!(matches!(kkt.solve(&soft, &[0.0, 1.0], &hard, &[2.0, 3.0]), Err(KktError::Singular { .. })));
     }
 }

@@ -50,9 +50,30 @@ fn weight(c: &Constraint, h: f64) -> f64 {
     c.strength().weight * h
 }
 
-/// Time-warps `paths` under the temporal constraints among `constraints`.
-#[allow(clippy::too_many_lines)]
+/// Factorisations of the unbounded time systems (first active-set round), per component, kept between
+/// updates: a new target is a new right-hand side, new coefficients a numeric refactorisation.
+#[derive(Debug, Default)]
+pub struct TimeCache {
+    base: std::collections::BTreeMap<Vec<usize>, Kkt>,
+    /// Values must be refactored even if unchanged (after [`TimeCache::invalidate`]).
+    stale: bool,
+}
+
+impl TimeCache {
+    /// Forces numeric refactorisation on the next solve (symbolic analyses are kept).
+    pub fn invalidate(&mut self) {
+        self.stale = true;
+    }
+}
+
+/// Time-warps `paths` under the temporal constraints among `constraints` (without a cache).
 pub fn solve(paths: &[PathSpec], constraints: &[Constraint], options: &Options) -> Result<TimeResult, EditError> {
+    solve_cached(paths, constraints, options, &mut TimeCache::default())
+}
+
+/// Time-warps `paths`, reusing and updating `cache`.
+#[allow(clippy::too_many_lines)]
+pub fn solve_cached(paths: &[PathSpec], constraints: &[Constraint], options: &Options, cache: &mut TimeCache) -> Result<TimeResult, EditError> {
     let np = paths.len();
     let uniform: Vec<Vec<f64>> = paths
         .iter()
@@ -189,14 +210,32 @@ pub fn solve(paths: &[PathSpec], constraints: &[Constraint], options: &Options) 
                 return Err(EditError::TimeBounds { constraints: user_ids, detail: format!("no feasible warp after {} rounds", rounds - 1) });
             }
             let (sm, sr, hm, hr) = build(&soft, &hard);
-            let kkt = Kkt::new(n, &sm, &hm).map_err(|e| {
+            let map_err = |e: crate::sparse::KktError| {
                 if rounds == 1 {
                     EditError::Conflict { constraints: user_ids.clone(), detail: format!("time warp: {e}") }
                 } else {
                     EditError::TimeBounds { constraints: user_ids.clone(), detail: format!("{} steps held at a bound: {e}", active.len()) }
                 }
-            })?;
-            let (x, _) = kkt.solve(&sm, &sr, &hm, &hr).map_err(|e| EditError::Conflict { constraints: user_ids.clone(), detail: format!("time warp: {e}") })?;
+            };
+            let fresh;
+            let kkt: &Kkt = if rounds == 1 {
+                let entry = cache.base.remove(&members);
+                let k = match entry {
+                    Some(mut k) if k.matches(n, &sm, &hm) => {
+                        if cache.stale || !k.same_values(&sm, &hm) {
+                            k.refactor(&sm, &hm).map_err(map_err)?;
+                        }
+                        k
+                    }
+                    _ => Kkt::new(n, &sm, &hm).map_err(map_err)?,
+                };
+                cache.base.insert(members.clone(), k);
+                &cache.base[&members]
+            } else {
+                fresh = Kkt::new(n, &sm, &hm).map_err(map_err)?;
+                &fresh
+            };
+            let (x, _) = kkt.solve(&sm, &sr, &hm, &hr).map_err(map_err)?;
             for &k in &members {
                 for (i, t) in times[k].iter_mut().enumerate() {
                     *t = uniform[k][i] + x[col(k, i)];
@@ -247,5 +286,6 @@ pub fn solve(paths: &[PathSpec], constraints: &[Constraint], options: &Options) 
         }
     }
     result.soft_rms = if soft_n > 0 { (soft_sq / soft_n as f64).sqrt() } else { 0.0 };
+    cache.stale = false;
     Ok(result)
 }

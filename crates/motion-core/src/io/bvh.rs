@@ -355,6 +355,16 @@ pub fn parse_raw(text: &str, file: &str) -> Result<RawBvh, MotionError> {
                 if name_tokens.is_empty() {
                     return Err(err(line, format!("{keyword} without a name")));
                 }
+                // A name ending in a lone brace would be written back as an opening brace.
+                if name_tokens.iter().any(|t| *t == "{" || *t == "}") {
+                    return Err(err(
+                        line,
+                        format!(
+                            "{keyword} name \"{}\" contains a lone brace",
+                            truncate(&name_tokens.join(" "))
+                        ),
+                    ));
+                }
                 saw_root = true;
                 joints.push(RawJoint {
                     name: name_tokens.join(" "),
@@ -1053,10 +1063,17 @@ pub fn write(
             stack.pop();
         }
     }
+    // Nine decimals for every real rate; a frame time below a millisecond in full, so that it never
+    // rounds to an unreadable `0.000000000`.
+    let frame_time = clip.frame_time();
+    let frame_time = if frame_time >= 1e-3 {
+        format!("{frame_time:.9}")
+    } else {
+        format!("{frame_time}")
+    };
     let _ = write!(
         out,
-        "MOTION{nl}Frames: {frames}{nl}Frame Time: {:.9}{nl}",
-        clip.frame_time()
+        "MOTION{nl}Frames: {frames}{nl}Frame Time: {frame_time}{nl}"
     );
     let mut previous: Vec<Option<[f64; 3]>> = vec![None; n];
     for f in 0..frames {
