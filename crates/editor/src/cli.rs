@@ -94,6 +94,9 @@ pub struct BenchArgs {
     /// Print JSON instead of a table.
     #[arg(long)]
     pub json: bool,
+    /// Only these scenes (e.g. `8x250`); all when absent.
+    #[arg(long)]
+    pub scene: Vec<String>,
 }
 
 /// Import options shared by the subcommands that read motion files.
@@ -694,6 +697,9 @@ fn bench(args: &BenchArgs) -> anyhow::Result<()> {
     let runs = args.runs.max(3);
     let mut rows = Vec::new();
     for (characters, frames) in [(4usize, 150usize), (8, 250), (10, 250), (78, 200)] {
+        if !args.scene.is_empty() && !args.scene.contains(&format!("{characters}x{frames}")) {
+            continue;
+        }
         let s = laplacian_scene(&sources, characters, frames, 1.0 / 30.0);
         let options = motion_core::laplacian::Options::default();
         let mut structure = Vec::with_capacity(runs);

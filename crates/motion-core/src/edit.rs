@@ -28,7 +28,7 @@ use std::time::Instant;
 use glam::DVec2;
 
 use crate::constraints::{Constraint, Target};
-use crate::laplacian::{EditError, Options, PathSpec, SpatialPath, SpatialStats, SpatialSystem};
+use crate::laplacian::{EditError, Options, PathSpec, SpatialStats, SpatialSystem};
 use crate::timewarp::{self, TimeResult};
 
 /// One edited path.
@@ -226,9 +226,8 @@ impl PathEditor {
 
     fn update(&mut self, spatial: bool, temporal: bool) -> Result<(), EditError> {
         let start = Instant::now();
-        let mut next = self.result.clone();
-        if next.paths.len() != self.paths.len() {
-            next.paths = self
+        if self.result.paths.len() != self.paths.len() {
+            self.result.paths = self
                 .paths
                 .iter()
                 .map(|p| EditedPath {
@@ -240,38 +239,49 @@ impl PathEditor {
                 })
                 .collect();
         }
-        let before: Vec<EditedPath> = next.paths.clone();
         let mut timings = Timings::default();
-        if spatial {
+        // Solve everything first; the previous result stays untouched on error.
+        let spatial_out = if spatial {
             let t = Instant::now();
-            let (paths, stats): (Vec<SpatialPath>, SpatialStats) = self.spatial.solve(&self.paths, &self.options)?;
-            for (out, sp) in next.paths.iter_mut().zip(paths) {
+            let out = self.spatial.solve(&self.paths, &self.options)?;
+            timings.spatial_ms = ms(t);
+            Some(out)
+        } else {
+            None
+        };
+        let time_out = if temporal {
+            let t = Instant::now();
+            let out = timewarp::solve_cached(&self.paths, &self.constraints, &self.options, &mut self.time_cache)?;
+            timings.time_ms = ms(t);
+            Some(out)
+        } else {
+            None
+        };
+        let mut changed = vec![false; self.paths.len()];
+        if let Some((paths, stats)) = spatial_out {
+            for ((out, sp), ch) in self.result.paths.iter_mut().zip(paths).zip(changed.iter_mut()) {
+                *ch |= out.points != sp.points;
                 out.points = sp.points;
                 out.rigid = sp.rigid;
                 out.rigid_rotation = sp.rigid_rotation;
                 out.flipped = sp.flipped;
             }
-            next.spatial = stats;
-            timings.spatial_ms = ms(t);
+            self.result.spatial = stats;
         }
-        if temporal {
-            let t = Instant::now();
-            let TimeResult { times, energy, hard_max, soft_rms, iterations, active_steps } =
-                timewarp::solve_cached(&self.paths, &self.constraints, &self.options, &mut self.time_cache)?;
-            for (out, t) in next.paths.iter_mut().zip(times) {
+        if let Some(TimeResult { times, energy, hard_max, soft_rms, iterations, active_steps }) = time_out {
+            for ((out, t), ch) in self.result.paths.iter_mut().zip(times).zip(changed.iter_mut()) {
+                *ch |= out.times != t;
                 out.times = t;
             }
-            next.time_energy = energy;
-            next.time_hard_max = hard_max;
-            next.time_soft_rms = soft_rms;
-            next.inequality_iterations = iterations;
-            next.active_steps = active_steps;
-            timings.time_ms = ms(t);
+            self.result.time_energy = energy;
+            self.result.time_hard_max = hard_max;
+            self.result.time_soft_rms = soft_rms;
+            self.result.inequality_iterations = iterations;
+            self.result.active_steps = active_steps;
         }
-        next.changed = before.iter().zip(&next.paths).enumerate().filter(|(_, (a, b))| a.points != b.points || a.times != b.times).map(|(k, _)| k).collect();
+        self.result.changed = changed.iter().enumerate().filter(|(_, c)| **c).map(|(k, _)| k).collect();
         timings.total_ms = ms(start);
-        next.timings = timings;
-        self.result = next;
+        self.result.timings = timings;
         Ok(())
     }
 }

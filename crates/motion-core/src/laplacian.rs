@@ -365,8 +365,10 @@ impl Layout {
 /// One (2-D) linear row pair `Σ_k c_k · p_{path_k, frame_k}` with 2×2 coefficient blocks.
 #[derive(Clone, Debug, Default)]
 struct Row2 {
-    /// `(path, frame, [[a, b], [c, d]])`: contributes `[a b; c d] · p` to the (x, z) rows.
-    terms: Vec<(usize, usize, [[f64; 2]; 2])>,
+    /// `(path, frame, [[a, b], [c, d]])`: contributes `[a b; c d] · p` to the (x, z) rows. Inline storage:
+    /// no row has more than four terms (a relative constraint: two points and a partner's stencil).
+    slots: [(usize, usize, [[f64; 2]; 2]); 4],
+    len: usize,
     /// Target `(x, z)` of `Σ c_k p_k` (in absolute coordinates).
     target: DVec2,
 }
@@ -394,8 +396,13 @@ fn rotation2(alpha: f64) -> [[f64; 2]; 2] {
 
 impl Row2 {
     fn term(mut self, path: usize, frame: usize, m: [[f64; 2]; 2]) -> Self {
-        self.terms.push((path, frame, m));
+        assert!(self.len < self.slots.len(), "a row has at most four terms");
+        self.slots[self.len] = (path, frame, m);
+        self.len += 1;
         self
+    }
+    fn terms(&self) -> &[(usize, usize, [[f64; 2]; 2])] {
+        &self.slots[..self.len]
     }
     fn target(mut self, t: DVec2) -> Self {
         self.target = t;
@@ -403,20 +410,22 @@ impl Row2 {
     }
     /// Value of the left-hand side at points `p`.
     fn eval(&self, p: &[Vec<DVec2>]) -> DVec2 {
-        self.terms.iter().map(|(k, f, m)| apply2(*m, p[*k][*f])).sum()
+        self.terms().iter().map(|(k, f, m)| apply2(*m, p[*k][*f])).sum()
     }
     /// Pushes the two scalar rows' coefficients (scaled by `w`) into `mat`.
     fn push_lhs(&self, layout: &Layout, w: f64, mat: &mut RowMatrix) {
         for axis in 0..2 {
-            let mut entries: Vec<(usize, f64)> = Vec::with_capacity(self.terms.len() * 2);
-            for (k, f, m) in &self.terms {
+            let mut entries: [(usize, f64); 8] = [(0, 0.0); 8];
+            let mut count = 0;
+            for (k, f, m) in self.terms() {
                 for (c, coef) in m[axis].iter().enumerate() {
                     if *coef != 0.0 {
-                        entries.push((layout.col(*k, *f, c), coef * w));
+                        entries[count] = (layout.col(*k, *f, c), coef * w);
+                        count += 1;
                     }
                 }
             }
-            mat.push(&entries);
+            mat.push(&entries[..count]);
         }
     }
 
@@ -424,15 +433,17 @@ impl Row2 {
     fn push(&self, layout: &Layout, w: f64, base: &[Vec<DVec2>], mat: &mut RowMatrix, rhs: &mut Vec<f64>) {
         let r = (self.target - self.eval(base)) * w;
         for axis in 0..2 {
-            let mut entries: Vec<(usize, f64)> = Vec::with_capacity(self.terms.len() * 2);
-            for (k, f, m) in &self.terms {
+            let mut entries: [(usize, f64); 8] = [(0, 0.0); 8];
+            let mut count = 0;
+            for (k, f, m) in self.terms() {
                 for (c, coef) in m[axis].iter().enumerate() {
                     if *coef != 0.0 {
-                        entries.push((layout.col(*k, *f, c), coef * w));
+                        entries[count] = (layout.col(*k, *f, c), coef * w);
+                        count += 1;
                     }
                 }
             }
-            mat.push(&entries);
+            mat.push(&entries[..count]);
             rhs.push(if axis == 0 { r.x } else { r.y });
         }
     }
@@ -545,6 +556,8 @@ pub struct SpatialStats {
 pub struct SpatialSystem {
     pub(crate) rigid: Vec<RigidRuns>,
     pub(crate) components: Vec<Component>,
+    /// The original points of every path.
+    originals: Vec<Vec<DVec2>>,
 }
 
 fn local_coords(v: DVec2, t: DVec2) -> (f64, f64) {
@@ -728,12 +741,12 @@ impl SpatialSystem {
                 rigid2,
             });
         }
-        Ok(Self { rigid, components })
+        Ok(Self { rigid, components, originals })
     }
 
     /// Solves both phases for every component. Factorisations are made when missing and reused otherwise.
     pub fn solve(&mut self, paths: &[PathSpec], options: &Options) -> Result<(Vec<SpatialPath>, SpatialStats), EditError> {
-        let originals: Vec<Vec<DVec2>> = paths.iter().map(|p| p.points.clone()).collect();
+        let originals = &self.originals;
         let mut out: Vec<SpatialPath> = paths
             .iter()
             .zip(&self.rigid)
@@ -748,7 +761,7 @@ impl SpatialSystem {
         let mut stats = SpatialStats::default();
         let mut soft_sq = 0.0;
         for comp in &mut self.components {
-            solve_component(comp, &originals, &self.rigid, &mut out, &mut stats, &mut soft_sq)?;
+            solve_component(comp, originals, &self.rigid, &mut out, &mut stats, &mut soft_sq)?;
         }
         stats.soft_rms = if stats.soft_rows > 0 { (soft_sq / stats.soft_rows as f64).sqrt() } else { 0.0 };
         for (k, sp) in out.iter_mut().enumerate() {
@@ -775,10 +788,10 @@ impl SpatialSystem {
         if matches!(constraint, Constraint::RelativePosition { .. } | Constraint::RelativeDirection { .. }) {
             return Ok(false);
         }
-        let originals: Vec<Vec<DVec2>> = paths.iter().map(|p| p.points.clone()).collect();
+        let originals = &self.originals;
         for comp in &mut self.components {
             let Some(cr) = comp.constraint_rows.iter().find(|c| c.index == index) else { continue };
-            let rows = constraint_rows2(index, constraint, paths, &originals, &self.rigid, options)?;
+            let rows = constraint_rows2(index, constraint, paths, originals, &self.rigid, options)?;
             let n_rows = rows.len();
             if n_rows != cr.soft.len() + cr.hard.len() {
                 return Ok(false);
@@ -1331,30 +1344,44 @@ fn solve_component(
 }
 
 /// Frames whose tangent turned abruptly relative to its neighbours' (Section 4.2, tangent flipping).
+///
+/// With `u_i = t̂_i · conj(t_i)` (complex numbers on the ground plane: the turn from the original to the
+/// deformed tangent, `arg u_i = φ_i`), the jump `|φ_{i+1} − φ_i|` exceeds `threshold` exactly when
+/// `Re(u_{i+1} conj(u_i)) < cos(threshold) · |u_{i+1}| |u_i|` — no trigonometry per frame.
 fn detect_flips(original: &[DVec2], edited: &[DVec2], rigid: &RigidRuns, threshold: f64) -> Vec<bool> {
     let n = original.len();
     let mut flipped = vec![false; n];
     if n < 3 || rigid.whole {
         return flipped;
     }
-    let t0 = crate::path::raw_tangents(original);
-    let t1 = crate::path::raw_tangents(edited);
-    let mut phi: Vec<Option<f64>> = Vec::with_capacity(n);
-    for i in 0..n {
-        if rigid.is_rigid(i) || t0[i].length() < 1e-9 || t1[i].length() < 1e-9 {
-            phi.push(None);
-            continue;
+    let cos_t = threshold.cos();
+    let tangent = |p: &[DVec2], i: usize| -> DVec2 {
+        match i {
+            0 => p[1] - p[0],
+            i if i == n - 1 => p[n - 1] - p[n - 2],
+            i => p[i + 1] - p[i - 1],
         }
-        let a = crate::path::heading(t1[i]) - crate::path::heading(t0[i]);
-        phi.push(Some(crate::path::unwrap_near(a, 0.0)));
-    }
+    };
+    // u = t̂ · conj(t) with points (x, z) read as complex x + i z.
+    let turn = |i: usize| -> Option<DVec2> {
+        if rigid.is_rigid(i) {
+            return None;
+        }
+        let (t0, t1) = (tangent(original, i), tangent(edited, i));
+        let u = DVec2::new(t1.x * t0.x + t1.y * t0.y, t1.y * t0.x - t1.x * t0.y);
+        (u.length_squared() > 1e-24).then_some(u)
+    };
+    let mut prev = turn(0);
     for i in 0..n - 1 {
-        if let (Some(a), Some(b)) = (phi[i], phi[i + 1]) {
-            if crate::path::unwrap_near(b - a, 0.0).abs() > threshold {
+        let next = turn(i + 1);
+        if let (Some(a), Some(b)) = (prev, next) {
+            let re = b.x * a.x + b.y * a.y;
+            if re < cos_t * a.length() * b.length() {
                 flipped[i] = true;
                 flipped[i + 1] = true;
             }
         }
+        prev = next;
     }
     flipped
 }

@@ -124,8 +124,9 @@ pub struct Kkt {
     n: usize,
     m: usize,
     col_ptr: Vec<usize>,
-    /// For every pair `(a ≤ b)` of every soft row, in row order, the slot of `(a, b)` in the upper triangle.
-    scatter_soft: Vec<usize>,
+    /// For every pair `(a ≤ b)` of every soft row: the slot of `(a, b)` in the upper triangle and the
+    /// positions of the two factors in the soft matrix's value array.
+    scatter_soft: Vec<(u32, u32, u32)>,
     /// For every hard entry, the slot of `(c, n + i)`.
     scatter_hard: Vec<usize>,
     /// Slots of the diagonal of the `x` block.
@@ -200,11 +201,12 @@ impl Kkt {
         };
         let mut scatter_soft = Vec::new();
         for r in 0..soft.rows() {
+            let start = soft.ptr[r];
             let (c, _) = soft.row(r);
-            for &a in c {
-                for &b in c {
+            for (ia, &a) in c.iter().enumerate() {
+                for (ib, &b) in c.iter().enumerate() {
                     if a <= b {
-                        scatter_soft.push(slot(b, a));
+                        scatter_soft.push((slot(b, a) as u32, (start + ia) as u32, (start + ib) as u32));
                     }
                 }
             }
@@ -268,17 +270,9 @@ impl Kkt {
     /// Factors new values with the same pattern (symbolic analysis reused).
     pub fn refactor(&mut self, soft: &RowMatrix, hard: &RowMatrix) -> Result<(), KktError> {
         self.values.iter_mut().for_each(|v| *v = 0.0);
-        let mut k = 0;
-        for r in 0..soft.rows() {
-            let (c, v) = soft.row(r);
-            for (ia, a) in c.iter().enumerate() {
-                for (ib, b) in c.iter().enumerate() {
-                    if a <= b {
-                        self.values[self.scatter_soft[k]] += v[ia] * v[ib];
-                        k += 1;
-                    }
-                }
-            }
+        let sv = &soft.val;
+        for &(slot, a, b) in &self.scatter_soft {
+            self.values[slot as usize] += sv[a as usize] * sv[b as usize];
         }
         for (slot, val) in self.scatter_hard.iter().zip(&hard.val) {
             self.values[*slot] += val;
@@ -346,7 +340,8 @@ impl Kkt {
         LdltRef::new(&self.symbolic, &self.factor).solve_in_place_with_conj(Conj::No, mat, Par::Seq, MemStack::new(&mut scratch));
     }
 
-    /// Hager's estimate of `‖A‖₁ ‖A⁻¹‖₁` (A is symmetric, so `A⁻ᵀ = A⁻¹`); two rounds.
+    /// Hager's estimate of `‖A‖₁ ‖A⁻¹‖₁` (A is symmetric, so `A⁻ᵀ = A⁻¹`): one round (two solves), a
+/// lower bound that is usually within a small factor of the true value.
     fn estimate_condition(&self) -> f64 {
         let size = self.n + self.m;
         if size == 0 {
@@ -354,7 +349,7 @@ impl Kkt {
         }
         let mut x = vec![1.0 / size as f64; size];
         let mut estimate = 0.0f64;
-        for _ in 0..2 {
+        for _ in 0..1 {
             let mut y = x.clone();
             self.solve_raw(&mut y);
             if !y.iter().all(|v| v.is_finite()) {
@@ -436,8 +431,13 @@ impl Kkt {
         sol[n..].copy_from_slice(hard_rhs);
         self.solve_raw(&mut sol);
         let mut r = vec![0.0; n + m];
+        let scale = hard_rhs.iter().fold(1.0f64, |a, v| a.max(v.abs()));
         for _ in 0..refine {
             self.residual(soft, soft_rhs, hard, hard_rhs, &sol, &mut r);
+            // Stop early once the hard rows hold far inside the tolerance.
+            if check && r[n..].iter().fold(0.0f64, |a, v| a.max(v.abs())) < 1e-3 * HARD_TOLERANCE * scale {
+                break;
+            }
             self.solve_raw(&mut r);
             for (s, d) in sol.iter_mut().zip(&r) {
                 *s += d;
@@ -451,7 +451,6 @@ impl Kkt {
             return Ok((sol, lambda));
         }
         let hx = hard.mul(&sol[..n]);
-        let scale = hard_rhs.iter().fold(1.0f64, |a, v| a.max(v.abs()));
         let worst = hx.iter().zip(hard_rhs).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
         if worst > HARD_TOLERANCE * scale {
             return Err(KktError::Singular { residual: worst, condition: self.condition });
