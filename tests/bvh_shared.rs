@@ -1,5 +1,7 @@
 //! Every BVH file in `../shared/mocap` loads with its quirks handled and round-trips through the writer.
 
+#![allow(clippy::unwrap_used)] // in tests a panic is a failing test, which is what we want
+
 use motion_core::io::bvh::{self, BvhOptions, BvhWriteOptions};
 
 #[test]

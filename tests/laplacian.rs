@@ -1,5 +1,7 @@
 //! Laplacian path editing and time warping (issue 3): synthetic invariants first, then real clips.
 
+#![allow(clippy::unwrap_used)] // in tests a panic is a failing test, which is what we want
+
 use glam::{DMat2, DVec2};
 use motion_core::constraints::{Constraint, Frames, Strength, Target};
 use motion_core::edit::PathEditor;

@@ -1,5 +1,7 @@
 //! The continuous core on real captured clips from `../shared/mocap` (skipped when it is absent).
 
+#![allow(clippy::unwrap_used)] // in tests a panic is a failing test, which is what we want
+
 use glam::{DMat2, DVec2};
 use motion_core::Clip;
 use motion_core::constraints::{Constraint, Frames, Strength, Target};
@@ -19,7 +21,7 @@ fn load(name: &str, fps: Option<f64>) -> Option<(Skeleton, Clip)> {
 
 fn spec(skel: &Skeleton, clip: &Clip) -> (PathSpec, RootPath) {
     let rp = RootPath::extract(skel, clip, &PathOptions::default());
-    let contacts = motion_core::contact::detect(skel, clip, &Default::default());
+    let contacts = motion_core::contact::detect(skel, clip, &motion_core::contact::ContactOptions::default());
     let spec = PathSpec {
         points: rp.points.clone(),
         frame_time: clip.frame_time(),

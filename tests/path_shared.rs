@@ -1,6 +1,8 @@
 //! Root-path decomposition on every shared BVH: an unchanged path gives the clip back; a rigidly moved
 //! path moves the whole body rigidly.
 
+#![allow(clippy::unwrap_used)] // in tests a panic is a failing test, which is what we want
+
 use glam::{DMat2, DVec2, DVec3};
 use motion_core::io::bvh::{self, BvhOptions};
 use motion_core::path::{PathOptions, RootPath};

@@ -298,7 +298,11 @@ fn clip_info(name: &str, skeleton: &Skeleton, clip: &Clip) -> ClipInfo {
     let speed = if speeds.is_empty() {
         [0.0; 3]
     } else {
-        [speeds[0], speeds[speeds.len() / 2], speeds[speeds.len() - 1]]
+        [
+            speeds[0],
+            speeds[speeds.len() / 2],
+            speeds[speeds.len() - 1],
+        ]
     };
     let mut world = Vec::new();
     let pelvis = skeleton.pelvis();
@@ -321,7 +325,10 @@ fn clip_info(name: &str, skeleton: &Skeleton, clip: &Clip) -> ClipInfo {
 }
 
 fn extension(path: &Path) -> String {
-    path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).unwrap_or_default()
+    path.extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase)
+        .unwrap_or_default()
 }
 
 fn unknown_format(path: &Path) -> MotionError {
@@ -342,11 +349,19 @@ fn inspect(args: &InspectArgs) -> anyhow::Result<()> {
 }
 
 /// Inspects a file (the work behind `troupe inspect`).
-pub fn inspect_file(path: &Path, import: &ImportArgs, joints: bool) -> Result<Inspection, MotionError> {
+pub fn inspect_file(
+    path: &Path,
+    import: &ImportArgs,
+    joints: bool,
+) -> Result<Inspection, MotionError> {
     let (format, bvh_report, meshes, clips) = match extension(path).as_str() {
         "bvh" => {
             let imp = bvh::read_file(path, &import.bvh_options())?;
-            let clip = LoadedClip { name: "motion".into(), skeleton: imp.skeleton, clip: imp.clip };
+            let clip = LoadedClip {
+                name: "motion".into(),
+                skeleton: imp.skeleton,
+                clip: imp.clip,
+            };
             ("bvh", Some(imp.report), Vec::new(), vec![clip])
         }
         "glb" | "gltf" => {
@@ -373,7 +388,10 @@ pub fn inspect_file(path: &Path, import: &ImportArgs, joints: bool) -> Result<In
         joint_list,
         bvh: bvh_report,
         meshes,
-        clips: clips.iter().map(|c| clip_info(&c.name, &c.skeleton, &c.clip)).collect(),
+        clips: clips
+            .iter()
+            .map(|c| clip_info(&c.name, &c.skeleton, &c.clip))
+            .collect(),
     })
 }
 
@@ -411,12 +429,19 @@ fn print_inspection(r: &Inspection) {
         }
     }
     for (i, m) in r.meshes.iter().enumerate() {
-        say!("  mesh {i}: {} vertices, {} triangles", m.vertices, m.triangles);
+        say!(
+            "  mesh {i}: {} vertices, {} triangles",
+            m.vertices,
+            m.triangles
+        );
     }
     for c in &r.clips {
         say!(
             "  clip \"{}\": {} frames, {:.3} fps, {:.3} s",
-            c.name, c.frames, c.fps, c.duration_s
+            c.name,
+            c.frames,
+            c.fps,
+            c.duration_s
         );
         say!(
             "    root path {:.3} m, speed {:.3} / {:.3} / {:.3} m/s (min / median / max), {} stationary frames, root height {:.3}–{:.3} m",
@@ -435,35 +460,64 @@ fn gltf_import(path: &Path, import: &ImportArgs) -> Result<gltf::GltfImport, Mot
     if import.scale.is_some() || import.keep_tpose || import.drop_tpose {
         return Err(MotionError::Format {
             file: path.display().to_string(),
-            message: "--scale, --keep-tpose and --drop-tpose apply to BVH input only (glTF is in metres)".into(),
+            message:
+                "--scale, --keep-tpose and --drop-tpose apply to BVH input only (glTF is in metres)"
+                    .into(),
         });
     }
-    let options = gltf::GltfOptions { fps: import.fps.unwrap_or(gltf::DEFAULT_FPS), ..Default::default() };
+    let options = gltf::GltfOptions {
+        fps: import.fps.unwrap_or(gltf::DEFAULT_FPS),
+        ..Default::default()
+    };
     gltf::read_file(path, &options)
 }
 
-fn gltf_clips(path: &Path, import: &ImportArgs) -> Result<(Vec<LoadedClip>, Vec<MeshInfo>), MotionError> {
+fn gltf_clips(
+    path: &Path,
+    import: &ImportArgs,
+) -> Result<(Vec<LoadedClip>, Vec<MeshInfo>), MotionError> {
     let imp = gltf_import(path, import)?;
-    let meshes = imp.meshes.iter().map(|m| MeshInfo { vertices: m.vertex_count(), triangles: m.triangle_count() }).collect();
+    let meshes = imp
+        .meshes
+        .iter()
+        .map(|m| MeshInfo {
+            vertices: m.vertex_count(),
+            triangles: m.triangle_count(),
+        })
+        .collect();
     let mut clips: Vec<LoadedClip> = imp
         .clips
         .iter()
         .filter(|(name, _)| import.animation.as_ref().is_none_or(|a| a == name))
-        .map(|(name, clip)| LoadedClip { name: name.clone(), skeleton: imp.skeleton.clone(), clip: clip.clone() })
+        .map(|(name, clip)| LoadedClip {
+            name: name.clone(),
+            skeleton: imp.skeleton.clone(),
+            clip: clip.clone(),
+        })
         .collect();
-    if let Some(a) = &import.animation {
-        if clips.is_empty() {
+    if let Some(a) = &import.animation
+        && clips.is_empty()
+    {
+        {
             return Err(MotionError::Format {
                 file: path.display().to_string(),
                 message: format!(
                     "no animation \"{a}\" (the file has: {})",
-                    imp.clips.iter().map(|(n, _)| n.as_str()).collect::<Vec<_>>().join(", ")
+                    imp.clips
+                        .iter()
+                        .map(|(n, _)| n.as_str())
+                        .collect::<Vec<_>>()
+                        .join(", ")
                 ),
             });
         }
     }
     if clips.is_empty() {
-        clips.push(LoadedClip { name: "rest pose".into(), skeleton: imp.skeleton.clone(), clip: imp.rest_pose.clone() });
+        clips.push(LoadedClip {
+            name: "rest pose".into(),
+            skeleton: imp.skeleton.clone(),
+            clip: imp.rest_pose.clone(),
+        });
     }
     Ok((clips, meshes))
 }
@@ -472,7 +526,11 @@ fn convert(args: &ConvertArgs) -> anyhow::Result<()> {
     let mut clips = match extension(&args.input).as_str() {
         "bvh" => {
             let imp = bvh::read_file(&args.input, &args.import.bvh_options())?;
-            vec![LoadedClip { name: "motion".into(), skeleton: imp.skeleton, clip: imp.clip }]
+            vec![LoadedClip {
+                name: "motion".into(),
+                skeleton: imp.skeleton,
+                clip: imp.clip,
+            }]
         }
         "glb" | "gltf" => gltf_clips(&args.input, &args.import)?.0,
         _ => return Err(unknown_format(&args.input).into()),
@@ -487,11 +545,16 @@ fn convert(args: &ConvertArgs) -> anyhow::Result<()> {
     }
     match extension(&args.output).as_str() {
         "bvh" => {
-            let Some(first) = clips.first() else { anyhow::bail!("{}: no animation to write", args.input.display()) };
+            let Some(first) = clips.first() else {
+                anyhow::bail!("{}: no animation to write", args.input.display())
+            };
             if !(args.units_per_metre.is_finite() && args.units_per_metre > 0.0) {
                 anyhow::bail!("--units-per-metre must be a positive number");
             }
-            let opts = BvhWriteOptions { units_per_metre: args.units_per_metre, crlf: false };
+            let opts = BvhWriteOptions {
+                units_per_metre: args.units_per_metre,
+                crlf: false,
+            };
             bvh::write_file(&args.output, &first.skeleton, &first.clip, &opts)?;
             say!(
                 "wrote {} ({} joints, {} frames at {:.3} fps)",
@@ -502,12 +565,28 @@ fn convert(args: &ConvertArgs) -> anyhow::Result<()> {
             );
         }
         "glb" => {
-            let Some(first) = clips.first() else { anyhow::bail!("{}: no animation to write", args.input.display()) };
+            let Some(first) = clips.first() else {
+                anyhow::bail!("{}: no animation to write", args.input.display())
+            };
             let skeleton = first.skeleton.clone();
-            let named: Vec<(String, Clip)> = clips.iter().map(|c| (c.name.clone(), c.clip.clone())).collect();
-            let mesh = if args.mesh { Some(gltf::mannequin_mesh(&skeleton, gltf::DEFAULT_MANNEQUIN_RADIUS)) } else { None };
+            let named: Vec<(String, Clip)> = clips
+                .iter()
+                .map(|c| (c.name.clone(), c.clip.clone()))
+                .collect();
+            let mesh = if args.mesh {
+                Some(gltf::mannequin_mesh(
+                    &skeleton,
+                    gltf::DEFAULT_MANNEQUIN_RADIUS,
+                ))
+            } else {
+                None
+            };
             // A glTF input keeps its own meshes and rest pose.
-            let source = if matches!(extension(&args.input).as_str(), "glb" | "gltf") { Some(gltf_import(&args.input, &args.import)?) } else { None };
+            let source = if matches!(extension(&args.input).as_str(), "glb" | "gltf") {
+                Some(gltf_import(&args.input, &args.import)?)
+            } else {
+                None
+            };
             let bytes = match &source {
                 Some(imp) => {
                     let mut character = gltf::GlbCharacter::from_import(imp);
@@ -537,7 +616,6 @@ fn convert(args: &ConvertArgs) -> anyhow::Result<()> {
 }
 
 fn scene(args: &SceneArgs) -> anyhow::Result<()> {
-    let loaded = motion_core::scene::Scene::load(&args.file)?;
     #[derive(Serialize)]
     struct CharacterSummary {
         name: String,
@@ -546,6 +624,7 @@ fn scene(args: &SceneArgs) -> anyhow::Result<()> {
         duration_s: f64,
         time_offset_s: f64,
     }
+    let loaded = motion_core::scene::Scene::load(&args.file)?;
     let summary: Vec<CharacterSummary> = loaded
         .characters
         .iter()
@@ -570,9 +649,22 @@ fn scene(args: &SceneArgs) -> anyhow::Result<()> {
             }))?
         );
     } else {
-        say!("{}: {} characters, {} props, {} constraints", args.file.display(), summary.len(), loaded.scene.props.len(), loaded.scene.constraints.len());
+        say!(
+            "{}: {} characters, {} props, {} constraints",
+            args.file.display(),
+            summary.len(),
+            loaded.scene.props.len(),
+            loaded.scene.constraints.len()
+        );
         for c in &summary {
-            say!("  {}: {} joints, {} frames ({:.2} s) from t = {:.2} s", c.name, c.joints, c.frames, c.duration_s, c.time_offset_s);
+            say!(
+                "  {}: {} joints, {} frames ({:.2} s) from t = {:.2} s",
+                c.name,
+                c.joints,
+                c.frames,
+                c.duration_s,
+                c.time_offset_s
+            );
         }
     }
     Ok(())
@@ -581,15 +673,19 @@ fn scene(args: &SceneArgs) -> anyhow::Result<()> {
 fn solve(args: &SolveArgs) -> anyhow::Result<()> {
     let file = args.problem.display().to_string();
     let bytes = motion_core::io::read_file(&args.problem)?;
-    let text = std::str::from_utf8(&bytes)
-        .map_err(|_| MotionError::Json { file: file.clone(), path: "(document)".into(), message: "not UTF-8 text".into() })?;
+    let text = std::str::from_utf8(&bytes).map_err(|_| MotionError::Json {
+        file: file.clone(),
+        path: "(document)".into(),
+        message: "not UTF-8 text".into(),
+    })?;
     let problem = motion_core::solve_format::Problem::from_json(text, &file)?;
     let solution = problem.solve(&file)?;
     let mut json = serde_json::to_string_pretty(&solution)?;
     json.push('\n');
-    match &args.output {
-        Some(path) => motion_core::io::write_atomic(path, json.as_bytes())?,
-        None => say!("{}", json.trim_end()),
+    if let Some(path) = &args.output {
+        motion_core::io::write_atomic(path, json.as_bytes())?;
+    } else {
+        say!("{}", json.trim_end());
     }
     Ok(())
 }
@@ -597,7 +693,11 @@ fn solve(args: &SolveArgs) -> anyhow::Result<()> {
 fn edit(args: &EditArgs) -> anyhow::Result<()> {
     let file = args.scene.display().to_string();
     let loaded = motion_core::scene::Scene::load(&args.scene)?;
-    let edit = motion_core::reconstruct::SceneEdit::new(&loaded, motion_core::laplacian::Options::default(), &file)?;
+    let edit = motion_core::reconstruct::SceneEdit::new(
+        &loaded,
+        motion_core::laplacian::Options::default(),
+        &file,
+    )?;
     std::fs::create_dir_all(&args.out).map_err(|e| MotionError::io(&args.out, e))?;
     // Everything is computed before anything is written.
     let mut clips = Vec::with_capacity(loaded.characters.len());
@@ -607,9 +707,21 @@ fn edit(args: &EditArgs) -> anyhow::Result<()> {
     let meshes: Vec<Vec<gltf::SkinnedMesh>> = loaded
         .characters
         .iter()
-        .map(|c| if args.no_mesh { Vec::new() } else { vec![gltf::mannequin_mesh(&c.skeleton, gltf::DEFAULT_MANNEQUIN_RADIUS)] })
+        .map(|c| {
+            if args.no_mesh {
+                Vec::new()
+            } else {
+                vec![gltf::mannequin_mesh(
+                    &c.skeleton,
+                    gltf::DEFAULT_MANNEQUIN_RADIUS,
+                )]
+            }
+        })
         .collect();
-    let named: Vec<Vec<(String, Clip)>> = clips.iter().map(|c| vec![("edited".to_owned(), c.clone())]).collect();
+    let named: Vec<Vec<(String, Clip)>> = clips
+        .iter()
+        .map(|c| vec![("edited".to_owned(), c.clone())])
+        .collect();
     let characters: Vec<gltf::GlbCharacter<'_>> = loaded
         .characters
         .iter()
@@ -627,7 +739,17 @@ fn edit(args: &EditArgs) -> anyhow::Result<()> {
     report_json.push('\n');
     let mut written = Vec::new();
     for (k, c) in loaded.characters.iter().enumerate() {
-        let name: String = c.name.chars().map(|ch| if ch.is_ascii_alphanumeric() || ch == '-' || ch == '_' { ch } else { '_' }).collect();
+        let name: String = c
+            .name
+            .chars()
+            .map(|ch| {
+                if ch.is_ascii_alphanumeric() || ch == '-' || ch == '_' {
+                    ch
+                } else {
+                    '_'
+                }
+            })
+            .collect();
         let path = args.out.join(format!("{name}.bvh"));
         bvh::write_file(&path, &c.skeleton, &clips[k], &BvhWriteOptions::default())?;
         written.push(path);
@@ -636,24 +758,47 @@ fn edit(args: &EditArgs) -> anyhow::Result<()> {
     motion_core::io::write_atomic(&glb_path, &glb)?;
     let report_path = args.out.join("report.json");
     motion_core::io::write_atomic(&report_path, report_json.as_bytes())?;
-    say!("{}: {} characters edited, {:.3} s of motion", file, loaded.characters.len(), edit.end_time());
+    say!(
+        "{}: {} characters edited, {:.3} s of motion",
+        file,
+        loaded.characters.len(),
+        edit.end_time()
+    );
     for c in &report.characters {
         say!(
             "  {}: path {:.2} m -> {:.2} m, time {:.2}-{:.2} s, steps x{:.2}-x{:.2}, {} rigid frames",
-            c.name, c.path_length_m[0], c.path_length_m[1], c.time_span_s[0], c.time_span_s[1], c.time_step_ratio[0], c.time_step_ratio[1], c.rigid_frames
+            c.name,
+            c.path_length_m[0],
+            c.path_length_m[1],
+            c.time_span_s[0],
+            c.time_span_s[1],
+            c.time_step_ratio[0],
+            c.time_step_ratio[1],
+            c.rigid_frames
         );
     }
     say!(
         "  hard residual {:.1e}, soft rms {:.1e} m, solve {:.2} ms",
-        report.solution.residuals.hard_max, report.solution.residuals.soft_rms, report.solution.timing_ms.total_ms
+        report.solution.residuals.hard_max,
+        report.solution.residuals.soft_rms,
+        report.solution.timing_ms.total_ms
     );
-    say!("wrote {} BVH files, {}, {}", written.len(), glb_path.display(), report_path.display());
+    say!(
+        "wrote {} BVH files, {}, {}",
+        written.len(),
+        glb_path.display(),
+        report_path.display()
+    );
     Ok(())
 }
 
 fn bench_clip_paths(paths: &[PathBuf]) -> Result<Vec<Vec<glam::DVec2>>, MotionError> {
     let mut files = Vec::new();
-    let inputs: Vec<PathBuf> = if paths.is_empty() { vec![PathBuf::from("assets/clips")] } else { paths.to_vec() };
+    let inputs: Vec<PathBuf> = if paths.is_empty() {
+        vec![PathBuf::from("assets/clips")]
+    } else {
+        paths.to_vec()
+    };
     for p in inputs {
         if p.is_dir() {
             let mut v: Vec<PathBuf> = std::fs::read_dir(&p)
@@ -675,7 +820,9 @@ fn bench_clip_paths(paths: &[PathBuf]) -> Result<Vec<Vec<glam::DVec2>>, MotionEr
         out.push(RootPath::extract(&imp.skeleton, &clip, &PathOptions::default()).points);
     }
     if out.is_empty() {
-        return Err(MotionError::invalid("no clips to build benchmark scenes from (pass --clips DIR)"));
+        return Err(MotionError::invalid(
+            "no clips to build benchmark scenes from (pass --clips DIR)",
+        ));
     }
     Ok(out)
 }
@@ -742,14 +889,33 @@ fn bench(args: &BenchArgs) -> anyhow::Result<()> {
     if args.json {
         say!("{}", serde_json::to_string_pretty(&rows)?);
     } else {
-        say!("full = assemble + factor + solve all three systems (symbolic analysis cached); structure = a new editor from scratch");
-        say!("{:<8} {:>7} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10}", "scene", "frames", "soft/hard", "structure", "full med", "full p95", "drag med", "drag p95", "hard res");
+        say!(
+            "full = assemble + factor + solve all three systems (symbolic analysis cached); structure = a new editor from scratch"
+        );
+        say!(
+            "{:<8} {:>7} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10}",
+            "scene",
+            "frames",
+            "soft/hard",
+            "structure",
+            "full med",
+            "full p95",
+            "drag med",
+            "drag p95",
+            "hard res"
+        );
         for r in &rows {
             say!(
                 "{:<8} {:>7} {:>10} {:>8.3}ms {:>8.3}ms {:>8.3}ms {:>8.3}ms {:>8.3}ms {:>10.1e}",
                 r["scene"].as_str().unwrap_or(""),
                 r["frames"],
-                format!("{}/{}", r["spatial_soft"].as_u64().unwrap_or(0) + r["temporal_soft"].as_u64().unwrap_or(0), r["spatial_hard"].as_u64().unwrap_or(0) + r["temporal_hard"].as_u64().unwrap_or(0)),
+                format!(
+                    "{}/{}",
+                    r["spatial_soft"].as_u64().unwrap_or(0)
+                        + r["temporal_soft"].as_u64().unwrap_or(0),
+                    r["spatial_hard"].as_u64().unwrap_or(0)
+                        + r["temporal_hard"].as_u64().unwrap_or(0)
+                ),
                 r["structure_ms"]["median"].as_f64().unwrap_or(f64::NAN),
                 r["full_ms"]["median"].as_f64().unwrap_or(f64::NAN),
                 r["full_ms"]["p95"].as_f64().unwrap_or(f64::NAN),

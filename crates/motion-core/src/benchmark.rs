@@ -69,22 +69,42 @@ pub fn tiled(path: &[DVec2], frames: usize) -> Vec<DVec2> {
 /// Builds a scene of `characters` paths of `frames` frames each from `sources` (ground paths at the
 /// scene's frame time `frame_time`; shorter ones are tiled, see [`tiled`]).
 #[must_use]
-pub fn laplacian_scene(sources: &[Vec<DVec2>], characters: usize, frames: usize, frame_time: f64) -> BenchScene {
+pub fn laplacian_scene(
+    sources: &[Vec<DVec2>],
+    characters: usize,
+    frames: usize,
+    frame_time: f64,
+) -> BenchScene {
     // Keep sources that keep moving (hard pins inside a stop would be redundant with its rigid run).
     let moving = |s: &Vec<DVec2>| -> bool {
-        let slow = s.windows(11).filter(|w| (w[10] - w[0]).length() / (10.0 * frame_time) < 0.4).count();
+        let slow = s
+            .windows(11)
+            .filter(|w| (w[10] - w[0]).length() / (10.0 * frame_time) < 0.4)
+            .count();
         s.len() >= 11 && slow * 20 <= s.len()
     };
-    let mut tiles: Vec<Vec<DVec2>> = sources.iter().filter(|s| moving(s)).map(|s| tiled(s, frames)).collect();
+    let mut tiles: Vec<Vec<DVec2>> = sources
+        .iter()
+        .filter(|s| moving(s))
+        .map(|s| tiled(s, frames))
+        .collect();
     if tiles.is_empty() {
-        tiles = sources.iter().filter(|s| s.len() >= 2).map(|s| tiled(s, frames)).collect();
+        tiles = sources
+            .iter()
+            .filter(|s| s.len() >= 2)
+            .map(|s| tiled(s, frames))
+            .collect();
     }
     let usable: Vec<&Vec<DVec2>> = tiles.iter().collect();
     let mut paths = Vec::with_capacity(characters);
     for c in 0..characters {
         let src = usable[c % usable.len().max(1)];
         let slack = src.len() - frames;
-        let offset = if slack == 0 { 0 } else { (c * 37) % (slack + 1) };
+        let offset = if slack == 0 {
+            0
+        } else {
+            (c * 37) % (slack + 1)
+        };
         let window = &src[offset..offset + frames];
         let origin = window[0];
         let lateral = DVec2::new(1.5 * c as f64, 0.0);
@@ -95,21 +115,45 @@ pub fn laplacian_scene(sources: &[Vec<DVec2>], characters: usize, frames: usize,
     }
     let hard = Strength::hard;
     let mut constraints = Vec::new();
-    let spread = |count: usize| -> Vec<usize> { (1..=count).map(|k| k * (frames - 1) / (count + 1)).collect() };
+    let spread = |count: usize| -> Vec<usize> {
+        (1..=count)
+            .map(|k| k * (frames - 1) / (count + 1))
+            .collect()
+    };
     let mut drag_constraint = 0;
     for (c, path) in paths.iter().enumerate() {
         let pts = &path.points;
         let last = frames - 1;
-        constraints.push(Constraint::PinPosition { path: c, frames: Frames::Instant { frame: 0 }, target: pts[0], strength: hard() });
+        constraints.push(Constraint::PinPosition {
+            path: c,
+            frames: Frames::Instant { frame: 0 },
+            target: pts[0],
+            strength: hard(),
+        });
         drag_constraint = constraints.len();
-        constraints.push(Constraint::PinPosition { path: c, frames: Frames::Instant { frame: last }, target: pts[last], strength: hard() });
+        constraints.push(Constraint::PinPosition {
+            path: c,
+            frames: Frames::Instant { frame: last },
+            target: pts[last],
+            strength: hard(),
+        });
         for f in spread(3) {
             let d = pts[f + 1] - pts[f - 1];
-            constraints.push(Constraint::PinDirection { path: c, frames: Frames::Instant { frame: f + 2 }, direction: d, strength: hard() });
+            constraints.push(Constraint::PinDirection {
+                path: c,
+                frames: Frames::Instant { frame: f + 2 },
+                direction: d,
+                strength: hard(),
+            });
         }
         for f in spread(12) {
             if c == 0 {
-                constraints.push(Constraint::PinPosition { path: c, frames: Frames::Instant { frame: f + 1 }, target: pts[f + 1], strength: hard() });
+                constraints.push(Constraint::PinPosition {
+                    path: c,
+                    frames: Frames::Instant { frame: f + 1 },
+                    target: pts[f + 1],
+                    strength: hard(),
+                });
             } else {
                 constraints.push(Constraint::RelativePosition {
                     path: c,
@@ -121,18 +165,42 @@ pub fn laplacian_scene(sources: &[Vec<DVec2>], characters: usize, frames: usize,
                 });
             }
         }
-        constraints.push(Constraint::AbsoluteTime { path: c, frame: 0, time: 0.0, strength: hard() });
+        constraints.push(Constraint::AbsoluteTime {
+            path: c,
+            frame: 0,
+            time: 0.0,
+            strength: hard(),
+        });
         if c > 0 {
             for f in spread(12) {
-                constraints.push(Constraint::Sync { path: c, frame: f, other: c - 1, other_frame: f, offset: 0.0, strength: hard() });
+                constraints.push(Constraint::Sync {
+                    path: c,
+                    frame: f,
+                    other: c - 1,
+                    other_frame: f,
+                    offset: 0.0,
+                    strength: hard(),
+                });
             }
         }
         for f in spread(10) {
-            constraints.push(Constraint::PinPosition { path: c, frames: Frames::Instant { frame: f + 3 }, target: pts[f + 3], strength: Strength::soft(1.0) });
+            constraints.push(Constraint::PinPosition {
+                path: c,
+                frames: Frames::Instant { frame: f + 3 },
+                target: pts[f + 3],
+                strength: Strength::soft(1.0),
+            });
         }
     }
     // Drag the last character's end 1.5 m sideways in 30 steps.
     let end = paths[characters - 1].points[frames - 1];
-    let drag_targets = (1..=30).map(|k| Target::Point(end + DVec2::new(0.05 * k as f64, 0.0))).collect();
-    BenchScene { paths, constraints, drag_constraint, drag_targets }
+    let drag_targets = (1..=30)
+        .map(|k| Target::Point(end + DVec2::new(0.05 * k as f64, 0.0)))
+        .collect();
+    BenchScene {
+        paths,
+        constraints,
+        drag_constraint,
+        drag_targets,
+    }
 }

@@ -5,7 +5,7 @@
 //! skeleton's rest offset, but BVH files with position channels below the root (Bandai) and glTF
 //! animations may move any joint.
 
-use glam::{DAffine3, DMat3, DQuat, DVec3};
+use glam::{DAffine3, DQuat, DVec3};
 
 use crate::error::MotionError;
 use crate::skeleton::Skeleton;
@@ -45,19 +45,20 @@ impl Clip {
         if joint_count == 0 {
             return Err(MotionError::invalid("a clip needs at least one joint"));
         }
-        if translations.len() != rotations.len() || translations.len() % joint_count != 0 {
+        if translations.len() != rotations.len() || !translations.len().is_multiple_of(joint_count)
+        {
             return Err(MotionError::invalid(format!(
                 "clip arrays disagree: {} translations, {} rotations for {joint_count} joints",
                 translations.len(),
                 rotations.len()
             )));
         }
-        if let Some(s) = &scales {
-            if s.len() != translations.len() || !s.iter().all(|v| v.is_finite()) {
-                return Err(MotionError::invalid(
-                    "clip scales are inconsistent or not finite",
-                ));
-            }
+        if let Some(s) = &scales
+            && (s.len() != translations.len() || !s.iter().all(|v| v.is_finite()))
+        {
+            return Err(MotionError::invalid(
+                "clip scales are inconsistent or not finite",
+            ));
         }
         if let Some(i) = translations.iter().position(|t| !t.is_finite()) {
             return Err(MotionError::invalid(format!(
@@ -355,7 +356,7 @@ impl Clip {
 
     /// Rigidly transforms the whole clip on the ground: `world_from_old` is applied to the root.
     pub fn transform_root(&mut self, world_from_old: DAffine3) {
-        let rot = DQuat::from_mat3(&DMat3::from(world_from_old.matrix3)).normalize();
+        let rot = DQuat::from_mat3(&world_from_old.matrix3).normalize();
         let j = self.joint_count;
         for f in 0..self.frame_count() {
             let t = &mut self.translations[f * j];

@@ -40,7 +40,10 @@ impl Frames {
     pub fn samples(&self) -> Vec<usize> {
         match *self {
             Self::Instant { frame } => vec![frame],
-            Self::Range { frames: [a, b], sample_every } => {
+            Self::Range {
+                frames: [a, b],
+                sample_every,
+            } => {
                 let step = sample_every.max(1);
                 let mut v: Vec<usize> = (a..=b).step_by(step).collect();
                 if v.last() != Some(&b) {
@@ -83,7 +86,10 @@ pub struct Strength {
 
 impl Default for Strength {
     fn default() -> Self {
-        Self { hard: false, weight: 1.0 }
+        Self {
+            hard: false,
+            weight: 1.0,
+        }
     }
 }
 
@@ -91,13 +97,19 @@ impl Strength {
     /// A hard constraint.
     #[must_use]
     pub fn hard() -> Self {
-        Self { hard: true, weight: 1.0 }
+        Self {
+            hard: true,
+            weight: 1.0,
+        }
     }
 
     /// A soft constraint of weight `w`.
     #[must_use]
     pub fn soft(w: f64) -> Self {
-        Self { hard: false, weight: w }
+        Self {
+            hard: false,
+            weight: w,
+        }
     }
 }
 
@@ -231,7 +243,10 @@ impl Constraint {
     /// Whether it constrains time rather than space.
     #[must_use]
     pub fn is_temporal(&self) -> bool {
-        matches!(self, Self::AbsoluteTime { .. } | Self::Duration { .. } | Self::Sync { .. })
+        matches!(
+            self,
+            Self::AbsoluteTime { .. } | Self::Duration { .. } | Self::Sync { .. }
+        )
     }
 
     /// The constrained path.
@@ -252,9 +267,9 @@ impl Constraint {
     #[must_use]
     pub fn other(&self) -> Option<usize> {
         match self {
-            Self::RelativePosition { other, .. } | Self::RelativeDirection { other, .. } | Self::Sync { other, .. } => {
-                Some(*other)
-            }
+            Self::RelativePosition { other, .. }
+            | Self::RelativeDirection { other, .. }
+            | Self::Sync { other, .. } => Some(*other),
             _ => None,
         }
     }
@@ -277,17 +292,57 @@ impl Constraint {
     #[must_use]
     pub fn json_fields(kind: &str) -> Option<&'static [&'static str]> {
         Some(match kind {
-            "pin_position" => &["path", "frame", "frames", "sample_every", "target", "hard", "weight"],
-            "pin_direction" => &["path", "frame", "frames", "sample_every", "direction", "hard", "weight"],
-            "relative_position" => {
-                &["path", "frame", "frames", "sample_every", "other", "other_frame", "offset", "hard", "weight"]
-            }
-            "relative_direction" => {
-                &["path", "frame", "frames", "sample_every", "other", "other_frame", "angle", "hard", "weight"]
-            }
+            "pin_position" => &[
+                "path",
+                "frame",
+                "frames",
+                "sample_every",
+                "target",
+                "hard",
+                "weight",
+            ],
+            "pin_direction" => &[
+                "path",
+                "frame",
+                "frames",
+                "sample_every",
+                "direction",
+                "hard",
+                "weight",
+            ],
+            "relative_position" => &[
+                "path",
+                "frame",
+                "frames",
+                "sample_every",
+                "other",
+                "other_frame",
+                "offset",
+                "hard",
+                "weight",
+            ],
+            "relative_direction" => &[
+                "path",
+                "frame",
+                "frames",
+                "sample_every",
+                "other",
+                "other_frame",
+                "angle",
+                "hard",
+                "weight",
+            ],
             "absolute_time" => &["path", "frame", "time", "hard", "weight"],
             "duration" => &["path", "from", "to", "duration", "hard", "weight"],
-            "sync" => &["path", "frame", "other", "other_frame", "offset", "hard", "weight"],
+            "sync" => &[
+                "path",
+                "frame",
+                "other",
+                "other_frame",
+                "offset",
+                "hard",
+                "weight",
+            ],
             _ => return None,
         })
     }

@@ -27,7 +27,11 @@ pub struct ContactOptions {
 
 impl Default for ContactOptions {
     fn default() -> Self {
-        Self { height: 0.06, speed: 0.3, min_frames: 3 }
+        Self {
+            height: 0.06,
+            speed: 0.3,
+            min_frames: 3,
+        }
     }
 }
 
@@ -44,12 +48,18 @@ impl Contacts {
     /// Frames where both feet are planted.
     #[must_use]
     pub fn both(&self) -> Vec<bool> {
-        self.planted[0].iter().zip(&self.planted[1]).map(|(a, b)| *a && *b).collect()
+        self.planted[0]
+            .iter()
+            .zip(&self.planted[1])
+            .map(|(a, b)| *a && *b)
+            .collect()
     }
 }
 
 fn is_foot_name(lower: &str) -> bool {
-    ["foot", "ankle", "toe", "ball"].iter().any(|k| lower.contains(k))
+    ["foot", "ankle", "toe", "ball"]
+        .iter()
+        .any(|k| lower.contains(k))
 }
 
 /// Detects foot contacts.
@@ -59,14 +69,17 @@ pub fn detect(skeleton: &Skeleton, clip: &Clip, options: &ContactOptions) -> Con
     let mut sides: [Vec<usize>; 2] = [Vec::new(), Vec::new()];
     for (j, name) in skeleton.names().iter().enumerate() {
         let lower = name.to_ascii_lowercase();
-        if is_foot_name(&lower) {
-            if let Some(left) = side_of(&lower) {
-                sides[usize::from(!left)].push(j);
-            }
+        if is_foot_name(&lower)
+            && let Some(left) = side_of(&lower)
+        {
+            sides[usize::from(!left)].push(j);
         }
     }
     if sides[0].is_empty() || sides[1].is_empty() || n < 2 {
-        return Contacts { planted: [vec![false; n], vec![false; n]], found_feet: false };
+        return Contacts {
+            planted: [vec![false; n], vec![false; n]],
+            found_feet: false,
+        };
     }
     // Track points: foot joints and their end sites.
     let mut world = Vec::new();
@@ -87,7 +100,13 @@ pub fn detect(skeleton: &Skeleton, clip: &Clip, options: &ContactOptions) -> Con
             tracks[s].push(points);
         }
     }
-    let mut lows: Vec<f64> = tracks.iter().flat_map(|t| t.iter().map(|pts| pts.iter().map(|p| p.y).fold(f64::INFINITY, f64::min))).collect();
+    let mut lows: Vec<f64> = tracks
+        .iter()
+        .flat_map(|t| {
+            t.iter()
+                .map(|pts| pts.iter().map(|p| p.y).fold(f64::INFINITY, f64::min))
+        })
+        .collect();
     lows.sort_by(f64::total_cmp);
     let ground = lows[lows.len() / 50];
     hip_height.sort_by(f64::total_cmp);
@@ -126,5 +145,8 @@ pub fn detect(skeleton: &Skeleton, clip: &Clip, options: &ContactOptions) -> Con
             }
         }
     }
-    Contacts { planted, found_feet: true }
+    Contacts {
+        planted,
+        found_feet: true,
+    }
 }

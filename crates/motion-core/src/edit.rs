@@ -96,11 +96,23 @@ pub struct PathEditor {
 
 impl PathEditor {
     /// Builds the systems and solves once.
-    pub fn new(paths: Vec<PathSpec>, constraints: Vec<Constraint>, options: Options) -> Result<Self, EditError> {
+    pub fn new(
+        paths: Vec<PathSpec>,
+        constraints: Vec<Constraint>,
+        options: Options,
+    ) -> Result<Self, EditError> {
         let start = Instant::now();
         let spatial = SpatialSystem::build(&paths, &constraints, &options)?;
         let structure_ms = ms(start);
-        let mut editor = Self { paths, constraints, options, spatial, result: EditResult::default(), dragging: None, time_cache: timewarp::TimeCache::default() };
+        let mut editor = Self {
+            paths,
+            constraints,
+            options,
+            spatial,
+            result: EditResult::default(),
+            dragging: None,
+            time_cache: timewarp::TimeCache::default(),
+        };
         editor.update(true, true)?;
         editor.result.timings.structure_ms = structure_ms;
         editor.result.timings.total_ms += structure_ms;
@@ -132,7 +144,10 @@ impl PathEditor {
     }
 
     /// Replaces every constraint (rebuilds the structure) and solves. On error the previous result stays.
-    pub fn set_constraints(&mut self, constraints: Vec<Constraint>) -> Result<&EditResult, EditError> {
+    pub fn set_constraints(
+        &mut self,
+        constraints: Vec<Constraint>,
+    ) -> Result<&EditResult, EditError> {
         let start = Instant::now();
         let spatial = SpatialSystem::build(&self.paths, &constraints, &self.options)?;
         let old_constraints = std::mem::replace(&mut self.constraints, constraints);
@@ -168,7 +183,11 @@ impl PathEditor {
     /// refactorisation with the cached symbolic analysis).
     pub fn set_target(&mut self, index: usize, target: Target) -> Result<&EditResult, EditError> {
         let Some(old) = self.constraints.get(index).cloned() else {
-            return Err(EditError::Invalid { index, kind: "constraint", message: format!("no constraint {index}") });
+            return Err(EditError::Invalid {
+                index,
+                kind: "constraint",
+                message: format!("no constraint {index}"),
+            });
         };
         let updated = retargeted(&old, target).ok_or_else(|| EditError::Invalid {
             index,
@@ -180,23 +199,30 @@ impl PathEditor {
         let result = if temporal {
             self.update(false, true)
         } else {
-            match self.spatial.retarget(index, &updated, &self.paths, &self.options) {
+            match self
+                .spatial
+                .retarget(index, &updated, &self.paths, &self.options)
+            {
                 Ok(true) => self.update(true, false),
-                Ok(false) => match SpatialSystem::build(&self.paths, &self.constraints, &self.options) {
-                    Ok(s) => {
-                        // Keep the old factorisations when the pattern did not change.
-                        let old = std::mem::replace(&mut self.spatial, s);
-                        self.spatial.adopt_factors(old);
-                        self.update(true, false)
+                Ok(false) => {
+                    match SpatialSystem::build(&self.paths, &self.constraints, &self.options) {
+                        Ok(s) => {
+                            // Keep the old factorisations when the pattern did not change.
+                            let old = std::mem::replace(&mut self.spatial, s);
+                            self.spatial.adopt_factors(old);
+                            self.update(true, false)
+                        }
+                        Err(e) => Err(e),
                     }
-                    Err(e) => Err(e),
-                },
+                }
                 Err(e) => Err(e),
             }
         };
         if let Err(e) = result {
             self.constraints[index] = old;
-            let _ = self.spatial.retarget(index, &self.constraints[index], &self.paths, &self.options);
+            let _ =
+                self.spatial
+                    .retarget(index, &self.constraints[index], &self.paths, &self.options);
             return Err(e);
         }
         Ok(&self.result)
@@ -205,7 +231,11 @@ impl PathEditor {
     /// Starts dragging constraint `index`.
     pub fn begin_drag(&mut self, index: usize) -> Result<(), EditError> {
         if index >= self.constraints.len() {
-            return Err(EditError::Invalid { index, kind: "constraint", message: format!("no constraint {index}") });
+            return Err(EditError::Invalid {
+                index,
+                kind: "constraint",
+                message: format!("no constraint {index}"),
+            });
         }
         self.dragging = Some(index);
         Ok(())
@@ -214,7 +244,11 @@ impl PathEditor {
     /// Moves the dragged constraint's target.
     pub fn drag_to(&mut self, target: Target) -> Result<&EditResult, EditError> {
         let Some(index) = self.dragging else {
-            return Err(EditError::Invalid { index: usize::MAX, kind: "drag", message: "no drag in progress".into() });
+            return Err(EditError::Invalid {
+                index: usize::MAX,
+                kind: "drag",
+                message: "no drag in progress".into(),
+            });
         };
         self.set_target(index, target)
     }
@@ -232,7 +266,9 @@ impl PathEditor {
                 .iter()
                 .map(|p| EditedPath {
                     points: p.points.clone(),
-                    times: (0..p.points.len()).map(|i| p.t0 + i as f64 * p.frame_time).collect(),
+                    times: (0..p.points.len())
+                        .map(|i| p.t0 + i as f64 * p.frame_time)
+                        .collect(),
                     rigid: vec![false; p.points.len()],
                     rigid_rotation: vec![None; p.points.len()],
                     flipped: vec![false; p.points.len()],
@@ -251,7 +287,12 @@ impl PathEditor {
         };
         let time_out = if temporal {
             let t = Instant::now();
-            let out = timewarp::solve_cached(&self.paths, &self.constraints, &self.options, &mut self.time_cache)?;
+            let out = timewarp::solve_cached(
+                &self.paths,
+                &self.constraints,
+                &self.options,
+                &mut self.time_cache,
+            )?;
             timings.time_ms = ms(t);
             Some(out)
         } else {
@@ -259,7 +300,13 @@ impl PathEditor {
         };
         let mut changed = vec![false; self.paths.len()];
         if let Some((paths, stats)) = spatial_out {
-            for ((out, sp), ch) in self.result.paths.iter_mut().zip(paths).zip(changed.iter_mut()) {
+            for ((out, sp), ch) in self
+                .result
+                .paths
+                .iter_mut()
+                .zip(paths)
+                .zip(changed.iter_mut())
+            {
                 *ch |= out.points != sp.points;
                 out.points = sp.points;
                 out.rigid = sp.rigid;
@@ -268,8 +315,22 @@ impl PathEditor {
             }
             self.result.spatial = stats;
         }
-        if let Some(TimeResult { times, energy, hard_max, soft_rms, iterations, active_steps }) = time_out {
-            for ((out, t), ch) in self.result.paths.iter_mut().zip(times).zip(changed.iter_mut()) {
+        if let Some(TimeResult {
+            times,
+            energy,
+            hard_max,
+            soft_rms,
+            iterations,
+            active_steps,
+        }) = time_out
+        {
+            for ((out, t), ch) in self
+                .result
+                .paths
+                .iter_mut()
+                .zip(times)
+                .zip(changed.iter_mut())
+            {
                 *ch |= out.times != t;
                 out.times = t;
             }
@@ -279,7 +340,12 @@ impl PathEditor {
             self.result.inequality_iterations = iterations;
             self.result.active_steps = active_steps;
         }
-        self.result.changed = changed.iter().enumerate().filter(|(_, c)| **c).map(|(k, _)| k).collect();
+        self.result.changed = changed
+            .iter()
+            .enumerate()
+            .filter(|(_, c)| **c)
+            .map(|(k, _)| k)
+            .collect();
         timings.total_ms = ms(start);
         self.result.timings = timings;
         Ok(())

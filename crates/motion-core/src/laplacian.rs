@@ -43,6 +43,15 @@ use glam::DVec2;
 use crate::constraints::{Constraint, Frames, Strength};
 use crate::sparse::{Kkt, KktError, RowMatrix};
 
+/// Root of `x` in a union-find forest (with path halving).
+pub(crate) fn union_find_root(parent: &mut [usize], mut x: usize) -> usize {
+    while parent[x] != x {
+        parent[x] = parent[parent[x]];
+        x = parent[x];
+    }
+    x
+}
+
 /// Turns a ground vector `(x, z)` 90° to the left of a character facing along it: `R(x, z) = (z, −x)`.
 #[must_use]
 pub fn rot_left(v: DVec2) -> DVec2 {
@@ -71,7 +80,14 @@ impl PathSpec {
     /// A path from points alone.
     #[must_use]
     pub fn new(points: Vec<DVec2>, frame_time: f64) -> Self {
-        Self { points, frame_time, t0: 0.0, facings: None, planted: None, rigid: Vec::new() }
+        Self {
+            points,
+            frame_time,
+            t0: 0.0,
+            facings: None,
+            planted: None,
+            rigid: Vec::new(),
+        }
     }
 }
 
@@ -147,7 +163,9 @@ pub enum EditError {
         detail: String,
     },
     /// The time-warp bounds cannot be met together with these hard temporal constraints.
-    #[error("time constraints {constraints:?} cannot be met with steps in [h_min, h_max] ({detail})")]
+    #[error(
+        "time constraints {constraints:?} cannot be met with steps in [h_min, h_max] ({detail})"
+    )]
     TimeBounds {
         /// The temporal constraints involved.
         constraints: Vec<usize>,
@@ -191,7 +209,11 @@ fn smoothed_speeds(points: &[DVec2], h: f64) -> Vec<f64> {
         .map(|i| {
             let a = i.saturating_sub(half);
             let b = (i + half).min(n - 1);
-            if b == a { 0.0 } else { (points[b] - points[a]).length() / ((b - a) as f64 * h) }
+            if b == a {
+                0.0
+            } else {
+                (points[b] - points[a]).length() / ((b - a) as f64 * h)
+            }
         })
         .collect()
 }
@@ -205,7 +227,10 @@ impl RigidRuns {
         if options.auto_stationary && n > 1 {
             let speeds = smoothed_speeds(&path.points, path.frame_time);
             for i in 0..n {
-                let planted = path.planted.as_ref().is_some_and(|p| p.get(i).copied().unwrap_or(false));
+                let planted = path
+                    .planted
+                    .as_ref()
+                    .is_some_and(|p| p.get(i).copied().unwrap_or(false));
                 rigid[i] = speeds[i] < options.stationary_speed || planted;
             }
             // Keep runs of at least the minimum duration; merge gaps shorter than a few frames.
@@ -214,8 +239,10 @@ impl RigidRuns {
             drop_short_runs(&mut rigid, min_len);
         }
         for r in &path.rigid {
-            for f in r[0]..=r[1].min(n.saturating_sub(1)) {
-                rigid[f] = true;
+            if n > 0 && r[0] < n {
+                for flag in &mut rigid[r[0]..=r[1].min(n - 1)] {
+                    *flag = true;
+                }
             }
         }
         let mut runs = Vec::new();
@@ -256,9 +283,19 @@ impl RigidRuns {
             }
         }
         if whole {
-            return Self { runs: vec![[0, n.saturating_sub(1)]], anchors: vec![None], run_of: vec![Some(0); n], whole: true };
+            return Self {
+                runs: vec![[0, n.saturating_sub(1)]],
+                anchors: vec![None],
+                run_of: vec![Some(0); n],
+                whole: true,
+            };
         }
-        Self { runs, anchors, run_of, whole: false }
+        Self {
+            runs,
+            anchors,
+            run_of,
+            whole: false,
+        }
     }
 
     /// Whether frame `i` is rigid.
@@ -272,7 +309,9 @@ fn close_gaps(flags: &mut [bool], max_gap: usize) {
     let n = flags.len();
     let mut i = 0;
     while i < n {
-        if !flags[i] {
+        if flags[i] {
+            i += 1;
+        } else {
             let a = i;
             while i < n && !flags[i] {
                 i += 1;
@@ -281,8 +320,6 @@ fn close_gaps(flags: &mut [bool], max_gap: usize) {
             if a > 0 && i < n && i - a <= max_gap {
                 flags[a..i].iter_mut().for_each(|f| *f = true);
             }
-        } else {
-            i += 1;
         }
     }
 }
@@ -306,7 +343,12 @@ fn drop_short_runs(flags: &mut [bool], min_len: usize) {
 }
 
 /// Two non-rigid frames around (or beside) run `[a, b]`, at least `sep` apart if possible.
-fn find_anchors(points: &[DVec2], run_of: &[Option<usize>], run: [usize; 2], sep: f64) -> Option<(usize, usize)> {
+fn find_anchors(
+    points: &[DVec2],
+    run_of: &[Option<usize>],
+    run: [usize; 2],
+    sep: f64,
+) -> Option<(usize, usize)> {
     let n = points.len();
     let free = |i: usize| run_of[i].is_none();
     let mut lo = (run[0] > 0 && free(run[0] - 1)).then(|| run[0] - 1);
@@ -379,7 +421,10 @@ fn scale2(m: [[f64; 2]; 2], s: f64) -> [[f64; 2]; 2] {
     [[m[0][0] * s, m[0][1] * s], [m[1][0] * s, m[1][1] * s]]
 }
 fn add2(a: [[f64; 2]; 2], b: [[f64; 2]; 2]) -> [[f64; 2]; 2] {
-    [[a[0][0] + b[0][0], a[0][1] + b[0][1]], [a[1][0] + b[1][0], a[1][1] + b[1][1]]]
+    [
+        [a[0][0] + b[0][0], a[0][1] + b[0][1]],
+        [a[1][0] + b[1][0], a[1][1] + b[1][1]],
+    ]
 }
 /// Matrix of `v ↦ x v + y R v` with `R(x, z) = (z, −x)`.
 fn local2(x: f64, y: f64) -> [[f64; 2]; 2] {
@@ -410,7 +455,10 @@ impl Row2 {
     }
     /// Value of the left-hand side at points `p`.
     fn eval(&self, p: &[Vec<DVec2>]) -> DVec2 {
-        self.terms().iter().map(|(k, f, m)| apply2(*m, p[*k][*f])).sum()
+        self.terms()
+            .iter()
+            .map(|(k, f, m)| apply2(*m, p[*k][*f]))
+            .sum()
     }
     /// Pushes the two scalar rows' coefficients (scaled by `w`) into `mat`.
     fn push_lhs(&self, layout: &Layout, w: f64, mat: &mut RowMatrix) {
@@ -430,7 +478,14 @@ impl Row2 {
     }
 
     /// Pushes the two scalar rows (scaled by `w`) in displacement form about `base` into `mat`/`rhs`.
-    fn push(&self, layout: &Layout, w: f64, base: &[Vec<DVec2>], mat: &mut RowMatrix, rhs: &mut Vec<f64>) {
+    fn push(
+        &self,
+        layout: &Layout,
+        w: f64,
+        base: &[Vec<DVec2>],
+        mat: &mut RowMatrix,
+        rhs: &mut Vec<f64>,
+    ) {
         let r = (self.target - self.eval(base)) * w;
         for axis in 0..2 {
             let mut entries: [(usize, f64); 8] = [(0, 0.0); 8];
@@ -474,7 +529,10 @@ struct Relative2 {
 
 impl Sample {
     fn plain(row1: Row2) -> Self {
-        Self { row1, relative: None }
+        Self {
+            row1,
+            relative: None,
+        }
     }
 }
 
@@ -571,10 +629,10 @@ fn stencil(points: &[DVec2], rigid: &RigidRuns, frame: usize, sep: f64) -> Stenc
     if rigid.whole {
         return Stencil::Fixed(DVec2::Y);
     }
-    if let Some(r) = rigid.run_of[frame] {
-        if let Some((lo, hi)) = rigid.anchors[r] {
-            return Stencil::Frames { lo, hi };
-        }
+    if let Some(r) = rigid.run_of[frame]
+        && let Some((lo, hi)) = rigid.anchors[r]
+    {
+        return Stencil::Frames { lo, hi };
     }
     let (mut lo, mut hi) = match frame {
         0 => (0, 1.min(n - 1)),
@@ -591,40 +649,51 @@ fn stencil(points: &[DVec2], rigid: &RigidRuns, frame: usize, sep: f64) -> Stenc
 impl SpatialSystem {
     /// Builds the structure (components, rows, factorisations) for `paths` under `constraints`.
     #[allow(clippy::too_many_lines)]
-    pub fn build(paths: &[PathSpec], constraints: &[Constraint], options: &Options) -> Result<Self, EditError> {
+    pub fn build(
+        paths: &[PathSpec],
+        constraints: &[Constraint],
+        options: &Options,
+    ) -> Result<Self, EditError> {
         let np = paths.len();
         for (k, p) in paths.iter().enumerate() {
             if p.points.len() < 3 {
-                return Err(EditError::Path { path: k, message: format!("needs at least 3 points, has {}", p.points.len()) });
+                return Err(EditError::Path {
+                    path: k,
+                    message: format!("needs at least 3 points, has {}", p.points.len()),
+                });
             }
-            if !p.points.iter().all(|q| q.is_finite()) || !(p.frame_time.is_finite() && p.frame_time > 0.0) {
-                return Err(EditError::Path { path: k, message: "points and frame time must be finite".into() });
+            let good_time = p.frame_time.is_finite() && p.frame_time > 0.0;
+            if !good_time || !p.points.iter().all(|q| q.is_finite()) {
+                return Err(EditError::Path {
+                    path: k,
+                    message: "points and frame time must be finite".into(),
+                });
             }
         }
-        let rigid: Vec<RigidRuns> = paths.iter().map(|p| RigidRuns::detect(p, options)).collect();
+        let rigid: Vec<RigidRuns> = paths
+            .iter()
+            .map(|p| RigidRuns::detect(p, options))
+            .collect();
         // Union-find over paths linked by relative constraints.
         let mut parent: Vec<usize> = (0..np).collect();
-        fn find(parent: &mut [usize], mut x: usize) -> usize {
-            while parent[x] != x {
-                parent[x] = parent[parent[x]];
-                x = parent[x];
-            }
-            x
-        }
         let mut constrained = vec![false; np];
         for c in constraints.iter().filter(|c| !c.is_temporal()) {
             let a = c.path();
             constrained[a] = true;
             if let Some(b) = c.other() {
                 constrained[b] = true;
-                let (ra, rb) = (find(&mut parent, a), find(&mut parent, b));
+                let (ra, rb) = (
+                    union_find_root(&mut parent, a),
+                    union_find_root(&mut parent, b),
+                );
                 parent[ra.max(rb)] = ra.min(rb);
             }
         }
-        let mut groups: std::collections::BTreeMap<usize, Vec<usize>> = std::collections::BTreeMap::new();
-        for k in 0..np {
-            if constrained[k] {
-                let r = find(&mut parent, k);
+        let mut groups: std::collections::BTreeMap<usize, Vec<usize>> =
+            std::collections::BTreeMap::new();
+        for (k, &linked) in constrained.iter().enumerate() {
+            if linked {
+                let r = union_find_root(&mut parent, k);
                 groups.entry(r).or_default().push(k);
             }
         }
@@ -650,13 +719,20 @@ impl SpatialSystem {
                     if rr.whole {
                         if i > 0 {
                             // Translation only: p_i − p_{i−1} = original difference (hard).
-                            hard1.push(Row2::default().term(k, i, I2).term(k, i - 1, scale2(I2, -1.0)).target(pts[i] - pts[i - 1]));
+                            hard1.push(
+                                Row2::default()
+                                    .term(k, i, I2)
+                                    .term(k, i - 1, scale2(I2, -1.0))
+                                    .target(pts[i] - pts[i - 1]),
+                            );
                             rigid2.push((k, i - 1));
                         }
                         continue;
                     }
                     if let Some(r) = rr.run_of[i] {
-                        let Some((lo, hi)) = rr.anchors[r] else { continue };
+                        let Some((lo, hi)) = rr.anchors[r] else {
+                            continue;
+                        };
                         let (x, y) = local_coords(pts[i] - pts[lo], pts[hi] - pts[lo]);
                         // p_i − p_lo − (xI + yR)(p_hi − p_lo) = 0
                         let l = local2(x, y);
@@ -673,14 +749,20 @@ impl SpatialSystem {
                     if i == 0 || i == nk - 1 {
                         continue;
                     }
-                    let Stencil::Frames { lo, hi } = stencil(pts, rr, i, options.anchor_separation) else { continue };
+                    let Stencil::Frames { lo, hi } = stencil(pts, rr, i, options.anchor_separation)
+                    else {
+                        continue;
+                    };
                     let t = pts[hi] - pts[lo];
                     if t.length() < 1e-12 {
                         continue;
                     }
                     let (x, y) = local_coords(pts[i] - pts[lo], t);
                     let l = local2(x, y);
-                    let row = Row2::default().term(k, i, I2).term(k, lo, add2(scale2(I2, -1.0), l)).term(k, hi, scale2(l, -1.0));
+                    let row = Row2::default()
+                        .term(k, i, I2)
+                        .term(k, lo, add2(scale2(I2, -1.0), l))
+                        .term(k, hi, scale2(l, -1.0));
                     soft1.push((row, 1.0));
                 }
                 // Eq. (7) rows: each segment keeps its rescaled phase-1 vector (first differences, weight
@@ -689,7 +771,10 @@ impl SpatialSystem {
                     if !(rr.is_rigid(i) && rr.is_rigid(i + 1)) {
                         shape2.push((k, i, false, 1.0));
                     }
-                    if i > 0 && options.scale_smoothing > 0.0 && !(rr.is_rigid(i) && rr.is_rigid(i - 1) && rr.is_rigid(i + 1)) {
+                    if i > 0
+                        && options.scale_smoothing > 0.0
+                        && !(rr.is_rigid(i) && rr.is_rigid(i - 1) && rr.is_rigid(i + 1))
+                    {
                         shape2.push((k, i, true, options.scale_smoothing));
                     }
                 }
@@ -706,7 +791,11 @@ impl SpatialSystem {
                 }
                 let rows = constraint_rows2(index, c, paths, &originals, &rigid, options)?;
                 let strength = c.strength();
-                let mut cr = ConstraintRows { index, soft: Vec::new(), hard: Vec::new() };
+                let mut cr = ConstraintRows {
+                    index,
+                    soft: Vec::new(),
+                    hard: Vec::new(),
+                };
                 let n_rows = rows.len();
                 for (s, sample) in rows.into_iter().enumerate() {
                     let boundary = s == 0 || s + 1 == n_rows;
@@ -741,11 +830,19 @@ impl SpatialSystem {
                 rigid2,
             });
         }
-        Ok(Self { rigid, components, originals })
+        Ok(Self {
+            rigid,
+            components,
+            originals,
+        })
     }
 
     /// Solves both phases for every component. Factorisations are made when missing and reused otherwise.
-    pub fn solve(&mut self, paths: &[PathSpec], options: &Options) -> Result<(Vec<SpatialPath>, SpatialStats), EditError> {
+    pub fn solve(
+        &mut self,
+        paths: &[PathSpec],
+        options: &Options,
+    ) -> Result<(Vec<SpatialPath>, SpatialStats), EditError> {
         let originals = &self.originals;
         let mut out: Vec<SpatialPath> = paths
             .iter()
@@ -754,18 +851,36 @@ impl SpatialSystem {
                 points: p.points.clone(),
                 phase1: p.points.clone(),
                 rigid: (0..p.points.len()).map(|i| r.is_rigid(i)).collect(),
-                rigid_rotation: (0..p.points.len()).map(|i| r.is_rigid(i).then_some(0.0)).collect(),
+                rigid_rotation: (0..p.points.len())
+                    .map(|i| r.is_rigid(i).then_some(0.0))
+                    .collect(),
                 flipped: vec![false; p.points.len()],
             })
             .collect();
         let mut stats = SpatialStats::default();
         let mut soft_sq = 0.0;
         for comp in &mut self.components {
-            solve_component(comp, originals, &self.rigid, &mut out, &mut stats, &mut soft_sq)?;
+            solve_component(
+                comp,
+                originals,
+                &self.rigid,
+                &mut out,
+                &mut stats,
+                &mut soft_sq,
+            )?;
         }
-        stats.soft_rms = if stats.soft_rows > 0 { (soft_sq / stats.soft_rows as f64).sqrt() } else { 0.0 };
+        stats.soft_rms = if stats.soft_rows > 0 {
+            (soft_sq / stats.soft_rows as f64).sqrt()
+        } else {
+            0.0
+        };
         for (k, sp) in out.iter_mut().enumerate() {
-            sp.flipped = detect_flips(&originals[k], &sp.points, &self.rigid[k], options.flip_threshold_deg.to_radians());
+            sp.flipped = detect_flips(
+                &originals[k],
+                &sp.points,
+                &self.rigid[k],
+                options.flip_threshold_deg.to_radians(),
+            );
         }
         Ok((out, stats))
     }
@@ -784,13 +899,24 @@ impl SpatialSystem {
     ///
     /// Returns `false` when the constraint's coefficients depend on the target (relative constraints with
     /// an offset or angle), in which case the caller rebuilds.
-    pub fn retarget(&mut self, index: usize, constraint: &Constraint, paths: &[PathSpec], options: &Options) -> Result<bool, EditError> {
-        if matches!(constraint, Constraint::RelativePosition { .. } | Constraint::RelativeDirection { .. }) {
+    pub fn retarget(
+        &mut self,
+        index: usize,
+        constraint: &Constraint,
+        paths: &[PathSpec],
+        options: &Options,
+    ) -> Result<bool, EditError> {
+        if matches!(
+            constraint,
+            Constraint::RelativePosition { .. } | Constraint::RelativeDirection { .. }
+        ) {
             return Ok(false);
         }
         let originals = &self.originals;
         for comp in &mut self.components {
-            let Some(cr) = comp.constraint_rows.iter().find(|c| c.index == index) else { continue };
+            let Some(cr) = comp.constraint_rows.iter().find(|c| c.index == index) else {
+                continue;
+            };
             let rows = constraint_rows2(index, constraint, paths, originals, &self.rigid, options)?;
             let n_rows = rows.len();
             if n_rows != cr.soft.len() + cr.hard.len() {
@@ -821,11 +947,21 @@ fn soft_weight(strength: &Strength, frame_time: f64) -> f64 {
 }
 
 fn invalid(index: usize, c: &Constraint, message: impl Into<String>) -> EditError {
-    EditError::Invalid { index, kind: c.kind(), message: message.into() }
+    EditError::Invalid {
+        index,
+        kind: c.kind(),
+        message: message.into(),
+    }
 }
 
 /// Facing unit vector of `path` at `frame` (facing heading, or tangent direction).
-fn facing_dir(path: &PathSpec, points: &[DVec2], rigid: &RigidRuns, frame: usize, sep: f64) -> DVec2 {
+fn facing_dir(
+    path: &PathSpec,
+    points: &[DVec2],
+    rigid: &RigidRuns,
+    frame: usize,
+    sep: f64,
+) -> DVec2 {
     if let Some(f) = path.facings.as_ref().and_then(|f| f.get(frame)) {
         return DVec2::new(f.sin(), f.cos());
     }
@@ -847,18 +983,37 @@ fn constraint_rows2(
 ) -> Result<Vec<Sample>, EditError> {
     let sep = options.anchor_separation;
     let check_path = |k: usize| -> Result<(), EditError> {
-        if k < paths.len() { Ok(()) } else { Err(invalid(index, c, format!("path {k} does not exist ({} paths)", paths.len()))) }
+        if k < paths.len() {
+            Ok(())
+        } else {
+            Err(invalid(
+                index,
+                c,
+                format!("path {k} does not exist ({} paths)", paths.len()),
+            ))
+        }
     };
     let check_frames = |k: usize, frames: &Frames| -> Result<Vec<usize>, EditError> {
         let n = paths[k].points.len();
-        if let Frames::Range { frames: [a, b], sample_every } = frames {
-            if a >= b || *sample_every == 0 {
-                return Err(invalid(index, c, format!("frame range [{a}, {b}] every {sample_every} is empty")));
-            }
+        if let Frames::Range {
+            frames: [a, b],
+            sample_every,
+        } = frames
+            && (a >= b || *sample_every == 0)
+        {
+            return Err(invalid(
+                index,
+                c,
+                format!("frame range [{a}, {b}] every {sample_every} is empty"),
+            ));
         }
         let (_, b) = frames.bounds();
         if b >= n {
-            return Err(invalid(index, c, format!("frame {b} out of range 0..{n} for path {k}")));
+            return Err(invalid(
+                index,
+                c,
+                format!("frame {b} out of range 0..{n} for path {k}"),
+            ));
         }
         Ok(frames.samples())
     };
@@ -881,43 +1036,83 @@ fn constraint_rows2(
     if let Some(o) = c.other() {
         check_path(o)?;
         if o == c.path() {
-            return Err(invalid(index, c, "a relative constraint needs two different paths"));
+            return Err(invalid(
+                index,
+                c,
+                "a relative constraint needs two different paths",
+            ));
         }
     }
     let mut rows = Vec::new();
     match c {
-        Constraint::PinPosition { path, frames, target, .. } => {
+        Constraint::PinPosition {
+            path,
+            frames,
+            target,
+            ..
+        } => {
             if !target.is_finite() {
                 return Err(invalid(index, c, "target must be finite"));
             }
             for f in check_frames(*path, frames)? {
-                rows.push(Sample::plain(Row2::default().term(*path, f, I2).target(*target)));
+                rows.push(Sample::plain(
+                    Row2::default().term(*path, f, I2).target(*target),
+                ));
             }
         }
-        Constraint::PinDirection { path, frames, direction, .. } => {
+        Constraint::PinDirection {
+            path,
+            frames,
+            direction,
+            ..
+        } => {
             if !(direction.is_finite() && direction.length() > 1e-12) {
-                return Err(invalid(index, c, "direction must be a finite non-zero vector"));
+                return Err(invalid(
+                    index,
+                    c,
+                    "direction must be a finite non-zero vector",
+                ));
             }
             if rigid[*path].whole {
-                return Err(invalid(index, c, format!("path {path} never moves: it has no tangent to direct")));
+                return Err(invalid(
+                    index,
+                    c,
+                    format!("path {path} never moves: it has no tangent to direct"),
+                ));
             }
             for f in check_frames(*path, frames)? {
                 let (st, t) = tangent(*path, f);
                 let d = direction.normalize() * t.length();
-                rows.push(Sample::plain(stencil_terms(Row2::default(), *path, st, I2).target(d)));
+                rows.push(Sample::plain(
+                    stencil_terms(Row2::default(), *path, st, I2).target(d),
+                ));
             }
         }
-        Constraint::RelativePosition { path, frames, other, other_frame, offset, .. } => {
+        Constraint::RelativePosition {
+            path,
+            frames,
+            other,
+            other_frame,
+            offset,
+            ..
+        } => {
             let samples = check_frames(*path, frames)?;
             let (first, last) = frames.bounds();
             let n_other = paths[*other].points.len();
             if other_frame + (last - first) >= n_other {
-                return Err(invalid(index, c, format!("partner frame {} out of range 0..{n_other} for path {other}", other_frame + (last - first))));
+                return Err(invalid(
+                    index,
+                    c,
+                    format!(
+                        "partner frame {} out of range 0..{n_other} for path {other}",
+                        other_frame + (last - first)
+                    ),
+                ));
             }
-            if let Some(o) = offset {
-                if !o.is_finite() {
-                    return Err(invalid(index, c, "offset must be finite"));
-                }
+            if let Some(o) = offset
+                && !o.is_finite()
+            {
+                return Err(invalid(index, c, "offset must be finite"));
             }
             for f in samples {
                 let j = other_frame + (f - first);
@@ -925,38 +1120,68 @@ fn constraint_rows2(
                 let world_offset = match offset {
                     None => originals[*path][f] - originals[*other][j],
                     Some(o) => {
-                        let fwd = facing_dir(&paths[*other], &originals[*other], &rigid[*other], j, sep);
+                        let fwd =
+                            facing_dir(&paths[*other], &originals[*other], &rigid[*other], j, sep);
                         fwd * o.x + rot_left(fwd) * o.y
                     }
                 };
                 // p_i^a − p_j^b − (c_x I + c_y R) T = 0, or with a fixed partner frame p_i^a − p_j^b = offset.
-                let lhs = Row2::default().term(*path, f, I2).term(*other, j, scale2(I2, -1.0));
+                let lhs = Row2::default()
+                    .term(*path, f, I2)
+                    .term(*other, j, scale2(I2, -1.0));
                 rows.push(match st {
                     Stencil::Frames { .. } => {
                         let (cx, cy) = local_coords(world_offset, t);
                         Sample {
-                            row1: stencil_terms(lhs.clone(), *other, st, scale2(local2(cx, cy), -1.0)),
-                            relative: Some(Relative2 { lhs, base: world_offset, partner: (*other, j) }),
+                            row1: stencil_terms(
+                                lhs.clone(),
+                                *other,
+                                st,
+                                scale2(local2(cx, cy), -1.0),
+                            ),
+                            relative: Some(Relative2 {
+                                lhs,
+                                base: world_offset,
+                                partner: (*other, j),
+                            }),
                         }
                     }
                     Stencil::Fixed(_) => Sample::plain(lhs.target(world_offset)),
                 });
             }
         }
-        Constraint::RelativeDirection { path, frames, other, other_frame, angle, .. } => {
+        Constraint::RelativeDirection {
+            path,
+            frames,
+            other,
+            other_frame,
+            angle,
+            ..
+        } => {
             let samples = check_frames(*path, frames)?;
             let (first, last) = frames.bounds();
             let n_other = paths[*other].points.len();
             if other_frame + (last - first) >= n_other {
-                return Err(invalid(index, c, format!("partner frame {} out of range 0..{n_other} for path {other}", other_frame + (last - first))));
+                return Err(invalid(
+                    index,
+                    c,
+                    format!(
+                        "partner frame {} out of range 0..{n_other} for path {other}",
+                        other_frame + (last - first)
+                    ),
+                ));
             }
             if rigid[*path].whole {
-                return Err(invalid(index, c, format!("path {path} never moves: it has no tangent to direct")));
+                return Err(invalid(
+                    index,
+                    c,
+                    format!("path {path} never moves: it has no tangent to direct"),
+                ));
             }
-            if let Some(a) = angle {
-                if !a.is_finite() {
-                    return Err(invalid(index, c, "angle must be finite"));
-                }
+            if let Some(a) = angle
+                && !a.is_finite()
+            {
+                return Err(invalid(index, c, "angle must be finite"));
             }
             for f in samples {
                 let j = other_frame + (f - first);
@@ -972,19 +1197,34 @@ fn constraint_rows2(
                 let lhs = stencil_terms(Row2::default(), *path, sa, I2);
                 rows.push(match sb {
                     Stencil::Frames { .. } => Sample {
-                        row1: stencil_terms(lhs.clone(), *other, sb, scale2(local2(d.0, d.1), -1.0)),
-                        relative: Some(Relative2 { lhs, base: apply2(local2(d.0, d.1), tb), partner: (*other, j) }),
+                        row1: stencil_terms(
+                            lhs.clone(),
+                            *other,
+                            sb,
+                            scale2(local2(d.0, d.1), -1.0),
+                        ),
+                        relative: Some(Relative2 {
+                            lhs,
+                            base: apply2(local2(d.0, d.1), tb),
+                            partner: (*other, j),
+                        }),
                     },
                     Stencil::Fixed(v) => Sample::plain(lhs.target(apply2(local2(d.0, d.1), v))),
                 });
             }
         }
-        Constraint::AbsoluteTime { .. } | Constraint::Duration { .. } | Constraint::Sync { .. } => {}
+        Constraint::AbsoluteTime { .. } | Constraint::Duration { .. } | Constraint::Sync { .. } => {
+        }
     }
     Ok(rows)
 }
 
-fn to_matrix(rows: &[(Row2, f64)], hard: &[Row2], layout: &Layout, base: &[Vec<DVec2>]) -> (RowMatrix, Vec<f64>, RowMatrix, Vec<f64>) {
+fn to_matrix(
+    rows: &[(Row2, f64)],
+    hard: &[Row2],
+    layout: &Layout,
+    base: &[Vec<DVec2>],
+) -> (RowMatrix, Vec<f64>, RowMatrix, Vec<f64>) {
     let mut soft_m = RowMatrix::new();
     let mut soft_rhs = Vec::new();
     for (r, w) in rows {
@@ -998,36 +1238,69 @@ fn to_matrix(rows: &[(Row2, f64)], hard: &[Row2], layout: &Layout, base: &[Vec<D
     (soft_m, soft_rhs, hard_m, hard_rhs)
 }
 
-fn conflict_error(comp: &Component, phase: &str, err: &KktError, layout_n: usize, rows_soft: &[(Row2, f64)], base_hard: &[Row2], originals: &[Vec<DVec2>]) -> EditError {
+fn conflict_error(
+    comp: &Component,
+    phase: &str,
+    err: &KktError,
+    layout_n: usize,
+    rows_soft: &[(Row2, f64)],
+    base_hard: &[Row2],
+    originals: &[Vec<DVec2>],
+) -> EditError {
     // Deletion filter over the user's hard constraints: keep those whose removal makes the system regular.
-    let user: Vec<&ConstraintRows> = comp.constraint_rows.iter().filter(|c| !c.hard.is_empty()).collect();
+    let user: Vec<&ConstraintRows> = comp
+        .constraint_rows
+        .iter()
+        .filter(|c| !c.hard.is_empty())
+        .collect();
     let singular_with = |keep: &[usize]| -> bool {
         let mut hard: Vec<Row2> = base_hard.to_vec();
         for cr in &user {
             if keep.contains(&cr.index) {
-                hard.extend(cr.hard.iter().map(|&h| comp.hard_constraint_rows[h].clone()));
+                hard.extend(
+                    cr.hard
+                        .iter()
+                        .map(|&h| comp.hard_constraint_rows[h].clone()),
+                );
             }
         }
         let (s, sr, h, hr) = to_matrix(rows_soft, &hard, &comp.layout, originals);
-        Kkt::new(layout_n, &s, &h).and_then(|k| k.solve(&s, &sr, &h, &hr)).is_err()
+        Kkt::new(layout_n, &s, &h)
+            .and_then(|k| k.solve(&s, &sr, &h, &hr))
+            .is_err()
     };
     let mut set: Vec<usize> = user.iter().map(|c| c.index).collect();
     if !singular_with(&set) {
-        return EditError::Conflict { constraints: set, detail: format!("{phase}: {err}") };
+        return EditError::Conflict {
+            constraints: set,
+            detail: format!("{phase}: {err}"),
+        };
     }
     if singular_with(&[]) {
-        return EditError::Conflict { constraints: Vec::new(), detail: format!("{phase}: the rigid segments alone are singular: {err}") };
+        return EditError::Conflict {
+            constraints: Vec::new(),
+            detail: format!("{phase}: the rigid segments alone are singular: {err}"),
+        };
     }
     let mut i = 0;
     while i < set.len() {
-        let trial: Vec<usize> = set.iter().copied().enumerate().filter(|(j, _)| *j != i).map(|(_, c)| c).collect();
+        let trial: Vec<usize> = set
+            .iter()
+            .copied()
+            .enumerate()
+            .filter(|(j, _)| *j != i)
+            .map(|(_, c)| c)
+            .collect();
         if singular_with(&trial) {
             set = trial;
         } else {
             i += 1;
         }
     }
-    EditError::Conflict { constraints: set, detail: format!("{phase}: {err}") }
+    EditError::Conflict {
+        constraints: set,
+        detail: format!("{phase}: {err}"),
+    }
 }
 
 /// Phase-1 state kept between drags.
@@ -1085,11 +1358,23 @@ impl Phase {
             Some(mut k) if k.matches(layout.n, &sm, &hm) => k.refactor(&sm, &hm).map(|()| k)?,
             _ => Kkt::new(layout.n, &sm, &hm)?,
         };
-        Ok(Self { soft: sm, weights, hard: hm, kkt })
+        Ok(Self {
+            soft: sm,
+            weights,
+            hard: hm,
+            kkt,
+        })
     }
 
     /// Solves for the displacement from `base` (stacked) given the row targets.
-    fn solve(&self, soft_targets: &[DVec2], hard_targets: &[DVec2], base: &[f64], refine: usize, check: bool) -> Result<Vec<f64>, KktError> {
+    fn solve(
+        &self,
+        soft_targets: &[DVec2],
+        hard_targets: &[DVec2],
+        base: &[f64],
+        refine: usize,
+        check: bool,
+    ) -> Result<Vec<f64>, KktError> {
         let mut soft_rhs = self.soft.mul(base);
         for (r, t) in soft_targets.iter().enumerate() {
             let w = self.weights[2 * r];
@@ -1101,18 +1386,24 @@ impl Phase {
             hard_rhs[2 * r] = t.x - hard_rhs[2 * r];
             hard_rhs[2 * r + 1] = t.y - hard_rhs[2 * r + 1];
         }
-        self.kkt.solve_with(&self.soft, &soft_rhs, &self.hard, &hard_rhs, refine, check).map(|(x, _)| x)
+        self.kkt
+            .solve_with(&self.soft, &soft_rhs, &self.hard, &hard_rhs, refine, check)
+            .map(|(x, _)| x)
     }
 
     /// Row values `M p` of the soft rows at stacked `p`, divided by their weights, as 2-vectors.
     fn soft_values(&self, p: &[f64]) -> Vec<DVec2> {
         let v = self.soft.mul(p);
-        (0..v.len() / 2).map(|r| DVec2::new(v[2 * r], v[2 * r + 1]) / self.weights[2 * r]).collect()
+        (0..v.len() / 2)
+            .map(|r| DVec2::new(v[2 * r], v[2 * r + 1]) / self.weights[2 * r])
+            .collect()
     }
 
     fn hard_values(&self, p: &[f64]) -> Vec<DVec2> {
         let v = self.hard.mul(p);
-        (0..v.len() / 2).map(|r| DVec2::new(v[2 * r], v[2 * r + 1])).collect()
+        (0..v.len() / 2)
+            .map(|r| DVec2::new(v[2 * r], v[2 * r + 1]))
+            .collect()
     }
 }
 
@@ -1127,7 +1418,12 @@ fn stack(layout: &Layout, members: &[usize], pts: &[Vec<DVec2>]) -> Vec<f64> {
     x
 }
 
-fn add_displacement(layout: &Layout, members: &[usize], base: &[Vec<DVec2>], x: &[f64]) -> Vec<Vec<DVec2>> {
+fn add_displacement(
+    layout: &Layout,
+    members: &[usize],
+    base: &[Vec<DVec2>],
+    x: &[f64],
+) -> Vec<Vec<DVec2>> {
     let mut out = base.to_vec();
     for &k in members {
         for (f, p) in out[k].iter_mut().enumerate() {
@@ -1153,7 +1449,10 @@ fn solve_component(
         let old = comp.adopted.0.take();
         let phase = Phase::new(
             &comp.layout,
-            comp.soft1.iter().chain(&comp.soft_constraint_rows).map(|(r, w)| (r, *w)),
+            comp.soft1
+                .iter()
+                .chain(&comp.soft_constraint_rows)
+                .map(|(r, w)| (r, *w)),
             comp.hard1.iter().chain(&comp.hard_constraint_rows),
             old,
         );
@@ -1161,57 +1460,117 @@ fn solve_component(
         match phase {
             Ok(p) => comp.phase1 = Some(p),
             Err(e) => {
-                let soft_rows: Vec<(Row2, f64)> = comp.soft1.iter().chain(&comp.soft_constraint_rows).cloned().collect();
-                return Err(conflict_error(comp, "shape phase", &e, n, &soft_rows, &comp.hard1, originals));
+                let soft_rows: Vec<(Row2, f64)> = comp
+                    .soft1
+                    .iter()
+                    .chain(&comp.soft_constraint_rows)
+                    .cloned()
+                    .collect();
+                return Err(conflict_error(
+                    comp,
+                    "shape phase",
+                    &e,
+                    n,
+                    &soft_rows,
+                    &comp.hard1,
+                    originals,
+                ));
             }
         }
     }
-    let soft_t1: Vec<DVec2> = comp.soft1.iter().chain(&comp.soft_constraint_rows).map(|(r, _)| r.target).collect();
-    let hard_t1: Vec<DVec2> = comp.hard1.iter().chain(&comp.hard_constraint_rows).map(|r| r.target).collect();
-    let Some(phase1) = comp.phase1.as_ref() else { unreachable!("assembled above") };
+    let soft_t1: Vec<DVec2> = comp
+        .soft1
+        .iter()
+        .chain(&comp.soft_constraint_rows)
+        .map(|(r, _)| r.target)
+        .collect();
+    let hard_t1: Vec<DVec2> = comp
+        .hard1
+        .iter()
+        .chain(&comp.hard_constraint_rows)
+        .map(|r| r.target)
+        .collect();
+    let Some(phase1) = comp.phase1.as_ref() else {
+        unreachable!("assembled above")
+    };
     stats.condition = stats.condition.max(phase1.kkt.condition());
     // A drag moves a few targets: update the cached solution along the rows' responses (phase 1 is
     // linear in its targets, and only an intermediate: phase 2 re-imposes every hard row exactly).
     let mut incremental = None;
-    if let Some(cache) = comp.drag1.as_mut() {
-        if let (Some(ds), Some(dh)) = (changed_rows(&cache.soft_t, &soft_t1, 4), changed_rows(&cache.hard_t, &hard_t1, 4)) {
-            let mut x = cache.x.clone();
-            for (hard, rows) in [(false, ds), (true, dh)] {
-                for r in rows {
-                    let (old, new) = if hard { (cache.hard_t[r], hard_t1[r]) } else { (cache.soft_t[r], soft_t1[r]) };
-                    let w = if hard { 1.0 } else { phase1.weights[2 * r] };
-                    for axis in 0..2 {
-                        let d = w * (new[axis] - old[axis]);
-                        if d != 0.0 {
-                            let g = cache.responses.entry((hard, 2 * r + axis)).or_insert_with(|| phase1.kkt.response(&phase1.soft, hard, 2 * r + axis));
-                            x.iter_mut().zip(g.iter()).for_each(|(xi, gi)| *xi += d * gi);
-                        }
+    if let Some(cache) = comp.drag1.as_mut()
+        && let (Some(ds), Some(dh)) = (
+            changed_rows(&cache.soft_t, &soft_t1, 4),
+            changed_rows(&cache.hard_t, &hard_t1, 4),
+        )
+    {
+        let mut x = cache.x.clone();
+        for (hard, rows) in [(false, ds), (true, dh)] {
+            for r in rows {
+                let (old, new) = if hard {
+                    (cache.hard_t[r], hard_t1[r])
+                } else {
+                    (cache.soft_t[r], soft_t1[r])
+                };
+                let w = if hard { 1.0 } else { phase1.weights[2 * r] };
+                for axis in 0..2 {
+                    let d = w * (new[axis] - old[axis]);
+                    if d != 0.0 {
+                        let g = cache
+                            .responses
+                            .entry((hard, 2 * r + axis))
+                            .or_insert_with(|| {
+                                phase1.kkt.response(&phase1.soft, hard, 2 * r + axis)
+                            });
+                        x.iter_mut()
+                            .zip(g.iter())
+                            .for_each(|(xi, gi)| *xi += d * gi);
                     }
                 }
             }
-            cache.x.clone_from(&x);
-            cache.soft_t.clone_from(&soft_t1);
-            cache.hard_t.clone_from(&hard_t1);
-            incremental = Some(x);
         }
+        cache.x.clone_from(&x);
+        cache.soft_t.clone_from(&soft_t1);
+        cache.hard_t.clone_from(&hard_t1);
+        incremental = Some(x);
     }
     let x1 = match incremental {
         Some(x) => x,
         None => match phase1.solve(&soft_t1, &hard_t1, &x0, 2, true) {
             Ok(x) => {
-                comp.drag1 = Some(DragCache { x: x.clone(), soft_t: soft_t1.clone(), hard_t: hard_t1.clone(), responses: std::collections::HashMap::new() });
+                comp.drag1 = Some(DragCache {
+                    x: x.clone(),
+                    soft_t: soft_t1.clone(),
+                    hard_t: hard_t1.clone(),
+                    responses: std::collections::HashMap::new(),
+                });
                 x
             }
             Err(e) => {
-                let soft_rows: Vec<(Row2, f64)> = comp.soft1.iter().chain(&comp.soft_constraint_rows).cloned().collect();
-                return Err(conflict_error(comp, "shape phase", &e, n, &soft_rows, &comp.hard1, originals));
+                let soft_rows: Vec<(Row2, f64)> = comp
+                    .soft1
+                    .iter()
+                    .chain(&comp.soft_constraint_rows)
+                    .cloned()
+                    .collect();
+                return Err(conflict_error(
+                    comp,
+                    "shape phase",
+                    &e,
+                    n,
+                    &soft_rows,
+                    &comp.hard1,
+                    originals,
+                ));
             }
         },
     };
     let bar = add_displacement(&comp.layout, &comp.paths, originals, &x1);
     let bar_stack = stack(&comp.layout, &comp.paths, &bar);
     let shape_vals = phase1.soft_values(&bar_stack);
-    stats.shape += shape_vals[..comp.soft1.len()].iter().map(|v| v.length_squared()).sum::<f64>();
+    stats.shape += shape_vals[..comp.soft1.len()]
+        .iter()
+        .map(|v| v.length_squared())
+        .sum::<f64>();
 
     // ---- Phase 2 (Eq. 7) ----
     // Rotation of each rigid run, from its anchors' phase-1 turn.
@@ -1225,7 +1584,8 @@ fn solve_component(
                 .iter()
                 .map(|a| match a {
                     Some((lo, hi)) => crate::path::unwrap_near(
-                        crate::path::heading(bar[k][*hi] - bar[k][*lo]) - crate::path::heading(originals[k][*hi] - originals[k][*lo]),
+                        crate::path::heading(bar[k][*hi] - bar[k][*lo])
+                            - crate::path::heading(originals[k][*hi] - originals[k][*lo]),
                         0.0,
                     ),
                     None => 0.0,
@@ -1233,24 +1593,51 @@ fn solve_component(
                 .collect()
         })
         .collect();
-    let alpha_at = |k: usize, i: usize| rigid[k].run_of[i].map_or(0.0, |r| run_alpha[k].get(r).copied().unwrap_or(0.0));
+    let alpha_at = |k: usize, i: usize| {
+        rigid[k].run_of[i].map_or(0.0, |r| run_alpha[k].get(r).copied().unwrap_or(0.0))
+    };
     if comp.phase2.is_none() {
         let shape_rows: Vec<(Row2, f64)> = comp
             .shape2
             .iter()
             .map(|&(k, i, second, w)| {
                 let row = if second {
-                    Row2::default().term(k, i + 1, I2).term(k, i, scale2(I2, -2.0)).term(k, i - 1, I2)
+                    Row2::default()
+                        .term(k, i + 1, I2)
+                        .term(k, i, scale2(I2, -2.0))
+                        .term(k, i - 1, I2)
                 } else {
-                    Row2::default().term(k, i + 1, I2).term(k, i, scale2(I2, -1.0))
+                    Row2::default()
+                        .term(k, i + 1, I2)
+                        .term(k, i, scale2(I2, -1.0))
                 };
                 (row, w)
             })
             .collect();
-        let rigid_rows: Vec<Row2> = comp.rigid2.iter().map(|&(k, i)| Row2::default().term(k, i + 1, I2).term(k, i, scale2(I2, -1.0))).collect();
-        let lhs = |row: &Row2, rel: &Option<Relative2>| -> Row2 { rel.as_ref().map_or_else(|| row.clone(), |r| r.lhs.clone()) };
-        let soft_c: Vec<(Row2, f64)> = comp.soft_constraint_rows.iter().zip(&comp.soft_relative2).map(|((r, w), rel)| (lhs(r, rel), *w)).collect();
-        let hard_c: Vec<Row2> = comp.hard_constraint_rows.iter().zip(&comp.hard_relative2).map(|(r, rel)| lhs(r, rel)).collect();
+        let rigid_rows: Vec<Row2> = comp
+            .rigid2
+            .iter()
+            .map(|&(k, i)| {
+                Row2::default()
+                    .term(k, i + 1, I2)
+                    .term(k, i, scale2(I2, -1.0))
+            })
+            .collect();
+        let lhs = |row: &Row2, rel: &Option<Relative2>| -> Row2 {
+            rel.as_ref().map_or_else(|| row.clone(), |r| r.lhs.clone())
+        };
+        let soft_c: Vec<(Row2, f64)> = comp
+            .soft_constraint_rows
+            .iter()
+            .zip(&comp.soft_relative2)
+            .map(|((r, w), rel)| (lhs(r, rel), *w))
+            .collect();
+        let hard_c: Vec<Row2> = comp
+            .hard_constraint_rows
+            .iter()
+            .zip(&comp.hard_relative2)
+            .map(|(r, rel)| lhs(r, rel))
+            .collect();
         let old = comp.adopted.1.take();
         let phase = Phase::new(
             &comp.layout,
@@ -1259,26 +1646,51 @@ fn solve_component(
             old,
         )
         .map_err(|e| EditError::Conflict {
-            constraints: comp.constraint_rows.iter().filter(|c| !c.hard.is_empty()).map(|c| c.index).collect(),
+            constraints: comp
+                .constraint_rows
+                .iter()
+                .filter(|c| !c.hard.is_empty())
+                .map(|c| c.index)
+                .collect(),
             detail: format!("scale phase: {e}"),
         })?;
         comp.phase2 = Some(phase);
     }
-    let Some(phase2) = comp.phase2.as_ref() else { unreachable!("assembled above") };
+    let Some(phase2) = comp.phase2.as_ref() else {
+        unreachable!("assembled above")
+    };
     stats.condition = stats.condition.max(phase2.kkt.condition());
     // Targets: segments rescaled to their original lengths (Eq. 7) and rigid segments rotated by α.
-    let mut soft_t2: Vec<DVec2> = Vec::with_capacity(comp.shape2.len() + comp.soft_constraint_rows.len());
+    let mut soft_t2: Vec<DVec2> =
+        Vec::with_capacity(comp.shape2.len() + comp.soft_constraint_rows.len());
     for &(k, i, second, _) in &comp.shape2 {
         let (o, b) = (&originals[k], &bar[k]);
         let vbar = |j: usize| -> DVec2 {
             let d = b[j + 1] - b[j];
             let len = d.length();
-            if len < 1e-12 { o[j + 1] - o[j] } else { d * ((o[j + 1] - o[j]).length() / len) }
+            if len < 1e-12 {
+                o[j + 1] - o[j]
+            } else {
+                d * ((o[j + 1] - o[j]).length() / len)
+            }
         };
-        soft_t2.push(if second { vbar(i) - vbar(i - 1) } else { vbar(i) });
+        soft_t2.push(if second {
+            vbar(i) - vbar(i - 1)
+        } else {
+            vbar(i)
+        });
     }
     let shape_rows = soft_t2.len();
-    let mut hard_t2: Vec<DVec2> = comp.rigid2.iter().map(|&(k, i)| apply2(rotation2(alpha_at(k, i)), originals[k][i + 1] - originals[k][i])).collect();
+    let mut hard_t2: Vec<DVec2> = comp
+        .rigid2
+        .iter()
+        .map(|&(k, i)| {
+            apply2(
+                rotation2(alpha_at(k, i)),
+                originals[k][i + 1] - originals[k][i],
+            )
+        })
+        .collect();
     let rigid_rows = hard_t2.len();
     // Heading change of path k at frame j in the current iterate.
     let delta = |k: usize, j: usize, cur: &[Vec<DVec2>]| -> f64 {
@@ -1291,28 +1703,58 @@ fn solve_component(
         }
         match stencil(&originals[k], rr, j, 0.0) {
             Stencil::Frames { lo, hi } => crate::path::unwrap_near(
-                crate::path::heading(cur[k][hi] - cur[k][lo]) - crate::path::heading(originals[k][hi] - originals[k][lo]),
+                crate::path::heading(cur[k][hi] - cur[k][lo])
+                    - crate::path::heading(originals[k][hi] - originals[k][lo]),
                 0.0,
             ),
             Stencil::Fixed(_) => 0.0,
         }
     };
     let target2 = |row: &Row2, rel: &Option<Relative2>, cur: &[Vec<DVec2>]| -> DVec2 {
-        rel.as_ref().map_or(row.target, |r| apply2(rotation2(delta(r.partner.0, r.partner.1, cur)), r.base))
+        rel.as_ref().map_or(row.target, |r| {
+            apply2(rotation2(delta(r.partner.0, r.partner.1, cur)), r.base)
+        })
     };
-    let relinearise = comp.soft_relative2.iter().chain(&comp.hard_relative2).any(Option::is_some);
+    let relinearise = comp
+        .soft_relative2
+        .iter()
+        .chain(&comp.hard_relative2)
+        .any(Option::is_some);
     let rounds = if relinearise { 2 } else { 1 };
     let mut hat = bar.clone();
     for round in 0..rounds {
         let last = round + 1 == rounds;
         soft_t2.truncate(shape_rows);
-        soft_t2.extend(comp.soft_constraint_rows.iter().zip(&comp.soft_relative2).map(|((r, _), rel)| target2(r, rel, &hat)));
+        soft_t2.extend(
+            comp.soft_constraint_rows
+                .iter()
+                .zip(&comp.soft_relative2)
+                .map(|((r, _), rel)| target2(r, rel, &hat)),
+        );
         hard_t2.truncate(rigid_rows);
-        hard_t2.extend(comp.hard_constraint_rows.iter().zip(&comp.hard_relative2).map(|(r, rel)| target2(r, rel, &hat)));
-        let x2 = phase2.solve(&soft_t2, &hard_t2, &bar_stack, if last { 2 } else { 0 }, last).map_err(|e| EditError::Conflict {
-            constraints: comp.constraint_rows.iter().filter(|c| !c.hard.is_empty()).map(|c| c.index).collect(),
-            detail: format!("scale phase: {e}"),
-        })?;
+        hard_t2.extend(
+            comp.hard_constraint_rows
+                .iter()
+                .zip(&comp.hard_relative2)
+                .map(|(r, rel)| target2(r, rel, &hat)),
+        );
+        let x2 = phase2
+            .solve(
+                &soft_t2,
+                &hard_t2,
+                &bar_stack,
+                if last { 2 } else { 0 },
+                last,
+            )
+            .map_err(|e| EditError::Conflict {
+                constraints: comp
+                    .constraint_rows
+                    .iter()
+                    .filter(|c| !c.hard.is_empty())
+                    .map(|c| c.index)
+                    .collect(),
+                detail: format!("scale phase: {e}"),
+            })?;
         hat = add_displacement(&comp.layout, &comp.paths, &bar, &x2);
     }
     let hat_stack = stack(&comp.layout, &comp.paths, &hat);
@@ -1348,7 +1790,12 @@ fn solve_component(
 /// With `u_i = t̂_i · conj(t_i)` (complex numbers on the ground plane: the turn from the original to the
 /// deformed tangent, `arg u_i = φ_i`), the jump `|φ_{i+1} − φ_i|` exceeds `threshold` exactly when
 /// `Re(u_{i+1} conj(u_i)) < cos(threshold) · |u_{i+1}| |u_i|` — no trigonometry per frame.
-fn detect_flips(original: &[DVec2], edited: &[DVec2], rigid: &RigidRuns, threshold: f64) -> Vec<bool> {
+fn detect_flips(
+    original: &[DVec2],
+    edited: &[DVec2],
+    rigid: &RigidRuns,
+    threshold: f64,
+) -> Vec<bool> {
     let n = original.len();
     let mut flipped = vec![false; n];
     if n < 3 || rigid.whole {
@@ -1384,38 +1831,4 @@ fn detect_flips(original: &[DVec2], edited: &[DVec2], rigid: &RigidRuns, thresho
         prev = next;
     }
     flipped
-}
-
-#[cfg(test)]
-mod probe_perf {
-    use super::*;
-    #[test]
-    #[ignore]
-    fn probe_factor_sizes() {
-        let dir = std::path::Path::new("../../assets/clips");
-        let mut sources = Vec::new();
-        for f in ["walk.bvh", "jog.bvh", "turn_left.bvh"] {
-            let imp = crate::io::bvh::read_file(&dir.join(f), &Default::default()).unwrap();
-            sources.push(crate::path::RootPath::extract(&imp.skeleton, &imp.clip, &Default::default()).points);
-        }
-        for (c, fr) in [(8, 250), (78, 200)] {
-            let s = crate::benchmark::laplacian_scene(&sources, c, fr, 1.0 / 30.0);
-            let opts = Options::default();
-            let mut sys = SpatialSystem::build(&s.paths, &s.constraints, &opts).unwrap();
-            sys.solve(&s.paths, &opts).unwrap();
-            for comp in &sys.components {
-                let p1 = comp.phase1.as_ref().unwrap();
-                let p2 = comp.phase2.as_ref().unwrap();
-                eprintln!("{c}x{fr}: phase1 {:?}\n phase2 {:?}", p1.kkt, p2.kkt);
-                let n = p1.kkt.unknowns() + p1.hard.rows();
-                let mut v = vec![1.0; n];
-                let t = std::time::Instant::now();
-                for _ in 0..100 { p1.kkt.solve_raw(&mut v); }
-                eprintln!(" raw solve {:.1} us", t.elapsed().as_secs_f64() * 1e4);
-            }
-            let t = std::time::Instant::now();
-            for _ in 0..10 { sys.solve(&s.paths, &opts).unwrap(); }
-            eprintln!(" spatial solve {:.3} ms", t.elapsed().as_secs_f64() * 1e2);
-        }
-    }
 }

@@ -229,8 +229,17 @@ impl RootPath {
     /// flipping) and frames that turn rigidly by a given angle (`rotation`, radians: rigid stationary runs,
     /// whose facing becomes `ψ_i + α`).
     #[must_use]
-    pub fn recompose_with(&self, new_points: &[DVec2], interpolate: &[bool], rotation: &[Option<f64>]) -> Vec<DAffine3> {
-        assert_eq!(new_points.len(), self.points.len(), "recompose needs one point per frame");
+    pub fn recompose_with(
+        &self,
+        new_points: &[DVec2],
+        interpolate: &[bool],
+        rotation: &[Option<f64>],
+    ) -> Vec<DAffine3> {
+        assert_eq!(
+            new_points.len(),
+            self.points.len(),
+            "recompose needs one point per frame"
+        );
         let mut mask = self.degenerate.clone();
         for (m, x) in mask.iter_mut().zip(interpolate) {
             *m |= *x;

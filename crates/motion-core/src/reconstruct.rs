@@ -49,57 +49,99 @@ impl ScenePaths {
             });
             root_paths.push(rp);
         }
-        let index = |name: &str| scene.character_index(name).ok_or_else(|| MotionError::invalid(format!("unknown character \"{name}\"")));
+        let index = |name: &str| {
+            scene
+                .character_index(name)
+                .ok_or_else(|| MotionError::invalid(format!("unknown character \"{name}\"")))
+        };
         let mut constraints = Vec::new();
         let mut scene_index = Vec::new();
         for (i, c) in scene.scene.constraints.iter().enumerate() {
             let converted = match c {
-                scene::Constraint::PinPosition { character, frames, target, strength } => Constraint::PinPosition {
+                scene::Constraint::PinPosition {
+                    character,
+                    frames,
+                    target,
+                    strength,
+                } => Constraint::PinPosition {
                     path: index(character)?,
                     frames: frames.clone(),
                     target: DVec2::from(*target),
                     strength: strength.clone(),
                 },
-                scene::Constraint::PinDirection { character, frames, direction, strength } => Constraint::PinDirection {
+                scene::Constraint::PinDirection {
+                    character,
+                    frames,
+                    direction,
+                    strength,
+                } => Constraint::PinDirection {
                     path: index(character)?,
                     frames: frames.clone(),
                     direction: DVec2::from(*direction),
                     strength: strength.clone(),
                 },
-                scene::Constraint::RelativePosition { character, frames, other, other_frame, offset, strength } => {
-                    Constraint::RelativePosition {
-                        path: index(character)?,
-                        frames: frames.clone(),
-                        other: index(other)?,
-                        other_frame: *other_frame,
-                        offset: offset.map(DVec2::from),
-                        strength: strength.clone(),
-                    }
-                }
-                scene::Constraint::RelativeDirection { character, frames, other, other_frame, angle, strength } => {
-                    Constraint::RelativeDirection {
-                        path: index(character)?,
-                        frames: frames.clone(),
-                        other: index(other)?,
-                        other_frame: *other_frame,
-                        angle: *angle,
-                        strength: strength.clone(),
-                    }
-                }
-                scene::Constraint::AbsoluteTime { character, frame, time, strength } => Constraint::AbsoluteTime {
+                scene::Constraint::RelativePosition {
+                    character,
+                    frames,
+                    other,
+                    other_frame,
+                    offset,
+                    strength,
+                } => Constraint::RelativePosition {
+                    path: index(character)?,
+                    frames: frames.clone(),
+                    other: index(other)?,
+                    other_frame: *other_frame,
+                    offset: offset.map(DVec2::from),
+                    strength: strength.clone(),
+                },
+                scene::Constraint::RelativeDirection {
+                    character,
+                    frames,
+                    other,
+                    other_frame,
+                    angle,
+                    strength,
+                } => Constraint::RelativeDirection {
+                    path: index(character)?,
+                    frames: frames.clone(),
+                    other: index(other)?,
+                    other_frame: *other_frame,
+                    angle: *angle,
+                    strength: strength.clone(),
+                },
+                scene::Constraint::AbsoluteTime {
+                    character,
+                    frame,
+                    time,
+                    strength,
+                } => Constraint::AbsoluteTime {
                     path: index(character)?,
                     frame: *frame,
                     time: *time,
                     strength: strength.clone(),
                 },
-                scene::Constraint::Duration { character, from, to, duration, strength } => Constraint::Duration {
+                scene::Constraint::Duration {
+                    character,
+                    from,
+                    to,
+                    duration,
+                    strength,
+                } => Constraint::Duration {
                     path: index(character)?,
                     from: *from,
                     to: *to,
                     duration: *duration,
                     strength: strength.clone(),
                 },
-                scene::Constraint::Sync { character, frame, other, other_frame, offset, strength } => Constraint::Sync {
+                scene::Constraint::Sync {
+                    character,
+                    frame,
+                    other,
+                    other_frame,
+                    offset,
+                    strength,
+                } => Constraint::Sync {
                     path: index(character)?,
                     frame: *frame,
                     other: index(other)?,
@@ -112,13 +154,22 @@ impl ScenePaths {
             constraints.push(converted);
             scene_index.push(i);
         }
-        Ok(Self { root_paths, specs, constraints, scene_index })
+        Ok(Self {
+            root_paths,
+            specs,
+            constraints,
+            scene_index,
+        })
     }
 
     /// Character `k`'s motion along its edited path, at its own (unwarped) frames.
     #[must_use]
     pub fn edited_clip(&self, k: usize, clip: &Clip, edited: &EditedPath) -> Clip {
-        let roots = self.root_paths[k].recompose_with(&edited.points, &edited.flipped, &edited.rigid_rotation);
+        let roots = self.root_paths[k].recompose_with(
+            &edited.points,
+            &edited.flipped,
+            &edited.rigid_rotation,
+        );
         with_roots(clip, &roots)
     }
 }
@@ -140,28 +191,53 @@ pub fn with_roots(clip: &Clip, roots: &[DAffine3]) -> Clip {
 /// `start + m · frame_time` for every such instant within `[times[0], times[last]]`.
 ///
 /// Between two frames, translations are interpolated linearly and rotations by slerp.
-pub fn sample_on_clock(clip: &Clip, times: &[f64], start: f64, frame_time: f64) -> Result<Clip, MotionError> {
+pub fn sample_on_clock(
+    clip: &Clip,
+    times: &[f64],
+    start: f64,
+    frame_time: f64,
+) -> Result<Clip, MotionError> {
     let n = clip.frame_count();
     if times.is_empty() || !(frame_time.is_finite() && frame_time > 0.0) {
-        return Err(MotionError::invalid("no times, or a frame time that is not positive"));
+        return Err(MotionError::invalid(
+            "no times, or a frame time that is not positive",
+        ));
     }
     let first = ((times[0] - start) / frame_time - 1e-9).ceil() as i64;
     let last = ((times[times.len() - 1] - start) / frame_time + 1e-9).floor() as i64;
     if times.len() != n {
-        return Err(MotionError::invalid(format!("{} times for {n} frames", times.len())));
+        return Err(MotionError::invalid(format!(
+            "{} times for {n} frames",
+            times.len()
+        )));
     }
     sample_frames(clip, times, start, frame_time, first..last.max(first) + 1)
 }
 
 /// Clock frames `m` in `range` (at `start + m · frame_time`) of `clip` played through `times`; instants
 /// before the first or after the last frame hold that frame's pose.
-pub fn sample_frames(clip: &Clip, times: &[f64], start: f64, frame_time: f64, range: std::ops::Range<i64>) -> Result<Clip, MotionError> {
+pub fn sample_frames(
+    clip: &Clip,
+    times: &[f64],
+    start: f64,
+    frame_time: f64,
+    range: std::ops::Range<i64>,
+) -> Result<Clip, MotionError> {
     let n = clip.frame_count();
     if times.len() != n || n == 0 {
-        return Err(MotionError::invalid(format!("{} times for {n} frames", times.len())));
+        return Err(MotionError::invalid(format!(
+            "{} times for {n} frames",
+            times.len()
+        )));
     }
-    if !(frame_time.is_finite() && frame_time > 0.0) || times.windows(2).any(|w| !(w[1] > w[0])) {
-        return Err(MotionError::invalid("times must increase and the frame time must be positive"));
+    if !(frame_time.is_finite() && frame_time > 0.0)
+        || times
+            .windows(2)
+            .any(|w| w[1].partial_cmp(&w[0]) != Some(std::cmp::Ordering::Greater))
+    {
+        return Err(MotionError::invalid(
+            "times must increase and the frame time must be positive",
+        ));
     }
     let (first, last) = (range.start, range.end - 1);
     let j = clip.joint_count();
@@ -175,7 +251,11 @@ pub fn sample_frames(clip: &Clip, times: &[f64], start: f64, frame_time: f64, ra
             k += 1;
         }
         let (a, b) = if n == 1 { (0, 0) } else { (k, k + 1) };
-        let s = if a == b { 0.0 } else { ((tau - times[a]) / (times[b] - times[a])).clamp(0.0, 1.0) };
+        let s = if a == b {
+            0.0
+        } else {
+            ((tau - times[a]) / (times[b] - times[a])).clamp(0.0, 1.0)
+        };
         let (ta, tb) = (clip.translations(a), clip.translations(b));
         let (ra, rb) = (clip.rotations(a), clip.rotations(b));
         for i in 0..j {
@@ -228,23 +308,41 @@ pub struct EditReport {
 
 impl SceneEdit {
     /// Converts and solves `scene`'s path and time constraints. Errors name the scene constraint.
-    pub fn new(scene: &LoadedScene, options: crate::laplacian::Options, file: &str) -> Result<Self, MotionError> {
+    pub fn new(
+        scene: &LoadedScene,
+        options: crate::laplacian::Options,
+        file: &str,
+    ) -> Result<Self, MotionError> {
         let paths = ScenePaths::new(scene)?;
-        let editor = crate::edit::PathEditor::new(paths.specs.clone(), paths.constraints.clone(), options)
-            .map_err(|e| crate::solve_format::edit_error(&e, file, |i| format!("constraints[{}]", paths.scene_index.get(i).copied().unwrap_or(i))))?;
+        let editor =
+            crate::edit::PathEditor::new(paths.specs.clone(), paths.constraints.clone(), options)
+                .map_err(|e| {
+                crate::solve_format::edit_error(&e, file, |i| {
+                    format!(
+                        "constraints[{}]",
+                        paths.scene_index.get(i).copied().unwrap_or(i)
+                    )
+                })
+            })?;
         Ok(Self { paths, editor })
     }
 
     /// Character `k` along its edited path, at its own frames.
     #[must_use]
     pub fn character_clip(&self, scene: &LoadedScene, k: usize) -> Clip {
-        self.paths.edited_clip(k, &scene.characters[k].clip, &self.editor.result().paths[k])
+        self.paths
+            .edited_clip(k, &scene.characters[k].clip, &self.editor.result().paths[k])
     }
 
     /// End of the scene on the reference clock: the latest warped frame of any character.
     #[must_use]
     pub fn end_time(&self) -> f64 {
-        self.editor.result().paths.iter().filter_map(|p| p.times.last().copied()).fold(0.0, f64::max)
+        self.editor
+            .result()
+            .paths
+            .iter()
+            .filter_map(|p| p.times.last().copied())
+            .fold(0.0, f64::max)
     }
 
     /// Character `k` on the reference clock from time 0 to [`SceneEdit::end_time`] at the scene rate,
@@ -253,7 +351,13 @@ impl SceneEdit {
         let frame_time = 1.0 / scene.scene.frame_rate;
         let edited = self.character_clip(scene, k);
         let total = (self.end_time() / frame_time + 1e-9).floor() as usize + 1;
-        sample_frames(&edited, &self.editor.result().paths[k].times, 0.0, frame_time, 0..total as i64)
+        sample_frames(
+            &edited,
+            &self.editor.result().paths[k].times,
+            0.0,
+            frame_time,
+            0..total as i64,
+        )
     }
 
     /// The figures of this edit.
@@ -266,14 +370,22 @@ impl SceneEdit {
             .enumerate()
             .map(|(k, c)| {
                 let p = &r.paths[k];
-                let len = |pts: &[DVec2]| pts.windows(2).map(|w| (w[1] - w[0]).length()).sum::<f64>();
+                let len =
+                    |pts: &[DVec2]| pts.windows(2).map(|w| (w[1] - w[0]).length()).sum::<f64>();
                 let h = c.clip.frame_time();
-                let (lo, hi) = p.times.windows(2).map(|w| (w[1] - w[0]) / h).fold((f64::INFINITY, 0.0f64), |(a, b), s| (a.min(s), b.max(s)));
+                let (lo, hi) = p
+                    .times
+                    .windows(2)
+                    .map(|w| (w[1] - w[0]) / h)
+                    .fold((f64::INFINITY, 0.0f64), |(a, b), s| (a.min(s), b.max(s)));
                 CharacterReport {
                     name: c.name.clone(),
                     frames: p.points.len(),
                     path_length_m: [len(&self.paths.specs[k].points), len(&p.points)],
-                    time_span_s: [p.times.first().copied().unwrap_or(0.0), p.times.last().copied().unwrap_or(0.0)],
+                    time_span_s: [
+                        p.times.first().copied().unwrap_or(0.0),
+                        p.times.last().copied().unwrap_or(0.0),
+                    ],
                     time_step_ratio: if lo.is_finite() { [lo, hi] } else { [1.0, 1.0] },
                     rigid_frames: p.rigid.iter().filter(|x| **x).count(),
                     flipped_frames: p.flipped.iter().filter(|x| **x).count(),
@@ -288,6 +400,10 @@ impl SceneEdit {
             .filter(|(_, c)| matches!(c, scene::Constraint::EndEffector { .. }))
             .map(|(i, _)| i)
             .collect();
-        EditReport { characters, solution: crate::solve_format::Solution::from_result(r), deferred_constraints: deferred }
+        EditReport {
+            characters,
+            solution: crate::solve_format::Solution::from_result(r),
+            deferred_constraints: deferred,
+        }
     }
 }

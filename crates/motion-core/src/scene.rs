@@ -28,6 +28,7 @@ pub const SCENE_VERSION: u32 = 1;
 fn default_fps() -> f64 {
     30.0
 }
+#[allow(clippy::trivially_copy_pass_by_ref)] // serde's `skip_serializing_if` passes a reference
 fn is_false(b: &bool) -> bool {
     !*b
 }
@@ -374,6 +375,7 @@ pub struct Region {
 /// Settings of discrete editing (Section 5) and its locality.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
+#[allow(clippy::struct_excessive_bools)] // independent on/off switches, as the file stores them
 pub struct DiscreteSettings {
     /// Discrete editing on or off.
     #[serde(default)]
@@ -466,7 +468,11 @@ impl LoadedScene {
 }
 
 fn json_err(file: &str, path: impl Into<String>, message: impl Into<String>) -> MotionError {
-    MotionError::Json { file: file.to_owned(), path: path.into(), message: message.into() }
+    MotionError::Json {
+        file: file.to_owned(),
+        path: path.into(),
+        message: message.into(),
+    }
 }
 
 impl Scene {
@@ -481,7 +487,11 @@ impl Scene {
             let inner = e.into_inner();
             // A syntax error inside an object before its key is known ends the path in `?`: drop it.
             let path = path.trim_end_matches('?').trim_end_matches('.');
-            let path = if path.is_empty() { String::from("(document)") } else { path.to_owned() };
+            let path = if path.is_empty() {
+                String::from("(document)")
+            } else {
+                path.to_owned()
+            };
             json_err(file, path, format!("{inner}"))
         })?;
         scene.check_structure(file)?;
@@ -507,11 +517,18 @@ impl Scene {
             return Err(json_err(
                 file,
                 "version",
-                format!("unsupported scene version {} (this build reads version {SCENE_VERSION})", self.version),
+                format!(
+                    "unsupported scene version {} (this build reads version {SCENE_VERSION})",
+                    self.version
+                ),
             ));
         }
         if !(self.frame_rate.is_finite() && self.frame_rate > 0.0 && self.frame_rate <= 1000.0) {
-            return Err(json_err(file, "frame_rate", format!("{} is not a frame rate in (0, 1000]", self.frame_rate)));
+            return Err(json_err(
+                file,
+                "frame_rate",
+                format!("{} is not a frame rate in (0, 1000]", self.frame_rate),
+            ));
         }
         let mut names = BTreeMap::new();
         for (i, c) in self.characters.iter().enumerate() {
@@ -523,40 +540,59 @@ impl Scene {
                 return Err(json_err(
                     file,
                     at("name"),
-                    format!("character name \"{}\" is already used by characters[{first}]", c.name),
+                    format!(
+                        "character name \"{}\" is already used by characters[{first}]",
+                        c.name
+                    ),
                 ));
             }
             if c.segments.is_empty() {
-                return Err(json_err(file, at("segments"), format!("character \"{}\" has no segments", c.name)));
+                return Err(json_err(
+                    file,
+                    at("segments"),
+                    format!("character \"{}\" has no segments", c.name),
+                ));
             }
             for (k, s) in c.segments.iter().enumerate() {
-                if let Some(to) = s.to {
-                    if to <= s.from {
-                        return Err(json_err(
-                            file,
-                            format!("characters[{i}].segments[{k}].to"),
-                            format!("segment end {to} is not after its start {}", s.from),
-                        ));
-                    }
+                if let Some(to) = s.to
+                    && to <= s.from
+                {
+                    return Err(json_err(
+                        file,
+                        format!("characters[{i}].segments[{k}].to"),
+                        format!("segment end {to} is not after its start {}", s.from),
+                    ));
                 }
-                if let Some(sc) = s.import.scale {
-                    if !(sc.is_finite() && sc > 0.0) {
-                        return Err(json_err(file, format!("characters[{i}].segments[{k}].import.scale"), "scale must be a positive number"));
-                    }
+                if let Some(sc) = s.import.scale
+                    && !(sc.is_finite() && sc > 0.0)
+                {
+                    return Err(json_err(
+                        file,
+                        format!("characters[{i}].segments[{k}].import.scale"),
+                        "scale must be a positive number",
+                    ));
                 }
-                if let Some(fps) = s.import.fps {
-                    if !(fps.is_finite() && fps > 0.0) {
-                        return Err(json_err(file, format!("characters[{i}].segments[{k}].import.fps"), "fps must be a positive number"));
-                    }
+                if let Some(fps) = s.import.fps
+                    && !(fps.is_finite() && fps > 0.0)
+                {
+                    return Err(json_err(
+                        file,
+                        format!("characters[{i}].segments[{k}].import.fps"),
+                        "fps must be a positive number",
+                    ));
                 }
             }
-            if let Some(p) = &c.placement {
-                if !(p.position.iter().all(|v| v.is_finite()) && p.heading_deg.is_finite()) {
-                    return Err(json_err(file, at("placement"), "placement must be finite"));
-                }
+            if let Some(p) = &c.placement
+                && !(p.position.iter().all(|v| v.is_finite()) && p.heading_deg.is_finite())
+            {
+                return Err(json_err(file, at("placement"), "placement must be finite"));
             }
             if !c.time_offset.is_finite() {
-                return Err(json_err(file, at("time_offset"), "time offset must be finite"));
+                return Err(json_err(
+                    file,
+                    at("time_offset"),
+                    "time offset must be finite",
+                ));
             }
         }
         let mut props = BTreeMap::new();
@@ -569,10 +605,21 @@ impl Scene {
                 ));
             }
             if !p.size.iter().all(|s| s.is_finite() && *s > 0.0) {
-                return Err(json_err(file, format!("props[{i}].size"), "sizes must be positive numbers"));
+                return Err(json_err(
+                    file,
+                    format!("props[{i}].size"),
+                    "sizes must be positive numbers",
+                ));
             }
-            if !(p.placement.position.iter().all(|v| v.is_finite()) && p.placement.heading_deg.is_finite() && p.height.is_finite()) {
-                return Err(json_err(file, format!("props[{i}].placement"), "placement must be finite"));
+            if !(p.placement.position.iter().all(|v| v.is_finite())
+                && p.placement.heading_deg.is_finite()
+                && p.height.is_finite())
+            {
+                return Err(json_err(
+                    file,
+                    format!("props[{i}].placement"),
+                    "placement must be finite",
+                ));
             }
         }
         for (i, c) in self.constraints.iter().enumerate() {
@@ -581,18 +628,34 @@ impl Scene {
                 if names.contains_key(name) {
                     Ok(())
                 } else {
-                    Err(json_err(file, at(field), format!("{} refers to unknown character \"{name}\"", c.kind())))
+                    Err(json_err(
+                        file,
+                        at(field),
+                        format!("{} refers to unknown character \"{name}\"", c.kind()),
+                    ))
                 }
             };
             character_ref(c.character(), "character")?;
             let s = c.strength();
             if !(s.weight.is_finite() && s.weight > 0.0) {
-                return Err(json_err(file, at("weight"), format!("weight {} must be a positive number", s.weight)));
+                return Err(json_err(
+                    file,
+                    at("weight"),
+                    format!("weight {} must be a positive number", s.weight),
+                ));
             }
             let check_frames = |frames: &Frames| -> Result<(), MotionError> {
-                if let Frames::Range { frames: [a, b], sample_every } = frames {
+                if let Frames::Range {
+                    frames: [a, b],
+                    sample_every,
+                } = frames
+                {
                     if a >= b {
-                        return Err(json_err(file, at("frames"), format!("range [{a}, {b}] is empty or reversed")));
+                        return Err(json_err(
+                            file,
+                            at("frames"),
+                            format!("range [{a}, {b}] is empty or reversed"),
+                        ));
                     }
                     if *sample_every == 0 {
                         return Err(json_err(file, at("sample_every"), "must be at least 1"));
@@ -601,51 +664,90 @@ impl Scene {
                 Ok(())
             };
             let finite = |v: &[f64], field: &str| -> Result<(), MotionError> {
-                if v.iter().all(|x| x.is_finite()) { Ok(()) } else { Err(json_err(file, at(field), "values must be finite")) }
+                if v.iter().all(|x| x.is_finite()) {
+                    Ok(())
+                } else {
+                    Err(json_err(file, at(field), "values must be finite"))
+                }
             };
             match c {
                 Constraint::PinPosition { frames, target, .. } => {
                     check_frames(frames)?;
                     finite(target, "target")?;
                 }
-                Constraint::PinDirection { frames, direction, .. } => {
+                Constraint::PinDirection {
+                    frames, direction, ..
+                } => {
                     check_frames(frames)?;
                     finite(direction, "direction")?;
                     if DVec2::from(*direction).length() < 1e-9 {
-                        return Err(json_err(file, at("direction"), "direction must not be zero"));
+                        return Err(json_err(
+                            file,
+                            at("direction"),
+                            "direction must not be zero",
+                        ));
                     }
                 }
-                Constraint::RelativePosition { frames, other, offset, .. } => {
+                Constraint::RelativePosition {
+                    frames,
+                    other,
+                    offset,
+                    ..
+                } => {
                     check_frames(frames)?;
                     character_ref(other, "other")?;
                     if other == c.character() {
-                        return Err(json_err(file, at("other"), "a relative constraint needs two different characters"));
+                        return Err(json_err(
+                            file,
+                            at("other"),
+                            "a relative constraint needs two different characters",
+                        ));
                     }
                     if let Some(o) = offset {
                         finite(o, "offset")?;
                     }
                 }
-                Constraint::RelativeDirection { frames, other, angle, .. } => {
+                Constraint::RelativeDirection {
+                    frames,
+                    other,
+                    angle,
+                    ..
+                } => {
                     check_frames(frames)?;
                     character_ref(other, "other")?;
                     if other == c.character() {
-                        return Err(json_err(file, at("other"), "a relative constraint needs two different characters"));
+                        return Err(json_err(
+                            file,
+                            at("other"),
+                            "a relative constraint needs two different characters",
+                        ));
                     }
                     if let Some(a) = angle {
                         finite(&[*a], "angle")?;
                     }
                 }
-                Constraint::EndEffector { frames, target, orientation, .. } => {
+                Constraint::EndEffector {
+                    frames,
+                    target,
+                    orientation,
+                    ..
+                } => {
                     check_frames(frames)?;
                     match target {
                         EffectorTarget::World(p) => finite(p, "target.world")?,
                         EffectorTarget::Prop { prop, offset } => {
                             finite(offset, "target.prop.offset")?;
                             if !props.contains_key(prop.as_str()) {
-                                return Err(json_err(file, at("target.prop.prop"), format!("unknown prop \"{prop}\"")));
+                                return Err(json_err(
+                                    file,
+                                    at("target.prop.prop"),
+                                    format!("unknown prop \"{prop}\""),
+                                ));
                             }
                         }
-                        EffectorTarget::Joint { character, offset, .. } => {
+                        EffectorTarget::Joint {
+                            character, offset, ..
+                        } => {
                             finite(offset, "target.joint.offset")?;
                             character_ref(character, "target.joint.character")?;
                         }
@@ -653,15 +755,25 @@ impl Scene {
                     if let Some(q) = orientation {
                         finite(q, "orientation")?;
                         if DQuat::from_array(*q).length() < 1e-9 {
-                            return Err(json_err(file, at("orientation"), "orientation quaternion must not be zero"));
+                            return Err(json_err(
+                                file,
+                                at("orientation"),
+                                "orientation quaternion must not be zero",
+                            ));
                         }
                     }
                 }
                 Constraint::AbsoluteTime { time, .. } => finite(&[*time], "time")?,
-                Constraint::Duration { from, to, duration, .. } => {
+                Constraint::Duration {
+                    from, to, duration, ..
+                } => {
                     finite(&[*duration], "duration")?;
                     if to <= from {
-                        return Err(json_err(file, at("to"), format!("frame {to} is not after frame {from}")));
+                        return Err(json_err(
+                            file,
+                            at("to"),
+                            format!("frame {to} is not after frame {from}"),
+                        ));
                     }
                     if *duration <= 0.0 {
                         return Err(json_err(file, at("duration"), "duration must be positive"));
@@ -674,22 +786,45 @@ impl Scene {
             }
         }
         let d = &self.discrete;
-        if !(d.min_interval_s.is_finite() && d.max_interval_s.is_finite() && 0.0 < d.min_interval_s && d.min_interval_s <= d.max_interval_s) {
-            return Err(json_err(file, "discrete.min_interval_s", "intervals must satisfy 0 < min_interval_s <= max_interval_s"));
+        if !(d.min_interval_s.is_finite()
+            && d.max_interval_s.is_finite()
+            && 0.0 < d.min_interval_s
+            && d.min_interval_s <= d.max_interval_s)
+        {
+            return Err(json_err(
+                file,
+                "discrete.min_interval_s",
+                "intervals must satisfy 0 < min_interval_s <= max_interval_s",
+            ));
         }
         for (i, name) in d.characters.iter().enumerate() {
             if !names.contains_key(name.as_str()) {
-                return Err(json_err(file, format!("discrete.characters[{i}]"), format!("unknown character \"{name}\"")));
+                return Err(json_err(
+                    file,
+                    format!("discrete.characters[{i}]"),
+                    format!("unknown character \"{name}\""),
+                ));
             }
         }
         for (i, z) in d.time_zones.iter().enumerate() {
             if !(z[0].is_finite() && z[1].is_finite() && z[0] < z[1]) {
-                return Err(json_err(file, format!("discrete.time_zones[{i}]"), "a time zone is [t0, t1] with t0 < t1"));
+                return Err(json_err(
+                    file,
+                    format!("discrete.time_zones[{i}]"),
+                    "a time zone is [t0, t1] with t0 < t1",
+                ));
             }
         }
         for (i, r) in d.regions.iter().enumerate() {
-            if !(r.min.iter().chain(&r.max).all(|v| v.is_finite()) && r.min[0] < r.max[0] && r.min[1] < r.max[1]) {
-                return Err(json_err(file, format!("discrete.regions[{i}]"), "a region needs finite min < max"));
+            if !(r.min.iter().chain(&r.max).all(|v| v.is_finite())
+                && r.min[0] < r.max[0]
+                && r.min[1] < r.max[1])
+            {
+                return Err(json_err(
+                    file,
+                    format!("discrete.regions[{i}]"),
+                    "a region needs finite min < max",
+                ));
             }
         }
         Ok(())
@@ -699,9 +834,12 @@ impl Scene {
     pub fn load(path: &Path) -> Result<LoadedScene, MotionError> {
         let bytes = crate::io::read_file(path)?;
         let file = path.display().to_string();
-        let text = std::str::from_utf8(&bytes).map_err(|_| json_err(&file, "(document)", "not UTF-8 text"))?;
+        let text = std::str::from_utf8(&bytes)
+            .map_err(|_| json_err(&file, "(document)", "not UTF-8 text"))?;
         let scene = Self::from_json(text, &file)?;
-        let base = path.parent().map_or_else(|| PathBuf::from("."), Path::to_path_buf);
+        let base = path
+            .parent()
+            .map_or_else(|| PathBuf::from("."), Path::to_path_buf);
         scene.resolve(&base, &file)
     }
 
@@ -716,9 +854,12 @@ impl Scene {
             for (k, seg) in spec.segments.iter().enumerate() {
                 let at = format!("characters[{i}].segments[{k}]");
                 let path = base_dir.join(&seg.clip);
-                let (skel, raw) = load_clip(&path, seg).map_err(|e| json_err(file, format!("{at}.clip"), e.to_string()))?;
+                let (skel, raw) = load_clip(&path, seg)
+                    .map_err(|e| json_err(file, format!("{at}.clip"), e.to_string()))?;
                 let resampled = if (raw.frame_time() - frame_time).abs() > 1e-9 {
-                    raw.resampled(frame_time).map_err(|e| json_err(file, format!("{at}.clip"), format!("\"{}\": {e}", seg.clip)))?
+                    raw.resampled(frame_time).map_err(|e| {
+                        json_err(file, format!("{at}.clip"), format!("\"{}\": {e}", seg.clip))
+                    })?
                 } else {
                     raw
                 };
@@ -745,7 +886,10 @@ impl Scene {
                             return Err(json_err(
                                 file,
                                 format!("{at}.clip"),
-                                format!("\"{}\" has a different skeleton from the character's first segment", seg.clip),
+                                format!(
+                                    "\"{}\" has a different skeleton from the character's first segment",
+                                    seg.clip
+                                ),
                             ));
                         }
                         append_aligned(s, c, &part)?;
@@ -755,14 +899,27 @@ impl Scene {
                 files.push(path);
             }
             let (Some(skeleton), Some(mut clip)) = (skeleton, clip) else {
-                return Err(json_err(file, format!("characters[{i}].segments"), "no segments"));
+                return Err(json_err(
+                    file,
+                    format!("characters[{i}].segments"),
+                    "no segments",
+                ));
             };
             if let Some(p) = &spec.placement {
                 place(&skeleton, &mut clip, p);
             }
-            characters.push(LoadedCharacter { name: spec.name.clone(), skeleton, clip, files });
+            characters.push(LoadedCharacter {
+                name: spec.name.clone(),
+                skeleton,
+                clip,
+                files,
+            });
         }
-        let loaded = LoadedScene { scene: self, characters, base_dir: base_dir.to_path_buf() };
+        let loaded = LoadedScene {
+            scene: self,
+            characters,
+            base_dir: base_dir.to_path_buf(),
+        };
         check_frames(&loaded, file)?;
         Ok(loaded)
     }
@@ -771,55 +928,124 @@ impl Scene {
 /// Fields each constraint type accepts (besides `type`).
 fn constraint_fields(kind: &str) -> Option<&'static [&'static str]> {
     Some(match kind {
-        "pin_position" => &["character", "frame", "frames", "sample_every", "target", "hard", "weight"],
-        "pin_direction" => &["character", "frame", "frames", "sample_every", "direction", "hard", "weight"],
-        "relative_position" => {
-            &["character", "frame", "frames", "sample_every", "other", "other_frame", "offset", "hard", "weight"]
-        }
-        "relative_direction" => {
-            &["character", "frame", "frames", "sample_every", "other", "other_frame", "angle", "hard", "weight"]
-        }
-        "end_effector" => {
-            &["character", "joint", "frame", "frames", "sample_every", "target", "orientation", "hard", "weight"]
-        }
+        "pin_position" => &[
+            "character",
+            "frame",
+            "frames",
+            "sample_every",
+            "target",
+            "hard",
+            "weight",
+        ],
+        "pin_direction" => &[
+            "character",
+            "frame",
+            "frames",
+            "sample_every",
+            "direction",
+            "hard",
+            "weight",
+        ],
+        "relative_position" => &[
+            "character",
+            "frame",
+            "frames",
+            "sample_every",
+            "other",
+            "other_frame",
+            "offset",
+            "hard",
+            "weight",
+        ],
+        "relative_direction" => &[
+            "character",
+            "frame",
+            "frames",
+            "sample_every",
+            "other",
+            "other_frame",
+            "angle",
+            "hard",
+            "weight",
+        ],
+        "end_effector" => &[
+            "character",
+            "joint",
+            "frame",
+            "frames",
+            "sample_every",
+            "target",
+            "orientation",
+            "hard",
+            "weight",
+        ],
         "absolute_time" => &["character", "frame", "time", "hard", "weight"],
         "duration" => &["character", "from", "to", "duration", "hard", "weight"],
-        "sync" => &["character", "frame", "other", "other_frame", "offset", "hard", "weight"],
+        "sync" => &[
+            "character",
+            "frame",
+            "other",
+            "other_frame",
+            "offset",
+            "hard",
+            "weight",
+        ],
         _ => return None,
     })
 }
 
 /// Rejects unknown fields in constraints, naming the JSON path (serde cannot, through `flatten`).
 fn check_constraint_keys(value: &serde_json::Value, file: &str) -> Result<(), MotionError> {
-    let Some(list) = value.get("constraints").and_then(|c| c.as_array()) else { return Ok(()) };
+    let Some(list) = value.get("constraints").and_then(|c| c.as_array()) else {
+        return Ok(());
+    };
     for (i, c) in list.iter().enumerate() {
         let Some(obj) = c.as_object() else { continue };
-        let Some(kind) = obj.get("type").and_then(|t| t.as_str()) else { continue };
-        let Some(allowed) = constraint_fields(kind) else { continue };
+        let Some(kind) = obj.get("type").and_then(|t| t.as_str()) else {
+            continue;
+        };
+        let Some(allowed) = constraint_fields(kind) else {
+            continue;
+        };
         for key in obj.keys() {
             if key != "type" && !allowed.contains(&key.as_str()) {
                 return Err(json_err(
                     file,
                     format!("constraints[{i}].{key}"),
-                    format!("unknown field for a {kind} constraint (expected one of: {})", allowed.join(", ")),
+                    format!(
+                        "unknown field for a {kind} constraint (expected one of: {})",
+                        allowed.join(", ")
+                    ),
                 ));
             }
         }
         if obj.contains_key("frame") && obj.contains_key("frames") {
-            return Err(json_err(file, format!("constraints[{i}].frames"), "give either \"frame\" or \"frames\", not both"));
+            return Err(json_err(
+                file,
+                format!("constraints[{i}].frames"),
+                "give either \"frame\" or \"frames\", not both",
+            ));
         }
     }
     Ok(())
 }
 
 fn load_clip(path: &Path, seg: &Segment) -> Result<(Skeleton, Clip), MotionError> {
-    let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).unwrap_or_default();
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase)
+        .unwrap_or_default();
     match ext.as_str() {
         "bvh" => {
             let opts = BvhOptions {
                 scale: seg.import.scale,
                 fps: seg.import.fps,
-                tpose: if seg.import.keep_tpose { TPoseMode::Keep } else { TPoseMode::Auto },
+                tpose: if seg.import.keep_tpose {
+                    TPoseMode::Keep
+                } else {
+                    TPoseMode::Auto
+                },
             };
             let imp = bvh::read_file(path, &opts)?;
             Ok((imp.skeleton, imp.clip))
@@ -835,17 +1061,24 @@ fn load_clip(path: &Path, seg: &Segment) -> Result<(Skeleton, Clip), MotionError
 /// Ground-plane frame (position and facing) of the path at frame `f`.
 fn ground_frame(path: &RootPath, f: usize) -> DAffine3 {
     let p = path.points[f];
-    DAffine3::from_rotation_translation(DQuat::from_rotation_y(path.facings[f]), DVec3::new(p.x, 0.0, p.y))
+    DAffine3::from_rotation_translation(
+        DQuat::from_rotation_y(path.facings[f]),
+        DVec3::new(p.x, 0.0, p.y),
+    )
 }
 
 /// Appends `part` after `clip`, moved on the ground so that its first frame continues from the last one.
 fn append_aligned(skeleton: &Skeleton, clip: &mut Clip, part: &Clip) -> Result<(), MotionError> {
     let opts = PathOptions::default();
     let a = RootPath::extract(skeleton, clip, &opts);
-    let b = RootPath::extract(skeleton, &part.trimmed(0..1.min(part.frame_count()).max(1))?, &opts);
+    let b = RootPath::extract(skeleton, &part.trimmed(0..1)?, &opts);
     let last = a.len() - 1;
     // Continue with the previous segment's last step so that the joint between segments moves on.
-    let step = if last > 0 { a.points[last] - a.points[last - 1] } else { DVec2::ZERO };
+    let step = if last > 0 {
+        a.points[last] - a.points[last - 1]
+    } else {
+        DVec2::ZERO
+    };
     let mut target = ground_frame(&a, last);
     target.translation += DVec3::new(step.x, 0.0, step.y);
     let world_from_part = target * ground_frame(&b, 0).inverse();
@@ -856,7 +1089,11 @@ fn append_aligned(skeleton: &Skeleton, clip: &mut Clip, part: &Clip) -> Result<(
 
 /// Moves the clip on the ground so that frame 0 stands at the placement, facing its heading.
 fn place(skeleton: &Skeleton, clip: &mut Clip, placement: &Placement) {
-    let path = RootPath::extract(skeleton, &clip.trimmed(0..1).unwrap_or_else(|_| clip.clone()), &PathOptions::default());
+    let path = RootPath::extract(
+        skeleton,
+        &clip.trimmed(0..1).unwrap_or_else(|_| clip.clone()),
+        &PathOptions::default(),
+    );
     let target = DAffine3::from_rotation_translation(
         DQuat::from_rotation_y(placement.heading_deg.to_radians()),
         DVec3::new(placement.position[0], 0.0, placement.position[1]),
@@ -865,26 +1102,55 @@ fn place(skeleton: &Skeleton, clip: &mut Clip, placement: &Placement) {
 }
 
 fn check_frames(scene: &LoadedScene, file: &str) -> Result<(), MotionError> {
-    let count = |name: &str| scene.character_index(name).map_or(0, |i| scene.characters[i].clip.frame_count());
+    let count = |name: &str| {
+        scene
+            .character_index(name)
+            .map_or(0, |i| scene.characters[i].clip.frame_count())
+    };
     let out_of_range = |i: usize, field: &str, frame: usize, name: &str| {
         json_err(
             file,
             format!("constraints[{i}].{field}"),
-            format!("frame {frame} out of range 0..{} for character \"{name}\"", count(name)),
+            format!(
+                "frame {frame} out of range 0..{} for character \"{name}\"",
+                count(name)
+            ),
         )
     };
     for (i, c) in scene.scene.constraints.iter().enumerate() {
         let me = c.character();
         let n = count(me);
-        let frames_field = |f: &Frames| if matches!(f, Frames::Instant { .. }) { "frame" } else { "frames" };
+        let frames_field = |f: &Frames| {
+            if matches!(f, Frames::Instant { .. }) {
+                "frame"
+            } else {
+                "frames"
+            }
+        };
         let check = |f: &Frames| -> Result<(), MotionError> {
             let (_, b) = f.bounds();
-            if b >= n { Err(out_of_range(i, frames_field(f), b, me)) } else { Ok(()) }
+            if b >= n {
+                Err(out_of_range(i, frames_field(f), b, me))
+            } else {
+                Ok(())
+            }
         };
         match c {
-            Constraint::PinPosition { frames, .. } | Constraint::PinDirection { frames, .. } => check(frames)?,
-            Constraint::RelativePosition { frames, other, other_frame, .. }
-            | Constraint::RelativeDirection { frames, other, other_frame, .. } => {
+            Constraint::PinPosition { frames, .. } | Constraint::PinDirection { frames, .. } => {
+                check(frames)?
+            }
+            Constraint::RelativePosition {
+                frames,
+                other,
+                other_frame,
+                ..
+            }
+            | Constraint::RelativeDirection {
+                frames,
+                other,
+                other_frame,
+                ..
+            } => {
                 check(frames)?;
                 let (a, b) = frames.bounds();
                 let last = other_frame.saturating_add(b - a);
@@ -892,13 +1158,28 @@ fn check_frames(scene: &LoadedScene, file: &str) -> Result<(), MotionError> {
                     return Err(out_of_range(i, "other_frame", last, other));
                 }
             }
-            Constraint::EndEffector { frames, joint, target, .. } => {
+            Constraint::EndEffector {
+                frames,
+                joint,
+                target,
+                ..
+            } => {
                 check(frames)?;
                 let ci = scene.character_index(me).unwrap_or(0);
                 if scene.characters[ci].skeleton.find(joint).is_none() {
-                    return Err(json_err(file, format!("constraints[{i}].joint"), format!("character \"{me}\" has no joint \"{joint}\"")));
+                    return Err(json_err(
+                        file,
+                        format!("constraints[{i}].joint"),
+                        format!("character \"{me}\" has no joint \"{joint}\""),
+                    ));
                 }
-                if let EffectorTarget::Joint { character, joint, frame, .. } = target {
+                if let EffectorTarget::Joint {
+                    character,
+                    joint,
+                    frame,
+                    ..
+                } = target
+                {
                     let oi = scene.character_index(character).unwrap_or(0);
                     if scene.characters[oi].skeleton.find(joint).is_none() {
                         return Err(json_err(
@@ -907,10 +1188,10 @@ fn check_frames(scene: &LoadedScene, file: &str) -> Result<(), MotionError> {
                             format!("character \"{character}\" has no joint \"{joint}\""),
                         ));
                     }
-                    if let Some(f) = frame {
-                        if *f >= count(character) {
-                            return Err(out_of_range(i, "target.joint.frame", *f, character));
-                        }
+                    if let Some(f) = frame
+                        && *f >= count(character)
+                    {
+                        return Err(out_of_range(i, "target.joint.frame", *f, character));
                     }
                 }
             }
@@ -925,7 +1206,12 @@ fn check_frames(scene: &LoadedScene, file: &str) -> Result<(), MotionError> {
                 }
                 let _ = from;
             }
-            Constraint::Sync { frame, other, other_frame, .. } => {
+            Constraint::Sync {
+                frame,
+                other,
+                other_frame,
+                ..
+            } => {
                 if *frame >= n {
                     return Err(out_of_range(i, "frame", *frame, me));
                 }
@@ -963,7 +1249,7 @@ mod tests {
         let s = Scene::from_json(SCENE, "s.json").unwrap();
         assert_eq!(s.constraints.len(), 4);
         assert!(s.constraints[0].strength().hard);
-        assert_eq!(s.constraints[2].strength().weight, 2.0);
+        assert!((s.constraints[2].strength().weight - 2.0).abs() < 1e-15);
         assert_eq!(
             match &s.constraints[1] {
                 Constraint::RelativePosition { frames, .. } => frames.samples(),
@@ -977,9 +1263,15 @@ mod tests {
 
     #[test]
     fn errors_carry_json_paths() {
-        let bad = SCENE.replace("\"character\": \"A\", \"frame\": 3, \"other\"", "\"character\": \"C\", \"frame\": 3, \"other\"");
+        let bad = SCENE.replace(
+            "\"character\": \"A\", \"frame\": 3, \"other\"",
+            "\"character\": \"C\", \"frame\": 3, \"other\"",
+        );
         let e = Scene::from_json(&bad, "s.json").unwrap_err().to_string();
-        assert_eq!(e, "s.json: constraints[2].character: sync refers to unknown character \"C\"");
+        assert_eq!(
+            e,
+            "s.json: constraints[2].character: sync refers to unknown character \"C\""
+        );
         let bad = SCENE.replace("\"size\": [0.4, 0.3, 0.3]", "\"size\": [0.4, \"x\", 0.3]");
         let e = Scene::from_json(&bad, "s.json").unwrap_err().to_string();
         assert!(e.starts_with("s.json: props[0].size[1]:"), "{e}");

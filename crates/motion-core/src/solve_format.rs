@@ -125,20 +125,31 @@ fn ranges(flags: &[bool]) -> Vec<[usize; 2]> {
 impl Problem {
     /// Parses a problem; `file` names it in errors.
     pub fn from_json(text: &str, file: &str) -> Result<Self, MotionError> {
-        let err = |path: String, message: String| MotionError::Json { file: file.to_owned(), path, message };
-        if let Ok(value) = serde_json::from_str::<serde_json::Value>(text) {
-            if let Some(list) = value.get("constraints").and_then(|c| c.as_array()) {
-                for (i, c) in list.iter().enumerate() {
-                    let Some(obj) = c.as_object() else { continue };
-                    let Some(kind) = obj.get("type").and_then(|t| t.as_str()) else { continue };
-                    let Some(allowed) = Constraint::json_fields(kind) else { continue };
-                    for key in obj.keys() {
-                        if key != "type" && !allowed.contains(&key.as_str()) {
-                            return Err(err(
-                                format!("constraints[{i}].{key}"),
-                                format!("unknown field for a {kind} constraint (expected one of: {})", allowed.join(", ")),
-                            ));
-                        }
+        let err = |path: String, message: String| MotionError::Json {
+            file: file.to_owned(),
+            path,
+            message,
+        };
+        if let Ok(value) = serde_json::from_str::<serde_json::Value>(text)
+            && let Some(list) = value.get("constraints").and_then(|c| c.as_array())
+        {
+            for (i, c) in list.iter().enumerate() {
+                let Some(obj) = c.as_object() else { continue };
+                let Some(kind) = obj.get("type").and_then(|t| t.as_str()) else {
+                    continue;
+                };
+                let Some(allowed) = Constraint::json_fields(kind) else {
+                    continue;
+                };
+                for key in obj.keys() {
+                    if key != "type" && !allowed.contains(&key.as_str()) {
+                        return Err(err(
+                            format!("constraints[{i}].{key}"),
+                            format!(
+                                "unknown field for a {kind} constraint (expected one of: {})",
+                                allowed.join(", ")
+                            ),
+                        ));
                     }
                 }
             }
@@ -147,7 +158,11 @@ impl Problem {
         serde_path_to_error::deserialize(de).map_err(|e| {
             let path = e.path().to_string();
             let path = path.trim_end_matches('?').trim_end_matches('.');
-            let path = if path.is_empty() { "(document)".to_owned() } else { path.to_owned() };
+            let path = if path.is_empty() {
+                "(document)".to_owned()
+            } else {
+                path.to_owned()
+            };
             err(path, e.into_inner().to_string())
         })
     }
@@ -174,16 +189,34 @@ impl Problem {
             let at = |f: &str| format!("paths[{k}].{f}");
             let n = p.points.len();
             if p.facings.as_ref().is_some_and(|f| f.len() != n) {
-                return Err(MotionError::Json { file: file.into(), path: at("facings"), message: format!("needs {n} values, one per point") });
+                return Err(MotionError::Json {
+                    file: file.into(),
+                    path: at("facings"),
+                    message: format!("needs {n} values, one per point"),
+                });
             }
             if p.planted.as_ref().is_some_and(|f| f.len() != n) {
-                return Err(MotionError::Json { file: file.into(), path: at("planted"), message: format!("needs {n} values, one per point") });
+                return Err(MotionError::Json {
+                    file: file.into(),
+                    path: at("planted"),
+                    message: format!("needs {n} values, one per point"),
+                });
             }
-            if let Some((i, r)) = p.rigid.iter().enumerate().find(|(_, r)| r[0] > r[1] || r[1] >= n) {
-                return Err(MotionError::Json { file: file.into(), path: format!("paths[{k}].rigid[{i}]"), message: format!("range {:?} is not inside 0..{n}", r) });
+            if let Some((i, r)) = p
+                .rigid
+                .iter()
+                .enumerate()
+                .find(|(_, r)| r[0] > r[1] || r[1] >= n)
+            {
+                return Err(MotionError::Json {
+                    file: file.into(),
+                    path: format!("paths[{k}].rigid[{i}]"),
+                    message: format!("range {r:?} is not inside 0..{n}"),
+                });
             }
         }
-        let editor = PathEditor::new(self.specs(), self.constraints.clone(), self.options.clone()).map_err(|e| edit_error(&e, file, |i| format!("constraints[{i}]")))?;
+        let editor = PathEditor::new(self.specs(), self.constraints.clone(), self.options.clone())
+            .map_err(|e| edit_error(&e, file, |i| format!("constraints[{i}]")))?;
         Ok(Solution::from_result(editor.result()))
     }
 }
@@ -198,13 +231,23 @@ impl Solution {
                 .paths
                 .iter()
                 .map(|p| ResultPath {
-                    points: p.points.iter().map(|q| q.to_array()).collect(),
+                    points: p.points.iter().map(glam::DVec2::to_array).collect(),
                     times: p.times.clone(),
                     rigid: ranges(&p.rigid),
-                    flipped: p.flipped.iter().enumerate().filter(|(_, f)| **f).map(|(i, _)| i).collect(),
+                    flipped: p
+                        .flipped
+                        .iter()
+                        .enumerate()
+                        .filter(|(_, f)| **f)
+                        .map(|(i, _)| i)
+                        .collect(),
                 })
                 .collect(),
-            energy: Energies { shape: r.spatial.shape, scale: r.spatial.scale, time: r.time_energy },
+            energy: Energies {
+                shape: r.spatial.shape,
+                scale: r.spatial.scale,
+                time: r.time_energy,
+            },
             residuals: Residuals {
                 hard_max: r.spatial.hard_max.max(r.time_hard_max),
                 soft_rms: r.spatial.soft_rms,
@@ -221,18 +264,43 @@ impl Solution {
 /// Turns an [`EditError`] into a file error; `path_of` maps a constraint index to its JSON path.
 pub fn edit_error(e: &EditError, file: &str, path_of: impl Fn(usize) -> String) -> MotionError {
     let (path, message) = match e {
-        EditError::Invalid { index, kind, message } if *index != usize::MAX => (path_of(*index), format!("{kind}: {message}")),
+        EditError::Invalid {
+            index,
+            kind,
+            message,
+        } if *index != usize::MAX => (path_of(*index), format!("{kind}: {message}")),
         EditError::Invalid { message, .. } => ("options".to_owned(), message.clone()),
         EditError::Path { path, message } => (format!("paths[{path}]"), message.clone()),
-        EditError::Conflict { constraints, detail } | EditError::TimeBounds { constraints, detail } => {
+        EditError::Conflict {
+            constraints,
+            detail,
+        }
+        | EditError::TimeBounds {
+            constraints,
+            detail,
+        } => {
             let names: Vec<String> = constraints.iter().map(|i| path_of(*i)).collect();
             let what = if matches!(e, EditError::Conflict { .. }) {
                 "hard constraints conflict"
             } else {
                 "time constraints cannot be met within h_min..h_max"
             };
-            ("constraints".to_owned(), format!("{what}: {} ({detail})", if names.is_empty() { "rigid segments".to_owned() } else { names.join(", ") }))
+            (
+                "constraints".to_owned(),
+                format!(
+                    "{what}: {} ({detail})",
+                    if names.is_empty() {
+                        "rigid segments".to_owned()
+                    } else {
+                        names.join(", ")
+                    }
+                ),
+            )
         }
     };
-    MotionError::Json { file: file.to_owned(), path, message }
+    MotionError::Json {
+        file: file.to_owned(),
+        path,
+        message,
+    }
 }

@@ -25,9 +25,12 @@
 //! refinement step. After each factorisation we estimate the 1-norm condition number (Hager's method).
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::cholesky::ldlt::factor::LdltRegularization;
-use faer::sparse::linalg::cholesky::{LdltRef, SymbolicCholesky, SymmetricOrdering, factorize_symbolic_cholesky};
+use faer::sparse::linalg::cholesky::{
+    CholeskySymbolicParams, LdltRef, SymbolicCholesky, SymmetricOrdering,
+    factorize_symbolic_cholesky,
+};
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
-use faer::{Conj, MatMut, Par, Side};
+use faer::{Conj, MatMut, Par, Side, Spec};
 
 /// Rows of a sparse matrix, stored row by row (CSR).
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -41,7 +44,11 @@ impl RowMatrix {
     /// An empty matrix.
     #[must_use]
     pub fn new() -> Self {
-        Self { ptr: vec![0], col: Vec::new(), val: Vec::new() }
+        Self {
+            ptr: vec![0],
+            col: Vec::new(),
+            val: Vec::new(),
+        }
     }
 
     /// Appends a row of `(column, value)` entries (columns may repeat; they add up).
@@ -104,7 +111,9 @@ impl RowMatrix {
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum KktError {
     /// Hard rows contradict each other (their residual stays after refinement), or a value is not finite.
-    #[error("singular system: hard rows contradict each other (residual {residual:.1e}, condition estimate {condition:.1e})")]
+    #[error(
+        "singular system: hard rows contradict each other (residual {residual:.1e}, condition estimate {condition:.1e})"
+    )]
     Singular {
         /// Largest hard-row residual after refinement.
         residual: f64,
@@ -164,7 +173,8 @@ impl Kkt {
         let m = hard.rows();
         let size = n + m;
         // Upper-triangle (row ≤ col) pairs, stored as (col, row).
-        let mut pairs: Vec<(usize, usize)> = Vec::with_capacity(soft.col.len() * 4 + hard.col.len() + n);
+        let mut pairs: Vec<(usize, usize)> =
+            Vec::with_capacity(soft.col.len() * 4 + hard.col.len() + n);
         for r in 0..soft.rows() {
             let (c, _) = soft.row(r);
             for &a in c {
@@ -197,7 +207,9 @@ impl Kkt {
         }
         let slot = |c: usize, r: usize| -> usize {
             let (a, b) = (col_ptr[c], col_ptr[c + 1]);
-            a + row_idx[a..b].binary_search(&r).unwrap_or_else(|_| unreachable!("pattern holds every entry"))
+            a + row_idx[a..b]
+                .binary_search(&r)
+                .unwrap_or_else(|_| unreachable!("pattern holds every entry"))
         };
         let mut scatter_soft = Vec::new();
         for r in 0..soft.rows() {
@@ -206,7 +218,11 @@ impl Kkt {
             for (ia, &a) in c.iter().enumerate() {
                 for (ib, &b) in c.iter().enumerate() {
                     if a <= b {
-                        scatter_soft.push((slot(b, a) as u32, (start + ia) as u32, (start + ib) as u32));
+                        scatter_soft.push((
+                            slot(b, a) as u32,
+                            (start + ia) as u32,
+                            (start + ib) as u32,
+                        ));
                     }
                 }
             }
@@ -221,11 +237,16 @@ impl Kkt {
         let diag = (0..n).map(|j| slot(j, j)).collect();
         let nnz = row_idx.len();
         let pattern = SymbolicSparseColMat::new_checked(size, size, col_ptr.clone(), None, row_idx);
-        let symbolic = factorize_symbolic_cholesky(pattern.as_ref(), Side::Upper, SymmetricOrdering::Amd, Default::default())
-            .map_err(|e| KktError::Factorisation(format!("{e:?}")))?;
+        let symbolic = factorize_symbolic_cholesky(
+            pattern.as_ref(),
+            Side::Upper,
+            SymmetricOrdering::Amd,
+            CholeskySymbolicParams::default(),
+        )
+        .map_err(|e| KktError::Factorisation(format!("{e:?}")))?;
         let factor = vec![0.0; symbolic.len_val()];
         let scratch = MemBuffer::try_new(StackReq::any_of(&[
-            symbolic.factorize_numeric_ldlt_scratch::<f64>(Par::Seq, Default::default()),
+            symbolic.factorize_numeric_ldlt_scratch::<f64>(Par::Seq, Spec::default()),
             symbolic.solve_in_place_scratch::<f64>(1, Par::Seq),
         ]))
         .map_err(|e| KktError::Factorisation(format!("{e:?}")))?;
@@ -284,7 +305,10 @@ impl Kkt {
             self.values[d] += self.epsilon;
         }
         if !self.values.iter().all(|v| v.is_finite()) {
-            return Err(KktError::Singular { residual: f64::INFINITY, condition: f64::INFINITY });
+            return Err(KktError::Singular {
+                residual: f64::INFINITY,
+                condition: f64::INFINITY,
+            });
         }
         self.soft_pattern.val.clone_from(&soft.val);
         self.hard_pattern.val.clone_from(&hard.val);
@@ -311,7 +335,15 @@ impl Kkt {
         let mut scratch = self.scratch.borrow_mut();
         let info = self
             .symbolic
-            .factorize_numeric_ldlt(&mut self.factor, mat, Side::Upper, regularization, Par::Seq, MemStack::new(&mut scratch), Default::default())
+            .factorize_numeric_ldlt(
+                &mut self.factor,
+                mat,
+                Side::Upper,
+                regularization,
+                Par::Seq,
+                MemStack::new(&mut scratch),
+                Spec::default(),
+            )
             .map(|_| ())
             .map_err(|e| KktError::Factorisation(format!("{e:?}")));
         drop(scratch);
@@ -337,11 +369,16 @@ impl Kkt {
         let n = rhs.len();
         let mat = MatMut::from_column_major_slice_mut(rhs, n, 1);
         let mut scratch = self.scratch.borrow_mut();
-        LdltRef::new(&self.symbolic, &self.factor).solve_in_place_with_conj(Conj::No, mat, Par::Seq, MemStack::new(&mut scratch));
+        LdltRef::new(&self.symbolic, &self.factor).solve_in_place_with_conj(
+            Conj::No,
+            mat,
+            Par::Seq,
+            MemStack::new(&mut scratch),
+        );
     }
 
     /// Hager's estimate of `‖A‖₁ ‖A⁻¹‖₁` (A is symmetric, so `A⁻ᵀ = A⁻¹`): one round (two solves), a
-/// lower bound that is usually within a small factor of the true value.
+    /// lower bound that is usually within a small factor of the true value.
     fn estimate_condition(&self) -> f64 {
         let size = self.n + self.m;
         if size == 0 {
@@ -360,14 +397,19 @@ impl Kkt {
                 break;
             }
             estimate = norm;
-            let mut z: Vec<f64> = y.iter().map(|v| if *v >= 0.0 { 1.0 } else { -1.0 }).collect();
+            let mut z: Vec<f64> = y
+                .iter()
+                .map(|v| if *v >= 0.0 { 1.0 } else { -1.0 })
+                .collect();
             self.solve_raw(&mut z);
-            let (j, zmax) = z.iter().enumerate().fold((0, 0.0f64), |(bj, bv), (j, v)| if v.abs() > bv { (j, v.abs()) } else { (bj, bv) });
+            let (j, zmax) = z.iter().enumerate().fold((0, 0.0f64), |(bj, bv), (j, v)| {
+                if v.abs() > bv { (j, v.abs()) } else { (bj, bv) }
+            });
             let ztx: f64 = z.iter().zip(&x).map(|(a, b)| a * b).sum();
             if zmax <= ztx {
                 break;
             }
-            x.iter_mut().for_each(|v| *v = 0.0);
+            x.fill(0.0);
             x[j] = 1.0;
         }
         estimate * self.norm1
@@ -391,10 +433,18 @@ impl Kkt {
     }
 
     /// Residual `b − A·[x; λ]` of the exact system, with `A` applied through `M` and `H`.
-    fn residual(&self, soft: &RowMatrix, soft_rhs: &[f64], hard: &RowMatrix, hard_rhs: &[f64], sol: &[f64], r: &mut [f64]) {
+    fn residual(
+        &self,
+        soft: &RowMatrix,
+        soft_rhs: &[f64],
+        hard: &RowMatrix,
+        hard_rhs: &[f64],
+        sol: &[f64],
+        r: &mut [f64],
+    ) {
         let n = self.n;
         let (x, lambda) = sol.split_at(n);
-        r.iter_mut().for_each(|v| *v = 0.0);
+        r.fill(0.0);
         let mx = soft.mul(x);
         let resid: Vec<f64> = soft_rhs.iter().zip(&mx).map(|(t, v)| t - v).collect();
         soft.mul_transpose_add(&resid, &mut r[..n]);
@@ -411,7 +461,13 @@ impl Kkt {
 
     /// Solves for `x` (length n) and the multipliers (length m) with two steps of iterative refinement,
     /// then checks every hard row. `soft_rhs` are the weighted targets of the soft rows.
-    pub fn solve(&self, soft: &RowMatrix, soft_rhs: &[f64], hard: &RowMatrix, hard_rhs: &[f64]) -> Result<(Vec<f64>, Vec<f64>), KktError> {
+    pub fn solve(
+        &self,
+        soft: &RowMatrix,
+        soft_rhs: &[f64],
+        hard: &RowMatrix,
+        hard_rhs: &[f64],
+    ) -> Result<(Vec<f64>, Vec<f64>), KktError> {
         self.solve_with(soft, soft_rhs, hard, hard_rhs, 2, true)
     }
 
@@ -435,7 +491,9 @@ impl Kkt {
         for _ in 0..refine {
             self.residual(soft, soft_rhs, hard, hard_rhs, &sol, &mut r);
             // Stop early once the hard rows hold far inside the tolerance.
-            if check && r[n..].iter().fold(0.0f64, |a, v| a.max(v.abs())) < 1e-3 * HARD_TOLERANCE * scale {
+            if check
+                && r[n..].iter().fold(0.0f64, |a, v| a.max(v.abs())) < 1e-3 * HARD_TOLERANCE * scale
+            {
                 break;
             }
             self.solve_raw(&mut r);
@@ -444,16 +502,26 @@ impl Kkt {
             }
         }
         if !sol.iter().all(|v| v.is_finite()) {
-            return Err(KktError::Singular { residual: f64::INFINITY, condition: self.condition });
+            return Err(KktError::Singular {
+                residual: f64::INFINITY,
+                condition: self.condition,
+            });
         }
         if !check {
             let lambda = sol.split_off(n);
             return Ok((sol, lambda));
         }
         let hx = hard.mul(&sol[..n]);
-        let worst = hx.iter().zip(hard_rhs).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        let worst = hx
+            .iter()
+            .zip(hard_rhs)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
         if worst > HARD_TOLERANCE * scale {
-            return Err(KktError::Singular { residual: worst, condition: self.condition });
+            return Err(KktError::Singular {
+                residual: worst,
+                condition: self.condition,
+            });
         }
         let lambda = sol.split_off(n);
         Ok((sol, lambda))
@@ -479,7 +547,10 @@ mod tests {
         hard.push(&[(0, 1.0), (1, 1.0)]);
         let kkt = Kkt::new(2, &soft, &hard).unwrap();
         let (x, _) = kkt.solve(&soft, &[1.0, 3.0], &hard, &[2.0]).unwrap();
-        assert!((x[0] - 0.0).abs() < 1e-9 && (x[1] - 2.0).abs() < 1e-9, "{x:?}");
+        assert!(
+            (x[0] - 0.0).abs() < 1e-9 && (x[1] - 2.0).abs() < 1e-9,
+            "{x:?}"
+        );
     }
 
     #[test]
@@ -492,7 +563,13 @@ mod tests {
         hard.push(&[(0, 1.0)]);
         let kkt = Kkt::new(2, &soft, &hard).unwrap();
         let (x, _) = kkt.solve(&soft, &[0.0, 1.0], &hard, &[2.0, 2.0]).unwrap();
-        assert!((x[0] - 2.0).abs() < 1e-12 && (x[1] - 1.0).abs() < 1e-9, "{x:?}");
-        assert!(matches!(kkt.solve(&soft, &[0.0, 1.0], &hard, &[2.0, 3.0]), Err(KktError::Singular { .. })));
+        assert!(
+            (x[0] - 2.0).abs() < 1e-12 && (x[1] - 1.0).abs() < 1e-9,
+            "{x:?}"
+        );
+        assert!(matches!(
+            kkt.solve(&soft, &[0.0, 1.0], &hard, &[2.0, 3.0]),
+            Err(KktError::Singular { .. })
+        ));
     }
 }

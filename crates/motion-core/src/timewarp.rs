@@ -67,38 +67,61 @@ impl TimeCache {
 }
 
 /// Time-warps `paths` under the temporal constraints among `constraints` (without a cache).
-pub fn solve(paths: &[PathSpec], constraints: &[Constraint], options: &Options) -> Result<TimeResult, EditError> {
+pub fn solve(
+    paths: &[PathSpec],
+    constraints: &[Constraint],
+    options: &Options,
+) -> Result<TimeResult, EditError> {
     solve_cached(paths, constraints, options, &mut TimeCache::default())
 }
 
 /// Time-warps `paths`, reusing and updating `cache`.
 #[allow(clippy::too_many_lines)]
-pub fn solve_cached(paths: &[PathSpec], constraints: &[Constraint], options: &Options, cache: &mut TimeCache) -> Result<TimeResult, EditError> {
+pub fn solve_cached(
+    paths: &[PathSpec],
+    constraints: &[Constraint],
+    options: &Options,
+    cache: &mut TimeCache,
+) -> Result<TimeResult, EditError> {
     let np = paths.len();
     let uniform: Vec<Vec<f64>> = paths
         .iter()
-        .map(|p| (0..p.points.len()).map(|i| p.t0 + i as f64 * p.frame_time).collect())
+        .map(|p| {
+            (0..p.points.len())
+                .map(|i| p.t0 + i as f64 * p.frame_time)
+                .collect()
+        })
         .collect();
-    let mut result = TimeResult { times: uniform.clone(), iterations: 0, ..Default::default() };
-    if !(options.h_min_ratio.is_finite() && options.h_max_ratio.is_finite() && 0.0 < options.h_min_ratio && options.h_min_ratio <= 1.0 && options.h_max_ratio >= 1.0) {
-        return Err(EditError::Invalid { index: usize::MAX, kind: "options", message: "need 0 < h_min_ratio ≤ 1 ≤ h_max_ratio".into() });
+    let mut result = TimeResult {
+        times: uniform.clone(),
+        iterations: 0,
+        ..Default::default()
+    };
+    if !(options.h_min_ratio.is_finite()
+        && options.h_max_ratio.is_finite()
+        && 0.0 < options.h_min_ratio
+        && options.h_min_ratio <= 1.0
+        && options.h_max_ratio >= 1.0)
+    {
+        return Err(EditError::Invalid {
+            index: usize::MAX,
+            kind: "options",
+            message: "need 0 < h_min_ratio ≤ 1 ≤ h_max_ratio".into(),
+        });
     }
     // Components linked by sync.
     let mut parent: Vec<usize> = (0..np).collect();
-    fn find(parent: &mut [usize], mut x: usize) -> usize {
-        while parent[x] != x {
-            parent[x] = parent[parent[x]];
-            x = parent[x];
-        }
-        x
-    }
     let mut constrained = vec![false; np];
     let mut rows_of: Vec<(usize, Row1, bool, f64)> = Vec::new(); // (constraint index, row, hard, weight)
     for (index, c) in constraints.iter().enumerate() {
         if !c.is_temporal() {
             continue;
         }
-        let bad = |m: String| EditError::Invalid { index, kind: c.kind(), message: m };
+        let bad = |m: String| EditError::Invalid {
+            index,
+            kind: c.kind(),
+            message: m,
+        };
         let k = c.path();
         if k >= np {
             return Err(bad(format!("path {k} does not exist ({np} paths)")));
@@ -107,7 +130,11 @@ pub fn solve_cached(paths: &[PathSpec], constraints: &[Constraint], options: &Op
         let h = paths[k].frame_time;
         let frame_ok = |k: usize, f: usize| -> Result<(), EditError> {
             let n = paths[k].points.len();
-            if f < n { Ok(()) } else { Err(bad(format!("frame {f} out of range 0..{n} for path {k}"))) }
+            if f < n {
+                Ok(())
+            } else {
+                Err(bad(format!("frame {f} out of range 0..{n} for path {k}")))
+            }
         };
         constrained[k] = true;
         let row = match c {
@@ -116,9 +143,15 @@ pub fn solve_cached(paths: &[PathSpec], constraints: &[Constraint], options: &Op
                 if !time.is_finite() {
                     return Err(bad("time must be finite".into()));
                 }
-                Row1 { terms: vec![(k, *frame, 1.0)], target: *time, constraint: Some(index) }
+                Row1 {
+                    terms: vec![(k, *frame, 1.0)],
+                    target: *time,
+                    constraint: Some(index),
+                }
             }
-            Constraint::Duration { from, to, duration, .. } => {
+            Constraint::Duration {
+                from, to, duration, ..
+            } => {
                 frame_ok(k, *to)?;
                 if from >= to {
                     return Err(bad(format!("frame {to} is not after frame {from}")));
@@ -127,9 +160,19 @@ pub fn solve_cached(paths: &[PathSpec], constraints: &[Constraint], options: &Op
                     return Err(bad("duration must be a positive number".into()));
                 }
                 let _ = n;
-                Row1 { terms: vec![(k, *to, 1.0), (k, *from, -1.0)], target: *duration, constraint: Some(index) }
+                Row1 {
+                    terms: vec![(k, *to, 1.0), (k, *from, -1.0)],
+                    target: *duration,
+                    constraint: Some(index),
+                }
             }
-            Constraint::Sync { frame, other, other_frame, offset, .. } => {
+            Constraint::Sync {
+                frame,
+                other,
+                other_frame,
+                offset,
+                ..
+            } => {
                 if *other >= np {
                     return Err(bad(format!("path {other} does not exist ({np} paths)")));
                 }
@@ -142,18 +185,26 @@ pub fn solve_cached(paths: &[PathSpec], constraints: &[Constraint], options: &Op
                     return Err(bad("offset must be finite".into()));
                 }
                 constrained[*other] = true;
-                let (ra, rb) = (find(&mut parent, k), find(&mut parent, *other));
+                let (ra, rb) = (
+                    crate::laplacian::union_find_root(&mut parent, k),
+                    crate::laplacian::union_find_root(&mut parent, *other),
+                );
                 parent[ra.max(rb)] = ra.min(rb);
-                Row1 { terms: vec![(k, *frame, 1.0), (*other, *other_frame, -1.0)], target: *offset, constraint: Some(index) }
+                Row1 {
+                    terms: vec![(k, *frame, 1.0), (*other, *other_frame, -1.0)],
+                    target: *offset,
+                    constraint: Some(index),
+                }
             }
             _ => continue,
         };
         rows_of.push((index, row, c.strength().hard, weight(c, h)));
     }
-    let mut groups: std::collections::BTreeMap<usize, Vec<usize>> = std::collections::BTreeMap::new();
-    for k in 0..np {
-        if constrained[k] {
-            let r = find(&mut parent, k);
+    let mut groups: std::collections::BTreeMap<usize, Vec<usize>> =
+        std::collections::BTreeMap::new();
+    for (k, &linked) in constrained.iter().enumerate() {
+        if linked {
+            let r = crate::laplacian::union_find_root(&mut parent, k);
             groups.entry(r).or_default().push(k);
         }
     }
@@ -172,7 +223,14 @@ pub fn solve_cached(paths: &[PathSpec], constraints: &[Constraint], options: &Op
         for &k in &members {
             let h = paths[k].frame_time;
             for i in 0..paths[k].points.len() - 1 {
-                soft.push((Row1 { terms: vec![(k, i + 1, 1.0), (k, i, -1.0)], target: h, constraint: None }, 1.0));
+                soft.push((
+                    Row1 {
+                        terms: vec![(k, i + 1, 1.0), (k, i, -1.0)],
+                        target: h,
+                        constraint: None,
+                    },
+                    1.0,
+                ));
             }
         }
         let mut hard: Vec<Row1> = Vec::new();
@@ -180,41 +238,61 @@ pub fn solve_cached(paths: &[PathSpec], constraints: &[Constraint], options: &Op
             if base[row.terms[0].0] == usize::MAX {
                 continue;
             }
-            if *is_hard { hard.push(row.clone()) } else { soft.push((row.clone(), *w)) }
+            if *is_hard {
+                hard.push(row.clone())
+            } else {
+                soft.push((row.clone(), *w))
+            }
         }
         let user_hard = hard.len();
-        let build = |soft: &[(Row1, f64)], hard: &[Row1]| -> (RowMatrix, Vec<f64>, RowMatrix, Vec<f64>) {
-            let mut sm = RowMatrix::new();
-            let mut sr = Vec::with_capacity(soft.len());
-            for (r, w) in soft {
-                let e: Vec<(usize, f64)> = r.terms.iter().map(|(k, i, c)| (col(*k, *i), c * w)).collect();
-                sm.push(&e);
-                sr.push(w * (r.target - r.eval(&uniform)));
-            }
-            let mut hm = RowMatrix::new();
-            let mut hr = Vec::with_capacity(hard.len());
-            for r in hard {
-                let e: Vec<(usize, f64)> = r.terms.iter().map(|(k, i, c)| (col(*k, *i), *c)).collect();
-                hm.push(&e);
-                hr.push(r.target - r.eval(&uniform));
-            }
-            (sm, sr, hm, hr)
-        };
+        let build =
+            |soft: &[(Row1, f64)], hard: &[Row1]| -> (RowMatrix, Vec<f64>, RowMatrix, Vec<f64>) {
+                let mut sm = RowMatrix::new();
+                let mut sr = Vec::with_capacity(soft.len());
+                for (r, w) in soft {
+                    let e: Vec<(usize, f64)> = r
+                        .terms
+                        .iter()
+                        .map(|(k, i, c)| (col(*k, *i), c * w))
+                        .collect();
+                    sm.push(&e);
+                    sr.push(w * (r.target - r.eval(&uniform)));
+                }
+                let mut hm = RowMatrix::new();
+                let mut hr = Vec::with_capacity(hard.len());
+                for r in hard {
+                    let e: Vec<(usize, f64)> =
+                        r.terms.iter().map(|(k, i, c)| (col(*k, *i), *c)).collect();
+                    hm.push(&e);
+                    hr.push(r.target - r.eval(&uniform));
+                }
+                (sm, sr, hm, hr)
+            };
         let user_ids: Vec<usize> = hard.iter().filter_map(|r| r.constraint).collect();
-        let mut active: std::collections::BTreeSet<(usize, usize)> = std::collections::BTreeSet::new();
+        let mut active: std::collections::BTreeSet<(usize, usize)> =
+            std::collections::BTreeSet::new();
         let mut times = uniform.clone();
         let mut rounds = 0usize;
         loop {
             rounds += 1;
             if rounds > options.max_inequality_iterations {
-                return Err(EditError::TimeBounds { constraints: user_ids, detail: format!("no feasible warp after {} rounds", rounds - 1) });
+                return Err(EditError::TimeBounds {
+                    constraints: user_ids,
+                    detail: format!("no feasible warp after {} rounds", rounds - 1),
+                });
             }
             let (sm, sr, hm, hr) = build(&soft, &hard);
             let map_err = |e: crate::sparse::KktError| {
                 if rounds == 1 {
-                    EditError::Conflict { constraints: user_ids.clone(), detail: format!("time warp: {e}") }
+                    EditError::Conflict {
+                        constraints: user_ids.clone(),
+                        detail: format!("time warp: {e}"),
+                    }
                 } else {
-                    EditError::TimeBounds { constraints: user_ids.clone(), detail: format!("{} steps held at a bound: {e}", active.len()) }
+                    EditError::TimeBounds {
+                        constraints: user_ids.clone(),
+                        detail: format!("{} steps held at a bound: {e}", active.len()),
+                    }
                 }
             };
             let fresh;
@@ -255,11 +333,15 @@ pub fn solve_cached(paths: &[PathSpec], constraints: &[Constraint], options: &Op
                     } else {
                         None
                     };
-                    if let Some(b) = bound {
-                        if active.insert((k, i)) {
-                            hard.push(Row1 { terms: vec![(k, i + 1, 1.0), (k, i, -1.0)], target: b, constraint: None });
-                            added = true;
-                        }
+                    if let Some(b) = bound
+                        && active.insert((k, i))
+                    {
+                        hard.push(Row1 {
+                            terms: vec![(k, i + 1, 1.0), (k, i, -1.0)],
+                            target: b,
+                            constraint: None,
+                        });
+                        added = true;
                     }
                 }
             }
@@ -269,7 +351,7 @@ pub fn solve_cached(paths: &[PathSpec], constraints: &[Constraint], options: &Op
         }
         result.iterations = result.iterations.max(rounds);
         result.active_steps += active.len();
-        for (r, w) in soft.iter() {
+        for (r, w) in &soft {
             let e = r.eval(&times) - r.target;
             if r.constraint.is_some() {
                 soft_sq += e * e;
@@ -285,7 +367,11 @@ pub fn solve_cached(paths: &[PathSpec], constraints: &[Constraint], options: &Op
             result.times[k].clone_from(&times[k]);
         }
     }
-    result.soft_rms = if soft_n > 0 { (soft_sq / soft_n as f64).sqrt() } else { 0.0 };
+    result.soft_rms = if soft_n > 0 {
+        (soft_sq / soft_n as f64).sqrt()
+    } else {
+        0.0
+    };
     cache.stale = false;
     Ok(result)
 }

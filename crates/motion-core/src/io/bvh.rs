@@ -192,11 +192,7 @@ pub fn read_file(path: &Path, options: &BvhOptions) -> Result<BvhImport, MotionE
     let bytes = crate::io::read_file(path)?;
     let name = path.display().to_string();
     let text = std::str::from_utf8(&bytes).map_err(|e| {
-        let line = bytes[..e.valid_up_to()]
-            .iter()
-            .filter(|b| **b == b'\n')
-            .count()
-            + 1;
+        let line = bytes[..e.valid_up_to()].split(|b| *b == b'\n').count();
         MotionError::Parse {
             file: name.clone(),
             line,
@@ -276,6 +272,12 @@ fn parse_vec3(tokens: &[&str], file: &str, line: usize) -> Result<DVec3, MotionE
     ))
 }
 
+// Joint being filled, or an End Site under a joint.
+enum Open {
+    Joint(usize),
+    EndSite(usize),
+}
+
 /// Parses BVH text into its raw form. `file` names the input in errors.
 #[allow(clippy::too_many_lines)]
 pub fn parse_raw(text: &str, file: &str) -> Result<RawBvh, MotionError> {
@@ -300,11 +302,6 @@ pub fn parse_raw(text: &str, file: &str) -> Result<RawBvh, MotionError> {
         ));
     }
 
-    // Joint being filled, or an End Site under a joint.
-    enum Open {
-        Joint(usize),
-        EndSite(usize),
-    }
     let mut joints: Vec<RawJoint> = Vec::new();
     let mut stack: Vec<Open> = Vec::new();
     // A ROOT/JOINT/End Site keyword seen, waiting for its "{".
@@ -376,9 +373,9 @@ pub fn parse_raw(text: &str, file: &str) -> Result<RawBvh, MotionError> {
                 });
                 let open = Open::Joint(joints.len() - 1);
                 if opens {
-                    stack.push(open)
+                    stack.push(open);
                 } else {
-                    pending = Some(open)
+                    pending = Some(open);
                 }
             }
             "END" => {
@@ -394,9 +391,9 @@ pub fn parse_raw(text: &str, file: &str) -> Result<RawBvh, MotionError> {
                 }
                 let open = Open::EndSite(j);
                 if tokens.last() == Some(&"{") {
-                    stack.push(open)
+                    stack.push(open);
                 } else {
-                    pending = Some(open)
+                    pending = Some(open);
                 }
             }
             "{" => match pending.take() {
@@ -1006,7 +1003,7 @@ pub fn write(
     let mut order = Vec::with_capacity(n);
     // Stack of (joint, next child index).
     let mut stack: Vec<(usize, usize)> = vec![(0, 0)];
-    let fmt = |v: f64| format!("{:.6}", v);
+    let fmt = |v: f64| format!("{v:.6}");
     let open = |out: &mut String, j: usize, depth: usize| {
         let kw = if j == 0 { "ROOT" } else { "JOINT" };
         let _ = write!(
@@ -1131,9 +1128,9 @@ mod tests {
         let raw = parse_raw(SMALL, "small.bvh").unwrap();
         assert_eq!(raw.joints.len(), 2);
         assert_eq!(raw.frames, 2);
-        assert!((raw.frame_time - 0.0333333).abs() < 1e-12);
+        assert!((raw.frame_time - 0.033_333_3).abs() < 1e-12);
         assert!(raw.crlf);
-        assert_eq!(raw.values[7], -0.51);
+        assert!((raw.values[7] + 0.51).abs() < 1e-15);
         let imp = import(
             &raw,
             "small.bvh",

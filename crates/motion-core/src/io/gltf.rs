@@ -2850,7 +2850,10 @@ mod tests {
         assert_eq!(imp.skeleton.parents()[n - 1], Some(n - 2));
         let mut p = Vec::new();
         imp.rest_pose.world_positions(&imp.skeleton, 0, &mut p);
-        assert!((p[n - 1].y - 0.01 * n as f64).abs() < 1e-4, "f32 offsets summed");
+        assert!(
+            (p[n - 1].y - 0.01 * n as f64).abs() < 1e-4,
+            "f32 offsets summed"
+        );
     }
 
     #[test]

@@ -46,18 +46,34 @@ pub fn gltf_clip(
     animation: Option<&str>,
     fps: Option<f64>,
 ) -> Result<(crate::skeleton::Skeleton, crate::clip::Clip), MotionError> {
-    let options = gltf::GltfOptions { fps: fps.unwrap_or(gltf::DEFAULT_FPS), ..Default::default() };
+    let options = gltf::GltfOptions {
+        fps: fps.unwrap_or(gltf::DEFAULT_FPS),
+        ..Default::default()
+    };
     let import = gltf::read_file(path, &options)?;
     let file = path.display().to_string();
     let clip = match animation {
-        Some(name) => import.clips.iter().find(|(n, _)| n == name).map(|(_, c)| c.clone()).ok_or_else(|| MotionError::Format {
-            file: file.clone(),
-            message: format!(
-                "no animation \"{name}\" (the file has: {})",
-                import.clips.iter().map(|(n, _)| n.as_str()).collect::<Vec<_>>().join(", ")
-            ),
-        })?,
-        None => import.clips.first().map_or_else(|| import.rest_pose.clone(), |(_, c)| c.clone()),
+        Some(name) => import
+            .clips
+            .iter()
+            .find(|(n, _)| n == name)
+            .map(|(_, c)| c.clone())
+            .ok_or_else(|| MotionError::Format {
+                file: file.clone(),
+                message: format!(
+                    "no animation \"{name}\" (the file has: {})",
+                    import
+                        .clips
+                        .iter()
+                        .map(|(n, _)| n.as_str())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ),
+            })?,
+        None => import
+            .clips
+            .first()
+            .map_or_else(|| import.rest_pose.clone(), |(_, c)| c.clone()),
     };
     Ok((import.skeleton, clip))
 }

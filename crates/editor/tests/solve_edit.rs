@@ -1,0 +1,149 @@
+//! `troupe solve` and `troupe edit` end to end: the binary on the shipped demo and on small problems.
+
+#![allow(clippy::unwrap_used)] // in tests a panic is a failing test, which is what we want
+
+use std::path::PathBuf;
+use std::process::Command;
+
+fn troupe() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_troupe"))
+}
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn problem() -> serde_json::Value {
+    let points: Vec<[f64; 2]> = (0..90).map(|i| [0.0, i as f64 * 0.04]).collect();
+    serde_json::json!({
+        "paths": [{"points": points, "frame_time": 1.0 / 30.0}],
+        "constraints": [
+            {"type": "pin_position", "path": 0, "frame": 0, "target": [0.0, 0.0], "hard": true},
+            {"type": "pin_position", "path": 0, "frame": 89, "target": [1.0, 3.5], "hard": true},
+            {"type": "duration", "path": 0, "from": 0, "to": 89, "duration": 4.0, "hard": true}
+        ]
+    })
+}
+
+#[test]
+fn solve_meets_hard_constraints_and_is_deterministic() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("problem.json");
+    std::fs::write(&input, serde_json::to_string(&problem()).unwrap()).unwrap();
+    let run = |out: &str| {
+        let o = troupe()
+            .arg("solve")
+            .arg(&input)
+            .arg("-o")
+            .arg(dir.path().join(out))
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        std::fs::read_to_string(dir.path().join(out)).unwrap()
+    };
+    let a = run("a.json");
+    let b = run("b.json");
+    let va: serde_json::Value = serde_json::from_str(&a).unwrap();
+    let vb: serde_json::Value = serde_json::from_str(&b).unwrap();
+    // Bit-for-bit the same answer (timings aside).
+    assert_eq!(va["paths"], vb["paths"]);
+    let end = &va["paths"][0]["points"][89];
+    assert!(
+        (end[0].as_f64().unwrap() - 1.0).abs() < 1e-9
+            && (end[1].as_f64().unwrap() - 3.5).abs() < 1e-9
+    );
+    let times = va["paths"][0]["times"].as_array().unwrap();
+    assert!((times[89].as_f64().unwrap() - times[0].as_f64().unwrap() - 4.0).abs() < 1e-9);
+    assert!(va["residuals"]["hard_max"].as_f64().unwrap() < 1e-9);
+}
+
+#[test]
+fn solve_errors_name_the_json_path() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("bad.json");
+    let mut p = problem();
+    p["constraints"][1]["frame"] = serde_json::json!(512);
+    std::fs::write(&input, serde_json::to_string(&p).unwrap()).unwrap();
+    let o = troupe().arg("solve").arg(&input).output().unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("constraints[1]") && err.contains("frame 512 out of range 0..90"),
+        "{err}"
+    );
+    // Contradictory hard pins are named.
+    let mut p = problem();
+    p["constraints"].as_array_mut().unwrap().push(serde_json::json!({"type": "pin_position", "path": 0, "frame": 89, "target": [2.0, 3.5], "hard": true}));
+    std::fs::write(&input, serde_json::to_string(&p).unwrap()).unwrap();
+    let o = troupe().arg("solve").arg(&input).output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        err.contains("conflict")
+            && err.contains("constraints[1]")
+            && err.contains("constraints[3]"),
+        "{err}"
+    );
+    // A typo in a field is an error, not a silent default.
+    let text = serde_json::to_string(&problem())
+        .unwrap()
+        .replacen("\"hard\"", "\"hardd\"", 1);
+    std::fs::write(&input, text).unwrap();
+    let o = troupe().arg("solve").arg(&input).output().unwrap();
+    assert!(String::from_utf8_lossy(&o.stderr).contains("constraints[0].hardd"));
+}
+
+#[test]
+fn edit_writes_bvh_glb_and_report_for_the_demo_scene() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = troupe()
+        .arg("edit")
+        .arg(root().join("assets/scenes/demo.json"))
+        .arg("--out")
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for f in ["A.bvh", "B.bvh", "C.bvh", "scene.glb", "report.json"] {
+        assert!(dir.path().join(f).is_file(), "{f} missing");
+    }
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("report.json")).unwrap())
+            .unwrap();
+    assert_eq!(report["characters"].as_array().unwrap().len(), 3);
+    assert!(
+        report["solution"]["residuals"]["hard_max"]
+            .as_f64()
+            .unwrap()
+            < 1e-9
+    );
+    // A's end was pinned: its path changed length; time was stretched to 9 s.
+    let a = &report["characters"][0];
+    assert!((a["time_span_s"][1].as_f64().unwrap() - 9.0).abs() < 1e-6);
+    // The written BVH loads back with every character on the same clock.
+    let frames: Vec<u64> = ["A.bvh", "B.bvh", "C.bvh"]
+        .iter()
+        .map(|f| {
+            let o = troupe()
+                .args(["inspect", "--json"])
+                .arg(dir.path().join(f))
+                .output()
+                .unwrap();
+            let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+            v["clips"][0]["frames"].as_u64().unwrap()
+        })
+        .collect();
+    assert!(frames.iter().all(|f| *f == frames[0]), "{frames:?}");
+    // The GLB passes the Khronos validator when it is installed.
+    let validator = root().join("tools/node_modules/gltf-validator");
+    if validator.is_dir() {
+        let o = Command::new("node")
+            .arg(root().join("tools/validate-gltf.mjs"))
+            .arg(dir.path().join("scene.glb"))
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stdout));
+    } else if std::env::var_os("CI").is_some() {
+        panic!("gltf-validator is not installed (run npm ci in tools/)");
+    }
+}
