@@ -78,8 +78,9 @@ pub struct Strength {
     #[serde(default)]
     pub hard: bool,
     /// Weight of a soft constraint. Its rows are scaled by `weight · h` (h: the path's frame time in
-    /// seconds), so that weight 1 keeps a metre-sized drag within millimetres on a walk of a few seconds
-    /// while still giving way to hard constraints; 0.01 is a gentle pull.
+    /// seconds), so weight `1/h` (30 at 30 fps) counts as much as one frame's shape row. Measured on the
+    /// demo scene, where a hard constraint pulls an 8-second walk 1.56 m away from a soft pin at its
+    /// other end: weight 1 gives way by 1.32 m (a gentle pull), 10 by 9 cm, 100 by 1 mm.
     #[serde(default = "default_weight")]
     pub weight: f64,
 }
