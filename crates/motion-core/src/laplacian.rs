@@ -1303,6 +1303,18 @@ fn conflict_error(
     }
 }
 
+/// Row values `M p` and `H p` at the base point of a solve (computed once, reused across rounds).
+struct Based {
+    soft: Vec<f64>,
+    hard: Vec<f64>,
+}
+
+impl Phase {
+    fn at(&self, p: &[f64]) -> Based {
+        Based { soft: self.soft.mul(p), hard: self.hard.mul(p) }
+    }
+}
+
 /// Phase-1 state kept between drags.
 #[derive(Debug)]
 struct DragCache {
@@ -1371,17 +1383,17 @@ impl Phase {
         &self,
         soft_targets: &[DVec2],
         hard_targets: &[DVec2],
-        base: &[f64],
+        base: &Based,
         refine: usize,
         check: bool,
     ) -> Result<Vec<f64>, KktError> {
-        let mut soft_rhs = self.soft.mul(base);
+        let mut soft_rhs = base.soft.clone();
         for (r, t) in soft_targets.iter().enumerate() {
             let w = self.weights[2 * r];
             soft_rhs[2 * r] = w * t.x - soft_rhs[2 * r];
             soft_rhs[2 * r + 1] = w * t.y - soft_rhs[2 * r + 1];
         }
-        let mut hard_rhs = self.hard.mul(base);
+        let mut hard_rhs = base.hard.clone();
         for (r, t) in hard_targets.iter().enumerate() {
             hard_rhs[2 * r] = t.x - hard_rhs[2 * r];
             hard_rhs[2 * r + 1] = t.y - hard_rhs[2 * r + 1];
@@ -1535,7 +1547,7 @@ fn solve_component(
     }
     let x1 = match incremental {
         Some(x) => x,
-        None => match phase1.solve(&soft_t1, &hard_t1, &x0, 2, true) {
+        None => match phase1.solve(&soft_t1, &hard_t1, &phase1.at(&x0), 2, true) {
             Ok(x) => {
                 comp.drag1 = Some(DragCache {
                     x: x.clone(),
@@ -1721,6 +1733,7 @@ fn solve_component(
         .chain(&comp.hard_relative2)
         .any(Option::is_some);
     let rounds = if relinearise { 2 } else { 1 };
+    let at_bar = phase2.at(&bar_stack);
     let mut hat = bar.clone();
     for round in 0..rounds {
         let last = round + 1 == rounds;
@@ -1742,7 +1755,7 @@ fn solve_component(
             .solve(
                 &soft_t2,
                 &hard_t2,
-                &bar_stack,
+                &at_bar,
                 if last { 2 } else { 0 },
                 last,
             )
