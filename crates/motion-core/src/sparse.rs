@@ -488,14 +488,17 @@ impl Kkt {
         self.solve_raw(&mut sol);
         let mut r = vec![0.0; n + m];
         let scale = hard_rhs.iter().fold(1.0f64, |a, v| a.max(v.abs()));
-        for _ in 0..refine {
-            self.residual(soft, soft_rhs, hard, hard_rhs, &sol, &mut r);
-            // Stop early once the hard rows hold far inside the tolerance.
-            if check
-                && r[n..].iter().fold(0.0f64, |a, v| a.max(v.abs())) < 1e-3 * HARD_TOLERANCE * scale
-            {
-                break;
+        for step in 0..refine {
+            // After the first correction, stop as soon as the hard rows hold far inside the tolerance
+            // (checked on `H` alone, which is small, before forming the full residual).
+            if step > 0 && check {
+                let hx = hard.mul(&sol[..n]);
+                let worst = hx.iter().zip(hard_rhs).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+                if worst < 1e-3 * HARD_TOLERANCE * scale {
+                    break;
+                }
             }
+            self.residual(soft, soft_rhs, hard, hard_rhs, &sol, &mut r);
             self.solve_raw(&mut r);
             for (s, d) in sol.iter_mut().zip(&r) {
                 *s += d;
