@@ -1,0 +1,277 @@
+//! The `troupe` command line on good and bad files: exit status 2 and one line on stderr for every
+//! error, nothing written when the input is bad, `--help` everywhere, `inspect --json` parseable.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+/// The workspace root (two levels above this crate).
+fn workspace_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join("..")
+}
+
+fn bad_input(name: &str) -> PathBuf {
+    workspace_root().join("tests").join("bad-inputs").join(name)
+}
+
+fn good_bvh() -> PathBuf {
+    workspace_root()
+        .join("tests")
+        .join("data")
+        .join("small.bvh")
+}
+
+fn troupe(args: &[&std::ffi::OsStr]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_troupe"))
+        .args(args)
+        .output()
+        .expect("run troupe")
+}
+
+fn troupe_str(args: &[&str]) -> Output {
+    let args: Vec<&std::ffi::OsStr> = args.iter().map(std::ffi::OsStr::new).collect();
+    troupe(&args)
+}
+
+/// Asserts a failed run: status 2, nothing on stdout, exactly one line on stderr; returns that line.
+fn one_line_error(out: &Output) -> String {
+    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert_eq!(
+        out.status.code(),
+        Some(2),
+        "status of a failed run; stderr: {stderr}"
+    );
+    assert!(
+        out.stdout.is_empty(),
+        "stdout of a failed run: {}",
+        String::from_utf8_lossy(&out.stdout)
+    );
+    assert!(
+        stderr.ends_with('\n') && stderr.matches('\n').count() == 1,
+        "stderr must be one line: {stderr:?}"
+    );
+    let line = stderr.trim_end().to_owned();
+    assert!(line.starts_with("troupe: "), "{line}");
+    line
+}
+
+fn files_in(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .expect("list the directory")
+        .map(|e| {
+            e.expect("a directory entry")
+                .file_name()
+                .to_string_lossy()
+                .into_owned()
+        })
+        .collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn inspect_of_a_bad_file_prints_one_line_naming_file_and_line() {
+    for (name, at) in [
+        ("truncated_motion.bvh", ":21: file ends after 3 of 5 frames"),
+        ("nan.bvh", ":21: \"NaN\" is not a finite number"),
+        ("empty.bvh", ":1: empty file"),
+        ("second_root.bvh", ":16: a second ROOT"),
+    ] {
+        let path = bad_input(name);
+        let out = troupe(&["inspect".as_ref(), path.as_os_str()]);
+        let line = one_line_error(&out);
+        let expected = format!("troupe: {}{at}", path.display());
+        assert!(line.starts_with(&expected), "{line}\nwant: {expected}…");
+    }
+    // --json changes nothing about errors.
+    let path = bad_input("too_few_numbers.bvh");
+    let out = troupe(&["inspect".as_ref(), "--json".as_ref(), path.as_os_str()]);
+    let line = one_line_error(&out);
+    assert_eq!(
+        line,
+        format!(
+            "troupe: {}:20: frame 1 has 8 numbers, expected 9",
+            path.display()
+        )
+    );
+}
+
+#[test]
+fn inspect_of_a_missing_or_binary_file_prints_one_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let missing = dir.path().join("nope.bvh");
+    let line = one_line_error(&troupe(&["inspect".as_ref(), missing.as_os_str()]));
+    assert!(
+        line.starts_with(&format!("troupe: {}: ", missing.display())),
+        "{line}"
+    );
+    // The OS error is said once, not repeated by the error chain.
+    let reason = line.rsplit(": ").next().unwrap();
+    assert_eq!(line.matches(reason).count(), 1, "{line}");
+
+    let binary = dir.path().join("noise.bvh");
+    std::fs::write(&binary, b"HIERARCHY\n\xff\xfe\x00\x01\n").unwrap();
+    let line = one_line_error(&troupe(&["inspect".as_ref(), binary.as_os_str()]));
+    assert_eq!(
+        line,
+        format!(
+            "troupe: {}:2: not UTF-8 text (binary data?)",
+            binary.display()
+        )
+    );
+
+    let unknown = dir.path().join("motion.fbx");
+    std::fs::write(&unknown, b"Kaydara FBX Binary").unwrap();
+    let line = one_line_error(&troupe(&["inspect".as_ref(), unknown.as_os_str()]));
+    assert!(line.contains("motion.fbx: unknown file type"), "{line}");
+}
+
+#[test]
+fn convert_of_a_bad_file_writes_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("bad.bvh");
+    std::fs::copy(bad_input("truncated_motion.bvh"), &input).unwrap();
+    let output = dir.path().join("out.bvh");
+    let line = one_line_error(&troupe(&[
+        "convert".as_ref(),
+        input.as_os_str(),
+        output.as_os_str(),
+    ]));
+    assert!(line.contains("bad.bvh:21:"), "{line}");
+    assert!(!output.exists());
+    // No temporary file left behind either.
+    assert_eq!(files_in(dir.path()), ["bad.bvh"]);
+}
+
+#[test]
+fn convert_of_a_bad_file_keeps_the_old_output() {
+    let dir = tempfile::tempdir().unwrap();
+    let output = dir.path().join("out.bvh");
+    let old = b"the previous output, which must survive\n";
+    std::fs::write(&output, old).unwrap();
+    let input = bad_input("end_site_without_offset.bvh");
+    let line = one_line_error(&troupe(&[
+        "convert".as_ref(),
+        input.as_os_str(),
+        output.as_os_str(),
+    ]));
+    assert!(line.contains("end_site_without_offset.bvh:12:"), "{line}");
+    assert_eq!(std::fs::read(&output).unwrap(), old);
+    assert_eq!(files_in(dir.path()), ["out.bvh"]);
+
+    // A bad option is also refused before anything is written.
+    let line = one_line_error(&troupe(&[
+        "convert".as_ref(),
+        good_bvh().as_os_str(),
+        output.as_os_str(),
+        "--units-per-metre=-1".as_ref(),
+    ]));
+    assert!(line.contains("--units-per-metre"), "{line}");
+    assert_eq!(std::fs::read(&output).unwrap(), old);
+    assert_eq!(files_in(dir.path()), ["out.bvh"]);
+}
+
+#[test]
+fn convert_of_a_good_file_replaces_the_output_and_reads_back() {
+    let dir = tempfile::tempdir().unwrap();
+    let output = dir.path().join("out.bvh");
+    std::fs::write(&output, b"old").unwrap();
+    let out = troupe(&[
+        "convert".as_ref(),
+        good_bvh().as_os_str(),
+        output.as_os_str(),
+        "--units-per-metre".as_ref(),
+        "100".as_ref(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(files_in(dir.path()), ["out.bvh"]);
+    let out = troupe(&["inspect".as_ref(), "--json".as_ref(), output.as_os_str()]);
+    assert!(out.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["joints"], 7);
+    assert_eq!(v["clips"][0]["frames"], 10);
+}
+
+#[test]
+fn inspect_json_of_a_good_file_is_valid_json() {
+    let path = good_bvh();
+    let out = troupe(&["inspect".as_ref(), "--json".as_ref(), path.as_os_str()]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(out.stderr.is_empty());
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("inspect --json is JSON");
+    assert_eq!(v["joints"], 7);
+    let clips = v["clips"].as_array().expect("clips is an array");
+    assert_eq!(clips.len(), 1);
+    assert_eq!(clips[0]["frames"], 10);
+    assert!((clips[0]["fps"].as_f64().unwrap() - 30.0).abs() < 1e-3);
+    assert_eq!(v["format"], "bvh");
+    assert_eq!(v["bvh"]["unit"], "centimetres");
+
+    let out = troupe(&[
+        "inspect".as_ref(),
+        "--json".as_ref(),
+        "--joints".as_ref(),
+        path.as_os_str(),
+    ]);
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["joint_list"].as_array().unwrap().len(), 7);
+    assert_eq!(v["joint_list"][1]["parent"], "Hips");
+}
+
+#[test]
+fn help_works_for_every_subcommand() {
+    for args in [
+        &["--help"][..],
+        &["-h"],
+        &["help"],
+        &["inspect", "--help"],
+        &["convert", "--help"],
+        &["scene", "--help"],
+        &["help", "inspect"],
+        &["help", "convert"],
+        &["help", "scene"],
+    ] {
+        let out = troupe_str(args);
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        assert!(out.status.success(), "{args:?}: {:?}", out.status);
+        assert!(stdout.contains("Usage: troupe"), "{args:?}: {stdout}");
+    }
+    let out = troupe_str(&["--version"]);
+    assert!(out.status.success());
+    assert!(String::from_utf8_lossy(&out.stdout).starts_with("troupe "));
+}
+
+#[test]
+fn scene_errors_name_the_json_path_in_one_line() {
+    for (name, at) in [
+        (
+            "scene_missing_character.json",
+            ": constraints[3].character: pin_position refers to unknown character \"C\"",
+        ),
+        (
+            "scene_syntax_error.json",
+            ": characters: trailing comma at line 5 column 3",
+        ),
+        (
+            "scene_missing_joint.json",
+            ": constraints[1].joint: character \"B\" has no joint \"LeftHand\"",
+        ),
+    ] {
+        let path = bad_input(name);
+        let line = one_line_error(&troupe(&["scene".as_ref(), path.as_os_str()]));
+        assert_eq!(line, format!("troupe: {}{at}", path.display()));
+    }
+    let path = bad_input("scene_missing_clip.json");
+    let line = one_line_error(&troupe(&["scene".as_ref(), path.as_os_str()]));
+    assert!(
+        line.contains(": characters[1].segments[1].clip: ") && line.contains("no-such-clip.bvh"),
+        "{line}"
+    );
+}
