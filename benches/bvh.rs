@@ -11,7 +11,11 @@ fn inputs() -> Vec<(String, String)> {
     let mut files = troupe::shared_bvh_files();
     let own = troupe::workspace_root().join("assets").join("clips");
     if let Ok(rd) = std::fs::read_dir(own) {
-        let mut v: Vec<_> = rd.filter_map(Result::ok).map(|e| e.path()).filter(|p| p.extension().is_some_and(|e| e == "bvh")).collect();
+        let mut v: Vec<_> = rd
+            .filter_map(Result::ok)
+            .map(|e| e.path())
+            .filter(|p| p.extension().is_some_and(|e| e == "bvh"))
+            .collect();
         v.sort();
         files.extend(v.into_iter().take(1));
     }
@@ -41,7 +45,8 @@ fn bench_bvh(c: &mut Criterion) {
     group.bench_function("import_all_files", |b| {
         b.iter(|| {
             for (name, text) in &inputs {
-                let imp = bvh::read_str(text, name, &BvhOptions::default()).expect("shared files import");
+                let imp =
+                    bvh::read_str(text, name, &BvhOptions::default()).expect("shared files import");
                 std::hint::black_box(imp);
             }
         });
@@ -52,7 +57,9 @@ fn bench_bvh(c: &mut Criterion) {
         let mut group = c.benchmark_group("bvh_largest");
         group.sample_size(10);
         group.throughput(Throughput::Bytes(text.len() as u64));
-        group.bench_function(name.as_str(), |b| b.iter(|| std::hint::black_box(bvh::parse_raw(text, name).expect("parses"))));
+        group.bench_function(name.as_str(), |b| {
+            b.iter(|| std::hint::black_box(bvh::parse_raw(text, name).expect("parses")))
+        });
         group.finish();
     }
 }

@@ -32,13 +32,19 @@ fn bench_laplacian(c: &mut Criterion) {
         let s = scene(characters, frames);
         let label = format!("{characters}x{frames}");
         group.bench_function(format!("full/{label}"), |b| {
-            b.iter(|| PathEditor::new(s.paths.clone(), s.constraints.clone(), Options::default()).expect("bench scene solves"));
+            b.iter(|| {
+                PathEditor::new(s.paths.clone(), s.constraints.clone(), Options::default())
+                    .expect("bench scene solves")
+            });
         });
         group.bench_function(format!("drag/{label}"), |b| {
             b.iter_batched_ref(
                 || {
-                    let mut ed = PathEditor::new(s.paths.clone(), s.constraints.clone(), Options::default()).expect("bench scene solves");
-                    ed.begin_drag(s.drag_constraint).expect("drag constraint exists");
+                    let mut ed =
+                        PathEditor::new(s.paths.clone(), s.constraints.clone(), Options::default())
+                            .expect("bench scene solves");
+                    ed.begin_drag(s.drag_constraint)
+                        .expect("drag constraint exists");
                     (ed, 0usize)
                 },
                 |(ed, k)| {

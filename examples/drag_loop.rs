@@ -3,12 +3,18 @@ fn main() {
     motion_core::sparse::use_one_thread();
     let sources = troupe::bench_sources(1.0 / 30.0);
     let s = motion_core::benchmark::laplacian_scene(&sources, 8, 250, 1.0 / 30.0);
-    let mut ed = motion_core::edit::PathEditor::new(s.paths.clone(), s.constraints.clone(), motion_core::laplacian::Options::default()).expect("solves");
+    let mut ed = motion_core::edit::PathEditor::new(
+        s.paths.clone(),
+        s.constraints.clone(),
+        motion_core::laplacian::Options::default(),
+    )
+    .expect("solves");
     ed.begin_drag(s.drag_constraint).expect("exists");
     let t = std::time::Instant::now();
     let n = 3000;
     for k in 0..n {
-        ed.drag_to(s.drag_targets[k % s.drag_targets.len()]).expect("drag");
+        ed.drag_to(s.drag_targets[k % s.drag_targets.len()])
+            .expect("drag");
     }
     eprintln!("drag {:.3} ms", t.elapsed().as_secs_f64() * 1e3 / n as f64);
 }

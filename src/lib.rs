@@ -55,13 +55,21 @@ pub fn bench_sources(h: f64) -> Vec<Vec<glam::DVec2>> {
         ("bandai1_walk_normal_001.bvh", None),
     ];
     let mut files: Vec<(std::path::PathBuf, Option<f64>)> = match shared_dir() {
-        Some(dir) => shared.iter().map(|(f, fps)| (dir.join("mocap").join(f), *fps)).collect(),
+        Some(dir) => shared
+            .iter()
+            .map(|(f, fps)| (dir.join("mocap").join(f), *fps))
+            .collect(),
         None => Vec::new(),
     };
     if files.is_empty() {
         let own = workspace_root().join("assets").join("clips");
         let mut v: Vec<_> = std::fs::read_dir(own)
-            .map(|rd| rd.filter_map(Result::ok).map(|e| e.path()).filter(|p| p.extension().is_some_and(|e| e == "bvh")).collect())
+            .map(|rd| {
+                rd.filter_map(Result::ok)
+                    .map(|e| e.path())
+                    .filter(|p| p.extension().is_some_and(|e| e == "bvh"))
+                    .collect()
+            })
             .unwrap_or_default();
         v.sort();
         files = v.into_iter().map(|p| (p, None)).collect();
@@ -69,7 +77,14 @@ pub fn bench_sources(h: f64) -> Vec<Vec<glam::DVec2>> {
     files
         .iter()
         .filter_map(|(path, fps)| {
-            let imp = bvh::read_file(path, &BvhOptions { fps: *fps, ..Default::default() }).ok()?;
+            let imp = bvh::read_file(
+                path,
+                &BvhOptions {
+                    fps: *fps,
+                    ..Default::default()
+                },
+            )
+            .ok()?;
             let clip = imp.clip.resampled(h).ok()?;
             Some(RootPath::extract(&imp.skeleton, &clip, &PathOptions::default()).points)
         })

@@ -14,26 +14,36 @@ fn pin(path: usize, frame: usize, target: DVec2, hard: bool) -> Constraint {
         path,
         frames: Frames::Instant { frame },
         target,
-        strength: if hard { Strength::hard() } else { Strength::soft(1.0) },
+        strength: if hard {
+            Strength::hard()
+        } else {
+            Strength::soft(1.0)
+        },
     }
 }
 
 /// A gently curving walk: 1.3 m/s along an arc of radius 6 m.
 fn arc(n: usize) -> Vec<DVec2> {
-    (0..n).map(|i| {
-        let s = i as f64 * 1.3 * H;
-        let a = s / 6.0;
-        DVec2::new(6.0 * (1.0 - a.cos()), 6.0 * a.sin())
-    })
-    .collect()
+    (0..n)
+        .map(|i| {
+            let s = i as f64 * 1.3 * H;
+            let a = s / 6.0;
+            DVec2::new(6.0 * (1.0 - a.cos()), 6.0 * a.sin())
+        })
+        .collect()
 }
 
 fn straight(n: usize) -> Vec<DVec2> {
-    (0..n).map(|i| DVec2::new(0.0, i as f64 * 1.3 * H)).collect()
+    (0..n)
+        .map(|i| DVec2::new(0.0, i as f64 * 1.3 * H))
+        .collect()
 }
 
 fn max_dist(a: &[DVec2], b: &[DVec2]) -> f64 {
-    a.iter().zip(b).map(|(p, q)| (*p - *q).length()).fold(0.0, f64::max)
+    a.iter()
+        .zip(b)
+        .map(|(p, q)| (*p - *q).length())
+        .fold(0.0, f64::max)
 }
 
 fn length(p: &[DVec2]) -> f64 {
@@ -43,20 +53,47 @@ fn length(p: &[DVec2]) -> f64 {
 #[test]
 fn original_constraints_give_the_original() {
     let pts = arc(120);
-    let cons = vec![pin(0, 0, pts[0], true), pin(0, 60, pts[60], false), pin(0, 119, pts[119], true)];
-    let ed = PathEditor::new(vec![PathSpec::new(pts.clone(), H)], cons, Options::default()).unwrap();
+    let cons = vec![
+        pin(0, 0, pts[0], true),
+        pin(0, 60, pts[60], false),
+        pin(0, 119, pts[119], true),
+    ];
+    let ed = PathEditor::new(
+        vec![PathSpec::new(pts.clone(), H)],
+        cons,
+        Options::default(),
+    )
+    .unwrap();
     let out = &ed.result().paths[0];
-    assert!(max_dist(&out.points, &pts) < 1e-9, "{}", max_dist(&out.points, &pts));
+    assert!(
+        max_dist(&out.points, &pts) < 1e-9,
+        "{}",
+        max_dist(&out.points, &pts)
+    );
 }
 
 #[test]
 fn hard_pins_hold_to_a_nanometre() {
     let pts = arc(150);
-    let cons = vec![pin(0, 0, DVec2::new(-1.0, 0.5), true), pin(0, 149, DVec2::new(3.0, 4.0), true), pin(0, 75, DVec2::new(2.0, 2.0), true)];
-    let ed = PathEditor::new(vec![PathSpec::new(pts, H)], cons.clone(), Options::default()).unwrap();
+    let cons = vec![
+        pin(0, 0, DVec2::new(-1.0, 0.5), true),
+        pin(0, 149, DVec2::new(3.0, 4.0), true),
+        pin(0, 75, DVec2::new(2.0, 2.0), true),
+    ];
+    let ed = PathEditor::new(
+        vec![PathSpec::new(pts, H)],
+        cons.clone(),
+        Options::default(),
+    )
+    .unwrap();
     let out = &ed.result().paths[0];
     for c in &cons {
-        if let Constraint::PinPosition { frames: Frames::Instant { frame }, target, .. } = c {
+        if let Constraint::PinPosition {
+            frames: Frames::Instant { frame },
+            target,
+            ..
+        } = c
+        {
             assert!((out.points[*frame] - *target).length() < 1e-9);
         }
     }
@@ -69,10 +106,17 @@ fn straight_path_stretched_stays_uniform() {
     let len = length(&pts);
     let end = pts[99] + DVec2::new(0.0, 0.5 * len);
     let cons = vec![pin(0, 0, pts[0], true), pin(0, 99, end, true)];
-    let ed = PathEditor::new(vec![PathSpec::new(pts.clone(), H)], cons, Options::default()).unwrap();
+    let ed = PathEditor::new(
+        vec![PathSpec::new(pts.clone(), H)],
+        cons,
+        Options::default(),
+    )
+    .unwrap();
     let out = &ed.result().paths[0].points;
     let steps: Vec<f64> = out.windows(2).map(|w| (w[1] - w[0]).length()).collect();
-    let (lo, hi) = steps.iter().fold((f64::INFINITY, 0.0f64), |(a, b), s| (a.min(*s), b.max(*s)));
+    let (lo, hi) = steps
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |(a, b), s| (a.min(*s), b.max(*s)));
     assert!((hi - lo) < 1e-6, "non-uniform stretch {lo}..{hi}");
     assert!((length(out) - 1.5 * len).abs() < 1e-6);
     assert!(out.iter().all(|p| p.x.abs() < 1e-9));
@@ -89,7 +133,8 @@ fn curved_path_length_error_falls_in_phase_two() {
     let cons = vec![pin(0, 0, start, true), pin(0, 50, handle, true)];
     // Phase-1 points are not exposed by the editor; use the spatial system directly.
     let paths = vec![PathSpec::new(pts, H)];
-    let mut sys = motion_core::laplacian::SpatialSystem::build(&paths, &cons, &Options::default()).unwrap();
+    let mut sys =
+        motion_core::laplacian::SpatialSystem::build(&paths, &cons, &Options::default()).unwrap();
     let (out, _) = sys.solve(&paths, &Options::default()).unwrap();
     let e1 = (length(&out[0].phase1) - len).abs();
     let e2 = (length(&out[0].points) - len).abs();
@@ -97,7 +142,11 @@ fn curved_path_length_error_falls_in_phase_two() {
     let tail0 = length(&arc(150)[50..]);
     let t1 = (length(&out[0].phase1[50..]) - tail0).abs() / tail0;
     let t2 = (length(&out[0].points[50..]) - tail0).abs() / tail0;
-    println!("length error phase 1 {e1:.4} m, phase 2 {e2:.4} m; free tail {:.1}% → {:.2}%", 100.0 * t1, 100.0 * t2);
+    println!(
+        "length error phase 1 {e1:.4} m, phase 2 {e2:.4} m; free tail {:.1}% → {:.2}%",
+        100.0 * t1,
+        100.0 * t2
+    );
     assert!(e2 < 0.4 * e1, "phase 2 {e2} vs phase 1 {e1}");
     assert!(t1 > 0.25 && t2 < 0.02, "tail length error {t1} → {t2}");
 }
@@ -111,12 +160,24 @@ fn rigid_motion_of_all_pins_moves_the_scene_rigidly() {
         vec![
             pin(0, 0, f(a[0] + DVec2::new(0.2, 0.0)), true),
             pin(0, 119, f(a[119] + DVec2::new(0.5, 0.3)), true),
-            Constraint::RelativePosition { path: 1, frames: Frames::Instant { frame: 60 }, other: 0, other_frame: 60, offset: None, strength: Strength::hard() },
+            Constraint::RelativePosition {
+                path: 1,
+                frames: Frames::Instant { frame: 60 },
+                other: 0,
+                other_frame: 60,
+                offset: None,
+                strength: Strength::hard(),
+            },
             pin(1, 0, f(b[0]), false),
         ]
     };
     let paths = vec![PathSpec::new(a.clone(), H), PathSpec::new(b.clone(), H)];
-    let ed1 = PathEditor::new(paths, cons0(DMat2::IDENTITY, DVec2::ZERO), Options::default()).unwrap();
+    let ed1 = PathEditor::new(
+        paths,
+        cons0(DMat2::IDENTITY, DVec2::ZERO),
+        Options::default(),
+    )
+    .unwrap();
     let rot = DMat2::from_angle(0.7);
     let shift = DVec2::new(-2.0, 5.0);
     let moved = vec![
@@ -125,7 +186,11 @@ fn rigid_motion_of_all_pins_moves_the_scene_rigidly() {
     ];
     let ed2 = PathEditor::new(moved, cons0(rot, shift), Options::default()).unwrap();
     for k in 0..2 {
-        let expect: Vec<DVec2> = ed1.result().paths[k].points.iter().map(|p| rot * *p + shift).collect();
+        let expect: Vec<DVec2> = ed1.result().paths[k]
+            .points
+            .iter()
+            .map(|p| rot * *p + shift)
+            .collect();
         let d = max_dist(&expect, &ed2.result().paths[k].points);
         assert!(d < 1e-8, "path {k}: {d}");
     }
@@ -135,13 +200,24 @@ fn rigid_motion_of_all_pins_moves_the_scene_rigidly() {
 fn dragging_away_and_back_restores_the_original() {
     let pts = arc(120);
     let cons = vec![pin(0, 0, pts[0], true), pin(0, 119, pts[119], true)];
-    let mut ed = PathEditor::new(vec![PathSpec::new(pts.clone(), H)], cons, Options::default()).unwrap();
+    let mut ed = PathEditor::new(
+        vec![PathSpec::new(pts.clone(), H)],
+        cons,
+        Options::default(),
+    )
+    .unwrap();
     ed.begin_drag(1).unwrap();
     for k in 1..=20 {
-        ed.drag_to(Target::Point(pts[119] + DVec2::new(0.1 * k as f64, -0.05 * k as f64))).unwrap();
+        ed.drag_to(Target::Point(
+            pts[119] + DVec2::new(0.1 * k as f64, -0.05 * k as f64),
+        ))
+        .unwrap();
     }
     for k in (0..20).rev() {
-        ed.drag_to(Target::Point(pts[119] + DVec2::new(0.1 * k as f64, -0.05 * k as f64))).unwrap();
+        ed.drag_to(Target::Point(
+            pts[119] + DVec2::new(0.1 * k as f64, -0.05 * k as f64),
+        ))
+        .unwrap();
     }
     ed.end_drag();
     assert!(max_dist(&ed.result().paths[0].points, &pts) < 1e-9);
@@ -158,18 +234,48 @@ fn contradictory_hard_constraints_are_named() {
     ];
     let err = PathEditor::new(vec![PathSpec::new(pts, H)], cons, Options::default()).unwrap_err();
     let text = err.to_string();
-    assert!(matches!(&err, motion_core::laplacian::EditError::Conflict { constraints, .. } if constraints == &vec![2, 3]), "{text}");
+    assert!(
+        matches!(&err, motion_core::laplacian::EditError::Conflict { constraints, .. } if constraints == &vec![2, 3]),
+        "{text}"
+    );
 }
 
 #[test]
 fn time_warp_is_monotone_bounded_and_exact() {
-    let paths = vec![PathSpec::new(straight(100), H), PathSpec::new(straight(100), H)];
+    let paths = vec![
+        PathSpec::new(straight(100), H),
+        PathSpec::new(straight(100), H),
+    ];
     let cons = vec![
-        Constraint::AbsoluteTime { path: 0, frame: 0, time: 0.0, strength: Strength::hard() },
-        Constraint::Duration { path: 0, from: 0, to: 99, duration: 99.0 * H * 1.3, strength: Strength::hard() },
-        Constraint::Sync { path: 1, frame: 50, other: 0, other_frame: 20, offset: 0.0, strength: Strength::hard() },
+        Constraint::AbsoluteTime {
+            path: 0,
+            frame: 0,
+            time: 0.0,
+            strength: Strength::hard(),
+        },
+        Constraint::Duration {
+            path: 0,
+            from: 0,
+            to: 99,
+            duration: 99.0 * H * 1.3,
+            strength: Strength::hard(),
+        },
+        Constraint::Sync {
+            path: 1,
+            frame: 50,
+            other: 0,
+            other_frame: 20,
+            offset: 0.0,
+            strength: Strength::hard(),
+        },
         // Squeeze the first ten frames hard: the bounds must hold.
-        Constraint::Duration { path: 0, from: 0, to: 10, duration: 10.0 * H * 0.2, strength: Strength::soft(1000.0) },
+        Constraint::Duration {
+            path: 0,
+            from: 0,
+            to: 10,
+            duration: 10.0 * H * 0.2,
+            strength: Strength::soft(1000.0),
+        },
     ];
     let opts = Options::default();
     let ed = PathEditor::new(paths, cons, opts.clone()).unwrap();
@@ -179,7 +285,10 @@ fn time_warp_is_monotone_bounded_and_exact() {
     for t in [t0, t1] {
         for w in t.windows(2) {
             let step = w[1] - w[0];
-            assert!(step >= opts.h_min_ratio * H - 1e-9 && step <= opts.h_max_ratio * H + 1e-9, "step {step}");
+            assert!(
+                step >= opts.h_min_ratio * H - 1e-9 && step <= opts.h_max_ratio * H + 1e-9,
+                "step {step}"
+            );
         }
     }
     assert!((t0[99] - t0[0] - 99.0 * H * 1.3).abs() < 1e-9);

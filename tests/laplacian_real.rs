@@ -15,13 +15,21 @@ const H: f64 = 1.0 / 30.0;
 
 fn load(name: &str, fps: Option<f64>) -> Option<(Skeleton, Clip)> {
     let dir = troupe::shared_dir()?;
-    let imp = bvh::read_file(&dir.join("mocap").join(name), &BvhOptions { fps, ..Default::default() }).unwrap();
+    let imp = bvh::read_file(
+        &dir.join("mocap").join(name),
+        &BvhOptions {
+            fps,
+            ..Default::default()
+        },
+    )
+    .unwrap();
     Some((imp.skeleton, imp.clip.resampled(H).unwrap()))
 }
 
 fn spec(skel: &Skeleton, clip: &Clip) -> (PathSpec, RootPath) {
     let rp = RootPath::extract(skel, clip, &PathOptions::default());
-    let contacts = motion_core::contact::detect(skel, clip, &motion_core::contact::ContactOptions::default());
+    let contacts =
+        motion_core::contact::detect(skel, clip, &motion_core::contact::ContactOptions::default());
     let spec = PathSpec {
         points: rp.points.clone(),
         frame_time: clip.frame_time(),
@@ -34,7 +42,12 @@ fn spec(skel: &Skeleton, clip: &Clip) -> (PathSpec, RootPath) {
 }
 
 fn hard_pin(path: usize, frame: usize, target: DVec2) -> Constraint {
-    Constraint::PinPosition { path, frames: Frames::Instant { frame }, target, strength: Strength::hard() }
+    Constraint::PinPosition {
+        path,
+        frames: Frames::Instant { frame },
+        target,
+        strength: Strength::hard(),
+    }
 }
 
 /// Offset of `p` from `origin` in the frame of unit forward `f`: (forward, left).
@@ -45,7 +58,10 @@ fn local(p: DVec2, origin: DVec2, f: DVec2) -> DVec2 {
 
 #[test]
 fn handshake_pair_keeps_the_relative_position_when_a_is_dragged() {
-    let (Some((sa, ca)), Some((sb, cb))) = (load("cmu_18_01_walk_shake_hands_subjA.bvh", None), load("cmu_19_01_walk_shake_hands_subjB.bvh", None)) else {
+    let (Some((sa, ca)), Some((sb, cb))) = (
+        load("cmu_18_01_walk_shake_hands_subjA.bvh", None),
+        load("cmu_19_01_walk_shake_hands_subjB.bvh", None),
+    ) else {
         eprintln!("../shared not found: skipping");
         return;
     };
@@ -71,13 +87,26 @@ fn handshake_pair_keeps_the_relative_position_when_a_is_dragged() {
     let constraints = vec![
         hard_pin(0, 0, a0[0]),
         hard_pin(0, last, a0[last]),
-        Constraint::RelativePosition { path: 1, frames: Frames::Instant { frame: shake }, other: 0, other_frame: shake, offset: None, strength: Strength::hard() },
-        Constraint::PinPosition { path: 1, frames: Frames::Instant { frame: 0 }, target: b0[0], strength: Strength::soft(1.0) },
+        Constraint::RelativePosition {
+            path: 1,
+            frames: Frames::Instant { frame: shake },
+            other: 0,
+            other_frame: shake,
+            offset: None,
+            strength: Strength::hard(),
+        },
+        Constraint::PinPosition {
+            path: 1,
+            frames: Frames::Instant { frame: 0 },
+            target: b0[0],
+            strength: Strength::soft(1.0),
+        },
     ];
     let mut ed = PathEditor::new(vec![pa, pb], constraints, Options::default()).unwrap();
     ed.begin_drag(0).unwrap();
     for k in 1..=10 {
-        ed.drag_to(Target::Point(a0[0] + sideways * (k as f64 / 10.0))).unwrap();
+        ed.drag_to(Target::Point(a0[0] + sideways * (k as f64 / 10.0)))
+            .unwrap();
     }
     let r = ed.result();
     let (a1, b1) = (&r.paths[0].points, &r.paths[1].points);
@@ -87,10 +116,24 @@ fn handshake_pair_keeps_the_relative_position_when_a_is_dragged() {
     let f1 = (a1[shake + 1] - a1[shake - 1]).normalize();
     let before = local(b0[shake], a0[shake], f0);
     let after = local(b1[shake], a1[shake], f1);
-    println!("handshake frame {shake}: offset before {before:?}, after {after:?}, A moved {:.3} m there", (a1[shake] - a0[shake]).length());
-    assert!((before - after).length() < 1e-3, "offset changed by {} m", (before - after).length());
-    assert!((a1[shake] - a0[shake]).length() > 0.3, "the drag should move A at the handshake");
-    assert!(r.spatial.hard_max < 1e-9, "hard residual {}", r.spatial.hard_max);
+    println!(
+        "handshake frame {shake}: offset before {before:?}, after {after:?}, A moved {:.3} m there",
+        (a1[shake] - a0[shake]).length()
+    );
+    assert!(
+        (before - after).length() < 1e-3,
+        "offset changed by {} m",
+        (before - after).length()
+    );
+    assert!(
+        (a1[shake] - a0[shake]).length() > 0.3,
+        "the drag should move A at the handshake"
+    );
+    assert!(
+        r.spatial.hard_max < 1e-9,
+        "hard residual {}",
+        r.spatial.hard_max
+    );
 }
 
 /// Largest distance of `b` from the best rigid (rotation + translation) fit of `a` onto it.
@@ -104,12 +147,17 @@ fn rigid_fit_error(a: &[DVec2], b: &[DVec2]) -> f64 {
         s += u.perp_dot(v);
     }
     let rot = DMat2::from_angle(s.atan2(c));
-    a.iter().zip(b).map(|(p, q)| (rot * (*p - ca) + cb - *q).length()).fold(0.0, f64::max)
+    a.iter()
+        .zip(b)
+        .map(|(p, q)| (rot * (*p - ca) + cb - *q).length())
+        .fold(0.0, f64::max)
 }
 
 #[test]
 fn start_walk_stop_keeps_its_idles_rigid_when_the_end_is_dragged() {
-    let Some((s, c)) = load("cmu_131_01_start_walk_stop.bvh", None) else { return };
+    let Some((s, c)) = load("cmu_131_01_start_walk_stop.bvh", None) else {
+        return;
+    };
     let (p, _) = spec(&s, &c);
     let p0 = p.points.clone();
     let last = p0.len() - 1;
@@ -118,7 +166,10 @@ fn start_walk_stop_keeps_its_idles_rigid_when_the_end_is_dragged() {
     let target = p0[last] + DVec2::new(1.5, -1.0);
     ed.begin_drag(1).unwrap();
     for k in 1..=10 {
-        ed.drag_to(Target::Point(p0[last] + (target - p0[last]) * (k as f64 / 10.0))).unwrap();
+        ed.drag_to(Target::Point(
+            p0[last] + (target - p0[last]) * (k as f64 / 10.0),
+        ))
+        .unwrap();
     }
     let r = &ed.result().paths[0];
     // The rigid runs: at least one at each end (the idles).
@@ -135,8 +186,14 @@ fn start_walk_stop_keeps_its_idles_rigid_when_the_end_is_dragged() {
         i += 1;
     }
     println!("rigid runs {runs:?} of {} frames", last + 1);
-    assert!(runs.first().is_some_and(|r| r.0 == 0 && r.1 > 15), "no idle found at the start: {runs:?}");
-    assert!(runs.last().is_some_and(|r| r.1 == last && r.1 - r.0 > 15), "no idle found at the end: {runs:?}");
+    assert!(
+        runs.first().is_some_and(|r| r.0 == 0 && r.1 > 15),
+        "no idle found at the start: {runs:?}"
+    );
+    assert!(
+        runs.last().is_some_and(|r| r.1 == last && r.1 - r.0 > 15),
+        "no idle found at the end: {runs:?}"
+    );
     for (a, b) in runs {
         let err = rigid_fit_error(&p0[a..=b], &r.points[a..=b]);
         println!("run {a}..={b}: shape error {err:.2e} m");
@@ -147,30 +204,62 @@ fn start_walk_stop_keeps_its_idles_rigid_when_the_end_is_dragged() {
 
 #[test]
 fn salsa_partners_synchronised_and_stretched_by_thirty_percent() {
-    let (Some((s1, c1)), Some((s2, c2))) = (load("cmu_salsa_t10_dancer1.bvh", Some(60.0)), load("cmu_salsa_t10_dancer2.bvh", Some(60.0))) else { return };
+    let (Some((s1, c1)), Some((s2, c2))) = (
+        load("cmu_salsa_t10_dancer1.bvh", Some(60.0)),
+        load("cmu_salsa_t10_dancer2.bvh", Some(60.0)),
+    ) else {
+        return;
+    };
     let (p1, _) = spec(&s1, &c1);
     let (p2, _) = spec(&s2, &c2);
     let n = p1.points.len().min(p2.points.len());
     let mut constraints = vec![
-        Constraint::AbsoluteTime { path: 0, frame: 0, time: 0.0, strength: Strength::hard() },
-        Constraint::Duration { path: 0, from: 0, to: n - 1, duration: 1.3 * (n - 1) as f64 * H, strength: Strength::hard() },
+        Constraint::AbsoluteTime {
+            path: 0,
+            frame: 0,
+            time: 0.0,
+            strength: Strength::hard(),
+        },
+        Constraint::Duration {
+            path: 0,
+            from: 0,
+            to: n - 1,
+            duration: 1.3 * (n - 1) as f64 * H,
+            strength: Strength::hard(),
+        },
     ];
     let syncs: Vec<usize> = (1..6).map(|k| k * (n - 1) / 6).collect();
     for &f in &syncs {
-        constraints.push(Constraint::Sync { path: 1, frame: f, other: 0, other_frame: f, offset: 0.0, strength: Strength::hard() });
+        constraints.push(Constraint::Sync {
+            path: 1,
+            frame: f,
+            other: 0,
+            other_frame: f,
+            offset: 0.0,
+            strength: Strength::hard(),
+        });
     }
     let ed = PathEditor::new(vec![p1, p2], constraints, Options::default()).unwrap();
     let r = ed.result();
     let (t1, t2) = (&r.paths[0].times, &r.paths[1].times);
     assert!((t1[n - 1] - t1[0] - 1.3 * (n - 1) as f64 * H).abs() < 1e-9);
     for &f in &syncs {
-        assert!((t1[f] - t2[f]).abs() < 1e-9, "sync at {f}: {} vs {}", t1[f], t2[f]);
+        assert!(
+            (t1[f] - t2[f]).abs() < 1e-9,
+            "sync at {f}: {} vs {}",
+            t1[f],
+            t2[f]
+        );
     }
     let opts = Options::default();
     for t in [t1, t2] {
         for w in t.windows(2) {
             let step = w[1] - w[0];
-            assert!(step > 0.0 && step >= opts.h_min_ratio * H - 1e-12 && step <= opts.h_max_ratio * H + 1e-12);
+            assert!(
+                step > 0.0
+                    && step >= opts.h_min_ratio * H - 1e-12
+                    && step <= opts.h_max_ratio * H + 1e-12
+            );
         }
     }
     // The partner is stretched with its lead: between synchronised frames both spans are equal, and
@@ -178,7 +267,11 @@ fn salsa_partners_synchronised_and_stretched_by_thirty_percent() {
     // leader stretches a little more outside the synchronised window).
     let span = t2[syncs[4]] - t2[syncs[0]];
     let orig = (syncs[4] - syncs[0]) as f64 * H;
-    println!("partner stretch {:.3}, inequality rounds {}", span / orig, r.inequality_iterations);
+    println!(
+        "partner stretch {:.3}, inequality rounds {}",
+        span / orig,
+        r.inequality_iterations
+    );
     assert!((span - (t1[syncs[4]] - t1[syncs[0]])).abs() < 1e-9);
     assert!(span / orig > 1.15, "partner stretch {}", span / orig);
 }

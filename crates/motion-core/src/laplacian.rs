@@ -1311,7 +1311,10 @@ struct Based {
 
 impl Phase {
     fn at(&self, p: &[f64]) -> Based {
-        Based { soft: self.soft.mul(p), hard: self.hard.mul(p) }
+        Based {
+            soft: self.soft.mul(p),
+            hard: self.hard.mul(p),
+        }
     }
 }
 
@@ -1752,13 +1755,7 @@ fn solve_component(
                 .map(|(r, rel)| target2(r, rel, &hat)),
         );
         let x2 = phase2
-            .solve(
-                &soft_t2,
-                &hard_t2,
-                &at_bar,
-                if last { 2 } else { 0 },
-                last,
-            )
+            .solve(&soft_t2, &hard_t2, &at_bar, if last { 2 } else { 0 }, last)
             .map_err(|e| EditError::Conflict {
                 constraints: comp
                     .constraint_rows

@@ -1137,7 +1137,7 @@ fn check_frames(scene: &LoadedScene, file: &str) -> Result<(), MotionError> {
         };
         match c {
             Constraint::PinPosition { frames, .. } | Constraint::PinDirection { frames, .. } => {
-                check(frames)?
+                check(frames)?;
             }
             Constraint::RelativePosition {
                 frames,

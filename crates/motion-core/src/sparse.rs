@@ -493,7 +493,11 @@ impl Kkt {
             // (checked on `H` alone, which is small, before forming the full residual).
             if step > 0 && check {
                 let hx = hard.mul(&sol[..n]);
-                let worst = hx.iter().zip(hard_rhs).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+                let worst = hx
+                    .iter()
+                    .zip(hard_rhs)
+                    .map(|(a, b)| (a - b).abs())
+                    .fold(0.0, f64::max);
                 if worst < 1e-3 * HARD_TOLERANCE * scale {
                     break;
                 }

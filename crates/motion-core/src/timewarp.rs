@@ -239,9 +239,9 @@ pub fn solve_cached(
                 continue;
             }
             if *is_hard {
-                hard.push(row.clone())
+                hard.push(row.clone());
             } else {
-                soft.push((row.clone(), *w))
+                soft.push((row.clone(), *w));
             }
         }
         let user_hard = hard.len();

@@ -1174,7 +1174,11 @@ mod tests {
             }
             prev = Some(e);
             let back = euler_to_quat(&[Channel::RotZ, Channel::RotY, Channel::RotX], &e);
-            assert!(back.angle_between(q) < 1e-9);
+            // Compare rotations by |q·q'| (acos near 1 would amplify rounding to ~1e-8 rad).
+            assert!(
+                1.0 - back.dot(q).abs() < 1e-14,
+                "frame {k}: {back:?} vs {q:?}"
+            );
         }
     }
 
