@@ -58,7 +58,7 @@ fn bench_bvh(c: &mut Criterion) {
         group.sample_size(10);
         group.throughput(Throughput::Bytes(text.len() as u64));
         group.bench_function(name.as_str(), |b| {
-            b.iter(|| std::hint::black_box(bvh::parse_raw(text, name).expect("parses")))
+            b.iter(|| std::hint::black_box(bvh::parse_raw(text, name).expect("parses")));
         });
         group.finish();
     }
