@@ -142,6 +142,12 @@ pub struct Kkt {
     diag: Vec<usize>,
     soft_pattern: RowMatrix,
     hard_pattern: RowMatrix,
+    /// `Mᵀ` stored by rows (the soft matrix by columns), so that `Mᵀ r` gathers instead of scattering:
+    /// row pointers, soft-row index of each entry, and where each entry's value sits in `M`.
+    mt_ptr: Vec<usize>,
+    mt_row: Vec<u32>,
+    mt_src: Vec<u32>,
+    mt_val: Vec<f64>,
     pattern: SymbolicSparseColMat<usize>,
     symbolic: SymbolicCholesky<usize>,
     signs: Vec<i8>,
@@ -236,6 +242,26 @@ impl Kkt {
         }
         let diag = (0..n).map(|j| slot(j, j)).collect();
         let nnz = row_idx.len();
+        // Transpose of the soft matrix.
+        let mut mt_ptr = vec![0usize; n + 1];
+        for &c in &soft.col {
+            mt_ptr[c + 1] += 1;
+        }
+        for c in 0..n {
+            mt_ptr[c + 1] += mt_ptr[c];
+        }
+        let mut fill = mt_ptr.clone();
+        let mut mt_row = vec![0u32; soft.col.len()];
+        let mut mt_src = vec![0u32; soft.col.len()];
+        for r in 0..soft.rows() {
+            for k in soft.ptr[r]..soft.ptr[r + 1] {
+                let c = soft.col[k];
+                mt_row[fill[c]] = r as u32;
+                mt_src[fill[c]] = k as u32;
+                fill[c] += 1;
+            }
+        }
+        let mt_val = vec![0.0; soft.col.len()];
         let pattern = SymbolicSparseColMat::new_checked(size, size, col_ptr.clone(), None, row_idx);
         let symbolic = factorize_symbolic_cholesky(
             pattern.as_ref(),
@@ -261,6 +287,10 @@ impl Kkt {
             diag,
             soft_pattern: soft.clone(),
             hard_pattern: hard.clone(),
+            mt_ptr,
+            mt_row,
+            mt_src,
+            mt_val,
             pattern,
             symbolic,
             signs,
@@ -311,6 +341,9 @@ impl Kkt {
             });
         }
         self.soft_pattern.val.clone_from(&soft.val);
+        for (v, &k) in self.mt_val.iter_mut().zip(&self.mt_src) {
+            *v = soft.val[k as usize];
+        }
         self.hard_pattern.val.clone_from(&hard.val);
         let size = self.n + self.m;
         // Column 1-norm of the full symmetric matrix, for the condition estimate.
@@ -415,6 +448,18 @@ impl Kkt {
         estimate * self.norm1
     }
 
+    /// `y += Mᵀ r` for the factored soft matrix `M`, by rows of `Mᵀ`.
+    fn soft_t_add(&self, r: &[f64], y: &mut [f64]) {
+        for (c, yc) in y.iter_mut().enumerate().take(self.n) {
+            let (a, b) = (self.mt_ptr[c], self.mt_ptr[c + 1]);
+            let mut acc = 0.0;
+            for (row, val) in self.mt_row[a..b].iter().zip(&self.mt_val[a..b]) {
+                acc += val * r[*row as usize];
+            }
+            *yc += acc;
+        }
+    }
+
     /// `A⁻¹ [Mᵀ_r; 0]` for soft row `r` (`hard == false`) or `A⁻¹ e_{n+r}` for hard row `r`: how the
     /// solution responds to a unit change of that row's target.
     pub fn response(&self, soft: &RowMatrix, hard: bool, r: usize) -> Vec<f64> {
@@ -447,7 +492,7 @@ impl Kkt {
         r.fill(0.0);
         let mx = soft.mul(x);
         let resid: Vec<f64> = soft_rhs.iter().zip(&mx).map(|(t, v)| t - v).collect();
-        soft.mul_transpose_add(&resid, &mut r[..n]);
+        self.soft_t_add(&resid, &mut r[..n]);
         for j in 0..n {
             r[j] -= self.epsilon * x[j];
         }
@@ -483,7 +528,7 @@ impl Kkt {
     ) -> Result<(Vec<f64>, Vec<f64>), KktError> {
         let (n, m) = (self.n, self.m);
         let mut sol = vec![0.0; n + m];
-        soft.mul_transpose_add(soft_rhs, &mut sol[..n]);
+        self.soft_t_add(soft_rhs, &mut sol[..n]);
         sol[n..].copy_from_slice(hard_rhs);
         self.solve_raw(&mut sol);
         let mut r = vec![0.0; n + m];
