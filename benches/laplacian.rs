@@ -1,14 +1,16 @@
 //! Criterion group `laplacian`: the continuous core on Table-1-shaped scenes built from real clips.
 //!
-//! For each scene size (characters × frames) two measurements:
-//! - `full`: build the structure (rows, sparsity pattern, symbolic analysis), assemble, factor and solve
-//!   the three systems (shape phase, scale compensation, time warp) — what a new constraint costs;
-//! - `drag`: move the dragged pin's target with everything cached — one back-substitution per phase.
+//! For each scene size (characters × frames) three measurements:
+//! - `structure`: a new editor from scratch: rows, sparsity patterns, symbolic analyses, numeric
+//!   factorisations and solves of the three systems — what a new kind of constraint costs;
+//! - `full`: [`PathEditor::refresh`]: every row re-assembled, every system numerically refactored
+//!   (symbolic analyses kept) and solved — the "full update";
+//! - `drag`: the dragged pin's target moves with everything cached, in steady state.
 //!
 //! Sources: the root paths of the long captured clips in `../shared/mocap` at 30 fps (the project's own
 //! `assets/clips` when `../shared` is absent).
 
-use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
+use criterion::{Criterion, criterion_group, criterion_main};
 use glam::DVec2;
 use motion_core::benchmark::{BenchScene, laplacian_scene};
 use motion_core::edit::PathEditor;
@@ -31,29 +33,30 @@ fn bench_laplacian(c: &mut Criterion) {
     for (characters, frames) in [(4, 150), (8, 250), (10, 250), (78, 200)] {
         let s = scene(characters, frames);
         let label = format!("{characters}x{frames}");
-        group.bench_function(format!("full/{label}"), |b| {
+        group.bench_function(format!("structure/{label}"), |b| {
             b.iter(|| {
                 PathEditor::new(s.paths.clone(), s.constraints.clone(), Options::default())
                     .expect("bench scene solves")
             });
         });
+        let mut editor =
+            PathEditor::new(s.paths.clone(), s.constraints.clone(), Options::default())
+                .expect("bench scene solves");
+        group.bench_function(format!("full/{label}"), |b| {
+            b.iter(|| {
+                editor.refresh().expect("bench scene solves");
+            });
+        });
+        editor
+            .begin_drag(s.drag_constraint)
+            .expect("drag constraint exists");
+        let mut k = 0usize;
         group.bench_function(format!("drag/{label}"), |b| {
-            b.iter_batched_ref(
-                || {
-                    let mut ed =
-                        PathEditor::new(s.paths.clone(), s.constraints.clone(), Options::default())
-                            .expect("bench scene solves");
-                    ed.begin_drag(s.drag_constraint)
-                        .expect("drag constraint exists");
-                    (ed, 0usize)
-                },
-                |(ed, k)| {
-                    let t = s.drag_targets[*k % s.drag_targets.len()];
-                    *k += 1;
-                    ed.drag_to(t).expect("drag solves");
-                },
-                BatchSize::LargeInput,
-            );
+            b.iter(|| {
+                let t = s.drag_targets[k % s.drag_targets.len()];
+                k += 1;
+                editor.drag_to(t).expect("drag solves");
+            });
         });
     }
     group.finish();

@@ -38,29 +38,15 @@ pub fn shared_bvh_files() -> Vec<PathBuf> {
     files
 }
 
-/// Root paths (at frame time `h`) of the long clips used by the benchmarks: the shared captured clips
-/// when `../shared` is present, else the project's own `assets/clips`.
+/// Root paths (at frame time `h`) of the clips the benchmarks build scenes from: every shared captured
+/// clip when `../shared` is present, else the project's own `assets/clips`.
 #[must_use]
 pub fn bench_sources(h: f64) -> Vec<Vec<glam::DVec2>> {
     use motion_core::io::bvh::{self, BvhOptions};
     use motion_core::path::{PathOptions, RootPath};
-    let shared = [
-        ("cmu_01_01_forward_jumps_turn_around.bvh", None),
-        ("cmu_131_03_start_hop_stop.bvh", None),
-        ("cmu_131_01_start_walk_stop.bvh", None),
-        ("cmu_salsa_t10_dancer1.bvh", Some(60.0)),
-        ("cmu_salsa_t12_dancer2.bvh", Some(60.0)),
-        ("cmu_iclone_02_06_bend_scoop_up_lift_arm.bvh", None),
-        ("cmu_16_11_walk_veer_left.bvh", None),
-        ("bandai1_walk_normal_001.bvh", None),
-    ];
-    let mut files: Vec<(std::path::PathBuf, Option<f64>)> = match shared_dir() {
-        Some(dir) => shared
-            .iter()
-            .map(|(f, fps)| (dir.join("mocap").join(f), *fps))
-            .collect(),
-        None => Vec::new(),
-    };
+    // Every shared clip, as `troupe bench laplacian --clips ../shared/mocap` reads them.
+    let mut files: Vec<(std::path::PathBuf, Option<f64>)> =
+        shared_bvh_files().into_iter().map(|p| (p, None)).collect();
     if files.is_empty() {
         let own = workspace_root().join("assets").join("clips");
         let mut v: Vec<_> = std::fs::read_dir(own)
