@@ -1,4 +1,5 @@
-//! Profiling aid: repeats the scripted drag of the 8x250 benchmark scene (run under `perf record`).
+//! Profiling aid: repeats the scripted drag (or, with the argument `refresh`, the full update) of the
+//! 8x250 benchmark scene; run it under `perf record`.
 fn main() {
     motion_core::sparse::use_one_thread();
     let sources = troupe::bench_sources(1.0 / 30.0);
@@ -9,6 +10,14 @@ fn main() {
         motion_core::laplacian::Options::default(),
     )
     .expect("solves");
+    if std::env::args().any(|a| a == "refresh") {
+        let t = std::time::Instant::now();
+        for _ in 0..300 {
+            ed.refresh().expect("refresh");
+        }
+        eprintln!("refresh {:.3} ms", t.elapsed().as_secs_f64() * 1e3 / 300.0);
+        return;
+    }
     ed.begin_drag(s.drag_constraint).expect("exists");
     let t = std::time::Instant::now();
     let n = 3000;
