@@ -295,3 +295,66 @@ fn time_warp_is_monotone_bounded_and_exact() {
     assert!((t1[50] - t0[20]).abs() < 1e-9);
     assert!(r.inequality_iterations > 1, "the squeeze should hit h_min");
 }
+
+#[test]
+fn tangent_flipping_is_detected_and_headings_stay_continuous() {
+    // Squeeze a straight walk: frame 70 is pinned behind frame 40's original place, so the middle of the
+    // path must fold back and its tangent turns around there.
+    let pts = straight(100);
+    let cons = vec![
+        pin(0, 0, pts[0], true),
+        pin(0, 40, pts[40], true),
+        pin(0, 70, pts[30] + DVec2::new(0.02, 0.0), true),
+        pin(0, 99, pts[99], true),
+    ];
+    let opts = Options {
+        auto_stationary: false,
+        ..Options::default()
+    };
+    let ed = PathEditor::new(vec![PathSpec::new(pts.clone(), H)], cons, opts).unwrap();
+    let out = &ed.result().paths[0];
+    let flipped: Vec<usize> = out
+        .flipped
+        .iter()
+        .enumerate()
+        .filter(|(_, f)| **f)
+        .map(|(i, _)| i)
+        .collect();
+    assert!(
+        !flipped.is_empty(),
+        "a fold must be reported as tangent flipping"
+    );
+    assert!(
+        flipped.iter().all(|&i| (30..=85).contains(&i)),
+        "flips away from the fold: {flipped:?}"
+    );
+    // The repair (headings interpolated over flagged frames) makes the largest frame-to-frame turn of
+    // the recomposed body smaller than it is with the raw, flipped tangents.
+    let rp = motion_core::path::RootPath {
+        points: pts.clone(),
+        directions: vec![0.0; 100],
+        residuals: vec![glam::DAffine3::IDENTITY; 100],
+        facings: vec![0.0; 100],
+        degenerate: vec![false; 100],
+        frame_time: H,
+        degenerate_speed: 0.05,
+    };
+    let max_turn = |mask: &[bool]| {
+        let roots = rp.recompose_with(&out.points, mask, &out.rigid_rotation);
+        roots
+            .windows(2)
+            .map(|w| {
+                w[0].transform_vector3(glam::DVec3::Z)
+                    .angle_between(w[1].transform_vector3(glam::DVec3::Z))
+            })
+            .fold(0.0f64, f64::max)
+    };
+    let raw = max_turn(&[false; 100]);
+    let repaired = max_turn(&out.flipped);
+    println!(
+        "largest turn between frames: raw {:.1}°, repaired {:.1}°",
+        raw.to_degrees(),
+        repaired.to_degrees()
+    );
+    assert!(repaired < 0.5 * raw, "repair {repaired} vs raw {raw}");
+}

@@ -533,10 +533,10 @@ impl Kkt {
         self.solve_raw(&mut sol);
         let mut r = vec![0.0; n + m];
         let scale = hard_rhs.iter().fold(1.0f64, |a, v| a.max(v.abs()));
-        for step in 0..refine {
-            // After the first correction, stop as soon as the hard rows hold far inside the tolerance
-            // (checked on `H` alone, which is small, before forming the full residual).
-            if step > 0 && check {
+        for _ in 0..refine {
+            // Stop as soon as the hard rows hold far inside the tolerance (checked on `H` alone, which is
+            // small, before forming the full residual); the first solve often does already.
+            if check {
                 let hx = hard.mul(&sol[..n]);
                 let worst = hx
                     .iter()
