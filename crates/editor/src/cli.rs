@@ -700,10 +700,7 @@ fn edit(args: &EditArgs) -> anyhow::Result<()> {
     )?;
     std::fs::create_dir_all(&args.out).map_err(|e| MotionError::io(&args.out, e))?;
     // Everything is computed before anything is written.
-    let mut clips = Vec::with_capacity(loaded.characters.len());
-    for k in 0..loaded.characters.len() {
-        clips.push(edit.character_on_clock(&loaded, k)?);
-    }
+    let (clips, report) = edit.outputs(&loaded)?;
     let meshes: Vec<Vec<gltf::SkinnedMesh>> = loaded
         .characters
         .iter()
@@ -734,7 +731,6 @@ fn edit(args: &EditArgs) -> anyhow::Result<()> {
         })
         .collect();
     let glb = gltf::write_scene_glb(&characters)?;
-    let report = edit.report(&loaded);
     let mut report_json = serde_json::to_string_pretty(&report)?;
     report_json.push('\n');
     let mut written = Vec::new();
@@ -776,6 +772,17 @@ fn edit(args: &EditArgs) -> anyhow::Result<()> {
             c.time_step_ratio[1],
             c.rigid_frames
         );
+        let r = &c.refinement;
+        if r.legs_found {
+            say!(
+                "    feet: sliding {:.3} m/s in the source, {:.3} after path editing, {:.3} after refinement; contact error {:.1e} m, {} unreachable frames",
+                r.foot_sliding_m_s[0],
+                r.foot_sliding_m_s[1],
+                r.foot_sliding_m_s[2],
+                r.max_contact_error_m,
+                r.unreachable_frames
+            );
+        }
     }
     say!(
         "  hard residual {:.1e}, soft rms {:.1e} m, solve {:.2} ms",

@@ -12,6 +12,9 @@
 //! Levels used by [`crate::refine`]: knot spacings 16, 8, 4, 2 and 1 frames (at 30 fps: about 0.5 s down to one
 //! frame). Frames farther than two coarse spans from every sample get no displacement at all.
 
+// Loops over the `D` components of fixed-size values read best with an index.
+#![allow(clippy::needless_range_loop)]
+
 /// Knot spacings (frames) of the levels, coarse to fine.
 pub const LEVELS: [usize; 5] = [16, 8, 4, 2, 1];
 
@@ -44,7 +47,10 @@ impl<const D: usize> Level<D> {
         let count = frames / spacing + 4;
         let mut num = vec![[0.0; D]; count];
         let mut den = vec![0.0; count];
-        let mut level = Self { spacing, control: vec![[0.0; D]; count] };
+        let mut level = Self {
+            spacing,
+            control: vec![[0.0; D]; count],
+        };
         for (f, v) in samples {
             let (i, w) = level.locate(*f as f64);
             let sum2: f64 = w.iter().map(|x| x * x).sum();
@@ -87,7 +93,11 @@ impl<const D: usize> Level<D> {
 #[must_use]
 pub fn fit<const D: usize>(frames: usize, samples: &[(usize, [f64; D])]) -> Vec<[f64; D]> {
     let mut out = vec![[0.0; D]; frames];
-    let mut residual: Vec<(usize, [f64; D])> = samples.iter().copied().filter(|(f, _)| *f < frames).collect();
+    let mut residual: Vec<(usize, [f64; D])> = samples
+        .iter()
+        .copied()
+        .filter(|(f, _)| *f < frames)
+        .collect();
     if residual.is_empty() || frames == 0 {
         return out;
     }
@@ -125,7 +135,12 @@ mod tests {
         assert!(d[0][0].abs() < 1e-12 && d[199][0].abs() < 1e-12);
         // Smooth: no frame-to-frame step larger than a fraction of the plateau.
         for w in d.windows(2) {
-            assert!((w[1][0] - w[0][0]).abs() < 0.25, "{} -> {}", w[0][0], w[1][0]);
+            assert!(
+                (w[1][0] - w[0][0]).abs() < 0.25,
+                "{} -> {}",
+                w[0][0],
+                w[1][0]
+            );
         }
     }
 

@@ -65,10 +65,15 @@ fn limb_chains(skeleton: &Skeleton, ends: &[&str]) -> Option<[Chain; 2]> {
     let mut out = [None, None];
     for (j, name) in skeleton.names().iter().enumerate() {
         let lower = name.to_ascii_lowercase();
-        if !ends.iter().any(|k| lower.contains(k)) || lower.contains("index") || lower.contains("thumb") {
+        if !ends.iter().any(|k| lower.contains(k))
+            || lower.contains("index")
+            || lower.contains("thumb")
+        {
             continue;
         }
-        let Some(left) = side_of(&lower) else { continue };
+        let Some(left) = side_of(&lower) else {
+            continue;
+        };
         let slot = &mut out[usize::from(!left)];
         // The first match in joint order is the highest in the chain (ankle before toe, hand before fingers).
         if slot.is_none() {
@@ -83,14 +88,23 @@ fn limb_chains(skeleton: &Skeleton, ends: &[&str]) -> Option<[Chain; 2]> {
 /// `world` holds the frame's world transforms (from forward kinematics) and is updated for the chain's
 /// joints and everything below them; `local` the frame's local rotations, of which the two joints' are
 /// replaced.
-pub fn solve_two_bone(skeleton: &Skeleton, world: &mut [DAffine3], local: &mut [DQuat], chain: Chain, target: DVec3) -> IkResult {
+pub fn solve_two_bone(
+    skeleton: &Skeleton,
+    world: &mut [DAffine3],
+    local: &mut [DQuat],
+    chain: Chain,
+    target: DVec3,
+) -> IkResult {
     let a = world[chain.upper].translation;
     let b = world[chain.middle].translation;
     let c = world[chain.end].translation;
     let l1 = (b - a).length();
     let l2 = (c - b).length();
     if l1 < 1e-9 || l2 < 1e-9 || !target.is_finite() {
-        return IkResult { error: (c - target).length(), reachable: false };
+        return IkResult {
+            error: (c - target).length(),
+            reachable: false,
+        };
     }
     let to_target = target - a;
     let d_raw = to_target.length();
@@ -99,7 +113,11 @@ pub fn solve_two_bone(skeleton: &Skeleton, world: &mut [DAffine3], local: &mut [
     let d = d_raw.clamp(lo, hi);
     // Pole: the side the middle joint bends to in the current pose, relative to the current upper-to-end
     // axis, turned with that axis onto the target direction (so the knee keeps its side of the limb).
-    let axis_dir = if d_raw > 1e-12 { to_target / d_raw } else { (c - a).normalize_or(DVec3::Y) };
+    let axis_dir = if d_raw > 1e-12 {
+        to_target / d_raw
+    } else {
+        (c - a).normalize_or(DVec3::Y)
+    };
     let axis_now = (c - a).normalize_or(axis_dir);
     let mut bend = (b - a) - axis_now * (b - a).dot(axis_now);
     if bend.length_squared() < 1e-18 {
@@ -119,26 +137,40 @@ pub fn solve_two_bone(skeleton: &Skeleton, world: &mut [DAffine3], local: &mut [
     // Rotate the upper bone onto (b_new − a), then the lower bone onto (c_new − b_new), as world deltas.
     let rot_upper = DQuat::from_rotation_arc((b - a).normalize(), (b_new - a).normalize());
     let c_after_upper = a + rot_upper * (c - a);
-    let rot_middle = DQuat::from_rotation_arc((c_after_upper - b_new).normalize(), (c_new - b_new).normalize());
+    let rot_middle = DQuat::from_rotation_arc(
+        (c_after_upper - b_new).normalize(),
+        (c_new - b_new).normalize(),
+    );
     apply_world_delta(skeleton, world, local, chain.upper, rot_upper);
     apply_world_delta(skeleton, world, local, chain.middle, rot_middle);
-    IkResult { error: (world[chain.end].translation - target).length(), reachable }
+    IkResult {
+        error: (world[chain.end].translation - target).length(),
+        reachable,
+    }
 }
 
 /// Pre-multiplies joint `j`'s world rotation by `delta` (about its own position) and updates its local
 /// rotation and the world transforms of its descendants.
-pub fn apply_world_delta(skeleton: &Skeleton, world: &mut [DAffine3], local: &mut [DQuat], j: usize, delta: DQuat) {
+pub fn apply_world_delta(
+    skeleton: &Skeleton,
+    world: &mut [DAffine3],
+    local: &mut [DQuat],
+    j: usize,
+    delta: DQuat,
+) {
     let parent_rot = skeleton.parents()[j].map_or(DQuat::IDENTITY, |p| rotation_of(&world[p]));
     let world_rot = rotation_of(&world[j]);
     let new_world = (delta * world_rot).normalize();
     local[j] = (parent_rot.inverse() * new_world).normalize();
     // Re-run forward kinematics below j: a descendant d moves as x ↦ p + delta (x − p).
     let pivot = world[j].translation;
-    let about = DAffine3::from_translation(pivot) * DAffine3::from_quat(delta) * DAffine3::from_translation(-pivot);
+    let about = DAffine3::from_translation(pivot)
+        * DAffine3::from_quat(delta)
+        * DAffine3::from_translation(-pivot);
     world[j] = about * world[j];
-    for d in j + 1..skeleton.joint_count() {
+    for (d, w) in world.iter_mut().enumerate().skip(j + 1) {
         if is_descendant(skeleton, d, j) {
-            world[d] = about * world[d];
+            *w = about * *w;
         }
     }
 }
@@ -146,7 +178,7 @@ pub fn apply_world_delta(skeleton: &Skeleton, world: &mut [DAffine3], local: &mu
 /// Rotation part of a rigid transform.
 #[must_use]
 pub fn rotation_of(t: &DAffine3) -> DQuat {
-    DQuat::from_mat3(&t.matrix3.into()).normalize()
+    DQuat::from_mat3(&t.matrix3).normalize()
 }
 
 fn is_descendant(skeleton: &Skeleton, mut d: usize, j: usize) -> bool {
@@ -169,9 +201,19 @@ mod tests {
 
     fn leg() -> Skeleton {
         Skeleton::new(
-            vec!["Hips".into(), "LeftUpLeg".into(), "LeftLeg".into(), "LeftFoot".into()],
+            vec![
+                "Hips".into(),
+                "LeftUpLeg".into(),
+                "LeftLeg".into(),
+                "LeftFoot".into(),
+            ],
             vec![None, Some(0), Some(1), Some(2)],
-            vec![DVec3::new(0.0, 1.0, 0.0), DVec3::new(0.1, 0.0, 0.0), DVec3::new(0.0, -0.45, 0.0), DVec3::new(0.0, -0.45, 0.0)],
+            vec![
+                DVec3::new(0.0, 1.0, 0.0),
+                DVec3::new(0.1, 0.0, 0.0),
+                DVec3::new(0.0, -0.45, 0.0),
+                DVec3::new(0.0, -0.45, 0.0),
+            ],
             vec![None; 4],
         )
         .unwrap()
@@ -185,8 +227,19 @@ mod tests {
         clip.rotations_mut(0)[1] = DQuat::from_rotation_x(-0.2);
         clip.rotations_mut(0)[2] = DQuat::from_rotation_x(0.4);
         let chain = chain_to(&s, 3).unwrap();
-        assert_eq!(chain, Chain { upper: 1, middle: 2, end: 3 });
-        for target in [DVec3::new(0.1, 0.3, 0.2), DVec3::new(0.25, 0.2, -0.1), DVec3::new(0.1, 0.5, 0.3)] {
+        assert_eq!(
+            chain,
+            Chain {
+                upper: 1,
+                middle: 2,
+                end: 3
+            }
+        );
+        for target in [
+            DVec3::new(0.1, 0.3, 0.2),
+            DVec3::new(0.25, 0.2, -0.1),
+            DVec3::new(0.1, 0.5, 0.3),
+        ] {
             let mut world = Vec::new();
             clip.world_transforms(&s, 0, &mut world);
             let mut local: Vec<DQuat> = clip.rotations(0).to_vec();
@@ -204,7 +257,10 @@ mod tests {
             let axis = (c - a).normalize();
             let bend = (b - a) - axis * (b - a).dot(axis);
             let expected = DQuat::from_rotation_arc(DVec3::NEG_Y, axis) * DVec3::Z;
-            assert!(bend.dot(expected) > 0.0, "knee flipped: {bend:?} vs {expected:?}");
+            assert!(
+                bend.dot(expected) > 0.0,
+                "knee flipped: {bend:?} vs {expected:?}"
+            );
         }
     }
 
@@ -215,7 +271,13 @@ mod tests {
         let mut world = Vec::new();
         clip.world_transforms(&s, 0, &mut world);
         let mut local: Vec<DQuat> = clip.rotations(0).to_vec();
-        let r = solve_two_bone(&s, &mut world, &mut local, chain_to(&s, 3).unwrap(), DVec3::new(0.1, -1.0, 0.0));
+        let r = solve_two_bone(
+            &s,
+            &mut world,
+            &mut local,
+            chain_to(&s, 3).unwrap(),
+            DVec3::new(0.1, -1.0, 0.0),
+        );
         assert!(!r.reachable && r.error > 0.5 && r.error.is_finite());
         assert!(local.iter().all(|q| q.is_finite()));
     }

@@ -21,6 +21,7 @@ pub mod laplacian;
 pub mod path;
 pub mod procedural;
 pub mod reconstruct;
+pub mod refine;
 pub mod scene;
 pub mod skeleton;
 pub mod solve_format;

@@ -292,6 +292,8 @@ pub struct CharacterReport {
     pub rigid_frames: usize,
     /// Frames flagged for tangent flipping.
     pub flipped_frames: usize,
+    /// Full-body refinement: foot sliding before and after, contact errors, smoothness.
+    pub refinement: crate::refine::RefineReport,
 }
 
 /// The whole report of `troupe edit`.
@@ -330,8 +332,27 @@ impl SceneEdit {
     /// Character `k` along its edited path, at its own frames.
     #[must_use]
     pub fn character_clip(&self, scene: &LoadedScene, k: usize) -> Clip {
+        self.refined_clip(scene, k).0
+    }
+
+    /// Character `k` along its edited path at its own frames, before full-body refinement.
+    #[must_use]
+    pub fn path_edited_clip(&self, scene: &LoadedScene, k: usize) -> Clip {
         self.paths
             .edited_clip(k, &scene.characters[k].clip, &self.editor.result().paths[k])
+    }
+
+    /// Character `k` along its edited path with its feet kept planted ([`crate::refine`]), and what the
+    /// refinement measured.
+    #[must_use]
+    pub fn refined_clip(
+        &self,
+        scene: &LoadedScene,
+        k: usize,
+    ) -> (Clip, crate::refine::RefineReport) {
+        let c = &scene.characters[k];
+        let edited = self.path_edited_clip(scene, k);
+        crate::refine::refine_feet(&c.skeleton, &c.clip, &edited, &ContactOptions::default())
     }
 
     /// End of the scene on the reference clock: the latest warped frame of any character.
@@ -348,11 +369,27 @@ impl SceneEdit {
     /// Character `k` on the reference clock from time 0 to [`SceneEdit::end_time`] at the scene rate,
     /// holding its first pose before it starts and its last pose after it ends.
     pub fn character_on_clock(&self, scene: &LoadedScene, k: usize) -> Result<Clip, MotionError> {
+        self.on_clock(scene, k, &self.character_clip(scene, k))
+    }
+
+    /// Every character on the reference clock (refined), and the report, each refinement done once.
+    pub fn outputs(&self, scene: &LoadedScene) -> Result<(Vec<Clip>, EditReport), MotionError> {
+        let mut clips = Vec::with_capacity(scene.characters.len());
+        let mut refinements = Vec::with_capacity(scene.characters.len());
+        for k in 0..scene.characters.len() {
+            let (clip, report) = self.refined_clip(scene, k);
+            clips.push(self.on_clock(scene, k, &clip)?);
+            refinements.push(report);
+        }
+        Ok((clips, self.report_with(scene, refinements)))
+    }
+
+    /// `clip` (character `k` at its own frames) played through its time warp on the reference clock.
+    fn on_clock(&self, scene: &LoadedScene, k: usize, edited: &Clip) -> Result<Clip, MotionError> {
         let frame_time = 1.0 / scene.scene.frame_rate;
-        let edited = self.character_clip(scene, k);
         let total = (self.end_time() / frame_time + 1e-9).floor() as usize + 1;
         sample_frames(
-            &edited,
+            edited,
             &self.editor.result().paths[k].times,
             0.0,
             frame_time,
@@ -363,6 +400,18 @@ impl SceneEdit {
     /// The figures of this edit.
     #[must_use]
     pub fn report(&self, scene: &LoadedScene) -> EditReport {
+        let refinements = (0..scene.characters.len())
+            .map(|k| self.refined_clip(scene, k).1)
+            .collect();
+        self.report_with(scene, refinements)
+    }
+
+    fn report_with(
+        &self,
+        scene: &LoadedScene,
+        refinements: Vec<crate::refine::RefineReport>,
+    ) -> EditReport {
+        let mut refinements = refinements.into_iter();
         let r = self.editor.result();
         let characters = scene
             .characters
@@ -389,6 +438,7 @@ impl SceneEdit {
                     time_step_ratio: if lo.is_finite() { [lo, hi] } else { [1.0, 1.0] },
                     rigid_frames: p.rigid.iter().filter(|x| **x).count(),
                     flipped_frames: p.flipped.iter().filter(|x| **x).count(),
+                    refinement: refinements.next().unwrap_or_default(),
                 }
             })
             .collect();

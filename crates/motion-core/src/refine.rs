@@ -1,0 +1,303 @@
+//! Full-body refinement after path editing (Section 4.3): feet stay planted where they touched the ground.
+//!
+//! Path editing moves and turns the whole body frame by frame, so a foot that was still on the ground in
+//! the source clip slides in the edited one. For every contact of the source clip (found by
+//! [`crate::contact`]) we take the rigid ground motion `T = W'_m W_m^{-1}` of the root at the contact's
+//! middle frame `m` (edited root times inverse source root: a turn about +Y and a shift on the ground) and
+//! ask the edited foot to follow `T` applied to the *source* foot during the whole contact — position and
+//! orientation. So the foot keeps exactly the source's own small motions during contact (the heel rolling
+//! off, the toe pivoting) and the sliding after refinement is the source clip's own.
+//!
+//! Where a planted ankle is out of reach (a stretched stride), the pelvis is lowered just enough, and that
+//! drop is smoothed over time by a displacement map of its own. At every contact frame an analytic two-bone IK ([`crate::ik`]) bends hip and knee to put the ankle on
+//! its target and sets the ankle to its target orientation. Those per-frame corrections (rotation vectors
+//! of hip, knee and ankle) become a hierarchical B-spline displacement map ([`crate::displacement`]) added
+//! to the whole clip, so a corrected contact blends in and out over the swing instead of popping; a last IK
+//! pass at contact frames removes what the map leaves (a fraction of a millimetre).
+//!
+//! [`RefineReport`] measures what a person would see: foot sliding (mean horizontal speed of each planted
+//! ankle over its contact frames) in the source clip, after path editing and after refinement; the largest
+//! IK error; and the largest joint angular acceleration before and after, to show refinement adds no pops.
+
+use glam::{DAffine3, DQuat, DVec3};
+use serde::Serialize;
+
+use crate::clip::Clip;
+use crate::contact::{self, ContactOptions, Contacts};
+use crate::displacement;
+use crate::ik::{self, Chain, rotation_of};
+use crate::skeleton::Skeleton;
+
+/// Measurements of one refinement.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct RefineReport {
+    /// Mean horizontal speed of planted ankles over contact frames, m/s: source clip, after path editing,
+    /// after refinement.
+    pub foot_sliding_m_s: [f64; 3],
+    /// Contact frames (both feet counted).
+    pub contact_frames: usize,
+    /// Largest distance of a planted ankle from its target after refinement, metres.
+    pub max_contact_error_m: f64,
+    /// Contact frames whose target was out of the leg's reach.
+    pub unreachable_frames: usize,
+    /// Largest joint angular acceleration (rad/s²), after path editing and after refinement.
+    pub max_angular_acceleration: [f64; 2],
+    /// Whether the skeleton had two recognisable legs (otherwise nothing is refined).
+    pub legs_found: bool,
+}
+
+/// Rotation vector (axis times angle) of a unit quaternion, shortest way round.
+fn log(q: DQuat) -> DVec3 {
+    let q = if q.w < 0.0 { -q } else { q };
+    let v = DVec3::new(q.x, q.y, q.z);
+    let s = v.length();
+    if s < 1e-12 {
+        return v * 2.0;
+    }
+    v * (2.0 * s.atan2(q.w) / s)
+}
+
+fn exp(v: DVec3) -> DQuat {
+    let angle = v.length();
+    if angle < 1e-12 {
+        return DQuat::from_xyzw(v.x * 0.5, v.y * 0.5, v.z * 0.5, 1.0).normalize();
+    }
+    DQuat::from_axis_angle(v / angle, angle)
+}
+
+fn world_all(skeleton: &Skeleton, clip: &Clip) -> Vec<Vec<DAffine3>> {
+    (0..clip.frame_count())
+        .map(|f| {
+            let mut w = Vec::new();
+            clip.world_transforms(skeleton, f, &mut w);
+            w
+        })
+        .collect()
+}
+
+/// Contact intervals `[a, b]` of one side.
+fn intervals(planted: &[bool]) -> Vec<(usize, usize)> {
+    let mut out = Vec::new();
+    let mut f = 0;
+    while f < planted.len() {
+        if planted[f] {
+            let a = f;
+            while f + 1 < planted.len() && planted[f + 1] {
+                f += 1;
+            }
+            out.push((a, f));
+        }
+        f += 1;
+    }
+    out
+}
+
+/// Mean horizontal ankle speed over consecutive contact frames of both legs.
+fn sliding(world: &[Vec<DAffine3>], legs: &[Chain; 2], contacts: &Contacts, h: f64) -> f64 {
+    let (mut sum, mut count) = (0.0, 0usize);
+    for (s, leg) in legs.iter().enumerate() {
+        for (a, b) in intervals(&contacts.planted[s]) {
+            for f in a..b {
+                let d = world[f + 1][leg.end].translation - world[f][leg.end].translation;
+                sum += d.x.hypot(d.z) / h;
+                count += 1;
+            }
+        }
+    }
+    if count == 0 { 0.0 } else { sum / count as f64 }
+}
+
+/// Largest frame-to-frame change of any joint's angular velocity, over the frame time squared.
+#[must_use]
+pub fn max_angular_acceleration(clip: &Clip) -> f64 {
+    let n = clip.frame_count();
+    let h = clip.frame_time();
+    let mut worst = 0.0f64;
+    for j in 0..clip.joint_count() {
+        let mut prev: Option<DVec3> = None;
+        for f in 0..n.saturating_sub(1) {
+            let v = log(clip.rotations(f)[j].inverse() * clip.rotations(f + 1)[j]) / h;
+            if let Some(p) = prev {
+                worst = worst.max((v - p).length() / h);
+            }
+            prev = Some(v);
+        }
+    }
+    worst
+}
+
+/// Target world transform of the ankle at every contact frame of side `s`, or `None` off contact.
+fn targets(
+    src: &[Vec<DAffine3>],
+    edit: &[Vec<DAffine3>],
+    leg: Chain,
+    planted: &[bool],
+) -> Vec<Option<(DVec3, DQuat)>> {
+    let mut out = vec![None; planted.len()];
+    for (a, b) in intervals(planted) {
+        let m = usize::midpoint(a, b);
+        let t = edit[m][0] * src[m][0].inverse();
+        let turn = rotation_of(&t);
+        for f in a..=b {
+            let ankle = &src[f][leg.end];
+            out[f] = Some((
+                t.transform_point3(ankle.translation),
+                (turn * rotation_of(ankle)).normalize(),
+            ));
+        }
+    }
+    out
+}
+
+/// IK on one frame: ankle to `target`, ankle orientation to `orientation`. Returns the new local
+/// rotations of the three joints and the result.
+fn solve_frame(
+    skeleton: &Skeleton,
+    world: &mut [DAffine3],
+    local: &mut [DQuat],
+    leg: Chain,
+    target: DVec3,
+    orientation: DQuat,
+) -> ik::IkResult {
+    let r = ik::solve_two_bone(skeleton, world, local, leg, target);
+    let delta = (orientation * rotation_of(&world[leg.end]).inverse()).normalize();
+    ik::apply_world_delta(skeleton, world, local, leg.end, delta);
+    r
+}
+
+/// Refines `edited` (the source clip moved along its edited path, at the source's frames) so that every
+/// source contact stays planted. `source` gives the contacts and the foot motion during them.
+#[must_use]
+pub fn refine_feet(
+    skeleton: &Skeleton,
+    source: &Clip,
+    edited: &Clip,
+    options: &ContactOptions,
+) -> (Clip, RefineReport) {
+    let mut report = RefineReport::default();
+    let n = source.frame_count();
+    let Some(legs) = ik::leg_chains(skeleton) else {
+        return (edited.clone(), report);
+    };
+    if n != edited.frame_count() || n < 2 {
+        return (edited.clone(), report);
+    }
+    report.legs_found = true;
+    let h = source.frame_time();
+    let contacts = contact::detect(skeleton, source, options);
+    let src_world = world_all(skeleton, source);
+    let edit_world = world_all(skeleton, edited);
+    report.contact_frames = contacts
+        .planted
+        .iter()
+        .map(|p| p.iter().filter(|x| **x).count())
+        .sum();
+    report.foot_sliding_m_s[0] = sliding(&src_world, &legs, &contacts, h);
+    report.foot_sliding_m_s[1] = sliding(&edit_world, &legs, &contacts, h);
+    report.max_angular_acceleration[0] = max_angular_acceleration(edited);
+
+    let mut out = edited.clone();
+    let tgs: Vec<Vec<Option<(DVec3, DQuat)>>> = legs
+        .iter()
+        .enumerate()
+        .map(|(s, leg)| targets(&src_world, &edit_world, *leg, &contacts.planted[s]))
+        .collect();
+    // Lower the pelvis where a planted ankle is out of the leg's reach (a longer stride needs a lower
+    // hip), smoothed over time like the joint corrections.
+    // Three rounds: the smoothed drop falls a little short of a sharp need, the next round adds the rest.
+    for _ in 0..3 {
+        let world_now = world_all(skeleton, &out);
+        let mut drops: Vec<(usize, [f64; 1])> = Vec::new();
+        let mut worst = 0.0f64;
+        for f in 0..n {
+            let mut drop = 0.0f64;
+            let mut any = false;
+            for (leg, tg) in legs.iter().zip(&tgs) {
+                let Some((t, _)) = tg[f] else { continue };
+                any = true;
+                let w = &world_now[f];
+                let hip = w[leg.upper].translation;
+                let reach = 0.999
+                    * ((w[leg.middle].translation - hip).length()
+                        + (w[leg.end].translation - w[leg.middle].translation).length());
+                let v = hip - t;
+                let flat2 = v.x * v.x + v.z * v.z;
+                if v.length() > reach && reach * reach > flat2 {
+                    drop = drop.max(v.y - (reach * reach - flat2).sqrt());
+                }
+            }
+            if any {
+                worst = worst.max(drop);
+                drops.push((f, [drop]));
+            }
+        }
+        if worst < 1e-5 {
+            break;
+        }
+        let map = displacement::fit(n, &drops);
+        for (f, d) in map.iter().enumerate() {
+            out.translations_mut(f)[0].y -= d[0].max(0.0);
+        }
+    }
+    for (leg, tg) in legs.iter().zip(&tgs) {
+        // Per-frame corrections at contact frames (rotation vectors of the three joints) become a smooth
+        // displacement map; two rounds, the second fitting what the first left.
+        for _ in 0..2 {
+            let mut samples: Vec<(usize, [f64; 9])> = Vec::new();
+            let mut world = Vec::new();
+            for (f, t) in tg.iter().enumerate() {
+                let Some((pos, rot)) = t else { continue };
+                out.world_transforms(skeleton, f, &mut world);
+                let mut local = out.rotations(f).to_vec();
+                solve_frame(skeleton, &mut world, &mut local, *leg, *pos, *rot);
+                let mut v = [0.0; 9];
+                for (k, j) in [leg.upper, leg.middle, leg.end].iter().enumerate() {
+                    let d = log(out.rotations(f)[*j].inverse() * local[*j]);
+                    v[3 * k..3 * k + 3].copy_from_slice(&d.to_array());
+                }
+                samples.push((f, v));
+            }
+            let map = displacement::fit(n, &samples);
+            for (f, d) in map.iter().enumerate() {
+                let rots = out.rotations_mut(f);
+                for (k, j) in [leg.upper, leg.middle, leg.end].iter().enumerate() {
+                    let v = DVec3::new(d[3 * k], d[3 * k + 1], d[3 * k + 2]);
+                    rots[*j] = (rots[*j] * exp(v)).normalize();
+                }
+            }
+        }
+        // Last pass: exact at contact frames.
+        for (f, t) in tg.iter().enumerate() {
+            let Some((pos, rot)) = t else { continue };
+            let mut world = Vec::new();
+            out.world_transforms(skeleton, f, &mut world);
+            let mut local = out.rotations(f).to_vec();
+            let r = solve_frame(skeleton, &mut world, &mut local, *leg, *pos, *rot);
+            out.rotations_mut(f).copy_from_slice(&local);
+            report.max_contact_error_m = report.max_contact_error_m.max(r.error);
+            report.unreachable_frames += usize::from(!r.reachable);
+        }
+    }
+    out.make_rotations_continuous();
+    let refined_world = world_all(skeleton, &out);
+    report.foot_sliding_m_s[2] = sliding(&refined_world, &legs, &contacts, h);
+    report.max_angular_acceleration[1] = max_angular_acceleration(&out);
+    (out, report)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn log_and_exp_are_inverse() {
+        for v in [
+            DVec3::new(0.3, -0.2, 0.1),
+            DVec3::new(0.0, 3.0, 0.0),
+            DVec3::ZERO,
+        ] {
+            let back = log(exp(v));
+            assert!((back - v).length() < 1e-12, "{v:?} -> {back:?}");
+        }
+    }
+}
