@@ -105,9 +105,10 @@ fn refined_feet_slide_no_more_than_the_source_under_a_bend_and_a_stretch() {
                 "{name} {what}: refined sliding {fixed} vs source {src}"
             );
             assert!(refined.rotations(0).iter().all(|q| q.is_finite()));
-            // No pops: the largest joint angular acceleration grows by at most 3× (measured: unchanged on
-            // the captured walks, 1.2× under the bend and 2.6× under the stretch of the project's smooth
-            // procedural walk, whose legs must swing 30% farther in the same time).
+            // No pops: the largest angular acceleration of the leg joints grows by at most 3× (measured:
+            // unchanged under the bends of the captured walks, up to 1.5× under their stretches, 1.2× and
+            // 2.6× for the project's smooth procedural walk, whose legs must swing 30% farther in the same
+            // time).
             let [before, after] = r.max_angular_acceleration;
             assert!(
                 after <= 3.0 * before,

@@ -95,6 +95,19 @@ pub fn solve_two_bone(
     chain: Chain,
     target: DVec3,
 ) -> IkResult {
+    solve_two_bone_in(skeleton, world, local, chain, target, None)
+}
+
+/// [`solve_two_bone`] that keeps only the world transforms of `only` (sorted joint indices, closed under
+/// ancestors) up to date below the chain, which is all a caller that reads those joints needs.
+pub fn solve_two_bone_in(
+    skeleton: &Skeleton,
+    world: &mut [DAffine3],
+    local: &mut [DQuat],
+    chain: Chain,
+    target: DVec3,
+    only: Option<&[usize]>,
+) -> IkResult {
     let a = world[chain.upper].translation;
     let b = world[chain.middle].translation;
     let c = world[chain.end].translation;
@@ -141,8 +154,8 @@ pub fn solve_two_bone(
         (c_after_upper - b_new).normalize(),
         (c_new - b_new).normalize(),
     );
-    apply_world_delta(skeleton, world, local, chain.upper, rot_upper);
-    apply_world_delta(skeleton, world, local, chain.middle, rot_middle);
+    apply_world_delta_in(skeleton, world, local, chain.upper, rot_upper, only);
+    apply_world_delta_in(skeleton, world, local, chain.middle, rot_middle, only);
     IkResult {
         error: (world[chain.end].translation - target).length(),
         reachable,
@@ -158,6 +171,18 @@ pub fn apply_world_delta(
     j: usize,
     delta: DQuat,
 ) {
+    apply_world_delta_in(skeleton, world, local, j, delta, None);
+}
+
+/// [`apply_world_delta`] updating only the descendants listed in `only` (all when `None`).
+pub fn apply_world_delta_in(
+    skeleton: &Skeleton,
+    world: &mut [DAffine3],
+    local: &mut [DQuat],
+    j: usize,
+    delta: DQuat,
+    only: Option<&[usize]>,
+) {
     let parent_rot = skeleton.parents()[j].map_or(DQuat::IDENTITY, |p| rotation_of(&world[p]));
     let world_rot = rotation_of(&world[j]);
     let new_world = (delta * world_rot).normalize();
@@ -168,9 +193,20 @@ pub fn apply_world_delta(
         * DAffine3::from_quat(delta)
         * DAffine3::from_translation(-pivot);
     world[j] = about * world[j];
-    for (d, w) in world.iter_mut().enumerate().skip(j + 1) {
-        if is_descendant(skeleton, d, j) {
-            *w = about * *w;
+    match only {
+        Some(joints) => {
+            for &d in joints.iter().filter(|d| **d > j) {
+                if is_descendant(skeleton, d, j) {
+                    world[d] = about * world[d];
+                }
+            }
+        }
+        None => {
+            for (d, w) in world.iter_mut().enumerate().skip(j + 1) {
+                if is_descendant(skeleton, d, j) {
+                    *w = about * *w;
+                }
+            }
         }
     }
 }

@@ -17,7 +17,8 @@
 //!
 //! [`RefineReport`] measures what a person would see: foot sliding (mean horizontal speed of each planted
 //! ankle over its contact frames) in the source clip, after path editing and after refinement; the largest
-//! IK error; and the largest joint angular acceleration before and after, to show refinement adds no pops.
+//! IK error; and the largest angular acceleration of the leg joints before and after, to show refinement
+//! adds no pops.
 
 use glam::{DAffine3, DQuat, DVec3};
 use serde::Serialize;
@@ -40,7 +41,8 @@ pub struct RefineReport {
     pub max_contact_error_m: f64,
     /// Contact frames whose target was out of the leg's reach.
     pub unreachable_frames: usize,
-    /// Largest joint angular acceleration (rad/s²), after path editing and after refinement.
+    /// Largest angular acceleration (rad/s²) of the joints refinement changes (hips, knees, ankles), after
+    /// path editing and after refinement; the other joints are untouched.
     pub max_angular_acceleration: [f64; 2],
     /// Whether the skeleton had two recognisable legs (otherwise nothing is refined).
     pub legs_found: bool,
@@ -65,11 +67,47 @@ fn exp(v: DVec3) -> DQuat {
     DQuat::from_axis_angle(v / angle, angle)
 }
 
-fn world_all(skeleton: &Skeleton, clip: &Clip) -> Vec<Vec<DAffine3>> {
+/// `joints` and all their ancestors, sorted (parents first).
+fn closure(skeleton: &Skeleton, joints: &[usize]) -> Vec<usize> {
+    let mut keep = vec![false; skeleton.joint_count()];
+    for &j in joints {
+        let mut k = Some(j);
+        while let Some(x) = k {
+            if keep[x] {
+                break;
+            }
+            keep[x] = true;
+            k = skeleton.parents()[x];
+        }
+    }
+    (0..keep.len()).filter(|j| keep[*j]).collect()
+}
+
+/// World transforms at frame `f` of the joints in `set` (sorted, closed under ancestors); other entries
+/// of `out` are left as they are.
+fn partial_world(
+    skeleton: &Skeleton,
+    clip: &Clip,
+    f: usize,
+    set: &[usize],
+    out: &mut Vec<DAffine3>,
+) {
+    out.resize(skeleton.joint_count(), DAffine3::IDENTITY);
+    for &j in set {
+        let local = clip.local(f, j);
+        out[j] = match skeleton.parents()[j] {
+            Some(p) => out[p] * local,
+            None => local,
+        };
+    }
+}
+
+/// [`partial_world`] for every frame.
+fn world_all(skeleton: &Skeleton, clip: &Clip, set: &[usize]) -> Vec<Vec<DAffine3>> {
     (0..clip.frame_count())
         .map(|f| {
             let mut w = Vec::new();
-            clip.world_transforms(skeleton, f, &mut w);
+            partial_world(skeleton, clip, f, set, &mut w);
             w
         })
         .collect()
@@ -110,10 +148,17 @@ fn sliding(world: &[Vec<DAffine3>], legs: &[Chain; 2], contacts: &Contacts, h: f
 /// Largest frame-to-frame change of any joint's angular velocity, over the frame time squared.
 #[must_use]
 pub fn max_angular_acceleration(clip: &Clip) -> f64 {
+    let all: Vec<usize> = (0..clip.joint_count()).collect();
+    max_angular_acceleration_of(clip, &all)
+}
+
+/// [`max_angular_acceleration`] over the joints in `joints` only.
+#[must_use]
+pub fn max_angular_acceleration_of(clip: &Clip, joints: &[usize]) -> f64 {
     let n = clip.frame_count();
     let h = clip.frame_time();
     let mut worst = 0.0f64;
-    for j in 0..clip.joint_count() {
+    for &j in joints {
         let mut prev: Option<DVec3> = None;
         for f in 0..n.saturating_sub(1) {
             let v = log(clip.rotations(f)[j].inverse() * clip.rotations(f + 1)[j]) / h;
@@ -158,10 +203,11 @@ fn solve_frame(
     leg: Chain,
     target: DVec3,
     orientation: DQuat,
+    set: &[usize],
 ) -> ik::IkResult {
-    let r = ik::solve_two_bone(skeleton, world, local, leg, target);
+    let r = ik::solve_two_bone_in(skeleton, world, local, leg, target, Some(set));
     let delta = (orientation * rotation_of(&world[leg.end]).inverse()).normalize();
-    ik::apply_world_delta(skeleton, world, local, leg.end, delta);
+    ik::apply_world_delta_in(skeleton, world, local, leg.end, delta, Some(set));
     r
 }
 
@@ -185,8 +231,16 @@ pub fn refine_feet(
     report.legs_found = true;
     let h = source.frame_time();
     let contacts = contact::detect(skeleton, source, options);
-    let src_world = world_all(skeleton, source);
-    let edit_world = world_all(skeleton, edited);
+    // Forward kinematics only where it is read: the root and the two legs with their ancestors.
+    let leg_joints: Vec<usize> = legs
+        .iter()
+        .flat_map(|l| [l.upper, l.middle, l.end])
+        .collect();
+    let mut wanted = leg_joints.clone();
+    wanted.push(0);
+    let set = closure(skeleton, &wanted);
+    let src_world = world_all(skeleton, source, &set);
+    let edit_world = world_all(skeleton, edited, &set);
     report.contact_frames = contacts
         .planted
         .iter()
@@ -194,7 +248,7 @@ pub fn refine_feet(
         .sum();
     report.foot_sliding_m_s[0] = sliding(&src_world, &legs, &contacts, h);
     report.foot_sliding_m_s[1] = sliding(&edit_world, &legs, &contacts, h);
-    report.max_angular_acceleration[0] = max_angular_acceleration(edited);
+    report.max_angular_acceleration[0] = max_angular_acceleration_of(edited, &leg_joints);
 
     let mut out = edited.clone();
     let tgs: Vec<Vec<Option<(DVec3, DQuat)>>> = legs
@@ -206,7 +260,7 @@ pub fn refine_feet(
     // hip), smoothed over time like the joint corrections.
     // Three rounds: the smoothed drop falls a little short of a sharp need, the next round adds the rest.
     for _ in 0..3 {
-        let world_now = world_all(skeleton, &out);
+        let world_now = world_all(skeleton, &out, &set);
         let mut drops: Vec<(usize, [f64; 1])> = Vec::new();
         let mut worst = 0.0f64;
         for f in 0..n {
@@ -247,9 +301,9 @@ pub fn refine_feet(
             let mut world = Vec::new();
             for (f, t) in tg.iter().enumerate() {
                 let Some((pos, rot)) = t else { continue };
-                out.world_transforms(skeleton, f, &mut world);
+                partial_world(skeleton, &out, f, &set, &mut world);
                 let mut local = out.rotations(f).to_vec();
-                solve_frame(skeleton, &mut world, &mut local, *leg, *pos, *rot);
+                solve_frame(skeleton, &mut world, &mut local, *leg, *pos, *rot, &set);
                 let mut v = [0.0; 9];
                 for (k, j) in [leg.upper, leg.middle, leg.end].iter().enumerate() {
                     let d = log(out.rotations(f)[*j].inverse() * local[*j]);
@@ -270,18 +324,18 @@ pub fn refine_feet(
         for (f, t) in tg.iter().enumerate() {
             let Some((pos, rot)) = t else { continue };
             let mut world = Vec::new();
-            out.world_transforms(skeleton, f, &mut world);
+            partial_world(skeleton, &out, f, &set, &mut world);
             let mut local = out.rotations(f).to_vec();
-            let r = solve_frame(skeleton, &mut world, &mut local, *leg, *pos, *rot);
+            let r = solve_frame(skeleton, &mut world, &mut local, *leg, *pos, *rot, &set);
             out.rotations_mut(f).copy_from_slice(&local);
             report.max_contact_error_m = report.max_contact_error_m.max(r.error);
             report.unreachable_frames += usize::from(!r.reachable);
         }
     }
     out.make_rotations_continuous();
-    let refined_world = world_all(skeleton, &out);
+    let refined_world = world_all(skeleton, &out, &set);
     report.foot_sliding_m_s[2] = sliding(&refined_world, &legs, &contacts, h);
-    report.max_angular_acceleration[1] = max_angular_acceleration(&out);
+    report.max_angular_acceleration[1] = max_angular_acceleration_of(&out, &leg_joints);
     (out, report)
 }
 
