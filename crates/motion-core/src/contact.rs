@@ -1,26 +1,34 @@
 //! Foot–ground contacts, found automatically: a foot is planted when it is close to the ground and slow.
 //!
-//! This is the simple detector the continuous core needs to find stationary sub-paths (both feet
-//! planted, Section 4.2). For each side we take the foot joints (names with "foot", "ankle", "toe" or
-//! "ball" and a left/right marker, see [`crate::skeleton::side_of`]) and their end sites. A point touches
-//! at a frame when it is within [`ContactOptions::height`] of the ground (the clip's 2nd-percentile
-//! lowest foot height, so a clip that never stands on y = 0 still works) and its horizontal speed is
-//! under [`ContactOptions::speed`]. A side is planted when one of its points touches; runs shorter than
-//! [`ContactOptions::min_frames`] are dropped, and gaps of one frame are closed (hysteresis).
+//! Each foot has two points where the skeleton gives them: the *heel* (the ankle joint, `LeftFoot`,
+//! `lFoot`, `CC_Base_L_Foot`…) and the *toe* (its lowest descendant: the toe joint or the End Site below
+//! it). Every point has its own contact state with hysteresis: it enters contact when it is within
+//! `height_on` of its own ground level and slower than `speed_on`, and leaves only when it rises above
+//! `height_off` or moves faster than `speed_off`. Contacts shorter than `min_frames` are dropped. The foot
+//! is planted when its heel or its toe is in contact.
+//!
+//! Thresholds scale with the figure: heights and speeds are multiples of the leg length `L` (pelvis height
+//! above the ground, the median over the clip), so a child and an adult, centimetres or metres, get the
+//! same behaviour. Defaults, for `L ≈ 0.9 m`: on below 0.035 L ≈ 3 cm and 0.45 L/s ≈ 0.4 m/s, off above
+//! 0.06 L ≈ 5 cm or 0.7 L/s ≈ 0.6 m/s. Each point's ground level is its own 2nd-percentile height over the
+//! clip, so a clip that never stands on y = 0, or a heel that rests higher than the toe, still works.
 
 use glam::DVec3;
 
 use crate::clip::Clip;
 use crate::skeleton::{Skeleton, side_of};
 
-/// Thresholds of the contact detector.
+/// Thresholds of the contact detector, as fractions of the leg length (see the module docs).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ContactOptions {
-    /// Height above the ground under which a foot point may touch, as a fraction of the figure's
-    /// leg length (hip height): 0.06 of a 0.9 m leg is 5.4 cm.
-    pub height: f64,
-    /// Horizontal speed under which a touching point is planted, m/s.
-    pub speed: f64,
+    /// Height above the point's ground level under which contact may begin, × leg length.
+    pub height_on: f64,
+    /// Height above which contact ends, × leg length.
+    pub height_off: f64,
+    /// Horizontal speed under which contact may begin, × leg length per second.
+    pub speed_on: f64,
+    /// Horizontal speed above which contact ends, × leg length per second.
+    pub speed_off: f64,
     /// Shortest contact kept, frames.
     pub min_frames: usize,
 }
@@ -28,20 +36,28 @@ pub struct ContactOptions {
 impl Default for ContactOptions {
     fn default() -> Self {
         Self {
-            height: 0.06,
-            speed: 0.3,
+            height_on: 0.035,
+            height_off: 0.06,
+            speed_on: 0.45,
+            speed_off: 0.7,
             min_frames: 3,
         }
     }
 }
 
-/// Contacts of a clip: per side (0 left, 1 right) and frame, whether that foot is planted.
+/// Contacts of a clip.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Contacts {
-    /// `planted[side][frame]`.
+    /// `planted[side][frame]` (side 0 left, 1 right): heel or toe in contact.
     pub planted: [Vec<bool>; 2],
+    /// Heel contacts per side.
+    pub heel: [Vec<bool>; 2],
+    /// Toe contacts per side (equal to the heel's when the foot has no toe point).
+    pub toe: [Vec<bool>; 2],
     /// Whether the skeleton had recognisable feet on both sides.
     pub found_feet: bool,
+    /// Leg length used to scale the thresholds, metres.
+    pub leg_length: f64,
 }
 
 impl Contacts {
@@ -56,97 +72,203 @@ impl Contacts {
     }
 }
 
-fn is_foot_name(lower: &str) -> bool {
-    ["foot", "ankle", "toe", "ball"]
-        .iter()
-        .any(|k| lower.contains(k))
+/// The ankle joint of each side (`[left, right]`): the first joint whose name says foot or ankle.
+#[must_use]
+pub fn ankles(skeleton: &Skeleton) -> Option<[usize; 2]> {
+    let mut out = [None, None];
+    for (j, name) in skeleton.names().iter().enumerate() {
+        let lower = name.to_ascii_lowercase();
+        if (lower.contains("foot") || lower.contains("ankle")) && !lower.contains("toe") {
+            if let Some(left) = side_of(&lower) {
+                out[usize::from(!left)].get_or_insert(j);
+            }
+        }
+    }
+    Some([out[0]?, out[1]?])
+}
+
+/// A point of the foot: a joint, or an end site under a joint.
+#[derive(Clone, Copy, Debug)]
+enum Point {
+    Joint(usize),
+    EndSite(usize),
+}
+
+/// The lowest descendant point of `ankle` in the clip's first frame (toe tip), if it has descendants.
+fn toe_point(skeleton: &Skeleton, clip: &Clip, ankle: usize) -> Option<Point> {
+    let mut below = vec![false; skeleton.joint_count()];
+    below[ankle] = true;
+    let mut world = Vec::new();
+    clip.world_transforms(skeleton, 0, &mut world);
+    let mut best: Option<(f64, Point)> = None;
+    let mut consider = |y: f64, p: Point| {
+        if best.is_none_or(|(b, _)| y < b) {
+            best = Some((y, p));
+        }
+    };
+    if let Some(e) = skeleton.end_sites()[ankle] {
+        consider(world[ankle].transform_point3(e).y, Point::EndSite(ankle));
+    }
+    for j in ankle + 1..skeleton.joint_count() {
+        if let Some(p) = skeleton.parents()[j] {
+            below[j] = below[p];
+        }
+        if below[j] {
+            consider(world[j].translation.y, Point::Joint(j));
+            if let Some(e) = skeleton.end_sites()[j] {
+                consider(world[j].transform_point3(e).y, Point::EndSite(j));
+            }
+        }
+    }
+    best.map(|(_, p)| p)
+}
+
+/// Contact flags of one point track with hysteresis and a minimum duration.
+fn track_contacts(track: &[DVec3], h: f64, leg: f64, o: &ContactOptions) -> Vec<bool> {
+    let n = track.len();
+    let mut lows: Vec<f64> = track.iter().map(|p| p.y).collect();
+    lows.sort_by(f64::total_cmp);
+    let ground = lows[(n / 50).min(n - 1)];
+    let speed = |f: usize| -> f64 {
+        let (a, b) = (f.saturating_sub(1), (f + 1).min(n - 1));
+        if a == b {
+            return 0.0;
+        }
+        let d = track[b] - track[a];
+        d.x.hypot(d.z) / ((b - a) as f64 * h)
+    };
+    let mut on = false;
+    let mut flags = vec![false; n];
+    for f in 0..n {
+        let height = track[f].y - ground;
+        let v = speed(f);
+        on = if on {
+            height <= o.height_off * leg && v <= o.speed_off * leg
+        } else {
+            height < o.height_on * leg && v < o.speed_on * leg
+        };
+        flags[f] = on;
+    }
+    let mut f = 0;
+    while f < n {
+        if flags[f] {
+            let a = f;
+            while f < n && flags[f] {
+                f += 1;
+            }
+            if f - a < o.min_frames {
+                flags[a..f].iter_mut().for_each(|x| *x = false);
+            }
+        } else {
+            f += 1;
+        }
+    }
+    flags
 }
 
 /// Detects foot contacts.
 #[must_use]
 pub fn detect(skeleton: &Skeleton, clip: &Clip, options: &ContactOptions) -> Contacts {
     let n = clip.frame_count();
-    let mut sides: [Vec<usize>; 2] = [Vec::new(), Vec::new()];
-    for (j, name) in skeleton.names().iter().enumerate() {
-        let lower = name.to_ascii_lowercase();
-        if is_foot_name(&lower)
-            && let Some(left) = side_of(&lower)
-        {
-            sides[usize::from(!left)].push(j);
-        }
-    }
-    if sides[0].is_empty() || sides[1].is_empty() || n < 2 {
+    let empty = || [vec![false; n], vec![false; n]];
+    let Some(ankle) = ankles(skeleton) else {
         return Contacts {
-            planted: [vec![false; n], vec![false; n]],
+            planted: empty(),
+            heel: empty(),
+            toe: empty(),
             found_feet: false,
+            leg_length: 0.0,
+        };
+    };
+    if n < 2 {
+        return Contacts {
+            planted: empty(),
+            heel: empty(),
+            toe: empty(),
+            found_feet: true,
+            leg_length: 0.0,
         };
     }
-    // Track points: foot joints and their end sites.
-    let mut world = Vec::new();
-    let mut tracks: [Vec<Vec<DVec3>>; 2] = [Vec::new(), Vec::new()];
-    let mut hip_height = Vec::with_capacity(n);
+    let toes = [
+        toe_point(skeleton, clip, ankle[0]),
+        toe_point(skeleton, clip, ankle[1]),
+    ];
     let pelvis = skeleton.pelvis();
+    let mut world = Vec::new();
+    let mut heel_tracks: [Vec<DVec3>; 2] = [Vec::with_capacity(n), Vec::with_capacity(n)];
+    let mut toe_tracks: [Vec<DVec3>; 2] = [Vec::with_capacity(n), Vec::with_capacity(n)];
+    let mut hips = Vec::with_capacity(n);
     for f in 0..n {
         clip.world_transforms(skeleton, f, &mut world);
-        hip_height.push(world[pelvis].translation.y);
+        hips.push(world[pelvis].translation.y);
         for s in 0..2 {
-            let mut points = Vec::new();
-            for &j in &sides[s] {
-                points.push(world[j].translation);
-                if let Some(e) = skeleton.end_sites()[j] {
-                    points.push(world[j].transform_point3(e));
-                }
+            heel_tracks[s].push(world[ankle[s]].translation);
+            if let Some(t) = toes[s] {
+                toe_tracks[s].push(match t {
+                    Point::Joint(j) => world[j].translation,
+                    Point::EndSite(j) => {
+                        world[j].transform_point3(skeleton.end_sites()[j].unwrap_or(DVec3::ZERO))
+                    }
+                });
             }
-            tracks[s].push(points);
         }
     }
-    let mut lows: Vec<f64> = tracks
+    let mut lows: Vec<f64> = heel_tracks
         .iter()
-        .flat_map(|t| {
-            t.iter()
-                .map(|pts| pts.iter().map(|p| p.y).fold(f64::INFINITY, f64::min))
-        })
+        .chain(&toe_tracks)
+        .flat_map(|t| t.iter().map(|p| p.y))
         .collect();
     lows.sort_by(f64::total_cmp);
     let ground = lows[lows.len() / 50];
-    hip_height.sort_by(f64::total_cmp);
-    let leg = (hip_height[n / 2] - ground).max(0.3);
-    let max_h = ground + options.height * leg;
+    hips.sort_by(f64::total_cmp);
+    let leg = (hips[n / 2] - ground).max(0.2);
     let h = clip.frame_time();
-    let mut planted = [vec![false; n], vec![false; n]];
-    for s in 0..2 {
-        for f in 0..n {
-            let (a, b) = (f.saturating_sub(1), (f + 1).min(n - 1));
-            let dt = (b - a) as f64 * h;
-            planted[s][f] = (0..tracks[s][f].len()).any(|k| {
-                let p = tracks[s][f][k];
-                let v = tracks[s][b][k] - tracks[s][a][k];
-                p.y < max_h && v.x.hypot(v.z) / dt < options.speed
-            });
-        }
-        // Hysteresis: close one-frame gaps, then drop short runs.
-        for f in 1..n.saturating_sub(1) {
-            if !planted[s][f] && planted[s][f - 1] && planted[s][f + 1] {
-                planted[s][f] = true;
-            }
-        }
-        let mut f = 0;
-        while f < n {
-            if planted[s][f] {
-                let a = f;
-                while f < n && planted[s][f] {
-                    f += 1;
-                }
-                if f - a < options.min_frames {
-                    planted[s][a..f].iter_mut().for_each(|p| *p = false);
-                }
-            } else {
-                f += 1;
-            }
-        }
-    }
-    Contacts {
-        planted,
+    let mut out = Contacts {
+        planted: empty(),
+        heel: empty(),
+        toe: empty(),
         found_feet: true,
+        leg_length: leg,
+    };
+    for s in 0..2 {
+        out.heel[s] = track_contacts(&heel_tracks[s], h, leg, options);
+        out.toe[s] = if toe_tracks[s].is_empty() {
+            out.heel[s].clone()
+        } else {
+            track_contacts(&toe_tracks[s], h, leg, options)
+        };
+        out.planted[s] = out.heel[s]
+            .iter()
+            .zip(&out.toe[s])
+            .map(|(a, b)| *a || *b)
+            .collect();
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn hysteresis_holds_contact_through_small_wobbles() {
+        let o = ContactOptions::default();
+        // Leg 1 m: on below 3.5 cm, off above 6 cm. A point resting at 0, wobbling to 4.5 cm, then lifting.
+        let mut track: Vec<DVec3> = (0..20).map(|_| DVec3::ZERO).collect();
+        track[8].y = 0.045;
+        track.extend((0..10).map(|k| DVec3::new(0.0, 0.02 + 0.05 * k as f64, 0.0)));
+        let c = track_contacts(&track, 1.0 / 30.0, 1.0, &o);
+        assert!(c[..20].iter().all(|x| *x), "{c:?}");
+        assert!(!c[25]);
+    }
+
+    #[test]
+    fn short_touches_are_dropped() {
+        let o = ContactOptions::default();
+        let track: Vec<DVec3> = (0..30)
+            .map(|f| DVec3::new(0.0, if (10..12).contains(&f) { 0.0 } else { 0.3 }, 0.0))
+            .collect();
+        let c = track_contacts(&track, 1.0 / 30.0, 1.0, &o);
+        assert!(c.iter().all(|x| !*x));
     }
 }
