@@ -6,11 +6,23 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut args = std::env::args().skip(1);
     let file = args.next().ok_or("usage: contacts_csv FILE.bvh [FPS]")?;
     let fps = args.next().map(|s| s.parse::<f64>()).transpose()?;
-    let imp = motion_core::io::bvh::read_file(std::path::Path::new(&file), &motion_core::io::bvh::BvhOptions { fps, ..Default::default() })?;
+    let imp = motion_core::io::bvh::read_file(
+        std::path::Path::new(&file),
+        &motion_core::io::bvh::BvhOptions {
+            fps,
+            ..Default::default()
+        },
+    )?;
     let clip = imp.clip.resampled(1.0 / 30.0)?;
-    let c = motion_core::contact::detect(&imp.skeleton, &clip, &motion_core::contact::ContactOptions::default());
+    let c = motion_core::contact::detect(
+        &imp.skeleton,
+        &clip,
+        &motion_core::contact::ContactOptions::default(),
+    );
     let ankles = motion_core::contact::ankles(&imp.skeleton).ok_or("no feet")?;
-    println!("frame,left_ankle_y,right_ankle_y,left_planted,right_planted,left_heel,left_toe,right_heel,right_toe,leg");
+    println!(
+        "frame,left_ankle_y,right_ankle_y,left_planted,right_planted,left_heel,left_toe,right_heel,right_toe,leg"
+    );
     let mut world = Vec::new();
     for f in 0..clip.frame_count() {
         clip.world_positions(&imp.skeleton, f, &mut world);

@@ -78,10 +78,11 @@ pub fn ankles(skeleton: &Skeleton) -> Option<[usize; 2]> {
     let mut out = [None, None];
     for (j, name) in skeleton.names().iter().enumerate() {
         let lower = name.to_ascii_lowercase();
-        if (lower.contains("foot") || lower.contains("ankle")) && !lower.contains("toe") {
-            if let Some(left) = side_of(&lower) {
-                out[usize::from(!left)].get_or_insert(j);
-            }
+        if (lower.contains("foot") || lower.contains("ankle"))
+            && !lower.contains("toe")
+            && let Some(left) = side_of(&lower)
+        {
+            out[usize::from(!left)].get_or_insert(j);
         }
     }
     Some([out[0]?, out[1]?])
