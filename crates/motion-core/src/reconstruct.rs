@@ -294,6 +294,8 @@ pub struct CharacterReport {
     pub flipped_frames: usize,
     /// Full-body refinement: foot sliding before and after, contact errors, smoothness.
     pub refinement: crate::refine::RefineReport,
+    /// End-effector constraints on this character and how well they were met.
+    pub effectors: Vec<crate::refine::EffectorReport>,
 }
 
 /// The whole report of `troupe edit`.
@@ -332,7 +334,8 @@ impl SceneEdit {
     /// Character `k` along its edited path, at its own frames.
     #[must_use]
     pub fn character_clip(&self, scene: &LoadedScene, k: usize) -> Clip {
-        self.refined_clip(scene, k).0
+        let (mut clips, _, _) = self.full_clips(scene);
+        clips.swap_remove(k)
     }
 
     /// Character `k` along its edited path at its own frames, before full-body refinement.
@@ -374,14 +377,137 @@ impl SceneEdit {
 
     /// Every character on the reference clock (refined), and the report, each refinement done once.
     pub fn outputs(&self, scene: &LoadedScene) -> Result<(Vec<Clip>, EditReport), MotionError> {
-        let mut clips = Vec::with_capacity(scene.characters.len());
-        let mut refinements = Vec::with_capacity(scene.characters.len());
-        for k in 0..scene.characters.len() {
-            let (clip, report) = self.refined_clip(scene, k);
-            clips.push(self.on_clock(scene, k, &clip)?);
-            refinements.push(report);
+        let (refined, feet, effectors) = self.full_clips(scene);
+        let mut clips = Vec::with_capacity(refined.len());
+        for (k, clip) in refined.iter().enumerate() {
+            clips.push(self.on_clock(scene, k, clip)?);
         }
-        Ok((clips, self.report_with(scene, refinements)))
+        Ok((clips, self.report_with(scene, feet, effectors)))
+    }
+
+    /// Every character fully refined at its own frames: feet first (all characters), then end effectors
+    /// (whose targets may be other characters' joints, taken from their foot-refined motion at the same
+    /// scene time). Returns the clips and the reports.
+    #[must_use]
+    pub fn full_clips(
+        &self,
+        scene: &LoadedScene,
+    ) -> (
+        Vec<Clip>,
+        Vec<crate::refine::RefineReport>,
+        Vec<Vec<crate::refine::EffectorReport>>,
+    ) {
+        let (feet_clips, feet): (Vec<Clip>, Vec<crate::refine::RefineReport>) =
+            (0..scene.characters.len())
+                .map(|k| self.refined_clip(scene, k))
+                .unzip();
+        let mut clips = Vec::with_capacity(feet_clips.len());
+        let mut effectors = Vec::with_capacity(feet_clips.len());
+        for k in 0..feet_clips.len() {
+            let goals = self.effector_goals(scene, k, &feet_clips);
+            let (clip, reports) = crate::refine::refine_effectors(
+                &scene.characters[k].skeleton,
+                &feet_clips[k],
+                &goals,
+            );
+            clips.push(clip);
+            effectors.push(reports);
+        }
+        (clips, feet, effectors)
+    }
+
+    /// The end-effector goals of character `k`, with targets in the world.
+    fn effector_goals(
+        &self,
+        scene: &LoadedScene,
+        k: usize,
+        clips: &[Clip],
+    ) -> Vec<crate::refine::EffectorGoal> {
+        let me = &scene.characters[k];
+        let times = &self.editor.result().paths;
+        let mut goals = Vec::new();
+        for (ci, c) in scene.scene.constraints.iter().enumerate() {
+            let scene::Constraint::EndEffector {
+                character,
+                joint,
+                frames,
+                target,
+                orientation,
+                ..
+            } = c
+            else {
+                continue;
+            };
+            if *character != me.name {
+                continue;
+            }
+            let Some(j) = me.skeleton.find(joint) else {
+                continue;
+            };
+            let (a, b) = frames.bounds();
+            let frame_list: Vec<usize> =
+                (a..=b.min(me.clip.frame_count().saturating_sub(1))).collect();
+            let q = orientation.map(|o| glam::DQuat::from_array(o).normalize());
+            let mut targets = Vec::with_capacity(frame_list.len());
+            let mut orients = Vec::with_capacity(frame_list.len());
+            for &f in &frame_list {
+                let frame_of_target: Option<DAffine3> = match target {
+                    scene::EffectorTarget::World(p) => {
+                        Some(DAffine3::from_translation(glam::DVec3::from(*p)))
+                    }
+                    scene::EffectorTarget::Prop { prop, offset } => scene
+                        .scene
+                        .props
+                        .iter()
+                        .find(|pr| pr.name == *prop)
+                        .map(|pr| {
+                            let pose = DAffine3::from_rotation_translation(
+                                glam::DQuat::from_rotation_y(pr.placement.heading_deg.to_radians()),
+                                glam::DVec3::new(
+                                    pr.placement.position[0],
+                                    pr.height,
+                                    pr.placement.position[1],
+                                ),
+                            );
+                            pose * DAffine3::from_translation(glam::DVec3::from(*offset))
+                        }),
+                    scene::EffectorTarget::Joint {
+                        character: other,
+                        joint: oj,
+                        offset,
+                        frame,
+                    } => scene.character_index(other).and_then(|o| {
+                        let oc = &scene.characters[o];
+                        let ojoint = oc.skeleton.find(oj)?;
+                        let fo = match frame {
+                            Some(fr) => *fr as f64,
+                            None => frame_at_time(&times[o].times, times[k].times.get(f).copied()?),
+                        };
+                        let w = joint_world_at(&oc.skeleton, &clips[o], ojoint, fo);
+                        Some(w * DAffine3::from_translation(glam::DVec3::from(*offset)))
+                    }),
+                };
+                let Some(t) = frame_of_target else { continue };
+                targets.push(t.translation);
+                orients.push(q.map(|q| (crate::ik::rotation_of(&t) * q).normalize()));
+            }
+            if targets.len() != frame_list.len() {
+                continue;
+            }
+            let orientations = if q.is_some() {
+                Some(orients.into_iter().flatten().collect())
+            } else {
+                None
+            };
+            goals.push(crate::refine::EffectorGoal {
+                constraint: ci,
+                joint: j,
+                frames: frame_list,
+                targets,
+                orientations,
+            });
+        }
+        goals
     }
 
     /// `clip` (character `k` at its own frames) played through its time warp on the reference clock.
@@ -400,18 +526,18 @@ impl SceneEdit {
     /// The figures of this edit.
     #[must_use]
     pub fn report(&self, scene: &LoadedScene) -> EditReport {
-        let refinements = (0..scene.characters.len())
-            .map(|k| self.refined_clip(scene, k).1)
-            .collect();
-        self.report_with(scene, refinements)
+        let (_, feet, effectors) = self.full_clips(scene);
+        self.report_with(scene, feet, effectors)
     }
 
     fn report_with(
         &self,
         scene: &LoadedScene,
         refinements: Vec<crate::refine::RefineReport>,
+        effectors: Vec<Vec<crate::refine::EffectorReport>>,
     ) -> EditReport {
         let mut refinements = refinements.into_iter();
+        let mut effectors = effectors.into_iter();
         let r = self.editor.result();
         let characters = scene
             .characters
@@ -439,6 +565,7 @@ impl SceneEdit {
                     rigid_frames: p.rigid.iter().filter(|x| **x).count(),
                     flipped_frames: p.flipped.iter().filter(|x| **x).count(),
                     refinement: refinements.next().unwrap_or_default(),
+                    effectors: effectors.next().unwrap_or_default(),
                 }
             })
             .collect();
@@ -456,4 +583,49 @@ impl SceneEdit {
             deferred_constraints: deferred,
         }
     }
+}
+
+/// Fractional frame index at which a track whose frames happen at `times` (increasing) reaches time `t`
+/// (clamped to the track).
+#[must_use]
+pub fn frame_at_time(times: &[f64], t: f64) -> f64 {
+    let n = times.len();
+    if n < 2 || t <= times[0] {
+        return 0.0;
+    }
+    if t >= times[n - 1] {
+        return (n - 1) as f64;
+    }
+    let i = times
+        .partition_point(|x| *x <= t)
+        .saturating_sub(1)
+        .min(n - 2);
+    i as f64 + (t - times[i]) / (times[i + 1] - times[i])
+}
+
+/// World transform of `joint` at fractional frame `u` of `clip` (positions interpolated linearly,
+/// rotations by slerp between the two frames around `u`).
+#[must_use]
+pub fn joint_world_at(
+    skeleton: &crate::skeleton::Skeleton,
+    clip: &Clip,
+    joint: usize,
+    u: f64,
+) -> DAffine3 {
+    let n = clip.frame_count();
+    let u = u.clamp(0.0, (n.saturating_sub(1)) as f64);
+    let f0 = (u.floor() as usize).min(n.saturating_sub(1));
+    let f1 = (f0 + 1).min(n.saturating_sub(1));
+    let s = u - f0 as f64;
+    let (mut a, mut b) = (Vec::new(), Vec::new());
+    clip.world_transforms(skeleton, f0, &mut a);
+    clip.world_transforms(skeleton, f1, &mut b);
+    let (ra, rb) = (
+        crate::ik::rotation_of(&a[joint]),
+        crate::ik::rotation_of(&b[joint]),
+    );
+    DAffine3::from_rotation_translation(
+        slerp_short(ra, rb, s),
+        a[joint].translation.lerp(b[joint].translation, s),
+    )
 }

@@ -339,6 +339,120 @@ pub fn refine_feet(
     (out, report)
 }
 
+/// An end-effector goal for one character: joint `joint` at `targets[k]` (world) at frame `frames[k]`,
+/// optionally with a world orientation.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EffectorGoal {
+    /// Index of the scene constraint it comes from (for reports).
+    pub constraint: usize,
+    /// The constrained joint.
+    pub joint: usize,
+    /// Frames of the character's own motion.
+    pub frames: Vec<usize>,
+    /// World target position per frame.
+    pub targets: Vec<DVec3>,
+    /// World target orientation per frame, if constrained.
+    pub orientations: Option<Vec<DQuat>>,
+}
+
+/// How well an end-effector goal was met.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct EffectorReport {
+    /// Scene constraint index.
+    pub constraint: usize,
+    /// Largest distance of the joint from its target over the goal's frames, metres.
+    pub max_distance_m: f64,
+    /// Frames where the target was out of the limb's reach (the joint then points at it from as close as
+    /// it gets, and `max_distance_m` says how far it stayed).
+    pub unreachable_frames: usize,
+}
+
+/// Puts joints on end-effector targets (hands on a box, a hand on a partner's hand): two-bone IK on the
+/// chain above each joint at its goal frames, blended in and out with a displacement map, exact at the
+/// goal frames where reachable. Goals are applied in order; later goals win where chains overlap.
+#[must_use]
+pub fn refine_effectors(
+    skeleton: &Skeleton,
+    clip: &Clip,
+    goals: &[EffectorGoal],
+) -> (Clip, Vec<EffectorReport>) {
+    let mut out = clip.clone();
+    let n = clip.frame_count();
+    let mut reports = Vec::with_capacity(goals.len());
+    for goal in goals {
+        let mut report = EffectorReport {
+            constraint: goal.constraint,
+            ..EffectorReport::default()
+        };
+        let Some(chain) = ik::chain_to(skeleton, goal.joint) else {
+            report.unreachable_frames = goal.frames.len();
+            report.max_distance_m = f64::INFINITY;
+            reports.push(report);
+            continue;
+        };
+        let set = closure(skeleton, &[chain.upper, chain.middle, chain.end]);
+        let solve = |out: &Clip,
+                     k: usize,
+                     world: &mut Vec<DAffine3>|
+         -> (Vec<DQuat>, ik::IkResult) {
+            let f = goal.frames[k];
+            partial_world(skeleton, out, f, &set, world);
+            let mut local = out.rotations(f).to_vec();
+            let r = ik::solve_two_bone_in(
+                skeleton,
+                world,
+                &mut local,
+                chain,
+                goal.targets[k],
+                Some(&set),
+            );
+            if let Some(o) = &goal.orientations {
+                let delta = (o[k] * rotation_of(&world[chain.end]).inverse()).normalize();
+                ik::apply_world_delta_in(skeleton, world, &mut local, chain.end, delta, Some(&set));
+            }
+            (local, r)
+        };
+        let mut world = Vec::new();
+        for _ in 0..2 {
+            let mut samples: Vec<(usize, [f64; 9])> = Vec::new();
+            for k in 0..goal.frames.len().min(goal.targets.len()) {
+                let f = goal.frames[k];
+                if f >= n {
+                    continue;
+                }
+                let (local, _) = solve(&out, k, &mut world);
+                let mut v = [0.0; 9];
+                for (m, j) in [chain.upper, chain.middle, chain.end].iter().enumerate() {
+                    let d = log(out.rotations(f)[*j].inverse() * local[*j]);
+                    v[3 * m..3 * m + 3].copy_from_slice(&d.to_array());
+                }
+                samples.push((f, v));
+            }
+            let map = displacement::fit(n, &samples);
+            for (f, d) in map.iter().enumerate() {
+                let rots = out.rotations_mut(f);
+                for (m, j) in [chain.upper, chain.middle, chain.end].iter().enumerate() {
+                    rots[*j] = (rots[*j] * exp(DVec3::new(d[3 * m], d[3 * m + 1], d[3 * m + 2])))
+                        .normalize();
+                }
+            }
+        }
+        for k in 0..goal.frames.len().min(goal.targets.len()) {
+            let f = goal.frames[k];
+            if f >= n {
+                continue;
+            }
+            let (local, r) = solve(&out, k, &mut world);
+            out.rotations_mut(f).copy_from_slice(&local);
+            report.max_distance_m = report.max_distance_m.max(r.error);
+            report.unreachable_frames += usize::from(!r.reachable);
+        }
+        reports.push(report);
+    }
+    out.make_rotations_continuous();
+    (out, reports)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
