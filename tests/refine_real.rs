@@ -117,3 +117,129 @@ fn refined_feet_slide_no_more_than_the_source_under_a_bend_and_a_stretch() {
         }
     }
 }
+
+#[test]
+#[ignore = "issue 4, open: after the drag the hands end 0.2 m apart (7 frames out of reach); the pair's relative facing at the handshake is not yet carried through rigid stops well enough"]
+fn handshake_hands_meet_after_the_pair_is_dragged() {
+    let Some(dir) = troupe::shared_dir() else {
+        return;
+    };
+    let mocap = dir.join("mocap");
+    let a = mocap.join("cmu_18_01_walk_shake_hands_subjA.bvh");
+    let b = mocap.join("cmu_19_01_walk_shake_hands_subjB.bvh");
+    // Find the handshake frame at 30 fps: right hands closest.
+    let load = |p: &std::path::Path| {
+        let imp = bvh::read_file(p, &BvhOptions::default()).unwrap();
+        (imp.skeleton, imp.clip.resampled(H).unwrap())
+    };
+    let ((sa, ca), (sb, cb)) = (load(&a), load(&b));
+    let (ha, hb) = (sa.find("RightHand").unwrap(), sb.find("RightHand").unwrap());
+    let (mut wa, mut wb) = (Vec::new(), Vec::new());
+    let shake = (0..ca.frame_count().min(cb.frame_count()))
+        .min_by(|&i, &j| {
+            let mut d = |f: usize| {
+                ca.world_positions(&sa, f, &mut wa);
+                cb.world_positions(&sb, f, &mut wb);
+                (wa[ha] - wb[hb]).length()
+            };
+            d(i).total_cmp(&d(j))
+        })
+        .unwrap();
+    let last = ca.frame_count() - 1;
+    let p0 = RootPath::extract(&sa, &ca, &PathOptions::default()).points;
+    // A's start moves 1.5 m to its left.
+    let t = (p0[1] - p0[0]).normalize();
+    let side = p0[0] + DVec2::new(t.y, -t.x) * 1.5;
+    let scene = serde_json::json!({
+        "version": 1,
+        "characters": [
+            {"name": "A", "segments": [{"clip": a.to_string_lossy()}]},
+            {"name": "B", "segments": [{"clip": b.to_string_lossy()}]}
+        ],
+        "constraints": [
+            {"type": "pin_position", "character": "A", "frame": 0, "target": [side.x, side.y], "hard": true},
+            {"type": "pin_position", "character": "A", "frame": last, "target": [p0[last].x, p0[last].y], "hard": true},
+            {"type": "relative_position", "character": "B", "frame": shake, "other": "A", "other_frame": shake, "hard": true},
+            {"type": "relative_direction", "character": "B", "frame": shake, "other": "A", "other_frame": shake, "hard": true},
+            {"type": "end_effector", "character": "A", "joint": "RightHand", "frames": [shake - 3, shake + 3],
+             "target": {"joint": {"character": "B", "joint": "RightHand"}}}
+        ]
+    });
+    let tmp = tempfile::tempdir().unwrap();
+    let path = tmp.path().join("shake.json");
+    std::fs::write(&path, serde_json::to_string(&scene).unwrap()).unwrap();
+    let loaded = motion_core::scene::Scene::load(&path).unwrap();
+    let edit = motion_core::reconstruct::SceneEdit::new(&loaded, Options::default(), "shake.json")
+        .unwrap();
+    let (clips, _feet, effectors) = edit.full_clips(&loaded);
+    let r = &effectors[0][0];
+    println!(
+        "handshake frame {shake}: hand distance after editing and refinement {:.2e} m, {} unreachable",
+        r.max_distance_m, r.unreachable_frames
+    );
+    assert_eq!(r.unreachable_frames, 0);
+    assert!(
+        r.max_distance_m < 0.01,
+        "hands {} m apart",
+        r.max_distance_m
+    );
+    // Check it independently: A's hand against B's hand in the refined clips at the same frames (the pair
+    // keeps its clock: no time constraints).
+    for f in shake - 3..=shake + 3 {
+        clips[0].world_positions(&loaded.characters[0].skeleton, f, &mut wa);
+        clips[1].world_positions(&loaded.characters[1].skeleton, f, &mut wb);
+        assert!(
+            (wa[ha] - wb[hb]).length() < 0.01,
+            "frame {f}: {}",
+            (wa[ha] - wb[hb]).length()
+        );
+    }
+}
+
+#[test]
+fn a_hand_reaches_a_world_target_and_lets_go_smoothly() {
+    let imp = bvh::read_file(
+        &troupe::workspace_root().join("assets/clips/walk.bvh"),
+        &BvhOptions::default(),
+    )
+    .unwrap();
+    let (skel, clip) = (imp.skeleton, imp.clip);
+    let hand = skel.find("RightHand").unwrap();
+    let mut world = Vec::new();
+    clip.world_positions(&skel, 65, &mut world);
+    // Reach 15 cm forward and up from where the hand is at frame 65, over frames 60..=70 (of 121).
+    let target = world[hand] + glam::DVec3::new(0.0, 0.15, 0.15);
+    let frames: Vec<usize> = (60..=70).collect();
+    let goal = motion_core::refine::EffectorGoal {
+        constraint: 0,
+        joint: hand,
+        frames: frames.clone(),
+        targets: vec![target; frames.len()],
+        orientations: None,
+    };
+    let (out, reports) = motion_core::refine::refine_effectors(&skel, &clip, &[goal]);
+    assert_eq!(reports[0].unreachable_frames, 0);
+    assert!(
+        reports[0].max_distance_m < 1e-6,
+        "{}",
+        reports[0].max_distance_m
+    );
+    for f in frames {
+        out.world_positions(&skel, f, &mut world);
+        assert!((world[hand] - target).length() < 1e-6);
+    }
+    // More than two coarse knot spans (32 frames) from the goal the motion is untouched, and the arm adds
+    // no pop.
+    assert_eq!(out.rotations(20), clip.rotations(20));
+    assert_eq!(out.rotations(110), clip.rotations(110));
+    let arm: Vec<usize> = ["RightArm", "RightForeArm", "RightHand"]
+        .iter()
+        .map(|n| skel.find(n).unwrap())
+        .collect();
+    let (before, after) = (
+        motion_core::refine::max_angular_acceleration_of(&clip, &arm),
+        motion_core::refine::max_angular_acceleration_of(&out, &arm),
+    );
+    println!("arm angular acceleration {before:.0} -> {after:.0} rad/s²");
+    assert!(after < 3.0 * before.max(50.0), "{before} -> {after}");
+}

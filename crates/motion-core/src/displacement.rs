@@ -5,18 +5,19 @@
 //! level to level. Each level fits the residual the coarser ones left at the samples with the B-spline
 //! approximation of Lee, Wolberg and Shin's multilevel B-splines (every sample spreads its value over the
 //! four control points it touches, weighted by the squared basis values). The coarse levels give the
-//! broad, smooth shape — corrections fade in before a contact and out after it over about two coarse knot
-//! spans — and the fine levels bring the map to the samples exactly enough that a last IK pass only has
+//! broad, smooth shape — corrections fade in before a contact and out after it — and the fine levels bring the map to the samples exactly enough that a last IK pass only has
 //! rounding to fix.
 //!
-//! Levels used by [`crate::refine`]: knot spacings 16, 8, 4, 2 and 1 frames (at 30 fps: about 0.5 s down to one
-//! frame). Frames farther than two coarse spans from every sample get no displacement at all.
+//! Levels: knot spacings 8, 4, 2 and 1 frames (at 30 fps: about a quarter of a second down to one frame).
+//! A sample moves the four control points around it, and each control point's B-spline spans four knot
+//! intervals, so a correction fades in and out within four coarse spans — 32 frames, about a second at
+//! 30 fps — and frames farther than that from every sample are not changed at all.
 
 // Loops over the `D` components of fixed-size values read best with an index.
 #![allow(clippy::needless_range_loop)]
 
 /// Knot spacings (frames) of the levels, coarse to fine.
-pub const LEVELS: [usize; 5] = [16, 8, 4, 2, 1];
+pub const LEVELS: [usize; 4] = [8, 4, 2, 1];
 
 /// Uniform cubic B-spline basis at parameter `t ∈ [0, 1)`.
 fn basis(t: f64) -> [f64; 4] {
@@ -125,7 +126,7 @@ mod tests {
 
     #[test]
     fn fits_samples_and_fades_out_smoothly() {
-        // A plateau of corrections between frames 90 and 110 of a 200-frame clip.
+        // A plateau of corrections between frames 90 and 110 of a 200-frame clip (influence: ±32 frames).
         let samples: Vec<(usize, [f64; 1])> = (90..=110).map(|f| (f, [1.0])).collect();
         let d = fit(200, &samples);
         for f in 90..=110 {

@@ -343,7 +343,62 @@ fn drop_short_runs(flags: &mut [bool], min_len: usize) {
 }
 
 /// Two non-rigid frames around (or beside) run `[a, b]`, at least `sep` apart if possible.
+///
+/// First choice: the frames just outside the run, widened on both sides until they are `sep` apart (both
+/// on one side for a run at a path's end). If that pair is a poor frame for the run — its segment short
+/// against the run's distance from it, as for a character that walks up, stops and walks back the way it
+/// came (CMU `19_01`), where both sides meet in nearly the same place — a pair on one side of the run is
+/// taken instead when it conditions the run's rows better.
 fn find_anchors(
+    points: &[DVec2],
+    run_of: &[Option<usize>],
+    run: [usize; 2],
+    sep: f64,
+) -> Option<(usize, usize)> {
+    let first = straddling_anchors(points, run_of, run, sep)?;
+    let cost = |(lo, hi): (usize, usize)| -> f64 {
+        let len = (points[hi] - points[lo]).length();
+        (run[0]..=run[1])
+            .map(|i| (points[i] - points[lo]).length())
+            .fold(0.0, f64::max)
+            / len.max(1e-12)
+    };
+    let c0 = cost(first);
+    if c0 <= 3.0 {
+        return Some(first);
+    }
+    let n = points.len();
+    let free = |i: usize| run_of[i].is_none();
+    let before: Vec<usize> = (run[0].saturating_sub(ANCHOR_REACH)..run[0])
+        .rev()
+        .take_while(|i| free(*i))
+        .collect();
+    let after: Vec<usize> = (run[1] + 1..(run[1] + 1 + ANCHOR_REACH).min(n))
+        .take_while(|i| free(*i))
+        .collect();
+    let mut best = (c0, first);
+    let mut consider = |pair: (usize, usize)| {
+        if (points[pair.1] - points[pair.0]).length() >= sep {
+            let c = cost(pair);
+            if c < best.0 {
+                best = (c, pair);
+            }
+        }
+    };
+    if let Some(&hi) = before.first() {
+        before[1..].iter().for_each(|&lo| consider((lo, hi)));
+    }
+    if let Some(&lo) = after.first() {
+        after[1..].iter().for_each(|&hi| consider((lo, hi)));
+    }
+    Some(best.1)
+}
+
+/// How far (frames) one-sided anchor candidates are looked for.
+const ANCHOR_REACH: usize = 45;
+
+/// The frames just outside run `[a, b]`, widened until `sep` apart (see [`find_anchors`]).
+fn straddling_anchors(
     points: &[DVec2],
     run_of: &[Option<usize>],
     run: [usize; 2],
