@@ -119,8 +119,7 @@ fn refined_feet_slide_no_more_than_the_source_under_a_bend_and_a_stretch() {
 }
 
 #[test]
-#[ignore = "issue 4, open: after the drag the hands end 0.2 m apart (7 frames out of reach); the pair's relative facing at the handshake is not yet carried through rigid stops well enough"]
-fn handshake_hands_meet_after_the_pair_is_dragged() {
+fn handshake_grip_is_kept_after_the_pair_is_dragged() {
     let Some(dir) = troupe::shared_dir() else {
         return;
     };
@@ -147,6 +146,13 @@ fn handshake_hands_meet_after_the_pair_is_dragged() {
         .unwrap();
     let last = ca.frame_count() - 1;
     let p0 = RootPath::extract(&sa, &ca, &PathOptions::default()).points;
+    // The captured grip: A's hand in B's hand frame at the handshake (the joints are centimetres apart,
+    // not coincident), which the end-effector constraint keeps.
+    let (mut ta, mut tb) = (Vec::new(), Vec::new());
+    ca.world_transforms(&sa, shake, &mut ta);
+    cb.world_transforms(&sb, shake, &mut tb);
+    let grip = tb[hb].inverse().transform_point3(ta[ha].translation);
+    println!("grip offset {grip:?} ({:.3} m)", grip.length());
     // A's start moves 1.5 m to its left.
     let t = (p0[1] - p0[0]).normalize();
     let side = p0[0] + DVec2::new(t.y, -t.x) * 1.5;
@@ -162,7 +168,7 @@ fn handshake_hands_meet_after_the_pair_is_dragged() {
             {"type": "relative_position", "character": "B", "frame": shake, "other": "A", "other_frame": shake, "hard": true},
             {"type": "relative_direction", "character": "B", "frame": shake, "other": "A", "other_frame": shake, "hard": true},
             {"type": "end_effector", "character": "A", "joint": "RightHand", "frames": [shake - 3, shake + 3],
-             "target": {"joint": {"character": "B", "joint": "RightHand"}}}
+             "target": {"joint": {"character": "B", "joint": "RightHand", "offset": [grip.x, grip.y, grip.z]}}}
         ]
     });
     let tmp = tempfile::tempdir().unwrap();
@@ -183,16 +189,13 @@ fn handshake_hands_meet_after_the_pair_is_dragged() {
         "hands {} m apart",
         r.max_distance_m
     );
-    // Check it independently: A's hand against B's hand in the refined clips at the same frames (the pair
-    // keeps its clock: no time constraints).
+    // Check it independently: A's hand against B's hand plus the grip in the refined clips at the same
+    // frames (the pair keeps its clock: no time constraints).
     for f in shake - 3..=shake + 3 {
-        clips[0].world_positions(&loaded.characters[0].skeleton, f, &mut wa);
-        clips[1].world_positions(&loaded.characters[1].skeleton, f, &mut wb);
-        assert!(
-            (wa[ha] - wb[hb]).length() < 0.01,
-            "frame {f}: {}",
-            (wa[ha] - wb[hb]).length()
-        );
+        clips[0].world_transforms(&loaded.characters[0].skeleton, f, &mut ta);
+        clips[1].world_transforms(&loaded.characters[1].skeleton, f, &mut tb);
+        let d = (ta[ha].translation - tb[hb].transform_point3(grip)).length();
+        assert!(d < 0.01, "frame {f}: {d}");
     }
 }
 
