@@ -246,3 +246,71 @@ fn a_hand_reaches_a_world_target_and_lets_go_smoothly() {
     println!("arm angular acceleration {before:.0} -> {after:.0} rad/s²");
     assert!(after < 3.0 * before.max(50.0), "{before} -> {after}");
 }
+
+#[test]
+fn a_carried_box_follows_its_carrier_and_the_hands_stay_on_it() {
+    let walk = troupe::workspace_root().join("assets/clips/walk.bvh");
+    let imp = bvh::read_file(&walk, &BvhOptions::default()).unwrap();
+    let n = imp.clip.frame_count();
+    let duration = imp.clip.duration();
+    let mut w = Vec::new();
+    imp.clip.world_positions(&imp.skeleton, 0, &mut w);
+    let (l, r) = (
+        imp.skeleton.find("LeftHand").unwrap(),
+        imp.skeleton.find("RightHand").unwrap(),
+    );
+    // The box starts held in front of the pelvis: 10 cm above it and 35 cm ahead (the walk faces +z).
+    let mid = w[imp.skeleton.pelvis()] + glam::DVec3::new(0.0, 0.1, 0.35);
+    let p = RootPath::extract(&imp.skeleton, &imp.clip, &PathOptions::default()).points;
+    let end = p[n - 1] + DVec2::new(1.5, -0.5);
+    let scene = serde_json::json!({
+        "version": 1,
+        "characters": [{"name": "A", "segments": [{"clip": walk.to_string_lossy()}]}],
+        "props": [{"name": "box", "kind": "box", "size": [0.4, 0.3, 0.3], "placement": {"position": [mid.x, mid.z]}, "height": mid.y,
+                   "attachments": [{"characters": ["A"], "pick_up": 0.0, "put_down": duration}]}],
+        "constraints": [
+            {"type": "pin_position", "character": "A", "frame": 0, "target": [p[0].x, p[0].y], "hard": true},
+            {"type": "pin_position", "character": "A", "frame": n - 1, "target": [end.x, end.y], "hard": true},
+            {"type": "end_effector", "character": "A", "joint": "LeftHand", "frames": [0, n - 1], "target": {"prop": {"prop": "box", "offset": [0.2, 0.0, 0.0]}}},
+            {"type": "end_effector", "character": "A", "joint": "RightHand", "frames": [0, n - 1], "target": {"prop": {"prop": "box", "offset": [-0.2, 0.0, 0.0]}}}
+        ]
+    });
+    let tmp = tempfile::tempdir().unwrap();
+    let path = tmp.path().join("carry.json");
+    std::fs::write(&path, serde_json::to_string(&scene).unwrap()).unwrap();
+    let loaded = motion_core::scene::Scene::load(&path).unwrap();
+    let edit = motion_core::reconstruct::SceneEdit::new(&loaded, Options::default(), "carry.json")
+        .unwrap();
+    let (clips, _, effectors) = edit.full_clips(&loaded);
+    for e in &effectors[0] {
+        println!(
+            "constraint {}: max distance {:.2e} m, {} unreachable",
+            e.constraint, e.max_distance_m, e.unreachable_frames
+        );
+        assert_eq!(e.unreachable_frames, 0);
+        assert!(e.max_distance_m < 0.01);
+    }
+    let report = edit.report(&loaded);
+    assert!(report.warnings.is_empty(), "{:?}", report.warnings);
+    // The hands end up where they started relative to each other: 0.4 m apart, holding the box.
+    clips[0].world_positions(&loaded.characters[0].skeleton, n - 1, &mut w);
+    assert!(
+        ((w[l] - w[r]).length() - 0.4).abs() < 0.02,
+        "hands {} m apart",
+        (w[l] - w[r]).length()
+    );
+    // Without end-effector constraints the carry is flagged.
+    let mut bare = scene.clone();
+    bare["constraints"].as_array_mut().unwrap().truncate(2);
+    std::fs::write(&path, serde_json::to_string(&bare).unwrap()).unwrap();
+    let loaded = motion_core::scene::Scene::load(&path).unwrap();
+    let edit = motion_core::reconstruct::SceneEdit::new(&loaded, Options::default(), "carry.json")
+        .unwrap();
+    let warnings = edit.report(&loaded).warnings;
+    assert!(
+        warnings
+            .iter()
+            .any(|w| w.contains("props[0].attachments[0]") && w.contains("no end-effector")),
+        "{warnings:?}"
+    );
+}

@@ -790,6 +790,19 @@ fn edit(args: &EditArgs) -> anyhow::Result<()> {
         report.solution.residuals.soft_rms,
         report.solution.timing_ms.total_ms
     );
+    for w in &report.warnings {
+        eprintln!("troupe: warning: {file}: {w}");
+    }
+    for c in &report.characters {
+        for e in &c.effectors {
+            if e.unreachable_frames > 0 {
+                eprintln!(
+                    "troupe: warning: {file}: constraints[{}]: target out of reach at {} frames (stays {:.3} m away)",
+                    e.constraint, e.unreachable_frames, e.max_distance_m
+                );
+            }
+        }
+    }
     say!(
         "wrote {} BVH files, {}, {}",
         written.len(),

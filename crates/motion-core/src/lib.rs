@@ -20,6 +20,7 @@ pub mod io;
 pub mod laplacian;
 pub mod path;
 pub mod procedural;
+pub mod props;
 pub mod reconstruct;
 pub mod refine;
 pub mod scene;

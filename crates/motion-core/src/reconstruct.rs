@@ -308,6 +308,8 @@ pub struct EditReport {
     /// Scene constraints that the continuous core does not handle (end effectors go to full-body
     /// refinement), by index.
     pub deferred_constraints: Vec<usize>,
+    /// Things that look wrong but do not stop the edit (a prop carried with no hand on it, say).
+    pub warnings: Vec<String>,
 }
 
 impl SceneEdit {
@@ -416,6 +418,45 @@ impl SceneEdit {
         (clips, feet, effectors)
     }
 
+    /// Props carried by characters that have no end-effector constraint on that prop during the carry.
+    fn warnings(&self, scene: &LoadedScene) -> Vec<String> {
+        let times = &self.editor.result().paths;
+        let mut out = Vec::new();
+        for (i, p) in scene.scene.props.iter().enumerate() {
+            for (k, a) in p.attachments.iter().enumerate() {
+                for name in &a.characters {
+                    let Some(ci) = scene.character_index(name) else {
+                        continue;
+                    };
+                    let touches = scene.scene.constraints.iter().any(|c| match c {
+                        scene::Constraint::EndEffector {
+                            character,
+                            frames,
+                            target: scene::EffectorTarget::Prop { prop, .. },
+                            ..
+                        } => {
+                            let (f0, f1) = frames.bounds();
+                            let t = &times[ci].times;
+                            character == name
+                                && *prop == p.name
+                                && t.get(f0)
+                                    .zip(t.get(f1))
+                                    .is_some_and(|(t0, t1)| *t0 <= a.put_down && *t1 >= a.pick_up)
+                        }
+                        _ => false,
+                    });
+                    if !touches {
+                        out.push(format!(
+                            "props[{i}].attachments[{k}]: \"{name}\" carries \"{}\" from {:.2} s to {:.2} s but no end-effector constraint puts its hands on it",
+                            p.name, a.pick_up, a.put_down
+                        ));
+                    }
+                }
+            }
+        }
+        out
+    }
+
     /// The end-effector goals of character `k`, with targets in the world.
     fn effector_goals(
         &self,
@@ -425,6 +466,21 @@ impl SceneEdit {
     ) -> Vec<crate::refine::EffectorGoal> {
         let me = &scene.characters[k];
         let times = &self.editor.result().paths;
+        // Root of character `c` at scene time `t`, from its (foot-refined) motion.
+        let root_at = |c: usize, t: f64| -> DAffine3 {
+            joint_world_at(
+                &scene.characters[c].skeleton,
+                &clips[c],
+                0,
+                frame_at_time(&times[c].times, t),
+            )
+        };
+        let props: Vec<crate::props::PropMotion> = scene
+            .scene
+            .props
+            .iter()
+            .map(|p| crate::props::PropMotion::new(p, scene, &root_at))
+            .collect();
         let mut goals = Vec::new();
         for (ci, c) in scene.scene.constraints.iter().enumerate() {
             let scene::Constraint::EndEffector {
@@ -455,22 +511,13 @@ impl SceneEdit {
                     scene::EffectorTarget::World(p) => {
                         Some(DAffine3::from_translation(glam::DVec3::from(*p)))
                     }
-                    scene::EffectorTarget::Prop { prop, offset } => scene
-                        .scene
-                        .props
-                        .iter()
-                        .find(|pr| pr.name == *prop)
-                        .map(|pr| {
-                            let pose = DAffine3::from_rotation_translation(
-                                glam::DQuat::from_rotation_y(pr.placement.heading_deg.to_radians()),
-                                glam::DVec3::new(
-                                    pr.placement.position[0],
-                                    pr.height,
-                                    pr.placement.position[1],
-                                ),
-                            );
-                            pose * DAffine3::from_translation(glam::DVec3::from(*offset))
-                        }),
+                    scene::EffectorTarget::Prop { prop, offset } => {
+                        let motion = props.iter().find(|m| m.name == *prop);
+                        motion.zip(times[k].times.get(f)).map(|(m, t)| {
+                            m.pose(*t, &root_at)
+                                * DAffine3::from_translation(glam::DVec3::from(*offset))
+                        })
+                    }
                     scene::EffectorTarget::Joint {
                         character: other,
                         joint: oj,
@@ -581,6 +628,7 @@ impl SceneEdit {
             characters,
             solution: crate::solve_format::Solution::from_result(r),
             deferred_constraints: deferred,
+            warnings: self.warnings(scene),
         }
     }
 }

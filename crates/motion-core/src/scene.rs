@@ -154,6 +154,23 @@ pub struct PropSpec {
     /// Height of its base above the ground, metres.
     #[serde(default)]
     pub height: f64,
+    /// Times when characters carry it, in order (see [`crate::props`]).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub attachments: Vec<Attachment>,
+}
+
+/// One or two characters carry a prop between a pick-up and a put-down time.
+///
+/// A hand-over is two attachments that meet: the first's `put_down` equals the second's `pick_up`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Attachment {
+    /// The carriers (one or two character names).
+    pub characters: Vec<String>,
+    /// Scene time of the pick-up, seconds.
+    pub pick_up: f64,
+    /// Scene time of the put-down, seconds.
+    pub put_down: f64,
 }
 
 /// Where an end effector should be.
@@ -620,6 +637,40 @@ impl Scene {
                     format!("props[{i}].placement"),
                     "placement must be finite",
                 ));
+            }
+            let mut last_end = f64::NEG_INFINITY;
+            for (k, a) in p.attachments.iter().enumerate() {
+                let at = |field: &str| format!("props[{i}].attachments[{k}].{field}");
+                if a.characters.is_empty() || a.characters.len() > 2 {
+                    return Err(json_err(file, at("characters"), "one or two carriers"));
+                }
+                for (c, name) in a.characters.iter().enumerate() {
+                    if !names.contains_key(name.as_str()) {
+                        return Err(json_err(
+                            file,
+                            format!("props[{i}].attachments[{k}].characters[{c}]"),
+                            format!("unknown character \"{name}\""),
+                        ));
+                    }
+                }
+                if !(a.pick_up.is_finite() && a.put_down.is_finite() && a.pick_up < a.put_down) {
+                    return Err(json_err(
+                        file,
+                        at("put_down"),
+                        "an attachment needs pick_up < put_down",
+                    ));
+                }
+                if a.pick_up < last_end {
+                    return Err(json_err(
+                        file,
+                        at("pick_up"),
+                        format!(
+                            "attachment overlaps the previous one (picked up at {} s, the previous is put down at {last_end} s)",
+                            a.pick_up
+                        ),
+                    ));
+                }
+                last_end = a.put_down;
             }
         }
         for (i, c) in self.constraints.iter().enumerate() {
@@ -1259,6 +1310,43 @@ mod tests {
         );
         let again = Scene::from_json(&s.to_json().unwrap(), "s.json").unwrap();
         assert_eq!(again, s);
+    }
+
+    #[test]
+    fn overlapping_attachments_are_errors() {
+        let with = |attachments: &str| {
+            SCENE.replace(
+                "\"placement\": {\"position\": [0, 1]}}",
+                &format!(
+                    "\"placement\": {{\"position\": [0, 1]}}, \"attachments\": {attachments}}}"
+                ),
+            )
+        };
+        let ok = with(
+            r#"[{"characters": ["A"], "pick_up": 1.0, "put_down": 2.0}, {"characters": ["B"], "pick_up": 2.0, "put_down": 3.0}]"#,
+        );
+        assert!(
+            Scene::from_json(&ok, "s.json").is_ok(),
+            "a hand-over is two attachments that meet"
+        );
+        let overlap = with(
+            r#"[{"characters": ["A"], "pick_up": 1.0, "put_down": 2.5}, {"characters": ["B"], "pick_up": 2.0, "put_down": 3.0}]"#,
+        );
+        let e = Scene::from_json(&overlap, "s.json")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with("s.json: props[0].attachments[1].pick_up: attachment overlaps"),
+            "{e}"
+        );
+        let unknown = with(r#"[{"characters": ["Z"], "pick_up": 1.0, "put_down": 2.0}]"#);
+        let e = Scene::from_json(&unknown, "s.json")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("props[0].attachments[0].characters[0]: unknown character \"Z\""),
+            "{e}"
+        );
     }
 
     #[test]
