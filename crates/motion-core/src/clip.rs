@@ -221,6 +221,26 @@ impl Clip {
         }
     }
 
+    /// World transforms at frame `f` of the joints in `set` only (sorted, closed under ancestors — see
+    /// [`Skeleton::ancestors_closure`]); other entries of `out` (resized to the joint count) are left as
+    /// they are. Forward kinematics for a limb costs a few joints instead of the whole skeleton.
+    pub fn world_transforms_of(
+        &self,
+        skeleton: &Skeleton,
+        f: usize,
+        set: &[usize],
+        out: &mut Vec<DAffine3>,
+    ) {
+        out.resize(self.joint_count, DAffine3::IDENTITY);
+        for &j in set {
+            let local = self.local(f, j);
+            out[j] = match skeleton.parents()[j] {
+                Some(p) => out[p] * local,
+                None => local,
+            };
+        }
+    }
+
     /// World positions of every joint at frame `f`, written into `out`.
     pub fn world_positions(&self, skeleton: &Skeleton, f: usize, out: &mut Vec<DVec3>) {
         let mut transforms = Vec::new();

@@ -195,12 +195,20 @@ pub fn detect(skeleton: &Skeleton, clip: &Clip, options: &ContactOptions) -> Con
         toe_point(skeleton, clip, ankle[1]),
     ];
     let pelvis = skeleton.pelvis();
+    let point_joint = |p: Option<Point>| {
+        p.map(|p| match p {
+            Point::Joint(j) | Point::EndSite(j) => j,
+        })
+    };
+    let mut wanted = vec![pelvis, ankle[0], ankle[1]];
+    wanted.extend(toes.iter().filter_map(|t| point_joint(*t)));
+    let set = skeleton.ancestors_closure(&wanted);
     let mut world = Vec::new();
     let mut heel_tracks: [Vec<DVec3>; 2] = [Vec::with_capacity(n), Vec::with_capacity(n)];
     let mut toe_tracks: [Vec<DVec3>; 2] = [Vec::with_capacity(n), Vec::with_capacity(n)];
     let mut hips = Vec::with_capacity(n);
     for f in 0..n {
-        clip.world_transforms(skeleton, f, &mut world);
+        clip.world_transforms_of(skeleton, f, &set, &mut world);
         hips.push(world[pelvis].translation.y);
         for s in 0..2 {
             heel_tracks[s].push(world[ankle[s]].translation);

@@ -67,24 +67,10 @@ fn exp(v: DVec3) -> DQuat {
     DQuat::from_axis_angle(v / angle, angle)
 }
 
-/// `joints` and all their ancestors, sorted (parents first).
 fn closure(skeleton: &Skeleton, joints: &[usize]) -> Vec<usize> {
-    let mut keep = vec![false; skeleton.joint_count()];
-    for &j in joints {
-        let mut k = Some(j);
-        while let Some(x) = k {
-            if keep[x] {
-                break;
-            }
-            keep[x] = true;
-            k = skeleton.parents()[x];
-        }
-    }
-    (0..keep.len()).filter(|j| keep[*j]).collect()
+    skeleton.ancestors_closure(joints)
 }
 
-/// World transforms at frame `f` of the joints in `set` (sorted, closed under ancestors); other entries
-/// of `out` are left as they are.
 fn partial_world(
     skeleton: &Skeleton,
     clip: &Clip,
@@ -92,14 +78,7 @@ fn partial_world(
     set: &[usize],
     out: &mut Vec<DAffine3>,
 ) {
-    out.resize(skeleton.joint_count(), DAffine3::IDENTITY);
-    for &j in set {
-        let local = clip.local(f, j);
-        out[j] = match skeleton.parents()[j] {
-            Some(p) => out[p] * local,
-            None => local,
-        };
-    }
+    clip.world_transforms_of(skeleton, f, set, out);
 }
 
 /// [`partial_world`] for every frame.

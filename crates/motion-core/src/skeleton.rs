@@ -122,6 +122,24 @@ impl Skeleton {
             .map(|(c, _)| c)
     }
 
+    /// `joints` and all their ancestors, sorted (parents first): the joints forward kinematics must visit
+    /// to place `joints`.
+    #[must_use]
+    pub fn ancestors_closure(&self, joints: &[usize]) -> Vec<usize> {
+        let mut keep = vec![false; self.joint_count()];
+        for &j in joints {
+            let mut k = Some(j);
+            while let Some(x) = k {
+                if x >= keep.len() || keep[x] {
+                    break;
+                }
+                keep[x] = true;
+                k = self.parents[x];
+            }
+        }
+        (0..keep.len()).filter(|j| keep[*j]).collect()
+    }
+
     /// Depth of the deepest joint (the root has depth 0).
     #[must_use]
     pub fn max_depth(&self) -> usize {
