@@ -314,3 +314,23 @@ fn a_carried_box_follows_its_carrier_and_the_hands_stay_on_it() {
         "{warnings:?}"
     );
 }
+
+#[test]
+fn contacts_of_the_generated_walk_match_its_gait() {
+    // The project's walk plants each foot for about 60% of a stride with two double-support phases.
+    let imp = bvh::read_file(&troupe::workspace_root().join("assets/clips/walk.bvh"), &BvhOptions::default()).unwrap();
+    let c = motion_core::contact::detect(&imp.skeleton, &imp.clip, &ContactOptions::default());
+    let n = imp.clip.frame_count() as f64;
+    let share = |v: &[bool]| v.iter().filter(|x| **x).count() as f64 / n;
+    let (l, r, both) = (share(&c.planted[0]), share(&c.planted[1]), share(&c.both()));
+    println!("planted: left {l:.2}, right {r:.2}, both {both:.2}; leg {:.2} m", c.leg_length);
+    assert!((0.5..0.8).contains(&l) && (0.5..0.8).contains(&r), "{l} {r}");
+    assert!((0.1..0.4).contains(&both), "double support {both}");
+    // Never both feet in the air while walking.
+    assert!(c.planted[0].iter().zip(&c.planted[1]).all(|(a, b)| *a || *b));
+    // The jog has flight phases instead.
+    let jog = bvh::read_file(&troupe::workspace_root().join("assets/clips/jog.bvh"), &BvhOptions::default()).unwrap();
+    let cj = motion_core::contact::detect(&jog.skeleton, &jog.clip, &ContactOptions::default());
+    assert!(cj.planted[0].iter().zip(&cj.planted[1]).any(|(a, b)| !*a && !*b), "the jog should have flight frames");
+    assert!(cj.both().iter().all(|x| !*x), "a jog has no double support");
+}
