@@ -318,19 +318,76 @@ fn a_carried_box_follows_its_carrier_and_the_hands_stay_on_it() {
 #[test]
 fn contacts_of_the_generated_walk_match_its_gait() {
     // The project's walk plants each foot for about 60% of a stride with two double-support phases.
-    let imp = bvh::read_file(&troupe::workspace_root().join("assets/clips/walk.bvh"), &BvhOptions::default()).unwrap();
+    let imp = bvh::read_file(
+        &troupe::workspace_root().join("assets/clips/walk.bvh"),
+        &BvhOptions::default(),
+    )
+    .unwrap();
     let c = motion_core::contact::detect(&imp.skeleton, &imp.clip, &ContactOptions::default());
     let n = imp.clip.frame_count() as f64;
     let share = |v: &[bool]| v.iter().filter(|x| **x).count() as f64 / n;
     let (l, r, both) = (share(&c.planted[0]), share(&c.planted[1]), share(&c.both()));
-    println!("planted: left {l:.2}, right {r:.2}, both {both:.2}; leg {:.2} m", c.leg_length);
-    assert!((0.5..0.8).contains(&l) && (0.5..0.8).contains(&r), "{l} {r}");
+    println!(
+        "planted: left {l:.2}, right {r:.2}, both {both:.2}; leg {:.2} m",
+        c.leg_length
+    );
+    assert!(
+        (0.5..0.8).contains(&l) && (0.5..0.8).contains(&r),
+        "{l} {r}"
+    );
     assert!((0.1..0.4).contains(&both), "double support {both}");
     // Never both feet in the air while walking.
-    assert!(c.planted[0].iter().zip(&c.planted[1]).all(|(a, b)| *a || *b));
+    assert!(
+        c.planted[0]
+            .iter()
+            .zip(&c.planted[1])
+            .all(|(a, b)| *a || *b)
+    );
     // The jog has flight phases instead.
-    let jog = bvh::read_file(&troupe::workspace_root().join("assets/clips/jog.bvh"), &BvhOptions::default()).unwrap();
+    let jog = bvh::read_file(
+        &troupe::workspace_root().join("assets/clips/jog.bvh"),
+        &BvhOptions::default(),
+    )
+    .unwrap();
     let cj = motion_core::contact::detect(&jog.skeleton, &jog.clip, &ContactOptions::default());
-    assert!(cj.planted[0].iter().zip(&cj.planted[1]).any(|(a, b)| !*a && !*b), "the jog should have flight frames");
+    assert!(
+        cj.planted[0]
+            .iter()
+            .zip(&cj.planted[1])
+            .any(|(a, b)| !*a && !*b),
+        "the jog should have flight frames"
+    );
     assert!(cj.both().iter().all(|x| !*x), "a jog has no double support");
+}
+
+#[test]
+fn moving_a_resting_prop_moves_the_character_constrained_to_it() {
+    let walk = troupe::workspace_root().join("assets/clips/walk.bvh");
+    let imp = bvh::read_file(&walk, &BvhOptions::default()).unwrap();
+    let n = imp.clip.frame_count();
+    let p = RootPath::extract(&imp.skeleton, &imp.clip, &PathOptions::default()).points;
+    let run = |box_at: DVec2| {
+        let scene = serde_json::json!({
+            "version": 1,
+            "characters": [{"name": "A", "segments": [{"clip": walk.to_string_lossy()}]}],
+            "props": [{"name": "box", "kind": "box", "size": [0.4, 0.3, 0.3], "placement": {"position": [box_at.x, box_at.y], "heading_deg": 180}}],
+            "constraints": [
+                {"type": "pin_position", "character": "A", "frame": 0, "target": [p[0].x, p[0].y], "hard": true},
+                // Stop half a metre in front of the box (the box faces -z, towards the walker).
+                {"type": "prop_relative", "character": "A", "frame": n - 1, "prop": "box", "offset": [0.5, 0.0], "hard": true}
+            ]
+        });
+        let tmp = tempfile::tempdir().unwrap();
+        let path = tmp.path().join("prop.json");
+        std::fs::write(&path, serde_json::to_string(&scene).unwrap()).unwrap();
+        let loaded = motion_core::scene::Scene::load(&path).unwrap();
+        let edit = motion_core::reconstruct::SceneEdit::new(&loaded, Options::default(), "prop.json").unwrap();
+        edit.editor.result().paths[0].points[n - 1]
+    };
+    let box_a = p[n - 1] + DVec2::new(0.0, 0.5);
+    let end_a = run(box_a);
+    assert!((end_a - (box_a + DVec2::new(0.0, -0.5))).length() < 1e-9, "{end_a:?}");
+    let box_b = box_a + DVec2::new(1.0, -0.3);
+    let end_b = run(box_b);
+    assert!(((end_b - end_a) - DVec2::new(1.0, -0.3)).length() < 1e-9, "the walker follows the box: {end_a:?} -> {end_b:?}");
 }

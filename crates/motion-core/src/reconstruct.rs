@@ -33,7 +33,7 @@ pub struct ScenePaths {
 impl ScenePaths {
     /// Builds the paths and constraints of `scene` (end-effector constraints are left to full-body
     /// refinement and do not appear here).
-    pub fn new(scene: &LoadedScene) -> Result<Self, MotionError> {
+    pub fn new(scene: &LoadedScene, file: &str) -> Result<Self, MotionError> {
         let mut root_paths = Vec::new();
         let mut specs = Vec::new();
         for (c, spec) in scene.characters.iter().zip(&scene.scene.characters) {
@@ -149,6 +149,54 @@ impl ScenePaths {
                     offset: *offset,
                     strength: strength.clone(),
                 },
+                scene::Constraint::PropRelative {
+                    character,
+                    frames,
+                    prop,
+                    offset,
+                    strength,
+                } => {
+                    let k = index(character)?;
+                    let Some(spec) = scene.scene.props.iter().find(|p| p.name == *prop) else {
+                        return Err(MotionError::invalid(format!("unknown prop \"{prop}\"")));
+                    };
+                    let (f0, f1) = frames.bounds();
+                    let t0 = scene.scene.characters[k].time_offset
+                        + f0 as f64 * scene.characters[k].clip.frame_time();
+                    let t1 = scene.scene.characters[k].time_offset
+                        + f1 as f64 * scene.characters[k].clip.frame_time();
+                    if let Some(a) = spec
+                        .attachments
+                        .iter()
+                        .find(|a| a.pick_up <= t1 && t0 <= a.put_down)
+                    {
+                        return Err(MotionError::Json {
+                            file: file.to_owned(),
+                            path: format!("constraints[{i}]"),
+                            message: format!(
+                                "prop \"{prop}\" is carried from {:.2} s to {:.2} s: constrain the character to its carrier instead",
+                                a.pick_up, a.put_down
+                            ),
+                        });
+                    }
+                    let pose = crate::props::rest_pose(spec);
+                    let here = DVec2::new(pose.translation.x, pose.translation.z);
+                    let f = pose.transform_vector3(glam::DVec3::Z);
+                    let fwd = DVec2::new(f.x, f.z).normalize_or(DVec2::Y);
+                    let left = crate::laplacian::rot_left(fwd);
+                    let target = match offset {
+                        Some(o) => here + fwd * o[0] + left * o[1],
+                        // Keep the original relation: where the root was relative to where the prop was
+                        // placed (a constant, since the prop rests).
+                        None => root_paths[k].points[f0],
+                    };
+                    Constraint::PinPosition {
+                        path: k,
+                        frames: frames.clone(),
+                        target,
+                        strength: strength.clone(),
+                    }
+                }
                 scene::Constraint::EndEffector { .. } => continue,
             };
             constraints.push(converted);
@@ -319,7 +367,7 @@ impl SceneEdit {
         options: crate::laplacian::Options,
         file: &str,
     ) -> Result<Self, MotionError> {
-        let paths = ScenePaths::new(scene)?;
+        let paths = ScenePaths::new(scene, file)?;
         let editor =
             crate::edit::PathEditor::new(paths.specs.clone(), paths.constraints.clone(), options)
                 .map_err(|e| {

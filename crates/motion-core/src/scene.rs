@@ -269,6 +269,24 @@ pub enum Constraint {
         #[serde(flatten)]
         strength: Strength,
     },
+    /// The character's root near a resting prop: its ground position in the prop's frame (Section 4.3's
+    /// root constraint that goes with hands on a prop). A path constraint: it becomes a pin at the prop's
+    /// rest pose, so moving the prop moves the character.
+    PropRelative {
+        /// Character.
+        character: String,
+        /// Timing (the prop must rest, not be carried, at these frames).
+        #[serde(flatten)]
+        frames: Frames,
+        /// The prop.
+        prop: String,
+        /// `(forward, left)` metres in the prop's frame; absent keeps the original relation.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        offset: Option<[f64; 2]>,
+        /// Strength.
+        #[serde(flatten)]
+        strength: Strength,
+    },
     /// A joint's position (and optionally orientation) at a target; solved by full-body refinement.
     EndEffector {
         /// Character.
@@ -342,6 +360,7 @@ impl Constraint {
             Self::RelativePosition { .. } => "relative_position",
             Self::RelativeDirection { .. } => "relative_direction",
             Self::EndEffector { .. } => "end_effector",
+            Self::PropRelative { .. } => "prop_relative",
             Self::AbsoluteTime { .. } => "absolute_time",
             Self::Duration { .. } => "duration",
             Self::Sync { .. } => "sync",
@@ -357,6 +376,7 @@ impl Constraint {
             | Self::RelativePosition { character, .. }
             | Self::RelativeDirection { character, .. }
             | Self::EndEffector { character, .. }
+            | Self::PropRelative { character, .. }
             | Self::AbsoluteTime { character, .. }
             | Self::Duration { character, .. }
             | Self::Sync { character, .. } => character,
@@ -372,6 +392,7 @@ impl Constraint {
             | Self::RelativePosition { strength, .. }
             | Self::RelativeDirection { strength, .. }
             | Self::EndEffector { strength, .. }
+            | Self::PropRelative { strength, .. }
             | Self::AbsoluteTime { strength, .. }
             | Self::Duration { strength, .. }
             | Self::Sync { strength, .. } => strength,
@@ -777,6 +798,24 @@ impl Scene {
                         finite(&[*a], "angle")?;
                     }
                 }
+                Constraint::PropRelative {
+                    frames,
+                    prop,
+                    offset,
+                    ..
+                } => {
+                    check_frames(frames)?;
+                    if !props.contains_key(prop.as_str()) {
+                        return Err(json_err(
+                            file,
+                            at("prop"),
+                            format!("unknown prop \"{prop}\""),
+                        ));
+                    }
+                    if let Some(o) = offset {
+                        finite(o, "offset")?;
+                    }
+                }
                 Constraint::EndEffector {
                     frames,
                     target,
@@ -1019,6 +1058,16 @@ fn constraint_fields(kind: &str) -> Option<&'static [&'static str]> {
             "hard",
             "weight",
         ],
+        "prop_relative" => &[
+            "character",
+            "frame",
+            "frames",
+            "sample_every",
+            "prop",
+            "offset",
+            "hard",
+            "weight",
+        ],
         "end_effector" => &[
             "character",
             "joint",
@@ -1209,6 +1258,7 @@ fn check_frames(scene: &LoadedScene, file: &str) -> Result<(), MotionError> {
                     return Err(out_of_range(i, "other_frame", last, other));
                 }
             }
+            Constraint::PropRelative { frames, .. } => check(frames)?,
             Constraint::EndEffector {
                 frames,
                 joint,
