@@ -381,13 +381,69 @@ fn moving_a_resting_prop_moves_the_character_constrained_to_it() {
         let path = tmp.path().join("prop.json");
         std::fs::write(&path, serde_json::to_string(&scene).unwrap()).unwrap();
         let loaded = motion_core::scene::Scene::load(&path).unwrap();
-        let edit = motion_core::reconstruct::SceneEdit::new(&loaded, Options::default(), "prop.json").unwrap();
+        let edit =
+            motion_core::reconstruct::SceneEdit::new(&loaded, Options::default(), "prop.json")
+                .unwrap();
         edit.editor.result().paths[0].points[n - 1]
     };
     let box_a = p[n - 1] + DVec2::new(0.0, 0.5);
     let end_a = run(box_a);
-    assert!((end_a - (box_a + DVec2::new(0.0, -0.5))).length() < 1e-9, "{end_a:?}");
+    assert!(
+        (end_a - (box_a + DVec2::new(0.0, -0.5))).length() < 1e-9,
+        "{end_a:?}"
+    );
     let box_b = box_a + DVec2::new(1.0, -0.3);
     let end_b = run(box_b);
-    assert!(((end_b - end_a) - DVec2::new(1.0, -0.3)).length() < 1e-9, "the walker follows the box: {end_a:?} -> {end_b:?}");
+    assert!(
+        ((end_b - end_a) - DVec2::new(1.0, -0.3)).length() < 1e-9,
+        "the walker follows the box: {end_a:?} -> {end_b:?}"
+    );
+}
+
+#[test]
+fn a_target_beyond_the_arm_is_reached_by_leaning_the_spine() {
+    let imp = bvh::read_file(
+        &troupe::workspace_root().join("assets/clips/idle.bvh"),
+        &BvhOptions::default(),
+    )
+    .unwrap();
+    let (skel, clip) = (imp.skeleton, imp.clip);
+    let (shoulder, hand) = (
+        skel.find("RightArm").unwrap(),
+        skel.find("RightHand").unwrap(),
+    );
+    let mut w = Vec::new();
+    clip.world_positions(&skel, 60, &mut w);
+    let arm = (w[skel.find("RightForeArm").unwrap()] - w[shoulder]).length()
+        + (w[hand] - w[skel.find("RightForeArm").unwrap()]).length();
+    // Forward and a little down, 6 cm beyond the arm's reach from the shoulder.
+    let dir = glam::DVec3::new(0.0, -0.3, 1.0).normalize();
+    let target = w[shoulder] + dir * (arm + 0.06);
+    let frames: Vec<usize> = (55..=65).collect();
+    let goal = motion_core::refine::EffectorGoal {
+        constraint: 0,
+        joint: hand,
+        frames: frames.clone(),
+        targets: vec![target; frames.len()],
+        orientations: None,
+    };
+    let (out, reports) = motion_core::refine::refine_effectors(&skel, &clip, &[goal]);
+    println!(
+        "arm {arm:.3} m: reached within {:.2e} m, {} frames out of reach",
+        reports[0].max_distance_m, reports[0].unreachable_frames
+    );
+    assert!(
+        reports[0].max_distance_m < 0.01 && reports[0].unreachable_frames == 0,
+        "{:?}",
+        reports[0]
+    );
+    // The spine leaned, each joint by at most the documented 2 × 15° (plus the smoothing's share).
+    for name in ["Spine", "Chest", "RightShoulder"] {
+        let j = skel.find(name).unwrap();
+        let turn = out.rotations(60)[j].angle_between(clip.rotations(60)[j]);
+        assert!(
+            turn < motion_core::ik::MAX_LEAN * 1.5 + 1e-6,
+            "{name} turned {turn} rad"
+        );
+    }
 }

@@ -211,6 +211,38 @@ pub fn apply_world_delta_in(
     }
 }
 
+/// Largest turn of one spine joint in [`lean_towards`], radians (15°): enough to reach a little farther,
+/// little enough to keep the pose plausible.
+pub const MAX_LEAN: f64 = 0.26;
+
+/// Turns the `spine` joints (nearest the limb first) so that `end` comes closer to `target`: each joint
+/// rotates the direction from itself to `end` towards the direction to `target`, by at most
+/// [`MAX_LEAN`] (cyclic coordinate descent, one sweep). `world` is kept up to date for `only`.
+pub fn lean_towards(
+    skeleton: &Skeleton,
+    world: &mut [DAffine3],
+    local: &mut [DQuat],
+    spine: &[usize],
+    end: usize,
+    target: DVec3,
+    only: &[usize],
+) {
+    for &j in spine {
+        let pivot = world[j].translation;
+        let (a, b) = (world[end].translation - pivot, target - pivot);
+        if a.length_squared() < 1e-12 || b.length_squared() < 1e-12 {
+            continue;
+        }
+        let full = DQuat::from_rotation_arc(a.normalize(), b.normalize());
+        let (axis, angle) = full.to_axis_angle();
+        if angle < 1e-9 {
+            continue;
+        }
+        let delta = DQuat::from_axis_angle(axis, angle.min(MAX_LEAN));
+        apply_world_delta_in(skeleton, world, local, j, delta, Some(only));
+    }
+}
+
 /// Rotation part of a rigid transform.
 #[must_use]
 pub fn rotation_of(t: &DAffine3) -> DQuat {

@@ -347,8 +347,11 @@ pub struct EffectorReport {
 }
 
 /// Puts joints on end-effector targets (hands on a box, a hand on a partner's hand): two-bone IK on the
-/// chain above each joint at its goal frames, blended in and out with a displacement map, exact at the
-/// goal frames where reachable. Goals are applied in order; later goals win where chains overlap.
+/// chain above each joint at its goal frames — with up to three joints above the limb (shoulder, chest,
+/// spine) leaning towards a target the limb cannot reach, each by at most 30° (two sweeps of
+/// [`ik::lean_towards`]) —
+/// blended in and out with a displacement map, exact at the goal frames where reachable. Goals are applied
+/// in order; later goals win where chains overlap.
 #[must_use]
 pub fn refine_effectors(
     skeleton: &Skeleton,
@@ -369,6 +372,23 @@ pub fn refine_effectors(
             reports.push(report);
             continue;
         };
+        // Up to three joints above the limb (shoulder, chest, spine) may bend when a target is out of the
+        // limb's reach; the pelvis and root stay (the path decides where the body is).
+        let pelvis = skeleton.pelvis();
+        let mut spine = Vec::new();
+        let mut up = skeleton.parents()[chain.upper];
+        while let Some(j) = up {
+            if j == pelvis || j == 0 || spine.len() == 3 {
+                break;
+            }
+            spine.push(j);
+            up = skeleton.parents()[j];
+        }
+        let moved: Vec<usize> = spine
+            .iter()
+            .copied()
+            .chain([chain.upper, chain.middle, chain.end])
+            .collect();
         let set = closure(skeleton, &[chain.upper, chain.middle, chain.end]);
         let solve = |out: &Clip,
                      k: usize,
@@ -377,14 +397,17 @@ pub fn refine_effectors(
             let f = goal.frames[k];
             partial_world(skeleton, out, f, &set, world);
             let mut local = out.rotations(f).to_vec();
-            let r = ik::solve_two_bone_in(
-                skeleton,
-                world,
-                &mut local,
-                chain,
-                goal.targets[k],
-                Some(&set),
-            );
+            let target = goal.targets[k];
+            let mut r =
+                ik::solve_two_bone_in(skeleton, world, &mut local, chain, target, Some(&set));
+            // Two leaning sweeps at most: each spine joint turns by no more than 2 × MAX_LEAN (30°).
+            for _ in 0..2 {
+                if r.reachable || spine.is_empty() {
+                    break;
+                }
+                ik::lean_towards(skeleton, world, &mut local, &spine, chain.end, target, &set);
+                r = ik::solve_two_bone_in(skeleton, world, &mut local, chain, target, Some(&set));
+            }
             if let Some(o) = &goal.orientations {
                 let delta = (o[k] * rotation_of(&world[chain.end]).inverse()).normalize();
                 ik::apply_world_delta_in(skeleton, world, &mut local, chain.end, delta, Some(&set));
@@ -393,15 +416,15 @@ pub fn refine_effectors(
         };
         let mut world = Vec::new();
         for _ in 0..2 {
-            let mut samples: Vec<(usize, [f64; 9])> = Vec::new();
+            let mut samples: Vec<(usize, [f64; 18])> = Vec::new();
             for k in 0..goal.frames.len().min(goal.targets.len()) {
                 let f = goal.frames[k];
                 if f >= n {
                     continue;
                 }
                 let (local, _) = solve(&out, k, &mut world);
-                let mut v = [0.0; 9];
-                for (m, j) in [chain.upper, chain.middle, chain.end].iter().enumerate() {
+                let mut v = [0.0; 18];
+                for (m, j) in moved.iter().enumerate() {
                     let d = log(out.rotations(f)[*j].inverse() * local[*j]);
                     v[3 * m..3 * m + 3].copy_from_slice(&d.to_array());
                 }
@@ -410,7 +433,7 @@ pub fn refine_effectors(
             let map = displacement::fit(n, &samples);
             for (f, d) in map.iter().enumerate() {
                 let rots = out.rotations_mut(f);
-                for (m, j) in [chain.upper, chain.middle, chain.end].iter().enumerate() {
+                for (m, j) in moved.iter().enumerate() {
                     rots[*j] = (rots[*j] * exp(DVec3::new(d[3 * m], d[3 * m + 1], d[3 * m + 2])))
                         .normalize();
                 }
