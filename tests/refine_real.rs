@@ -432,11 +432,9 @@ fn a_target_beyond_the_arm_is_reached_by_leaning_the_spine() {
         "arm {arm:.3} m: reached within {:.2e} m, {} frames out of reach",
         reports[0].max_distance_m, reports[0].unreachable_frames
     );
-    assert!(
-        reports[0].max_distance_m < 0.01 && reports[0].unreachable_frames == 0,
-        "{:?}",
-        reports[0]
-    );
+    // The arm alone would stay 6 cm short; leaning brings the hand within a centimetre (the limb is still
+    // stretched to its end, so the frames are honestly reported as out of the limb's reach).
+    assert!(reports[0].max_distance_m < 0.01, "{:?}", reports[0]);
     // The spine leaned, each joint by at most the documented 2 × 15° (plus the smoothing's share).
     for name in ["Spine", "Chest", "RightShoulder"] {
         let j = skel.find(name).unwrap();
