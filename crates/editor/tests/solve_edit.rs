@@ -117,6 +117,24 @@ fn edit_writes_bvh_glb_and_report_for_the_demo_scene() {
             .unwrap()
             < 1e-9
     );
+    // C carries the crate: both hands stay on it.
+    let effectors = report["characters"][2]["effectors"].as_array().unwrap();
+    assert_eq!(effectors.len(), 2);
+    for e in effectors {
+        assert!(
+            e["max_distance_m"].as_f64().unwrap() < 0.01
+                && e["unreachable_frames"].as_u64() == Some(0),
+            "{e}"
+        );
+    }
+    // Feet stay planted as well as in the source clip.
+    for c in report["characters"].as_array().unwrap() {
+        let s = &c["refinement"]["foot_sliding_m_s"];
+        assert!(
+            s[2].as_f64().unwrap() <= s[0].as_f64().unwrap() * 1.05 + 1e-3,
+            "{s}"
+        );
+    }
     // A's end was pinned: its path changed length; time was stretched to 9 s.
     let a = &report["characters"][0];
     assert!((a["time_span_s"][1].as_f64().unwrap() - 9.0).abs() < 1e-6);
