@@ -766,7 +766,11 @@ fn edit(args: &EditArgs) -> anyhow::Result<()> {
             c.name,
             c.path_length_m[0],
             c.path_length_m[1],
-            c.time_span_s[0] + 0.0,
+            if c.time_span_s[0].abs() < 5e-3 {
+                0.0
+            } else {
+                c.time_span_s[0]
+            },
             c.time_span_s[1],
             c.time_step_ratio[0],
             c.time_step_ratio[1],

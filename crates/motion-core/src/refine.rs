@@ -190,6 +190,48 @@ fn solve_frame(
     r
 }
 
+/// Applies per-frame IK fixes smoothly: at each of `frames`, `solve(clip, f)` gives the fixed local
+/// rotations; their differences on `joints` (at most `D / 3`), as rotation vectors, become a displacement
+/// map added to the whole clip — twice, the second round fitting what the first left — and a last pass sets
+/// the fixes exactly at `frames`. Returns the last pass's IK results.
+fn blend_fixes<const D: usize>(
+    out: &mut Clip,
+    joints: &[usize],
+    frames: &[usize],
+    solve: impl Fn(&Clip, usize) -> (Vec<DQuat>, ik::IkResult),
+) -> Vec<ik::IkResult> {
+    let n = out.frame_count();
+    debug_assert!(joints.len() * 3 <= D, "at most D / 3 joints");
+    for _ in 0..2 {
+        let mut samples: Vec<(usize, [f64; D])> = Vec::with_capacity(frames.len());
+        for &f in frames {
+            let (local, _) = solve(out, f);
+            let mut v = [0.0; D];
+            for (m, j) in joints.iter().enumerate() {
+                let d = log(out.rotations(f)[*j].inverse() * local[*j]);
+                v[3 * m..3 * m + 3].copy_from_slice(&d.to_array());
+            }
+            samples.push((f, v));
+        }
+        let map = displacement::fit(n, &samples);
+        for (f, d) in map.iter().enumerate() {
+            let rots = out.rotations_mut(f);
+            for (m, j) in joints.iter().enumerate() {
+                rots[*j] =
+                    (rots[*j] * exp(DVec3::new(d[3 * m], d[3 * m + 1], d[3 * m + 2]))).normalize();
+            }
+        }
+    }
+    frames
+        .iter()
+        .map(|&f| {
+            let (local, r) = solve(out, f);
+            out.rotations_mut(f).copy_from_slice(&local);
+            r
+        })
+        .collect()
+}
+
 /// Refines `edited` (the source clip moved along its edited path, at the source's frames) so that every
 /// source contact stays planted. `source` gives the contacts and the foot motion during them.
 #[must_use]
@@ -273,40 +315,21 @@ pub fn refine_feet(
         }
     }
     for (leg, tg) in legs.iter().zip(&tgs) {
-        // Per-frame corrections at contact frames (rotation vectors of the three joints) become a smooth
-        // displacement map; two rounds, the second fitting what the first left.
-        for _ in 0..2 {
-            let mut samples: Vec<(usize, [f64; 9])> = Vec::new();
-            let mut world = Vec::new();
-            for (f, t) in tg.iter().enumerate() {
-                let Some((pos, rot)) = t else { continue };
-                partial_world(skeleton, &out, f, &set, &mut world);
-                let mut local = out.rotations(f).to_vec();
-                solve_frame(skeleton, &mut world, &mut local, *leg, *pos, *rot, &set);
-                let mut v = [0.0; 9];
-                for (k, j) in [leg.upper, leg.middle, leg.end].iter().enumerate() {
-                    let d = log(out.rotations(f)[*j].inverse() * local[*j]);
-                    v[3 * k..3 * k + 3].copy_from_slice(&d.to_array());
-                }
-                samples.push((f, v));
-            }
-            let map = displacement::fit(n, &samples);
-            for (f, d) in map.iter().enumerate() {
-                let rots = out.rotations_mut(f);
-                for (k, j) in [leg.upper, leg.middle, leg.end].iter().enumerate() {
-                    let v = DVec3::new(d[3 * k], d[3 * k + 1], d[3 * k + 2]);
-                    rots[*j] = (rots[*j] * exp(v)).normalize();
-                }
-            }
-        }
-        // Last pass: exact at contact frames.
-        for (f, t) in tg.iter().enumerate() {
-            let Some((pos, rot)) = t else { continue };
-            let mut world = Vec::new();
-            partial_world(skeleton, &out, f, &set, &mut world);
-            let mut local = out.rotations(f).to_vec();
-            let r = solve_frame(skeleton, &mut world, &mut local, *leg, *pos, *rot, &set);
-            out.rotations_mut(f).copy_from_slice(&local);
+        let frames: Vec<usize> = (0..n).filter(|f| tg[*f].is_some()).collect();
+        let results = blend_fixes::<9>(
+            &mut out,
+            &[leg.upper, leg.middle, leg.end],
+            &frames,
+            |clip, f| {
+                let (pos, rot) = tg[f].unwrap_or((DVec3::ZERO, DQuat::IDENTITY));
+                let mut world = Vec::new();
+                partial_world(skeleton, clip, f, &set, &mut world);
+                let mut local = clip.rotations(f).to_vec();
+                let r = solve_frame(skeleton, &mut world, &mut local, *leg, pos, rot, &set);
+                (local, r)
+            },
+        );
+        for r in results {
             report.max_contact_error_m = report.max_contact_error_m.max(r.error);
             report.unreachable_frames += usize::from(!r.reachable);
         }
@@ -414,38 +437,19 @@ pub fn refine_effectors(
             }
             (local, r)
         };
-        let mut world = Vec::new();
-        for _ in 0..2 {
-            let mut samples: Vec<(usize, [f64; 18])> = Vec::new();
-            for k in 0..goal.frames.len().min(goal.targets.len()) {
-                let f = goal.frames[k];
-                if f >= n {
-                    continue;
-                }
-                let (local, _) = solve(&out, k, &mut world);
-                let mut v = [0.0; 18];
-                for (m, j) in moved.iter().enumerate() {
-                    let d = log(out.rotations(f)[*j].inverse() * local[*j]);
-                    v[3 * m..3 * m + 3].copy_from_slice(&d.to_array());
-                }
-                samples.push((f, v));
-            }
-            let map = displacement::fit(n, &samples);
-            for (f, d) in map.iter().enumerate() {
-                let rots = out.rotations_mut(f);
-                for (m, j) in moved.iter().enumerate() {
-                    rots[*j] = (rots[*j] * exp(DVec3::new(d[3 * m], d[3 * m + 1], d[3 * m + 2])))
-                        .normalize();
-                }
-            }
-        }
-        for k in 0..goal.frames.len().min(goal.targets.len()) {
-            let f = goal.frames[k];
-            if f >= n {
-                continue;
-            }
-            let (local, r) = solve(&out, k, &mut world);
-            out.rotations_mut(f).copy_from_slice(&local);
+        let index_of: std::collections::BTreeMap<usize, usize> = goal
+            .frames
+            .iter()
+            .enumerate()
+            .filter(|(k, f)| *k < goal.targets.len() && **f < n)
+            .map(|(k, f)| (*f, k))
+            .collect();
+        let frames: Vec<usize> = index_of.keys().copied().collect();
+        let results = blend_fixes::<18>(&mut out, &moved, &frames, |clip, f| {
+            let mut world = Vec::new();
+            solve(clip, index_of[&f], &mut world)
+        });
+        for r in results {
             report.max_distance_m = report.max_distance_m.max(r.error);
             report.unreachable_frames += usize::from(!r.reachable);
         }
