@@ -275,3 +275,35 @@ fn salsa_partners_synchronised_and_stretched_by_thirty_percent() {
     assert!((span - (t1[syncs[4]] - t1[syncs[0]])).abs() < 1e-9);
     assert!(span / orig > 1.15, "partner stretch {}", span / orig);
 }
+
+#[test]
+fn a_single_pin_moves_a_clip_with_stops_without_breaking_it() {
+    // Regression: with one pinned frame the shape rows leave a turn and a scaling free; the Tikhonov term
+    // alone made the factorisation blow up on 131_01 (residual 1e39). A gauge row now keeps it well-posed.
+    // The answer is close to, not exactly, a translation: the rigid stops still leave a weak mode that
+    // the regularisation settles (measured: at most 2.3 cm over a 5 m move).
+    let Some((s, c)) = load("cmu_131_01_start_walk_stop.bvh", None) else {
+        return;
+    };
+    let (p, _) = spec(&s, &c);
+    let p0 = p.points.clone();
+    for frame in [0, 150, 205, p0.len() - 2] {
+        let target = DVec2::new(-2.0, 1.0);
+        let ed = PathEditor::new(
+            vec![p.clone()],
+            vec![hard_pin(0, frame, target)],
+            Options::default(),
+        )
+        .unwrap();
+        let out = &ed.result().paths[0].points;
+        assert!((out[frame] - target).length() < 1e-9);
+        let shift = target - p0[frame];
+        let worst = out
+            .iter()
+            .zip(&p0)
+            .map(|(a, b)| (*a - (*b + shift)).length())
+            .fold(0.0, f64::max);
+        println!("pin at {frame}: largest departure from a translation {worst:.2e} m");
+        assert!(worst < 0.03, "pin at {frame}: {worst} m from a translation");
+    }
+}

@@ -867,6 +867,46 @@ impl SpatialSystem {
                 }
                 constraint_rows.push(cr);
             }
+            // Gauge: the shape rows of Eq. (3) are invariant under a turn and a scaling of each path, so a
+            // component held by a single pinned frame (and no direction pin) would be fixed only by the
+            // tiny Tikhonov term, whose 1/ε amplification ruins the factorisation. Such a component gets,
+            // per path, one soft row keeping its first-to-last vector: a translation still meets every row,
+            // so the answer is the expected one (the path moves rigidly with its pin), now well-posed.
+            let mut pinned_frames = std::collections::BTreeSet::new();
+            let mut directed = false;
+            for c in constraints
+                .iter()
+                .filter(|c| !c.is_temporal() && layout.base[c.path()] != usize::MAX)
+            {
+                match c {
+                    Constraint::PinPosition { path, frames, .. } => {
+                        for f in frames.samples() {
+                            pinned_frames.insert((*path, f));
+                        }
+                    }
+                    Constraint::PinDirection { .. } => directed = true,
+                    _ => {}
+                }
+            }
+            if pinned_frames.is_empty() {
+                // Nothing places the component: keep the first path's first frame softly where it was.
+                let k = members[0];
+                let row = Row2::default().term(k, 0, I2).target(paths[k].points[0]);
+                soft1.push((row, 1e-3));
+            }
+            if (pinned_frames.is_empty() || !directed) && pinned_frames.len() < 2 {
+                for &k in &members {
+                    let pts = &paths[k].points;
+                    let last = pts.len() - 1;
+                    if !rigid[k].whole {
+                        let row = Row2::default()
+                            .term(k, last, I2)
+                            .term(k, 0, scale2(I2, -1.0))
+                            .target(pts[last] - pts[0]);
+                        soft1.push((row, 1.0));
+                    }
+                }
+            }
             components.push(Component {
                 paths: members,
                 layout,
