@@ -280,8 +280,15 @@ pub fn refine_feet(
     // Lower the pelvis where a planted ankle is out of the leg's reach (a longer stride needs a lower
     // hip), smoothed over time like the joint corrections.
     // Three rounds: the smoothed drop falls a little short of a sharp need, the next round adds the rest.
-    for _ in 0..3 {
-        let world_now = world_all(skeleton, &out, &set);
+    for round in 0..3 {
+        // The first round looks at the edited pose itself, whose transforms are already at hand.
+        let computed;
+        let world_now = if round == 0 {
+            &edit_world
+        } else {
+            computed = world_all(skeleton, &out, &set);
+            &computed
+        };
         let mut drops: Vec<(usize, [f64; 1])> = Vec::new();
         let mut worst = 0.0f64;
         for f in 0..n {
@@ -316,6 +323,8 @@ pub fn refine_feet(
     }
     for (leg, tg) in legs.iter().zip(&tgs) {
         let frames: Vec<usize> = (0..n).filter(|f| tg[*f].is_some()).collect();
+        // Forward kinematics for this leg only (and its ancestors).
+        let set = closure(skeleton, &[leg.upper, leg.middle, leg.end]);
         let results = blend_fixes::<9>(
             &mut out,
             &[leg.upper, leg.middle, leg.end],
