@@ -358,3 +358,29 @@ fn tangent_flipping_is_detected_and_headings_stay_continuous() {
     );
     assert!(repaired < 0.5 * raw, "repair {repaired} vs raw {raw}");
 }
+
+#[test]
+fn a_partner_frame_far_out_of_range_is_an_error_not_an_overflow() {
+    let paths = vec![PathSpec::new(arc(60), H), PathSpec::new(straight(60), H)];
+    let c = Constraint::RelativePosition {
+        path: 1,
+        frames: Frames::Range {
+            frames: [0, 20],
+            sample_every: 10,
+        },
+        other: 0,
+        other_frame: usize::MAX,
+        offset: None,
+        strength: Strength::hard(),
+    };
+    let err = PathEditor::new(
+        paths,
+        vec![pin(0, 0, arc(60)[0], true), c],
+        Options::default(),
+    )
+    .unwrap_err();
+    assert!(
+        err.to_string().contains("partner frame") && err.to_string().contains("out of range"),
+        "{err}"
+    );
+}

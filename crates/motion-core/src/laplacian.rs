@@ -1127,6 +1127,25 @@ fn constraint_rows2(
             Stencil::Fixed(_) => row,
         }
     };
+    // Samples of a relative constraint, with the partner's frames (which advance with them) checked.
+    let partner_frames = |path: usize,
+                          frames: &Frames,
+                          other: usize,
+                          other_frame: usize|
+     -> Result<(Vec<usize>, usize), EditError> {
+        let samples = check_frames(path, frames)?;
+        let (first, last) = frames.bounds();
+        let n_other = paths[other].points.len();
+        let last_other = other_frame.saturating_add(last - first);
+        if last_other >= n_other {
+            return Err(invalid(
+                index,
+                c,
+                format!("partner frame {last_other} out of range 0..{n_other} for path {other}"),
+            ));
+        }
+        Ok((samples, first))
+    };
     check_path(c.path())?;
     if let Some(o) = c.other() {
         check_path(o)?;
@@ -1191,19 +1210,7 @@ fn constraint_rows2(
             offset,
             ..
         } => {
-            let samples = check_frames(*path, frames)?;
-            let (first, last) = frames.bounds();
-            let n_other = paths[*other].points.len();
-            if other_frame + (last - first) >= n_other {
-                return Err(invalid(
-                    index,
-                    c,
-                    format!(
-                        "partner frame {} out of range 0..{n_other} for path {other}",
-                        other_frame + (last - first)
-                    ),
-                ));
-            }
+            let (samples, first) = partner_frames(*path, frames, *other, *other_frame)?;
             if let Some(o) = offset
                 && !o.is_finite()
             {
@@ -1253,19 +1260,7 @@ fn constraint_rows2(
             angle,
             ..
         } => {
-            let samples = check_frames(*path, frames)?;
-            let (first, last) = frames.bounds();
-            let n_other = paths[*other].points.len();
-            if other_frame + (last - first) >= n_other {
-                return Err(invalid(
-                    index,
-                    c,
-                    format!(
-                        "partner frame {} out of range 0..{n_other} for path {other}",
-                        other_frame + (last - first)
-                    ),
-                ));
-            }
+            let (samples, first) = partner_frames(*path, frames, *other, *other_frame)?;
             if rigid[*path].whole {
                 return Err(invalid(
                     index,

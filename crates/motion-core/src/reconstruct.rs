@@ -381,7 +381,9 @@ impl SceneEdit {
         Ok(Self { paths, editor })
     }
 
-    /// Character `k` along its edited path, at its own frames.
+    /// Character `k` along its edited path, at its own frames, fully refined. This refines every
+    /// character (end-effector targets may be other characters' joints); for all characters at once use
+    /// [`SceneEdit::full_clips`] or [`SceneEdit::outputs`], which do that work once.
     #[must_use]
     pub fn character_clip(&self, scene: &LoadedScene, k: usize) -> Clip {
         let (mut clips, _, _) = self.full_clips(scene);

@@ -742,6 +742,17 @@ impl Scene {
                     Err(json_err(file, at(field), "values must be finite"))
                 }
             };
+            let partner = |other: &str| -> Result<(), MotionError> {
+                character_ref(other, "other")?;
+                if other == c.character() {
+                    return Err(json_err(
+                        file,
+                        at("other"),
+                        "a relative constraint needs two different characters",
+                    ));
+                }
+                Ok(())
+            };
             match c {
                 Constraint::PinPosition { frames, target, .. } => {
                     check_frames(frames)?;
@@ -767,14 +778,7 @@ impl Scene {
                     ..
                 } => {
                     check_frames(frames)?;
-                    character_ref(other, "other")?;
-                    if other == c.character() {
-                        return Err(json_err(
-                            file,
-                            at("other"),
-                            "a relative constraint needs two different characters",
-                        ));
-                    }
+                    partner(other)?;
                     if let Some(o) = offset {
                         finite(o, "offset")?;
                     }
@@ -786,14 +790,7 @@ impl Scene {
                     ..
                 } => {
                     check_frames(frames)?;
-                    character_ref(other, "other")?;
-                    if other == c.character() {
-                        return Err(json_err(
-                            file,
-                            at("other"),
-                            "a relative constraint needs two different characters",
-                        ));
-                    }
+                    partner(other)?;
                     if let Some(a) = angle {
                         finite(&[*a], "angle")?;
                     }
