@@ -445,3 +445,94 @@ fn a_target_beyond_the_arm_is_reached_by_leaning_the_spine() {
         );
     }
 }
+
+#[test]
+fn a_box_handed_over_between_two_characters_stays_in_both_pairs_of_hands() {
+    // A walks carrying a box and hands it, two seconds in, to B who stands facing A (placed facing -z; an
+    // idle has no tangent to direct) and holds it after.
+    let root = troupe::workspace_root();
+    let walk = root.join("assets/clips/walk.bvh");
+    let idle = root.join("assets/clips/idle.bvh");
+    let imp = bvh::read_file(&walk, &BvhOptions::default()).unwrap();
+    let k = 60;
+    let t_h = k as f64 * H;
+    let mut w = Vec::new();
+    imp.clip.world_positions(&imp.skeleton, 0, &mut w);
+    let mid = w[imp.skeleton.pelvis()] + glam::DVec3::new(0.0, 0.1, 0.35);
+    let p = RootPath::extract(&imp.skeleton, &imp.clip, &PathOptions::default()).points;
+    let scene_json = |end_shift: f64| {
+        let end = p[120] + DVec2::new(end_shift, 0.0);
+        serde_json::json!({
+            "version": 1,
+            "characters": [
+                {"name": "A", "segments": [{"clip": walk.to_string_lossy()}]},
+                {"name": "B", "segments": [{"clip": idle.to_string_lossy()}], "placement": {"position": [0.0, 3.0], "heading_deg": 180}}
+            ],
+            "props": [{"name": "box", "kind": "box", "size": [0.4, 0.3, 0.3], "placement": {"position": [mid.x, mid.z]}, "height": mid.y,
+                       "attachments": [{"characters": ["A"], "pick_up": 0.0, "put_down": t_h},
+                                       {"characters": ["B"], "pick_up": t_h, "put_down": 6.0}]}],
+            "constraints": [
+                {"type": "pin_position", "character": "A", "frame": 0, "target": [p[0].x, p[0].y], "hard": true},
+                {"type": "pin_position", "character": "A", "frame": 120, "target": [end.x, end.y], "hard": true},
+                {"type": "relative_position", "character": "B", "frame": k, "other": "A", "other_frame": k, "offset": [0.7, 0.0], "hard": true},
+                {"type": "end_effector", "character": "A", "joint": "LeftHand", "frames": [0, k], "target": {"prop": {"prop": "box", "offset": [0.2, 0.0, 0.0]}}},
+                {"type": "end_effector", "character": "A", "joint": "RightHand", "frames": [0, k], "target": {"prop": {"prop": "box", "offset": [-0.2, 0.0, 0.0]}}},
+                // B faces the other way: its left hand takes the box's -x side.
+                {"type": "end_effector", "character": "B", "joint": "LeftHand", "frames": [k, 180], "target": {"prop": {"prop": "box", "offset": [-0.2, 0.0, 0.0]}}},
+                {"type": "end_effector", "character": "B", "joint": "RightHand", "frames": [k, 180], "target": {"prop": {"prop": "box", "offset": [0.2, 0.0, 0.0]}}}
+            ]
+        })
+    };
+    let tmp = tempfile::tempdir().unwrap();
+    let path = tmp.path().join("handover.json");
+    let mut handover_points = Vec::new();
+    for shift in [0.0, 0.8] {
+        std::fs::write(&path, serde_json::to_string(&scene_json(shift)).unwrap()).unwrap();
+        let loaded = motion_core::scene::Scene::load(&path).unwrap();
+        let edit =
+            motion_core::reconstruct::SceneEdit::new(&loaded, Options::default(), "handover.json")
+                .unwrap();
+        let (clips, _, effectors) = edit.full_clips(&loaded);
+        for (c, list) in effectors.iter().enumerate() {
+            for e in list {
+                println!(
+                    "shift {shift}: character {c} constraint {}: max distance {:.2e} m, {} unreachable",
+                    e.constraint, e.max_distance_m, e.unreachable_frames
+                );
+                assert_eq!(e.unreachable_frames, 0);
+                assert!(e.max_distance_m < 0.01, "{}", e.max_distance_m);
+            }
+        }
+        let report = edit.report(&loaded);
+        assert!(report.warnings.is_empty(), "{:?}", report.warnings);
+        // At the hand-over all four hands hold the box: A's and B's hands meet on its two sides.
+        let (l, r) = (
+            imp.skeleton.find("LeftHand").unwrap(),
+            imp.skeleton.find("RightHand").unwrap(),
+        );
+        let mut wa = Vec::new();
+        let mut wb = Vec::new();
+        clips[0].world_positions(&loaded.characters[0].skeleton, k, &mut wa);
+        clips[1].world_positions(&loaded.characters[1].skeleton, k, &mut wb);
+        assert!(
+            (wa[l] - wb[r]).length() < 0.02,
+            "{}",
+            (wa[l] - wb[r]).length()
+        );
+        assert!(
+            (wa[r] - wb[l]).length() < 0.02,
+            "{}",
+            (wa[r] - wb[l]).length()
+        );
+        // B stands 0.7 m in front of A.
+        let pa = &edit.editor.result().paths[0].points;
+        let pb = &edit.editor.result().paths[1].points;
+        assert!(((pb[k] - pa[k]).length() - 0.7).abs() < 1e-6);
+        handover_points.push(pb[k]);
+        // B's hands stay on the box until its put-down, without pops.
+        clips[1].world_positions(&loaded.characters[1].skeleton, 180, &mut wb);
+        assert!(((wb[l] - wb[r]).length() - 0.4).abs() < 0.02);
+    }
+    // Moving A's end moves the meeting point, and B with it.
+    assert!((handover_points[1] - handover_points[0]).length() > 0.2);
+}
