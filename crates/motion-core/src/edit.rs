@@ -266,9 +266,7 @@ impl PathEditor {
                 .iter()
                 .map(|p| EditedPath {
                     points: p.points.clone(),
-                    times: (0..p.points.len())
-                        .map(|i| p.t0 + i as f64 * p.frame_time)
-                        .collect(),
+                    times: p.original_times(),
                     rigid: vec![false; p.points.len()],
                     rigid_rotation: vec![None; p.points.len()],
                     flipped: vec![false; p.points.len()],

@@ -74,6 +74,10 @@ pub struct PathSpec {
     pub planted: Option<Vec<bool>>,
     /// Extra rigid frame ranges (both ends included).
     pub rigid: Vec<[usize; 2]>,
+    /// Original durations of the steps between consecutive points (seconds, `len − 1` of them) when the
+    /// points are not uniformly spaced in time, as on the subsampled paths of discrete editing; `None`
+    /// means every step is `frame_time`.
+    pub steps: Option<Vec<f64>>,
 }
 
 impl PathSpec {
@@ -87,7 +91,29 @@ impl PathSpec {
             facings: None,
             planted: None,
             rigid: Vec::new(),
+            steps: None,
         }
+    }
+
+    /// Original duration of step `i` (from point `i` to `i + 1`).
+    #[must_use]
+    pub fn step(&self, i: usize) -> f64 {
+        self.steps
+            .as_ref()
+            .and_then(|s| s.get(i).copied())
+            .unwrap_or(self.frame_time)
+    }
+
+    /// Original time of every point: `t0` plus the steps before it.
+    #[must_use]
+    pub fn original_times(&self) -> Vec<f64> {
+        let mut t = self.t0;
+        let mut v = Vec::with_capacity(self.points.len());
+        for i in 0..self.points.len() {
+            v.push(t);
+            t += self.step(i);
+        }
+        v
     }
 }
 
@@ -717,11 +743,15 @@ impl SpatialSystem {
                     message: format!("needs at least 3 points, has {}", p.points.len()),
                 });
             }
-            let good_time = p.frame_time.is_finite() && p.frame_time > 0.0;
+            let good_time = p.frame_time.is_finite()
+                && p.frame_time > 0.0
+                && p.steps.as_ref().is_none_or(|s| {
+                    s.len() + 1 == p.points.len() && s.iter().all(|x| x.is_finite() && *x > 0.0)
+                });
             if !good_time || !p.points.iter().all(|q| q.is_finite()) {
                 return Err(EditError::Path {
                     path: k,
-                    message: "points and frame time must be finite".into(),
+                    message: "points, frame time and steps must be finite (steps positive, one fewer than points)".into(),
                 });
             }
         }

@@ -27,6 +27,7 @@ pub mod scene;
 pub mod skeleton;
 pub mod solve_format;
 pub mod sparse;
+pub mod splice;
 pub mod timewarp;
 
 pub use clip::Clip;

@@ -46,6 +46,7 @@ impl ScenePaths {
                 facings: Some(rp.facings.clone()),
                 planted: contacts.found_feet.then(|| contacts.both()),
                 rigid: Vec::new(),
+                steps: None,
             });
             root_paths.push(rp);
         }

@@ -64,7 +64,7 @@ pub struct Scene {
 pub struct CharacterSpec {
     /// Unique name, used by constraints.
     pub name: String,
-    /// Clip segments played one after another (each later one aligned to the end of the previous).
+    /// Clip segments played one after another, each joined to the previous by [`crate::splice`].
     pub segments: Vec<Segment>,
     /// Where the first frame stands and faces; absent keeps the clip's own coordinates (as captured pairs need).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -962,11 +962,10 @@ impl Scene {
                         ),
                     ));
                 }
-                let part = resampled.trimmed(seg.from..to)?;
                 match (&skeleton, &mut clip) {
                     (None, _) => {
                         skeleton = Some(skel);
-                        clip = Some(part);
+                        clip = Some(resampled.trimmed(seg.from..to)?);
                     }
                     (Some(s), Some(c)) => {
                         if s.names() != skel.names() || s.parents() != skel.parents() {
@@ -979,7 +978,7 @@ impl Scene {
                                 ),
                             ));
                         }
-                        append_aligned(s, c, &part)?;
+                        crate::splice::append_segment(s, c, &resampled, seg.from, to)?;
                     }
                     (Some(_), None) => unreachable!("skeleton and clip are set together"),
                 }
@@ -1155,35 +1154,6 @@ fn load_clip(path: &Path, seg: &Segment) -> Result<(Skeleton, Clip), MotionError
     }
 }
 
-/// Ground-plane frame (position and facing) of the path at frame `f`.
-fn ground_frame(path: &RootPath, f: usize) -> DAffine3 {
-    let p = path.points[f];
-    DAffine3::from_rotation_translation(
-        DQuat::from_rotation_y(path.facings[f]),
-        DVec3::new(p.x, 0.0, p.y),
-    )
-}
-
-/// Appends `part` after `clip`, moved on the ground so that its first frame continues from the last one.
-fn append_aligned(skeleton: &Skeleton, clip: &mut Clip, part: &Clip) -> Result<(), MotionError> {
-    let opts = PathOptions::default();
-    let a = RootPath::extract(skeleton, clip, &opts);
-    let b = RootPath::extract(skeleton, &part.trimmed(0..1)?, &opts);
-    let last = a.len() - 1;
-    // Continue with the previous segment's last step so that the joint between segments moves on.
-    let step = if last > 0 {
-        a.points[last] - a.points[last - 1]
-    } else {
-        DVec2::ZERO
-    };
-    let mut target = ground_frame(&a, last);
-    target.translation += DVec3::new(step.x, 0.0, step.y);
-    let world_from_part = target * ground_frame(&b, 0).inverse();
-    let mut moved = part.clone();
-    moved.transform_root(world_from_part);
-    clip.concatenate(&moved)
-}
-
 /// Moves the clip on the ground so that frame 0 stands at the placement, facing its heading.
 fn place(skeleton: &Skeleton, clip: &mut Clip, placement: &Placement) {
     let path = RootPath::extract(
@@ -1195,7 +1165,7 @@ fn place(skeleton: &Skeleton, clip: &mut Clip, placement: &Placement) {
         DQuat::from_rotation_y(placement.heading_deg.to_radians()),
         DVec3::new(placement.position[0], 0.0, placement.position[1]),
     );
-    clip.transform_root(target * ground_frame(&path, 0).inverse());
+    clip.transform_root(target * crate::splice::ground_frame(&path, 0).inverse());
 }
 
 fn check_frames(scene: &LoadedScene, file: &str) -> Result<(), MotionError> {

@@ -179,6 +179,7 @@ impl Problem {
                 facings: p.facings.clone(),
                 planted: p.planted.clone(),
                 rigid: p.rigid.clone(),
+                steps: None,
             })
             .collect()
     }

@@ -84,14 +84,7 @@ pub fn solve_cached(
     cache: &mut TimeCache,
 ) -> Result<TimeResult, EditError> {
     let np = paths.len();
-    let uniform: Vec<Vec<f64>> = paths
-        .iter()
-        .map(|p| {
-            (0..p.points.len())
-                .map(|i| p.t0 + i as f64 * p.frame_time)
-                .collect()
-        })
-        .collect();
+    let uniform: Vec<Vec<f64>> = paths.iter().map(PathSpec::original_times).collect();
     let mut result = TimeResult {
         times: uniform.clone(),
         iterations: 0,
@@ -223,13 +216,16 @@ pub fn solve_cached(
         for &k in &members {
             let h = paths[k].frame_time;
             for i in 0..paths[k].points.len() - 1 {
+                // A step standing for m frames weighs 1/√m: m equal frame steps stretched by δ in all
+                // cost m·(δ/m)² = δ²/m, so subsampled paths approximate the full energy.
+                let step = paths[k].step(i);
                 soft.push((
                     Row1 {
                         terms: vec![(k, i + 1, 1.0), (k, i, -1.0)],
-                        target: h,
+                        target: step,
                         constraint: None,
                     },
-                    1.0,
+                    (h / step).sqrt(),
                 ));
             }
         }
@@ -321,10 +317,10 @@ pub fn solve_cached(
             }
             let mut added = false;
             for &k in &members {
-                let h = paths[k].frame_time;
-                let (lo, hi) = (options.h_min_ratio * h, options.h_max_ratio * h);
-                let tol = 1e-12 * h.max(1.0);
+                let tol = 1e-12 * paths[k].frame_time.max(1.0);
                 for i in 0..times[k].len() - 1 {
+                    let h = paths[k].step(i);
+                    let (lo, hi) = (options.h_min_ratio * h, options.h_max_ratio * h);
                     let step = times[k][i + 1] - times[k][i];
                     let bound = if step < lo - tol {
                         Some(lo)

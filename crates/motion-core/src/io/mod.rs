@@ -77,3 +77,26 @@ pub fn gltf_clip(
     };
     Ok((import.skeleton, clip))
 }
+
+/// Loads a clip file by its extension: a BVH with default import settings (units detected, T-pose
+/// dropped), or the first animation of a glTF/GLB file.
+pub fn load_clip_file(
+    path: &Path,
+) -> Result<(crate::skeleton::Skeleton, crate::clip::Clip), MotionError> {
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase)
+        .unwrap_or_default();
+    match ext.as_str() {
+        "bvh" => {
+            let imp = bvh::read_file(path, &bvh::BvhOptions::default())?;
+            Ok((imp.skeleton, imp.clip))
+        }
+        "glb" | "gltf" => gltf_clip(path, None, None),
+        _ => Err(MotionError::Format {
+            file: path.display().to_string(),
+            message: "unknown clip format (expected .bvh, .glb or .gltf)".into(),
+        }),
+    }
+}
