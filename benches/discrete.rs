@@ -1,1 +1,89 @@
-fn main() {}
+//! Criterion group `discrete`: one update of discrete-transform evaluation (enumerate, prune, evaluate
+//! every candidate; Algorithm 1 lines 3–11 without applying) on Table-1-shaped scenes of 4×150, 10×250 and
+//! 78×200 frames, half-way through the scripted drag.
+//!
+//! Sources: the shared captured walks (the project's own walks when `../shared` is absent). The
+//! candidate counts before and after pruning are printed once per scene.
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use motion_core::io::bvh::{self, BvhOptions};
+use motion_graph::Source;
+use motion_graph::bench::discrete_scene;
+use motion_graph::discrete::Settings;
+
+const H: f64 = 1.0 / 30.0;
+
+fn sources() -> Vec<Source> {
+    let mut files = Vec::new();
+    if let Some(dir) = troupe::shared_dir() {
+        for f in [
+            "cmu_16_11_walk_veer_left.bvh",
+            "bandai1_walk_normal_001.bvh",
+            "cmu_02_01_walk.bvh",
+            "cmu_iclone_07_01_walk.bvh",
+        ] {
+            files.push(dir.join("mocap").join(f));
+        }
+    }
+    if files.is_empty() {
+        for f in ["walk.bvh", "walk_start_stop.bvh"] {
+            files.push(troupe::workspace_root().join("assets/clips").join(f));
+        }
+    }
+    files
+        .iter()
+        .map(|f| {
+            let imp = bvh::read_file(f, &BvhOptions::default()).expect("bench clip loads");
+            Source::new(
+                f.file_name()
+                    .map(|n| n.to_string_lossy().into_owned())
+                    .unwrap_or_default(),
+                imp.skeleton,
+                imp.clip.resampled(H).expect("resamples"),
+            )
+        })
+        .collect()
+}
+
+fn bench(c: &mut Criterion) {
+    let mut group = c.benchmark_group("discrete");
+    group.sample_size(20);
+    for (characters, frames) in [(4, 150), (10, 250), (78, 200)] {
+        let mut scene = discrete_scene(sources(), characters, frames, Settings::default())
+            .expect("bench scene builds");
+        let half = scene.drag_targets.len() / 2;
+        let mut changes = 0;
+        for t in &scene.drag_targets[..half] {
+            scene
+                .editor
+                .set_target(scene.drag_constraint, *t)
+                .expect("drag step solves");
+            changes += usize::from(scene.editor.update().expect("update").change.is_some());
+        }
+        let (report, best) = scene.editor.propose();
+        let counts = scene
+            .editor
+            .constraints()
+            .iter()
+            .fold([0usize; 2], |mut a, k| {
+                a[usize::from(k.strength().hard)] += 1;
+                a
+            });
+        println!(
+            "{characters}×{frames}: {} soft / {} hard constraints; candidates {} enumerated, {} after structural pruning, {} evaluated; {changes} changes in the first {half} drag steps; best now {:?}",
+            counts[0],
+            counts[1],
+            report.enumerated,
+            report.after_structural_pruning,
+            report.evaluated,
+            best.map(|b| b.0.transformation.kind())
+        );
+        group.bench_function(format!("evaluate_{characters}x{frames}"), |b| {
+            b.iter(|| scene.editor.propose());
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

@@ -37,6 +37,7 @@ fn spec(skel: &Skeleton, clip: &Clip) -> (PathSpec, RootPath) {
         facings: Some(rp.facings.clone()),
         planted: Some(contacts.both()),
         rigid: Vec::new(),
+        steps: None,
     };
     (spec, rp)
 }

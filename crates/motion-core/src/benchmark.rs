@@ -113,9 +113,23 @@ pub fn laplacian_scene(
         spec.t0 = 0.0;
         paths.push(spec);
     }
+    let (constraints, drag_constraint, drag_targets) = table1_constraints(&paths);
+    BenchScene {
+        paths,
+        constraints,
+        drag_constraint,
+        drag_targets,
+    }
+}
+
+/// The constraints of [`laplacian_scene`] for any paths of at least 16 frames each (targets at their
+/// current values), with the scripted drag: the constraints, the index of the dragged one (the last
+/// path's end pin) and its 30 targets (1.5 m sideways).
+#[must_use]
+pub fn table1_constraints(paths: &[PathSpec]) -> (Vec<Constraint>, usize, Vec<Target>) {
     let hard = Strength::hard;
     let mut constraints = Vec::new();
-    let spread = |count: usize| -> Vec<usize> {
+    let spread = |frames: usize, count: usize| -> Vec<usize> {
         (1..=count)
             .map(|k| k * (frames - 1) / (count + 1))
             .collect()
@@ -123,6 +137,7 @@ pub fn laplacian_scene(
     let mut drag_constraint = 0;
     for (c, path) in paths.iter().enumerate() {
         let pts = &path.points;
+        let frames = pts.len();
         let last = frames - 1;
         constraints.push(Constraint::PinPosition {
             path: c,
@@ -137,7 +152,7 @@ pub fn laplacian_scene(
             target: pts[last],
             strength: hard(),
         });
-        for f in spread(3) {
+        for f in spread(frames, 3) {
             let d = pts[f + 1] - pts[f - 1];
             constraints.push(Constraint::PinDirection {
                 path: c,
@@ -146,7 +161,7 @@ pub fn laplacian_scene(
                 strength: hard(),
             });
         }
-        for f in spread(12) {
+        for f in spread(frames, 12) {
             if c == 0 {
                 constraints.push(Constraint::PinPosition {
                     path: c,
@@ -172,7 +187,7 @@ pub fn laplacian_scene(
             strength: hard(),
         });
         if c > 0 {
-            for f in spread(12) {
+            for f in spread(frames, 12) {
                 constraints.push(Constraint::Sync {
                     path: c,
                     frame: f,
@@ -183,7 +198,7 @@ pub fn laplacian_scene(
                 });
             }
         }
-        for f in spread(10) {
+        for f in spread(frames, 10) {
             constraints.push(Constraint::PinPosition {
                 path: c,
                 frames: Frames::Instant { frame: f + 3 },
@@ -193,14 +208,12 @@ pub fn laplacian_scene(
         }
     }
     // Drag the last character's end 1.5 m sideways in 30 steps.
-    let end = paths[characters - 1].points[frames - 1];
+    let Some(last_path) = paths.last() else {
+        return (constraints, 0, Vec::new());
+    };
+    let end = last_path.points[last_path.points.len() - 1];
     let drag_targets = (1..=30)
         .map(|k| Target::Point(end + DVec2::new(0.05 * k as f64, 0.0)))
         .collect();
-    BenchScene {
-        paths,
-        constraints,
-        drag_constraint,
-        drag_targets,
-    }
+    (constraints, drag_constraint, drag_targets)
 }

@@ -85,31 +85,70 @@ pub fn append_segment(
     target = target * ground_frame(&b, 0).inverse();
     part.transform_root(target);
     if from > 0 {
-        // Pose difference between the two similar frames, blended out over the first appended frames.
-        let j = clip.joint_count();
-        let d: Vec<DQuat> = (0..j)
-            .map(|k| (clip.rotations(last)[k] * part.rotations(0)[k].inverse()).normalize())
-            .collect();
-        let dy = clip.root_translation(last).y - part.root_translation(0).y;
-        let mut dxz = clip.root_translation(last) - part.root_translation(0);
-        dxz.y = 0.0;
-        for f in 1..part.frame_count() {
-            let w = blend_weight(f - 1);
-            if w <= 0.0 {
-                break;
-            }
-            for (k, dk) in d.iter().enumerate() {
-                let q = part.rotations(f)[k];
-                part.rotations_mut(f)[k] = (slerp_short(DQuat::IDENTITY, *dk, w) * q).normalize();
-            }
-            let r = &mut part.translations_mut(f)[0];
-            r.y += w * dy;
-            r.x += w * dxz.x;
-            r.z += w * dxz.z;
-        }
+        blend_join(skeleton, clip, &mut part);
         part = part.trimmed(1..part.frame_count())?;
     }
     clip.concatenate(&part)
+}
+
+/// Blends out the pose difference between `clip`'s last frame and `part`'s frame 0 (the two similar
+/// frames, already ground-aligned) over `part`'s next [`BLEND_FRAMES`] frames.
+///
+/// Joints below the pelvis take the difference of their local rotations. The pelvis takes the difference
+/// of its *world* rotation (tilt and roll: the facing turns already agree) and of its world position
+/// (height), applied above its parent; joints above the pelvis (a stationary root such as Bandai's
+/// `joint_Root`) carry the ground alignment and are not blended.
+fn blend_join(skeleton: &Skeleton, clip: &Clip, part: &mut Clip) {
+    let last = clip.frame_count() - 1;
+    let j = clip.joint_count();
+    let pelvis = skeleton.pelvis();
+    let parents = skeleton.parents();
+    let mut above = vec![false; j];
+    let mut k = parents.get(pelvis).copied().flatten();
+    while let Some(a) = k {
+        above[a] = true;
+        k = parents[a];
+    }
+    let (mut wl, mut wp) = (Vec::new(), Vec::new());
+    clip.world_transforms(skeleton, last, &mut wl);
+    part.world_transforms(skeleton, 0, &mut wp);
+    let d_pelvis = (rotation(&wl[pelvis]) * rotation(&wp[pelvis]).inverse()).normalize();
+    let d_pos = wl[pelvis].translation - wp[pelvis].translation;
+    let d: Vec<DQuat> = (0..j)
+        .map(|k| (clip.rotations(last)[k] * part.rotations(0)[k].inverse()).normalize())
+        .collect();
+    let mut world = Vec::new();
+    for f in 1..part.frame_count() {
+        let w = blend_weight(f - 1);
+        if w <= 0.0 {
+            break;
+        }
+        let parent_rot = match parents.get(pelvis).copied().flatten() {
+            Some(p) => {
+                part.world_transforms(skeleton, f, &mut world);
+                rotation(&world[p])
+            }
+            None => DQuat::IDENTITY,
+        };
+        for (k, dk) in d.iter().enumerate() {
+            if above[k] {
+                continue;
+            }
+            let q = part.rotations(f)[k];
+            part.rotations_mut(f)[k] = if k == pelvis {
+                let dw = slerp_short(DQuat::IDENTITY, d_pelvis, w);
+                (parent_rot.inverse() * dw * parent_rot * q).normalize()
+            } else {
+                (slerp_short(DQuat::IDENTITY, *dk, w) * q).normalize()
+            };
+        }
+        // Joint 0 has no parent: its translation is in world space, and moving it moves the pelvis.
+        part.translations_mut(f)[0] += w * d_pos;
+    }
+}
+
+fn rotation(t: &DAffine3) -> DQuat {
+    DQuat::from_mat3(&glam::DMat3::from(t.matrix3)).normalize()
 }
 
 /// Largest frame-to-frame change of any joint's local rotation (radians) in frames `range` of `clip`.

@@ -559,6 +559,12 @@ impl DiscreteEditor {
                 _ => None,
             })
             .collect();
+        let relevant: Vec<Constraint> = self
+            .constraints
+            .iter()
+            .filter(|c| c.path() == k || c.other() == Some(k))
+            .cloned()
+            .collect();
         let kept: Vec<Transformation> = all
             .into_iter()
             .filter(|tr| self.settings.allows(tr.kind()))
@@ -568,7 +574,7 @@ impl DiscreteEditor {
                 (removed == 0 || in_range(removed)) && (inserted == 0 || in_range(inserted))
             })
             .filter(|tr| varying.iter().all(|&last| tr.after() > last))
-            .filter(|tr| remap_constraints(&self.constraints, k, tr).is_ok())
+            .filter(|tr| remap_constraints(&relevant, k, tr).is_ok())
             .collect();
         // Enclosing: drop a candidate whose span strictly contains another of the same kind.
         let mut keep = vec![true; kept.len()];
@@ -690,7 +696,17 @@ impl DiscreteEditor {
     }
 
     fn ctx(&self) -> Ctx<'_> {
+        let mut relevant = vec![Vec::new(); self.characters.len()];
+        for c in &self.constraints {
+            relevant[c.path()].push(c.clone());
+            if let Some(o) = c.other()
+                && o != c.path()
+            {
+                relevant[o].push(c.clone());
+            }
+        }
         Ctx {
+            relevant,
             graph: &self.graph,
             characters: &self.characters,
             constraints: &self.constraints,
@@ -700,14 +716,16 @@ impl DiscreteEditor {
         }
     }
 
-    /// One update of Algorithm 1: enumerate, prune, evaluate (in parallel), apply the best candidate if
-    /// it lowers the energy, and solve the continuous problem once on the result.
-    pub fn update(&mut self) -> Result<UpdateReport, EditError> {
+    /// Lines 3–11 of Algorithm 1 without applying anything: enumerate, prune, evaluate every candidate and
+    /// the unchanged motion (in parallel), and return the counts with the best candidate, its character's
+    /// unchanged energy and the energy change, when one lowers the energy by more than the margin.
+    pub fn propose(&mut self) -> (UpdateReport, Option<(Candidate, f64, f64)>) {
         let start = Instant::now();
         let (enumerated, structural, candidates) = self.candidates();
         let mut chars: Vec<usize> = candidates.iter().map(|c| c.character).collect();
         chars.dedup();
-        let this = self.ctx();
+        let ctx = self.ctx();
+        let this = &ctx;
         let baselines: Vec<(usize, Option<f64>)> = chars
             .par_iter()
             .map(|&k| (k, this.evaluate(k, None, Evaluation::Subsampled).ok()))
@@ -731,19 +749,26 @@ impl DiscreteEditor {
             .iter()
             .filter(|(_, d)| d.is_finite())
             .min_by(|a, b| a.1.total_cmp(&b.1))
-            .copied();
-        let mut report = UpdateReport {
+            .copied()
+            .filter(|(c, d)| {
+                *d < -(self.settings.min_gain + self.settings.margin * base[&c.character].abs())
+            })
+            .map(|(c, d)| (c, base[&c.character], d));
+        let report = UpdateReport {
             enumerated,
             after_structural_pruning: structural,
             evaluated: candidates.len(),
+            discrete_ms: start.elapsed().as_secs_f64() * 1e3,
             ..Default::default()
         };
-        report.discrete_ms = start.elapsed().as_secs_f64() * 1e3;
-        if let Some((cand, delta)) = best
-            && delta
-                < -(self.settings.min_gain + self.settings.margin * base[&cand.character].abs())
-        {
-            let before = base[&cand.character];
+        (report, best)
+    }
+
+    /// One update of Algorithm 1: [`DiscreteEditor::propose`], then apply the best candidate if there is
+    /// one and solve the continuous problem once on the result.
+    pub fn update(&mut self) -> Result<UpdateReport, EditError> {
+        let (mut report, best) = self.propose();
+        if let Some((cand, before, delta)) = best {
             let t0 = Instant::now();
             self.apply(cand)?;
             report.continuous_ms = t0.elapsed().as_secs_f64() * 1e3;
@@ -811,7 +836,8 @@ impl DiscreteEditor {
     pub fn rank_check(&mut self, limit: usize) -> Result<(f64, usize), EditError> {
         let (_, _, candidates) = self.candidates();
         let candidates: Vec<Candidate> = candidates.into_iter().take(limit).collect();
-        let this = self.ctx();
+        let ctx = self.ctx();
+        let this = &ctx;
         let mut pairs: Vec<(f64, f64)> = Vec::new();
         let mut chars: Vec<usize> = candidates.iter().map(|c| c.character).collect();
         chars.sort_unstable();
@@ -845,8 +871,9 @@ impl DiscreteEditor {
 }
 
 /// What evaluating candidates reads (shared between threads).
-#[derive(Clone, Copy)]
 struct Ctx<'a> {
+    /// Per character, the constraints that involve it (as path or partner), in order.
+    relevant: Vec<Vec<Constraint>>,
     graph: &'a MotionGraph,
     characters: &'a [Character],
     constraints: &'a [Constraint],
@@ -932,13 +959,13 @@ impl Ctx<'_> {
         let n = full.points.len();
         let new_constraints = match tr {
             Some(t) => {
-                remap_constraints(self.constraints, k, t).map_err(|b| EditError::Invalid {
+                remap_constraints(&self.relevant[k], k, t).map_err(|b| EditError::Invalid {
                     index: b.constraint,
                     kind: "discrete",
                     message: "the transformation removes a constrained frame".into(),
                 })?
             }
-            None => self.constraints.to_vec(),
+            None => self.relevant[k].clone(),
         };
         let result = self.result;
         // Frames the subsample must keep.
@@ -1029,7 +1056,7 @@ impl Ctx<'_> {
         let partner_tangent = |j: usize, f: usize| tangent(&result.paths[j].points, f);
         let orig_tangent = |j: usize, f: usize| tangent(&self.characters[j].spec.points, f);
         let mut sub_constraints: Vec<Constraint> = Vec::new();
-        for (old, c) in self.constraints.iter().zip(&new_constraints) {
+        for (old, c) in self.relevant[k].iter().zip(&new_constraints) {
             let mine = c.path() == k;
             let theirs = c.other() == Some(k);
             if !mine && !theirs {
