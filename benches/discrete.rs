@@ -78,8 +78,25 @@ fn bench(c: &mut Criterion) {
             report.evaluated,
             best.map(|b| b.0.transformation.kind())
         );
+        // Each iteration follows a new drag step (untimed: that is the continuous solve), alternating
+        // between two neighbouring targets so that every update sees changed constraints.
+        let targets = [scene.drag_targets[half], scene.drag_targets[half - 1]];
+        let mut flip = 0usize;
         group.bench_function(format!("evaluate_{characters}x{frames}"), |b| {
-            b.iter(|| scene.editor.propose());
+            b.iter_custom(|iters| {
+                let mut total = std::time::Duration::ZERO;
+                for _ in 0..iters {
+                    flip ^= 1;
+                    scene
+                        .editor
+                        .set_target(scene.drag_constraint, targets[flip])
+                        .expect("drag step solves");
+                    let start = std::time::Instant::now();
+                    std::hint::black_box(scene.editor.propose());
+                    total += start.elapsed();
+                }
+                total
+            });
         });
     }
     group.finish();

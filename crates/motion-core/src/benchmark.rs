@@ -153,7 +153,8 @@ pub fn table1_constraints(paths: &[PathSpec]) -> (Vec<Constraint>, usize, Vec<Ta
             strength: hard(),
         });
         for f in spread(frames, 3) {
-            let d = pts[f + 1] - pts[f - 1];
+            // The tangent at the pinned frame f + 2, so that the unedited path meets it.
+            let d = pts[f + 3] - pts[f + 1];
             constraints.push(Constraint::PinDirection {
                 path: c,
                 frames: Frames::Instant { frame: f + 2 },

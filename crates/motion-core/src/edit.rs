@@ -68,6 +68,8 @@ pub struct EditResult {
     pub spatial: SpatialStats,
     /// Time-warp energies and residuals (times themselves are in `paths`).
     pub time_energy: f64,
+    /// Per path, its share of `time_energy`.
+    pub time_path_energy: Vec<f64>,
     /// Largest hard temporal residual (s).
     pub time_hard_max: f64,
     /// RMS of soft temporal residuals (s).
@@ -316,6 +318,7 @@ impl PathEditor {
         if let Some(TimeResult {
             times,
             energy,
+            path_energy,
             hard_max,
             soft_rms,
             iterations,
@@ -333,6 +336,7 @@ impl PathEditor {
                 out.times = t;
             }
             self.result.time_energy = energy;
+            self.result.time_path_energy = path_energy;
             self.result.time_hard_max = hard_max;
             self.result.time_soft_rms = soft_rms;
             self.result.inequality_iterations = iterations;

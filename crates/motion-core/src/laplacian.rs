@@ -678,6 +678,8 @@ pub struct SpatialStats {
     pub shape: f64,
     /// Phase-2 scale energy `Σ ‖Â p̂ − â‖²` (m²).
     pub scale: f64,
+    /// Per path, its share of `shape + scale` (the rows of its own shape and scale terms), m².
+    pub path_energy: Vec<f64>,
     /// Largest hard-row residual (m).
     pub hard_max: f64,
     /// Root mean square of the (unweighted) soft constraint residuals (m).
@@ -982,7 +984,10 @@ impl SpatialSystem {
                 flipped: vec![false; p.points.len()],
             })
             .collect();
-        let mut stats = SpatialStats::default();
+        let mut stats = SpatialStats {
+            path_energy: vec![0.0; paths.len()],
+            ..SpatialStats::default()
+        };
         let mut soft_sq = 0.0;
         for comp in &mut self.components {
             solve_component(
@@ -1702,10 +1707,13 @@ fn solve_component(
     let bar = add_displacement(&comp.layout, &comp.paths, originals, &x1);
     let bar_stack = stack(&comp.layout, &comp.paths, &bar);
     let shape_vals = phase1.soft_values(&bar_stack);
-    stats.shape += shape_vals[..comp.soft1.len()]
-        .iter()
-        .map(|v| v.length_squared())
-        .sum::<f64>();
+    for ((row, _), v) in comp.soft1.iter().zip(&shape_vals) {
+        let e = v.length_squared();
+        stats.shape += e;
+        if let Some(pe) = stats.path_energy.get_mut(row.slots[0].0) {
+            *pe += e;
+        }
+    }
 
     // ---- Phase 2 (Eq. 7) ----
     // Rotation of each rigid run, from its anchors' phase-1 turn.
@@ -1894,6 +1902,9 @@ fn solve_component(
         if r < shape_rows {
             let w = phase2.weights[2 * r];
             stats.scale += w * w * e;
+            if let Some(pe) = stats.path_energy.get_mut(comp.shape2[r].0) {
+                *pe += w * w * e;
+            }
         } else {
             *soft_sq += e;
             stats.soft_rows += 2;

@@ -178,38 +178,65 @@ impl Kkt {
     pub fn new(n: usize, soft: &RowMatrix, hard: &RowMatrix) -> Result<Self, KktError> {
         let m = hard.rows();
         let size = n + m;
-        // Upper-triangle (row ≤ col) pairs, stored as (col, row).
-        let mut pairs: Vec<(usize, usize)> =
-            Vec::with_capacity(soft.col.len() * 4 + hard.col.len() + n);
+        // Upper-triangle (row ≤ col) pattern, column by column: count, fill, then sort and dedup each
+        // (short) column — cheaper than sorting all pairs, which dominated building small systems.
+        let mut count = vec![0usize; size + 1];
         for r in 0..soft.rows() {
             let (c, _) = soft.row(r);
             for &a in c {
                 for &b in c {
                     if a <= b {
-                        pairs.push((b, a));
+                        count[b + 1] += 1;
                     }
                 }
             }
         }
         for i in 0..m {
-            let (c, _) = hard.row(i);
-            for &col in c {
-                pairs.push((n + i, col));
+            count[n + i + 1] += hard.row(i).0.len();
+        }
+        for j in 0..n {
+            count[j + 1] += 1;
+        }
+        for c in 0..size {
+            count[c + 1] += count[c];
+        }
+        let mut raw = vec![0usize; count[size]];
+        let mut fill = count.clone();
+        let mut put = |c: usize, r: usize| {
+            raw[fill[c]] = r;
+            fill[c] += 1;
+        };
+        for r in 0..soft.rows() {
+            let (c, _) = soft.row(r);
+            for &a in c {
+                for &b in c {
+                    if a <= b {
+                        put(b, a);
+                    }
+                }
+            }
+        }
+        for i in 0..m {
+            for &col in hard.row(i).0 {
+                put(n + i, col);
             }
         }
         for j in 0..n {
-            pairs.push((j, j));
+            put(j, j);
         }
-        pairs.sort_unstable();
-        pairs.dedup();
         let mut col_ptr = vec![0usize; size + 1];
-        let mut row_idx = Vec::with_capacity(pairs.len());
-        for &(c, r) in &pairs {
-            col_ptr[c + 1] += 1;
-            row_idx.push(r);
-        }
+        let mut row_idx = Vec::with_capacity(raw.len());
         for c in 0..size {
-            col_ptr[c + 1] += col_ptr[c];
+            let column = &mut raw[count[c]..count[c + 1]];
+            column.sort_unstable();
+            let mut last = usize::MAX;
+            for &r in column.iter() {
+                if r != last {
+                    row_idx.push(r);
+                    last = r;
+                }
+            }
+            col_ptr[c + 1] = row_idx.len();
         }
         let slot = |c: usize, r: usize| -> usize {
             let (a, b) = (col_ptr[c], col_ptr[c + 1]);

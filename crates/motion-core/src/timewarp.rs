@@ -36,6 +36,8 @@ pub struct TimeResult {
     pub times: Vec<Vec<f64>>,
     /// Energy `‖M_t t − m_t‖²` of the uniformity rows (s²).
     pub energy: f64,
+    /// Per track, its share of `energy`.
+    pub path_energy: Vec<f64>,
     /// Largest hard residual (s).
     pub hard_max: f64,
     /// RMS of the soft constraint residuals (s).
@@ -86,6 +88,7 @@ pub fn solve_cached(
     let np = paths.len();
     let uniform: Vec<Vec<f64>> = paths.iter().map(PathSpec::original_times).collect();
     let mut result = TimeResult {
+        path_energy: vec![0.0; np],
         times: uniform.clone(),
         iterations: 0,
         ..Default::default()
@@ -354,6 +357,7 @@ pub fn solve_cached(
                 soft_n += 1;
             } else {
                 result.energy += w * w * e * e;
+                result.path_energy[r.terms[0].0] += w * w * e * e;
             }
         }
         for r in &hard[..user_hard] {

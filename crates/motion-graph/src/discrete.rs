@@ -38,7 +38,7 @@ use std::time::Instant;
 
 use glam::{DAffine3, DVec2};
 use motion_core::Clip;
-use motion_core::constraints::{Constraint, Frames, Target};
+use motion_core::constraints::{Constraint, Frames, Strength, Target};
 use motion_core::contact::{self, ContactOptions};
 use motion_core::edit::{EditResult, PathEditor};
 use motion_core::laplacian::{EditError, Options, PathSpec, RigidRuns, rot_left};
@@ -83,6 +83,10 @@ pub struct Settings {
     /// … and by at least this much in absolute terms (m²; 2·10⁻⁴ is a centimetre and a half of RMS
     /// deformation over one row — nothing anyone could see).
     pub min_gain: f64,
+    /// Weight (in the solver's soft-constraint scale, see [`motion_core::constraints::Strength`]) that
+    /// hard constraints take in the subsampled evaluation: 3000 at 30 fps counts as a hundred frames'
+    /// shape rows, so they hold to well under a millimetre.
+    pub stiff_weight: f64,
 }
 
 impl Default for Settings {
@@ -102,6 +106,7 @@ impl Default for Settings {
             c_t: 0.001,
             margin: 0.05,
             min_gain: 2e-4,
+            stiff_weight: 3000.0,
         }
     }
 }
@@ -255,8 +260,12 @@ pub struct UpdateReport {
     pub enumerated: usize,
     /// After the duration, enclosing and constraint rules.
     pub after_structural_pruning: usize,
-    /// After locality: the candidates evaluated.
+    /// After locality: the candidates evaluated in this update.
     pub evaluated: usize,
+    /// Candidates of characters whose inputs did not change since their last evaluation (scores reused).
+    pub reused: usize,
+    /// Candidates of characters too little deformed to gain anything (see [`DiscreteEditor::full_energy`]).
+    pub gated: usize,
     /// The change applied, if any.
     pub change: Option<Change>,
     /// Milliseconds spent on enumeration, pruning and evaluation.
@@ -272,6 +281,14 @@ pub enum Evaluation {
     Subsampled,
     /// Every path, every frame (Algorithm 1 exactly).
     Full,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+struct Memo {
+    key: Vec<u64>,
+    /// Energy of the unchanged motion, and the best candidate with its energy change.
+    base: f64,
+    best: Option<(Transformation, f64)>,
 }
 
 #[derive(Clone, Debug, Default)]
@@ -290,6 +307,9 @@ pub struct DiscreteEditor {
     settings: Settings,
     editor: PathEditor,
     cache: Vec<Option<CandidateCache>>,
+    /// Per character, the inputs of its last evaluation and what it found (exact memoisation: a character
+    /// whose constraints, partners and motion did not change scores the same).
+    memo: Vec<Option<Memo>>,
     history: Vec<Change>,
 }
 
@@ -388,6 +408,7 @@ impl DiscreteEditor {
         let editor = PathEditor::new(specs, constraints.clone(), options.clone())?;
         Ok(Self {
             cache: vec![None; characters.len()],
+            memo: vec![None; characters.len()],
             graph,
             characters,
             constraints,
@@ -432,6 +453,7 @@ impl DiscreteEditor {
     pub fn set_settings(&mut self, settings: Settings) {
         self.settings = settings;
         self.cache.iter_mut().for_each(|c| *c = None);
+        self.memo.iter_mut().for_each(|c| *c = None);
     }
 
     /// Every change applied so far.
@@ -653,8 +675,16 @@ impl DiscreteEditor {
 
     /// The candidates of this update: `(enumerated, after structural pruning, evaluated candidates)`.
     pub fn candidates(&mut self) -> (usize, usize, Vec<Candidate>) {
+        let (e, s, _, c) = self.candidates_gated(false);
+        (e, s, c)
+    }
+
+    /// [`DiscreteEditor::candidates`], optionally skipping characters too little deformed to gain
+    /// anything (their candidates are counted in the third number).
+    fn candidates_gated(&mut self, gate: bool) -> (usize, usize, usize, Vec<Candidate>) {
         let mut enumerated = 0;
         let mut structural = 0;
+        let mut gated = 0;
         let mut out = Vec::new();
         for k in 0..self.characters.len() {
             if self
@@ -673,6 +703,12 @@ impl DiscreteEditor {
             };
             enumerated += cache.enumerated;
             structural += cache.kept.len();
+            // A character whose own energy in the last full solve is below the smallest gain that is
+            // applied cannot gain that much: no transformation lowers a non-negative energy by more.
+            if gate && self.full_energy(k) < self.settings.min_gain {
+                gated += cache.kept.len();
+                continue;
+            }
             for tr in &cache.kept {
                 if self.local(k, tr) {
                     out.push(Candidate {
@@ -682,7 +718,7 @@ impl DiscreteEditor {
                 }
             }
         }
-        (enumerated, structural, out)
+        (enumerated, structural, gated, out)
     }
 
     /// Energy (Eq. 10) of character `k` with `tr` applied (or unchanged), scored by `mode`.
@@ -692,15 +728,23 @@ impl DiscreteEditor {
         tr: Option<&Transformation>,
         mode: Evaluation,
     ) -> Result<f64, EditError> {
-        self.ctx().evaluate(k, tr, mode)
+        self.ctx(&[k]).evaluate(k, tr, mode)
     }
 
-    fn ctx(&self) -> Ctx<'_> {
+    /// The evaluation context, with the constraints of the characters `chars` gathered.
+    fn ctx(&self, chars: &[usize]) -> Ctx<'_> {
+        let mut wanted = vec![false; self.characters.len()];
+        for &k in chars {
+            wanted[k] = true;
+        }
         let mut relevant = vec![Vec::new(); self.characters.len()];
         for c in &self.constraints {
-            relevant[c.path()].push(c.clone());
+            if wanted[c.path()] {
+                relevant[c.path()].push(c.clone());
+            }
             if let Some(o) = c.other()
                 && o != c.path()
+                && wanted[o]
             {
                 relevant[o].push(c.clone());
             }
@@ -716,17 +760,40 @@ impl DiscreteEditor {
         }
     }
 
+    /// Eq. (10) for character `k` from the last full solve: its own shape, scale and time energies plus
+    /// the length and duration terms.
+    #[must_use]
+    pub fn full_energy(&self, k: usize) -> f64 {
+        let r = self.editor.result();
+        let ch = &self.characters[k];
+        let Some(p) = r.paths.get(k) else {
+            return 0.0;
+        };
+        let d = p.times.last().copied().unwrap_or(0.0) - p.times.first().copied().unwrap_or(0.0);
+        r.spatial.path_energy.get(k).copied().unwrap_or(0.0)
+            + r.time_path_energy.get(k).copied().unwrap_or(0.0)
+            + self.settings.c_s * (polyline_length(&p.points) - ch.original_length).abs()
+            + self.settings.c_t * (d - ch.original_duration).abs()
+    }
+
     /// Lines 3–11 of Algorithm 1 without applying anything: enumerate, prune, evaluate every candidate and
     /// the unchanged motion (in parallel), and return the counts with the best candidate, its character's
     /// unchanged energy and the energy change, when one lowers the energy by more than the margin.
     pub fn propose(&mut self) -> (UpdateReport, Option<(Candidate, f64, f64)>) {
         let start = Instant::now();
-        let (enumerated, structural, candidates) = self.candidates();
+        let (enumerated, structural, gated, candidates) = self.candidates_gated(true);
         let mut chars: Vec<usize> = candidates.iter().map(|c| c.character).collect();
         chars.dedup();
-        let ctx = self.ctx();
+        let ctx = self.ctx(&chars);
         let this = &ctx;
-        let baselines: Vec<(usize, Option<f64>)> = chars
+        let keys: Vec<Vec<u64>> = chars.iter().map(|&k| this.fingerprint(k)).collect();
+        let fresh: Vec<usize> = chars
+            .iter()
+            .zip(&keys)
+            .filter(|(k, key)| self.memo[**k].as_ref().is_none_or(|m| m.key != **key))
+            .map(|(k, _)| *k)
+            .collect();
+        let baselines: Vec<(usize, Option<f64>)> = fresh
             .par_iter()
             .map(|&k| (k, this.evaluate(k, None, Evaluation::Subsampled).ok()))
             .collect();
@@ -734,30 +801,59 @@ impl DiscreteEditor {
             .into_iter()
             .filter_map(|(k, e)| e.map(|e| (k, e)))
             .collect();
-        let scored: Vec<(Candidate, f64)> = candidates
+        let to_score: Vec<&Candidate> = candidates
+            .iter()
+            .filter(|c| base.contains_key(&c.character))
+            .collect();
+        let scored: Vec<(Candidate, f64)> = to_score
             .par_iter()
             .filter_map(|c| {
                 let b = base.get(&c.character)?;
                 let e = this
                     .evaluate(c.character, Some(&c.transformation), Evaluation::Subsampled)
                     .ok()?;
-                Some((*c, e - b))
+                Some((**c, e - b))
             })
-            .collect();
-        // The lowest energy change; ties broken by the candidate order (deterministic).
-        let best = scored
-            .iter()
             .filter(|(_, d)| d.is_finite())
-            .min_by(|a, b| a.1.total_cmp(&b.1))
-            .copied()
-            .filter(|(c, d)| {
-                *d < -(self.settings.min_gain + self.settings.margin * base[&c.character].abs())
+            .collect();
+        drop(ctx);
+        for (k, key) in chars.iter().zip(keys) {
+            if let Some(&b) = base.get(k) {
+                // The lowest energy change; ties broken by the candidate order (deterministic).
+                let best = scored
+                    .iter()
+                    .filter(|(c, _)| c.character == *k)
+                    .min_by(|a, b| a.1.total_cmp(&b.1))
+                    .map(|(c, d)| (c.transformation, *d));
+                self.memo[*k] = Some(Memo { key, base: b, best });
+            } else if !fresh.contains(k) {
+                // Unchanged: keep the memo.
+            } else {
+                self.memo[*k] = None;
+            }
+        }
+        let best = chars
+            .iter()
+            .filter_map(|&k| {
+                let m = self.memo[k].as_ref()?;
+                let (t, d) = m.best?;
+                Some((
+                    Candidate {
+                        character: k,
+                        transformation: t,
+                    },
+                    m.base,
+                    d,
+                ))
             })
-            .map(|(c, d)| (c, base[&c.character], d));
+            .min_by(|a, b| a.2.total_cmp(&b.2))
+            .filter(|(_, b, d)| *d < -(self.settings.min_gain + self.settings.margin * b.abs()));
         let report = UpdateReport {
             enumerated,
             after_structural_pruning: structural,
-            evaluated: candidates.len(),
+            evaluated: to_score.len(),
+            reused: candidates.len() - to_score.len(),
+            gated,
             discrete_ms: start.elapsed().as_secs_f64() * 1e3,
             ..Default::default()
         };
@@ -816,6 +912,7 @@ impl DiscreteEditor {
         self.constraints = constraints;
         self.editor = editor;
         self.cache[k] = None;
+        self.memo.iter_mut().for_each(|c| *c = None);
         // Other characters' candidates depend on this one only through constraint frames, which a
         // transformation of k remaps; their structural pruning must see the new frames.
         for (j, c) in self.cache.iter_mut().enumerate() {
@@ -834,14 +931,16 @@ impl DiscreteEditor {
     /// Rank agreement of the subsampled evaluation with the full one over the current candidates:
     /// Spearman's correlation of the energy changes, and the number of candidates compared.
     pub fn rank_check(&mut self, limit: usize) -> Result<(f64, usize), EditError> {
-        let (_, _, candidates) = self.candidates();
-        let candidates: Vec<Candidate> = candidates.into_iter().take(limit).collect();
-        let ctx = self.ctx();
-        let this = &ctx;
+        // The candidates an update would evaluate, at most `limit` of them spread evenly.
+        let (_, _, _, all) = self.candidates_gated(true);
+        let step = all.len().div_ceil(limit.max(1)).max(1);
+        let candidates: Vec<Candidate> = all.into_iter().step_by(step).collect();
         let mut pairs: Vec<(f64, f64)> = Vec::new();
         let mut chars: Vec<usize> = candidates.iter().map(|c| c.character).collect();
         chars.sort_unstable();
         chars.dedup();
+        let ctx = self.ctx(&chars);
+        let this = &ctx;
         let mut base = HashMap::new();
         for &k in &chars {
             base.insert(
@@ -883,6 +982,37 @@ struct Ctx<'a> {
 }
 
 impl Ctx<'_> {
+    /// Everything character `k`'s evaluation reads, as bits: its constraints, and its partners' current
+    /// positions and times at the frames those constraints reference.
+    fn fingerprint(&self, k: usize) -> Vec<u64> {
+        let mut v: Vec<u64> = Vec::new();
+        let push_partner = |j: usize, f: usize, v: &mut Vec<u64>| {
+            let p = &self.result.paths[j];
+            if let (Some(q), Some(t)) = (p.points.get(f), p.times.get(f)) {
+                v.extend([q.x.to_bits(), q.y.to_bits(), t.to_bits()]);
+            }
+            for d in [f.saturating_sub(1), f + 1] {
+                if let Some(q) = p.points.get(d) {
+                    v.extend([q.x.to_bits(), q.y.to_bits()]);
+                }
+            }
+        };
+        for c in &self.relevant[k] {
+            let text = format!("{c:?}");
+            v.extend(text.bytes().map(u64::from));
+            let mine = c.path() == k;
+            if let Some(o) = c.other() {
+                let partner = if mine { o } else { c.path() };
+                let (a, b) = c.frames_bounds();
+                let first = if mine { c.other_frame_value() } else { a };
+                for f in first..=first + (b - a) {
+                    push_partner(partner, f, &mut v);
+                }
+            }
+        }
+        v
+    }
+
     /// Energy (Eq. 10) of character `k` with `tr` applied (or unchanged), scored by `mode`.
     pub fn evaluate(
         &self,
@@ -1062,7 +1192,14 @@ impl Ctx<'_> {
             if !mine && !theirs {
                 continue;
             }
-            let strength = c.strength().clone();
+            // Hard constraints become stiff soft ones: partners' positions held fixed need not be
+            // exactly consistent with this path's rigid runs, and a conflict must cost energy, not
+            // abort the evaluation.
+            let strength = if c.strength().hard {
+                Strength::soft(self.settings.stiff_weight)
+            } else {
+                c.strength().clone()
+            };
             let instant = |frame: usize| Frames::Instant { frame: idx(frame) };
             match c {
                 Constraint::PinPosition { frames, target, .. } => {
