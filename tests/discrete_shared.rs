@@ -415,6 +415,11 @@ fn every_splice_of_every_transition_is_smooth() {
         }]);
         let mut worst: (f64, f64) = (0.0, 0.0);
         let mut splices = 0;
+        let opts = motion_core::contact::ContactOptions::default();
+        let own_slide = motion_core::refine::refine_feet(&skel, &clip, &clip, &opts)
+            .1
+            .foot_sliding_m_s[0];
+        let mut worst_slide: f64 = 0.0;
         for pair in &graph.pairs {
             let (p, q) = (pair.a.frame, pair.b.frame);
             let mut trs =
@@ -427,6 +432,11 @@ fn every_splice_of_every_transition_is_smooth() {
                 let c =
                     motion_graph::timeline::build_clip(&graph, &t, &DAffine3::IDENTITY).unwrap();
                 assert_eq!(c.frame_count(), t.len());
+                worst_slide = worst_slide.max(
+                    motion_core::refine::refine_feet(&skel, &c, &c, &opts)
+                        .1
+                        .foot_sliding_m_s[0],
+                );
                 for j in t.joins() {
                     let s = steps(&skel, &c, j.saturating_sub(1)..(j + 2).min(c.frame_count()));
                     worst = (worst.0.max(s.0), worst.1.max(s.1));
@@ -435,12 +445,20 @@ fn every_splice_of_every_transition_is_smooth() {
             }
         }
         println!(
-            "{name}: {} pairs, {splices} splices; worst step at a splice {:.3} rad / {:.3} m, clip's own largest {:.3} rad / {:.3} m",
+            "{name}: {} pairs, {splices} splices; worst step at a splice {:.3} rad / {:.3} m, clip's own largest {:.3} rad / {:.3} m; planted-foot sliding {:.3} m/s at worst, the clip's own {:.3}",
             graph.pairs.len(),
             worst.0,
             worst.1,
             own_rot,
-            own_root
+            own_root,
+            worst_slide,
+            own_slide
+        );
+        // Splicing may add a little sliding (the similar frames differ), never a visible skid: the mean
+        // planted-foot speed of the spliced clip stays within 1.5 times the clip's own plus 2 cm/s.
+        assert!(
+            worst_slide <= 1.5 * own_slide + 0.02,
+            "{name}: sliding {worst_slide} vs {own_slide}"
         );
         assert!(splices > 0, "{name}: no transitions");
         assert!(

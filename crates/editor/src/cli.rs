@@ -711,9 +711,97 @@ fn solve(args: &SolveArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// Path of `target` relative to the directory `base` (both made absolute first).
+fn relative_to(target: &Path, base: &Path) -> PathBuf {
+    let abs = |p: &Path| std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf());
+    let (t, b) = (abs(target), abs(base));
+    let common = t
+        .components()
+        .zip(b.components())
+        .take_while(|(x, y)| x == y)
+        .count();
+    let mut out = PathBuf::new();
+    for _ in b.components().skip(common) {
+        out.push("..");
+    }
+    for c in t.components().skip(common) {
+        out.push(c);
+    }
+    out
+}
+
+/// Discrete editing of a scene whose `discrete.enabled` is set: the edited scene (its clip paths made
+/// relative to `out`) and the report section.
+fn discrete_stage(
+    loaded: &motion_core::scene::LoadedScene,
+    file: &str,
+    out: &Path,
+) -> anyhow::Result<(motion_core::scene::Scene, serde_json::Value)> {
+    let start = std::time::Instant::now();
+    let outcome = motion_graph::scene_edit::edit_scene(loaded, file, 50)?;
+    let total_ms = start.elapsed().as_secs_f64() * 1e3;
+    let changes: Vec<serde_json::Value> = outcome
+        .changes
+        .iter()
+        .map(|c| {
+            let t = c.candidate.transformation;
+            serde_json::json!({
+                "character": c.character_name,
+                "kind": t.kind(),
+                "after_frame": t.after(),
+                "removed_frames": c.removed_frames,
+                "inserted_frames": c.inserted_frames,
+                "energy_before": c.energy_before,
+                "energy_after": c.energy_after,
+            })
+        })
+        .collect();
+    let updates: Vec<serde_json::Value> = outcome
+        .updates
+        .iter()
+        .map(|u| {
+            serde_json::json!({
+                "enumerated": u.enumerated, "after_pruning": u.after_structural_pruning,
+                "evaluated": u.evaluated, "gated": u.gated, "discrete_ms": u.discrete_ms,
+                "continuous_ms": u.continuous_ms,
+            })
+        })
+        .collect();
+    let g = &outcome.graph;
+    let section = serde_json::json!({
+        "graph": {"clips": g.sources, "frames": g.frames, "similar_pairs": g.pairs, "build_ms": g.build_ms},
+        "changes": changes,
+        "updates": updates,
+        "rank_correlation": outcome.rank.map(|(r, n)| serde_json::json!({"spearman": r, "candidates": n})),
+        "total_ms": total_ms,
+    });
+    let mut scene = outcome.scene;
+    for c in &mut scene.characters {
+        for seg in &mut c.segments {
+            let abs = loaded.base_dir.join(&seg.clip);
+            seg.clip = relative_to(&abs, out).to_string_lossy().replace('\\', "/");
+        }
+    }
+    Ok((scene, section))
+}
+
 fn edit(args: &EditArgs) -> anyhow::Result<()> {
     let file = args.scene.display().to_string();
-    let loaded = motion_core::scene::Scene::load(&args.scene)?;
+    let mut loaded = motion_core::scene::Scene::load(&args.scene)?;
+    std::fs::create_dir_all(&args.out).map_err(|e| MotionError::io(&args.out, e))?;
+    let mut discrete = None;
+    if loaded.scene.discrete.enabled {
+        let (scene, section) = discrete_stage(&loaded, &file, &args.out)?;
+        let mut text = serde_json::to_string_pretty(&scene)?;
+        text.push('\n');
+        // The edited scene is loaded back from its own text, as a user would open it.
+        let edited_path = args.out.join("scene.json");
+        let reloaded =
+            motion_core::scene::Scene::from_json(&text, &edited_path.display().to_string())?
+                .resolve(&args.out, &edited_path.display().to_string())?;
+        loaded = reloaded;
+        discrete = Some((text, section, edited_path));
+    }
     let edit = motion_core::reconstruct::SceneEdit::new(
         &loaded,
         motion_core::laplacian::Options::default(),
@@ -752,7 +840,11 @@ fn edit(args: &EditArgs) -> anyhow::Result<()> {
         })
         .collect();
     let glb = gltf::write_scene_glb(&characters)?;
-    let mut report_json = serde_json::to_string_pretty(&report)?;
+    let mut report_value = serde_json::to_value(&report)?;
+    if let (Some((_, section, _)), Some(obj)) = (&discrete, report_value.as_object_mut()) {
+        obj.insert("discrete".into(), section.clone());
+    }
+    let mut report_json = serde_json::to_string_pretty(&report_value)?;
     report_json.push('\n');
     let mut written = Vec::new();
     for (k, c) in loaded.characters.iter().enumerate() {
@@ -775,6 +867,16 @@ fn edit(args: &EditArgs) -> anyhow::Result<()> {
     motion_core::io::write_atomic(&glb_path, &glb)?;
     let report_path = args.out.join("report.json");
     motion_core::io::write_atomic(&report_path, report_json.as_bytes())?;
+    if let Some((text, section, path)) = &discrete {
+        motion_core::io::write_atomic(path, text.as_bytes())?;
+        let n = section["changes"].as_array().map_or(0, Vec::len);
+        say!(
+            "discrete editing: {n} changes in {} updates ({:.0} ms); edited scene written to {}",
+            section["updates"].as_array().map_or(0, Vec::len),
+            section["total_ms"].as_f64().unwrap_or(0.0),
+            path.display()
+        );
+    }
     say!(
         "{}: {} characters edited, {:.3} s of motion",
         file,

@@ -383,6 +383,83 @@ impl Constraint {
         }
     }
 
+    /// Renumbers the frames of `character` through `map` (the new frame of an old one, `None` when the
+    /// frame was removed), as a discrete transformation of that character's motion requires. Returns
+    /// false, leaving the constraint partly renumbered, when a constrained frame (an instant, a range's
+    /// boundary, a partner frame) was removed.
+    pub fn remap_frames(&mut self, name: &str, map: &dyn Fn(usize) -> Option<usize>) -> bool {
+        let mine = self.character() == name;
+        let frames_map = |f: &mut Frames| -> bool {
+            match f {
+                Frames::Instant { frame } => match map(*frame) {
+                    Some(g) => {
+                        *frame = g;
+                        true
+                    }
+                    None => false,
+                },
+                Frames::Range { frames, .. } => match (map(frames[0]), map(frames[1])) {
+                    (Some(a), Some(b)) => {
+                        *frames = [a, b];
+                        true
+                    }
+                    _ => false,
+                },
+            }
+        };
+        let one = |f: &mut usize| -> bool {
+            match map(*f) {
+                Some(g) => {
+                    *f = g;
+                    true
+                }
+                None => false,
+            }
+        };
+        match self {
+            Self::PinPosition { frames, .. }
+            | Self::PinDirection { frames, .. }
+            | Self::PropRelative { frames, .. } => !mine || frames_map(frames),
+            Self::RelativePosition {
+                frames,
+                other,
+                other_frame,
+                ..
+            }
+            | Self::RelativeDirection {
+                frames,
+                other,
+                other_frame,
+                ..
+            } => {
+                let ok = !mine || frames_map(frames);
+                ok && (other != name || one(other_frame))
+            }
+            Self::EndEffector { frames, target, .. } => {
+                let ok = !mine || frames_map(frames);
+                match target {
+                    EffectorTarget::Joint {
+                        character,
+                        frame: Some(f),
+                        ..
+                    } if character == name => ok && one(f),
+                    _ => ok,
+                }
+            }
+            Self::AbsoluteTime { frame, .. } => !mine || one(frame),
+            Self::Duration { from, to, .. } => !mine || (one(from) && one(to)),
+            Self::Sync {
+                frame,
+                other,
+                other_frame,
+                ..
+            } => {
+                let ok = !mine || one(frame);
+                ok && (other != name || one(other_frame))
+            }
+        }
+    }
+
     /// Strength.
     #[must_use]
     pub fn strength(&self) -> &Strength {
@@ -1124,6 +1201,21 @@ fn check_constraint_keys(value: &serde_json::Value, file: &str) -> Result<(), Mo
         }
     }
     Ok(())
+}
+
+/// Loads the clip file of segment `seg` (relative to `base_dir`) with its import settings, resampled to
+/// `frame_time`: the whole source clip the segment's `from`/`to` index.
+pub fn load_segment_source(
+    base_dir: &Path,
+    seg: &Segment,
+    frame_time: f64,
+) -> Result<(Skeleton, Clip), MotionError> {
+    let (skel, raw) = load_clip(&base_dir.join(&seg.clip), seg)?;
+    if (raw.frame_time() - frame_time).abs() > 1e-9 {
+        Ok((skel, raw.resampled(frame_time)?))
+    } else {
+        Ok((skel, raw))
+    }
 }
 
 fn load_clip(path: &Path, seg: &Segment) -> Result<(Skeleton, Clip), MotionError> {

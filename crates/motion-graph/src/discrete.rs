@@ -310,6 +310,8 @@ pub struct DiscreteEditor {
     /// Per character, the inputs of its last evaluation and what it found (exact memoisation: a character
     /// whose constraints, partners and motion did not change scores the same).
     memo: Vec<Option<Memo>>,
+    /// Frames of other constraints (end effectors, say) that no transformation may remove.
+    protected: Vec<(usize, Frames)>,
     history: Vec<Change>,
 }
 
@@ -409,6 +411,7 @@ impl DiscreteEditor {
         Ok(Self {
             cache: vec![None; characters.len()],
             memo: vec![None; characters.len()],
+            protected: Vec::new(),
             graph,
             characters,
             constraints,
@@ -454,6 +457,20 @@ impl DiscreteEditor {
         self.settings = settings;
         self.cache.iter_mut().for_each(|c| *c = None);
         self.memo.iter_mut().for_each(|c| *c = None);
+    }
+
+    /// Protects frames of character `k` that constraints outside the path solver use (end effectors):
+    /// as for path constraints, an instant frame and a range's boundaries are never removed, and their
+    /// numbers follow the transformations ([`DiscreteEditor::protected`]).
+    pub fn protect(&mut self, k: usize, frames: Frames) {
+        self.protected.push((k, frames));
+        self.cache[k] = None;
+    }
+
+    /// The protected frames, renumbered after the changes so far.
+    #[must_use]
+    pub fn protected(&self) -> &[(usize, Frames)] {
+        &self.protected
     }
 
     /// Every change applied so far.
@@ -597,6 +614,15 @@ impl DiscreteEditor {
             })
             .filter(|tr| varying.iter().all(|&last| tr.after() > last))
             .filter(|tr| remap_constraints(&relevant, k, tr).is_ok())
+            .filter(|tr| {
+                self.protected
+                    .iter()
+                    .filter(|(c, _)| *c == k)
+                    .all(|(_, f)| {
+                        let (a, b) = f.bounds();
+                        tr.map(a).is_some() && tr.map(b).is_some()
+                    })
+            })
             .collect();
         // Enclosing: drop a candidate whose span strictly contains another of the same kind.
         let mut keep = vec![true; kept.len()];
@@ -911,6 +937,20 @@ impl DiscreteEditor {
         ch.spec = spec;
         self.constraints = constraints;
         self.editor = editor;
+        for (c, f) in &mut self.protected {
+            if *c == k {
+                let (a, b) = f.bounds();
+                if let (Some(a2), Some(b2)) = (tr.map(a), tr.map(b)) {
+                    *f = match *f {
+                        Frames::Instant { .. } => Frames::Instant { frame: a2 },
+                        Frames::Range { sample_every, .. } => Frames::Range {
+                            frames: [a2, b2],
+                            sample_every,
+                        },
+                    };
+                }
+            }
+        }
         self.cache[k] = None;
         self.memo.iter_mut().for_each(|c| *c = None);
         // Other characters' candidates depend on this one only through constraint frames, which a

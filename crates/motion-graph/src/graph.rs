@@ -37,6 +37,9 @@ pub struct Source {
     pub path: RootPath,
     /// Skeleton group (clips of one group can be joined).
     pub group: usize,
+    /// World positions of the two ankles at every frame (for aligning splices on the stance foot), when
+    /// the skeleton has feet.
+    pub ankles: Option<Vec<[glam::DVec3; 2]>>,
 }
 
 impl Source {
@@ -44,12 +47,22 @@ impl Source {
     #[must_use]
     pub fn new(name: impl Into<String>, skeleton: Skeleton, clip: Clip) -> Self {
         let path = RootPath::extract(&skeleton, &clip, &PathOptions::default());
+        let ankles = motion_core::contact::ankles(&skeleton).map(|[l, r]| {
+            let mut w = Vec::new();
+            (0..clip.frame_count())
+                .map(|f| {
+                    clip.world_positions(&skeleton, f, &mut w);
+                    [w[l], w[r]]
+                })
+                .collect()
+        });
         Self {
             name: name.into(),
             skeleton,
             clip,
             path,
             group: 0,
+            ankles,
         }
     }
 }

@@ -7,6 +7,7 @@ pub mod bench;
 pub mod discrete;
 pub mod features;
 pub mod graph;
+pub mod scene_edit;
 pub mod timeline;
 
 pub use graph::{FrameRef, GraphOptions, MotionGraph, Source};
