@@ -3,7 +3,7 @@
 //! 78×200 frames, half-way through the scripted drag.
 //!
 //! Sources: the shared captured walks (the project's own walks when `../shared` is absent). The
-//! candidate counts before and after pruning are printed once per scene.
+//! candidate counts before and after pruning are printed once per scene (on standard error).
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use motion_core::io::bvh::{self, BvhOptions};
@@ -69,7 +69,7 @@ fn bench(c: &mut Criterion) {
                 a[usize::from(k.strength().hard)] += 1;
                 a
             });
-        println!(
+        eprintln!(
             "{characters}×{frames}: {} soft / {} hard constraints; candidates {} enumerated, {} after structural pruning, {} evaluated; {changes} changes in the first {half} drag steps; best now {:?}",
             counts[0],
             counts[1],

@@ -2,6 +2,7 @@
 //! shrunk between two pins, idle time duplicated to meet two time constraints, constraints respected.
 
 #![allow(clippy::unwrap_used)] // in tests a panic is a failing test, which is what we want
+#![allow(clippy::print_stdout)] // helpers print the measurements the tests assert on
 
 use glam::{DAffine3, DVec2};
 use motion_core::constraints::{Constraint, Frames, Strength, Target};
@@ -202,12 +203,12 @@ fn time_stretching_start_walk_stop_duplicates_the_idle_part() {
         let mean: f64 = speeds[piece.from..piece.to].iter().sum::<f64>() / piece.len() as f64;
         println!("piece {piece:?}: mean source speed {mean:.2} m/s");
     }
-    let played: usize = ch.timeline.pieces().iter().map(|p| p.len()).sum();
+    let played: usize = ch.timeline.pieces().iter().map(motion_graph::timeline::Piece::len).sum();
     assert!(played > n);
     let mut counts = vec![0usize; n];
     for p in ch.timeline.pieces() {
-        for f in p.from..p.to {
-            counts[f] += 1;
+        for c in &mut counts[p.from..p.to] {
+            *c += 1;
         }
     }
     for (f, c) in counts.iter().enumerate() {

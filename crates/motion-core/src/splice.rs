@@ -82,7 +82,7 @@ pub fn append_segment(
     };
     let mut part = source.trimmed(start..to)?;
     let b = RootPath::extract(skeleton, &part.trimmed(0..1)?, &opts);
-    target = target * ground_frame(&b, 0).inverse();
+    target *= ground_frame(&b, 0).inverse();
     part.transform_root(target);
     if from > 0 {
         blend_join(skeleton, clip, &mut part);
@@ -148,7 +148,7 @@ fn blend_join(skeleton: &Skeleton, clip: &Clip, part: &mut Clip) {
 }
 
 fn rotation(t: &DAffine3) -> DQuat {
-    DQuat::from_mat3(&glam::DMat3::from(t.matrix3)).normalize()
+    DQuat::from_mat3(&t.matrix3).normalize()
 }
 
 /// Largest frame-to-frame change of any joint's local rotation (radians) in frames `range` of `clip`.

@@ -52,6 +52,7 @@ use crate::timeline::{
 
 /// Settings of discrete editing (the scene's `discrete` block).
 #[derive(Clone, Debug, PartialEq)]
+#[allow(clippy::struct_excessive_bools)] // independent on/off switches, one per transformation kind
 pub struct Settings {
     /// Shortest interval a transformation may remove or insert, seconds.
     pub min_interval_s: f64,
@@ -544,9 +545,10 @@ impl DiscreteEditor {
                 }
             }
             // Replacements: p → k + 1 and l → q + 1.
-            for q in (p + min)..(p + max + 1).min(n.saturating_sub(1)) {
+            let end = (p + max + 1).min(n.saturating_sub(1));
+            for (q, &here) in sources.iter().enumerate().take(end).skip(p + min) {
                 for s in &similar {
-                    for (s2, _) in g.similar_to(sources[q]) {
+                    for (s2, _) in g.similar_to(here) {
                         if s2.source == s.source && s2.frame > s.frame {
                             let piece = Piece {
                                 source: s.source,
@@ -1069,7 +1071,7 @@ impl Ctx<'_> {
     fn candidate_path(&self, k: usize, tr: Option<&Transformation>) -> (Timeline, PathSpec) {
         let ch = &self.characters[k];
         let timeline = tr.map_or_else(|| ch.timeline.clone(), |t| t.apply(&ch.timeline));
-        let (points, facings) = spliced_path(&self.graph, &timeline, &ch.placement);
+        let (points, facings) = spliced_path(self.graph, &timeline, &ch.placement);
         let spec = PathSpec {
             points,
             facings: Some(facings),
@@ -1484,7 +1486,7 @@ fn ranks(v: &[f64]) -> Vec<f64> {
     let mut i = 0;
     while i < order.len() {
         let mut j = i;
-        while j + 1 < order.len() && v[order[j + 1]] == v[order[i]] {
+        while j + 1 < order.len() && v[order[j + 1]].total_cmp(&v[order[i]]).is_eq() {
             j += 1;
         }
         let avg = (i + j) as f64 / 2.0;

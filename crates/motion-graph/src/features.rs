@@ -96,7 +96,7 @@ pub fn clip_features(clip: &Clip, path: &RootPath, w: &FeatureWeights) -> Vec<f6
             push_mat(&mut out, &v, w.joint_velocities * s);
         }
         let e = &path.residuals[f];
-        push_mat(&mut out, &e.matrix3.into(), w.root_orientation * s);
+        push_mat(&mut out, &e.matrix3, w.root_orientation * s);
         out.push(e.translation.y * w.root_height);
         // Root velocity in the facing frame of frame f.
         let v = (path.points[b] - path.points[a]) / dt;

@@ -179,7 +179,7 @@ impl MotionGraph {
             pairs.extend(p);
             nearest.extend(near);
         }
-        pairs.sort_by(|x: &Similar, y: &Similar| (x.a, x.b).cmp(&(y.a, y.b)));
+        pairs.sort_by_key(|x: &Similar| (x.a, x.b));
         let mut by_frame: Vec<Vec<Vec<u32>>> = sources
             .iter()
             .map(|s| vec![Vec::new(); s.clip.frame_count()])
@@ -232,6 +232,9 @@ impl MotionGraph {
     }
 }
 
+/// Rows of the distance matrix computed per Gram product.
+const BLOCK: usize = 128;
+
 /// Similar pairs within one skeleton group, and each frame's nearest distance (outside its neighbourhood).
 fn group_pairs(
     sources: &[Source],
@@ -260,7 +263,6 @@ fn group_pairs(
         .collect();
     let all = MatRef::from_row_major_slice(&feats, n, d);
     // Distance matrix, row-major, f32 (n ≤ a few thousand per group).
-    const BLOCK: usize = 128;
     let mut dist = vec![0.0f32; n * n];
     dist.par_chunks_mut(BLOCK * n)
         .enumerate()
@@ -325,7 +327,7 @@ fn group_pairs(
                             continue;
                         }
                         let w = dist[ii * n + jj];
-                        if w < v || (w == v && (ii, jj) < (i, j)) {
+                        if w.total_cmp(&v).then((ii, jj).cmp(&(i, j))).is_lt() {
                             is_min = false;
                             break 'outer;
                         }
