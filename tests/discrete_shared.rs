@@ -203,7 +203,12 @@ fn time_stretching_start_walk_stop_duplicates_the_idle_part() {
         let mean: f64 = speeds[piece.from..piece.to].iter().sum::<f64>() / piece.len() as f64;
         println!("piece {piece:?}: mean source speed {mean:.2} m/s");
     }
-    let played: usize = ch.timeline.pieces().iter().map(motion_graph::timeline::Piece::len).sum();
+    let played: usize = ch
+        .timeline
+        .pieces()
+        .iter()
+        .map(motion_graph::timeline::Piece::len)
+        .sum();
     assert!(played > n);
     let mut counts = vec![0usize; n];
     for p in ch.timeline.pieces() {
@@ -472,5 +477,47 @@ fn every_splice_of_every_transition_is_smooth() {
             "{name}: root jump {} vs {own_root}",
             worst.1
         );
+    }
+}
+
+#[test]
+fn subsampled_evaluation_ranks_candidates_as_the_full_one_does() {
+    // Spearman correlation of the energy changes of the candidates, subsampled (1/25, partners held)
+    // against full resolution with every path solved (Algorithm 1 exactly).
+    let mut checked = Vec::new();
+    if let Some((mut ed, _, _)) = single(
+        "cmu_02_01_walk.bvh",
+        |p, n| vec![pin(0, p[0]), pin(n - 1, p[n - 1])],
+        Settings::default(),
+    ) {
+        let p = ed.characters()[0].spec.points.clone();
+        let (a, b) = (p[0], p[p.len() - 1]);
+        for factor in [1.4, 0.75] {
+            ed.set_target(1, Target::Point(a + (b - a) * factor))
+                .unwrap();
+            let (rho, n) = ed.rank_check(60).unwrap();
+            println!("02_01 pulled to ×{factor}: Spearman {rho:.3} over {n} candidates");
+            checked.push((rho, n));
+        }
+    }
+    let clips = troupe::workspace_root().join("assets/clips");
+    let sources: Vec<Source> = ["walk.bvh", "walk_start_stop.bvh"]
+        .iter()
+        .map(|f| {
+            let imp = bvh::read_file(&clips.join(f), &BvhOptions::default()).unwrap();
+            Source::new(*f, imp.skeleton, imp.clip)
+        })
+        .collect();
+    let mut scene =
+        motion_graph::bench::discrete_scene(sources, 4, 250, Settings::default()).unwrap();
+    for t in scene.drag_targets.clone().iter() {
+        scene.editor.set_target(scene.drag_constraint, *t).unwrap();
+    }
+    let (rho, n) = scene.editor.rank_check(40).unwrap();
+    println!("4×250 Table-1 scene after the drag: Spearman {rho:.3} over {n} candidates");
+    checked.push((rho, n));
+    for (rho, n) in checked {
+        assert!(n >= 5, "too few candidates compared ({n})");
+        assert!(rho >= 0.6, "rank correlation {rho} over {n} candidates");
     }
 }

@@ -237,6 +237,7 @@ fn help_works_for_every_subcommand() {
         &["help", "inspect"],
         &["help", "convert"],
         &["help", "scene"],
+        &["graph", "--help"],
     ] {
         let out = troupe_str(args);
         let stdout = String::from_utf8_lossy(&out.stdout);

@@ -165,3 +165,110 @@ fn edit_writes_bvh_glb_and_report_for_the_demo_scene() {
         panic!("gltf-validator is not installed (run npm ci in tools/)");
     }
 }
+
+#[test]
+fn edit_with_discrete_editing_inserts_steps_and_writes_a_scene_that_loads() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let scene = root().join("assets/scenes/stretch.json");
+    let run = troupe()
+        .args([
+            "edit".as_ref(),
+            scene.as_os_str(),
+            "--out".as_ref(),
+            out.as_os_str(),
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    let d = &report["discrete"];
+    let changes = d["changes"].as_array().unwrap();
+    assert!(!changes.is_empty(), "{d}");
+    let added: i64 = changes
+        .iter()
+        .map(|c| c["inserted_frames"].as_i64().unwrap() - c["removed_frames"].as_i64().unwrap())
+        .sum();
+    assert!(added > 0, "a stretched walk gains frames: {d}");
+    assert!(
+        d["rank_correlation"]["spearman"].as_f64().unwrap() > 0.5,
+        "{d}"
+    );
+    // The edited scene loads on its own, has the added frames, and its end pin moved with the last frame.
+    let edited = out.join("scene.json");
+    let check = troupe()
+        .args(["scene".as_ref(), edited.as_os_str()])
+        .output()
+        .unwrap();
+    assert!(
+        check.status.success(),
+        "{}",
+        String::from_utf8_lossy(&check.stderr)
+    );
+    let text: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&edited).unwrap()).unwrap();
+    let frames: i64 = text["characters"][0]["segments"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s["to"].as_i64().unwrap() - s["from"].as_i64().unwrap_or(0))
+        .sum();
+    assert_eq!(frames, 121 + added);
+    assert_eq!(
+        text["constraints"][1]["frame"].as_i64().unwrap(),
+        120 + added
+    );
+    // The same input gives the same output, bit for bit.
+    let out2 = dir.path().join("out2");
+    let again = troupe()
+        .args([
+            "edit".as_ref(),
+            scene.as_os_str(),
+            "--out".as_ref(),
+            out2.as_os_str(),
+        ])
+        .output()
+        .unwrap();
+    assert!(again.status.success());
+    for f in ["scene.json", "walker.bvh", "scene.glb"] {
+        assert_eq!(
+            std::fs::read(out.join(f)).unwrap(),
+            std::fs::read(out2.join(f)).unwrap(),
+            "{f} differs between runs"
+        );
+    }
+}
+
+#[test]
+fn graph_reports_the_shipped_clips() {
+    let run = troupe()
+        .args(["graph", "--json"])
+        .arg(root().join("assets/clips"))
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+    assert_eq!(v["sources"], 9);
+    assert_eq!(v["groups"], 1);
+    assert!(v["similar_pairs"].as_u64().unwrap() > 100, "{v}");
+    assert_eq!(v["transitions"], 2 * v["similar_pairs"].as_u64().unwrap());
+    // A file that is not a clip is a one-line error.
+    let bad = troupe()
+        .args(["graph"])
+        .arg(root().join("README.md"))
+        .output()
+        .unwrap();
+    assert_eq!(bad.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(err.contains("README.md"), "{err}");
+}

@@ -973,7 +973,8 @@ impl DiscreteEditor {
     /// Rank agreement of the subsampled evaluation with the full one over the current candidates:
     /// Spearman's correlation of the energy changes, and the number of candidates compared.
     pub fn rank_check(&mut self, limit: usize) -> Result<(f64, usize), EditError> {
-        // The candidates an update would evaluate, at most `limit` of them spread evenly.
+        // The candidates an update evaluates (characters too little deformed to gain are skipped, as
+        // in an update), at most `limit` of them spread evenly.
         let (_, _, _, all) = self.candidates_gated(true);
         let step = all.len().div_ceil(limit.max(1)).max(1);
         let candidates: Vec<Candidate> = all.into_iter().step_by(step).collect();
@@ -1223,6 +1224,8 @@ impl Ctx<'_> {
             steps: Some(keep.windows(2).map(|w| (w[1] - w[0]) as f64 * h).collect()),
         };
         rigid_opts.auto_stationary = false;
+        rigid_opts.h_min_ratio = rigid_opts.h_min_ratio.min(0.1);
+        rigid_opts.h_max_ratio = rigid_opts.h_max_ratio.max(10.0);
         // The partners, as the last full solve left them.
         let partner_point = |j: usize, f: usize| result.paths[j].points.get(f).copied();
         let partner_tangent = |j: usize, f: usize| tangent(&result.paths[j].points, f);
@@ -1234,13 +1237,14 @@ impl Ctx<'_> {
             if !mine && !theirs {
                 continue;
             }
-            // Hard constraints become stiff soft ones: partners' positions held fixed need not be
-            // exactly consistent with this path's rigid runs, and a conflict must cost energy, not
-            // abort the evaluation.
-            let strength = if c.strength().hard {
-                Strength::soft(self.settings.stiff_weight)
-            } else {
-                c.strength().clone()
+            // Hard constraints become stiff soft ones: partners held fixed need not be exactly
+            // consistent with this path (its rigid runs, the time its inserted frames take), and a
+            // conflict must cost energy, not abort the evaluation. Temporal ones are ten times less
+            // stiff, and the step bounds wide (below), so that the time system stays well conditioned.
+            let strength = match (c.strength().hard, c.is_temporal()) {
+                (true, false) => Strength::soft(self.settings.stiff_weight),
+                (true, true) => Strength::soft(self.settings.stiff_weight / 10.0),
+                _ => c.strength().clone(),
             };
             let instant = |frame: usize| Frames::Instant { frame: idx(frame) };
             match c {
