@@ -45,9 +45,43 @@ fn sources() -> Vec<Source> {
         .collect()
 }
 
+/// Every clip of `../shared/mocap` (or the project's own) at 30 fps.
+fn all_clips() -> Vec<Source> {
+    let dir = troupe::shared_dir().map_or_else(
+        || troupe::workspace_root().join("assets/clips"),
+        |d| d.join("mocap"),
+    );
+    let mut files: Vec<_> = std::fs::read_dir(&dir)
+        .expect("clip directory")
+        .filter_map(Result::ok)
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|e| e == "bvh"))
+        .collect();
+    files.sort();
+    files
+        .iter()
+        .map(|f| {
+            let imp = bvh::read_file(f, &BvhOptions::default()).expect("clip loads");
+            Source::new(
+                f.display().to_string(),
+                imp.skeleton,
+                imp.clip.resampled(H).expect("resamples"),
+            )
+        })
+        .collect()
+}
+
 fn bench(c: &mut Criterion) {
     let mut group = c.benchmark_group("discrete");
     group.sample_size(20);
+    let clips = all_clips();
+    let frames: usize = clips.iter().map(|s| s.clip.frame_count()).sum();
+    eprintln!("graph: {} clips, {frames} frames", clips.len());
+    group.bench_function("graph_all_clips", |b| {
+        b.iter(|| {
+            motion_graph::MotionGraph::build(clips.clone(), &motion_graph::GraphOptions::default())
+        });
+    });
     for (characters, frames) in [(4, 150), (10, 250), (78, 200)] {
         let mut scene = discrete_scene(sources(), characters, frames, Settings::default())
             .expect("bench scene builds");

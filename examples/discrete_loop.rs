@@ -58,6 +58,24 @@ fn main() {
         }
         return;
     }
+    if std::env::var_os("KINDS").is_some() {
+        let t = scene.drag_targets[10];
+        scene
+            .editor
+            .set_target(scene.drag_constraint, t)
+            .expect("drag solves");
+        let (_, _, c) = scene.editor.candidates();
+        let mut counts = std::collections::BTreeMap::new();
+        for x in &c {
+            if scene.editor.full_energy(x.character) >= scene.editor.settings().min_gain {
+                *counts
+                    .entry((x.character, format!("{:?}", x.transformation.kind())))
+                    .or_insert(0) += 1;
+            }
+        }
+        eprintln!("{counts:?}");
+        return;
+    }
     if std::env::var_os("TRACE").is_some() {
         trace(&mut scene);
         return;

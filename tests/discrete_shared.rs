@@ -386,6 +386,42 @@ fn steps(
     (rot, root)
 }
 
+/// Angular velocity (rotation vector per frame) of every joint below the pelvis from frame `f − 1` to `f`.
+fn omegas(skel: &motion_core::Skeleton, clip: &motion_core::Clip, f: usize) -> Vec<glam::DVec3> {
+    let pelvis = skel.pelvis();
+    clip.rotations(f - 1)
+        .iter()
+        .zip(clip.rotations(f))
+        .enumerate()
+        .filter(|(k, _)| *k >= pelvis)
+        .map(|(_, (a, b))| {
+            let mut d = a.inverse() * *b;
+            if d.w < 0.0 {
+                d = -d;
+            }
+            let (axis, angle) = d.to_axis_angle();
+            axis * angle
+        })
+        .collect()
+}
+
+/// Largest change of any joint's angular velocity between consecutive frame pairs, over frames `range`
+/// (radians per frame, per frame).
+fn velocity_jump(
+    skel: &motion_core::Skeleton,
+    clip: &motion_core::Clip,
+    range: std::ops::Range<usize>,
+) -> f64 {
+    let mut m: f64 = 0.0;
+    for f in range.start.max(2)..range.end.min(clip.frame_count()) {
+        let (a, b) = (omegas(skel, clip, f - 1), omegas(skel, clip, f));
+        for (x, y) in a.iter().zip(&b) {
+            m = m.max((*y - *x).length());
+        }
+    }
+    m
+}
+
 #[test]
 fn every_splice_of_every_transition_is_smooth() {
     let mut clips: Vec<(String, motion_core::Skeleton, motion_core::Clip)> = Vec::new();
@@ -426,6 +462,8 @@ fn every_splice_of_every_transition_is_smooth() {
             .1
             .foot_sliding_m_s[0];
         let mut worst_slide: f64 = 0.0;
+        let own_jump = velocity_jump(&skel, &clip, 0..n);
+        let mut worst_jump: f64 = 0.0;
         for pair in &graph.pairs {
             let (p, q) = (pair.a.frame, pair.b.frame);
             let mut trs =
@@ -445,6 +483,11 @@ fn every_splice_of_every_transition_is_smooth() {
                 );
                 for j in t.joins() {
                     let s = steps(&skel, &c, j.saturating_sub(1)..(j + 2).min(c.frame_count()));
+                    worst_jump = worst_jump.max(velocity_jump(
+                        &skel,
+                        &c,
+                        j.saturating_sub(1)..(j + 3).min(c.frame_count()),
+                    ));
                     worst = (worst.0.max(s.0), worst.1.max(s.1));
                     splices += 1;
                 }
@@ -466,7 +509,14 @@ fn every_splice_of_every_transition_is_smooth() {
             worst_slide <= 1.5 * own_slide + 0.02,
             "{name}: sliding {worst_slide} vs {own_slide}"
         );
+        println!(
+            "{name}: joint-velocity jump at a splice {worst_jump:.3} rad/frame², the clip's own largest {own_jump:.3}"
+        );
         assert!(splices > 0, "{name}: no transitions");
+        assert!(
+            worst_jump <= 2.0 * own_jump,
+            "{name}: velocity jump {worst_jump} vs {own_jump}"
+        );
         assert!(
             worst.0 <= 2.0 * own_rot,
             "{name}: rotation jump {} vs {own_rot}",
