@@ -560,7 +560,7 @@ fn subsampled_evaluation_ranks_candidates_as_the_full_one_does() {
         .collect();
     let mut scene =
         motion_graph::bench::discrete_scene(sources, 4, 250, Settings::default()).unwrap();
-    for t in scene.drag_targets.clone().iter() {
+    for t in &scene.drag_targets.clone() {
         scene.editor.set_target(scene.drag_constraint, *t).unwrap();
     }
     let (rho, n) = scene.editor.rank_check(40).unwrap();
