@@ -1,0 +1,632 @@
+//! The editor's state and commands, apart from drawing (STYLE.md §9).
+//!
+//! [`EditorState`] is plain data over the libraries: the loaded scene, the continuous solver
+//! ([`SceneEdit`]), the motion shown for every character, the playhead and the selection. The user
+//! interface reads it and sends [`Command`]s; [`EditorState::apply`] is the one place that changes the
+//! scene, and it records the scene's constraints before each change so that [`Command::Undo`] restores
+//! them exactly. A drag is one undo step: [`Command::BeginDrag`] records, [`Command::DragTo`] moves the
+//! target with the solver's cached factorisations (a few back-substitutions), [`Command::EndDrag`]
+//! refines the bodies once. Errors never panic: a command that fails leaves the last good result and
+//! says why in [`Status::message`].
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use glam::{DAffine3, DVec2};
+use motion_core::constraints::{Frames, Strength, Target};
+use motion_core::laplacian::Options;
+use motion_core::reconstruct::{SceneEdit, frame_at_time};
+use motion_core::scene::{self, LoadedScene, Scene};
+use motion_core::{Clip, MotionError};
+
+/// What the status bar shows.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Status {
+    /// Milliseconds of the last continuous solve.
+    pub solve_ms: f64,
+    /// Milliseconds of the last full-body refinement.
+    pub refine_ms: f64,
+    /// The last error, if the last command failed.
+    pub message: Option<String>,
+}
+
+/// A selected frame of a character.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Selection {
+    /// Character index.
+    pub character: usize,
+    /// Frame of its motion.
+    pub frame: usize,
+}
+
+/// Everything the user can do to the scene.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Command {
+    /// Pins `frame` of `character` at a ground point `(x, z)` (moves its pin, or creates a hard one).
+    SetPin {
+        /// Character.
+        character: usize,
+        /// Frame.
+        frame: usize,
+        /// Target `(x, z)`.
+        target: [f64; 2],
+    },
+    /// Starts dragging the pin of `frame` of `character` (created where the frame is if missing).
+    BeginDrag {
+        /// Character.
+        character: usize,
+        /// Frame.
+        frame: usize,
+    },
+    /// Moves the dragged pin.
+    DragTo {
+        /// Target `(x, z)`.
+        target: [f64; 2],
+    },
+    /// Ends the drag (one undo step) and refines the bodies.
+    EndDrag,
+    /// Makes constraint `index` hard or soft.
+    SetHard {
+        /// Constraint index in the scene.
+        index: usize,
+        /// Hard?
+        hard: bool,
+    },
+    /// Sets the weight of soft constraint `index`.
+    SetWeight {
+        /// Constraint index.
+        index: usize,
+        /// Weight (> 0).
+        weight: f64,
+    },
+    /// Deletes constraint `index`.
+    Delete {
+        /// Constraint index.
+        index: usize,
+    },
+    /// Undoes the last change.
+    Undo,
+    /// Redoes the last undone change.
+    Redo,
+    /// Selects a frame (or nothing).
+    Select(Option<Selection>),
+    /// Moves the playhead (seconds on the scene clock).
+    Seek(f64),
+    /// Plays or pauses.
+    Play(bool),
+}
+
+#[derive(Clone, Debug)]
+struct Drag {
+    scene_index: usize,
+    before: Vec<scene::Constraint>,
+}
+
+/// The editor's state (no egui types).
+pub struct EditorState {
+    /// The scene file, if the scene came from one.
+    pub path: Option<PathBuf>,
+    /// The text as opened: saved back unchanged when the constraints are as they were.
+    original_text: Option<String>,
+    original_constraints: Vec<scene::Constraint>,
+    /// The scene and its clips.
+    pub scene: LoadedScene,
+    edit: SceneEdit,
+    /// Per character, the motion shown (along its edited path; refined after each change), own frames.
+    pub clips: Vec<Clip>,
+    /// Playhead, seconds on the scene clock.
+    pub playhead: f64,
+    /// Playing?
+    pub playing: bool,
+    /// Loop at the end?
+    pub looping: bool,
+    /// Playback speed.
+    pub speed: f64,
+    /// Selected frame.
+    pub selection: Option<Selection>,
+    undo: Vec<Vec<scene::Constraint>>,
+    redo: Vec<Vec<scene::Constraint>>,
+    drag: Option<Drag>,
+    /// Timings and the last error.
+    pub status: Status,
+}
+
+impl std::fmt::Debug for EditorState {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("EditorState")
+            .field("path", &self.path)
+            .field("characters", &self.scene.characters.len())
+            .field("constraints", &self.scene.scene.constraints.len())
+            .field("playhead", &self.playhead)
+            .finish_non_exhaustive()
+    }
+}
+
+fn file_name(path: Option<&Path>) -> String {
+    path.map_or_else(|| "scene".to_owned(), |p| p.display().to_string())
+}
+
+impl EditorState {
+    /// Opens a scene file.
+    pub fn open(path: &Path) -> Result<Self, MotionError> {
+        let text = std::fs::read_to_string(path).map_err(|e| MotionError::io(path, e))?;
+        let loaded = Scene::load(path)?;
+        Self::new(loaded, Some(path.to_path_buf()), Some(text))
+    }
+
+    /// An editor over a loaded scene.
+    pub fn new(
+        scene: LoadedScene,
+        path: Option<PathBuf>,
+        original_text: Option<String>,
+    ) -> Result<Self, MotionError> {
+        let file = file_name(path.as_deref());
+        let start = Instant::now();
+        let edit = SceneEdit::new(&scene, Options::default(), &file)?;
+        let solve_ms = start.elapsed().as_secs_f64() * 1e3;
+        let mut state = Self {
+            path,
+            original_text,
+            original_constraints: scene.scene.constraints.clone(),
+            clips: Vec::new(),
+            scene,
+            edit,
+            playhead: 0.0,
+            playing: false,
+            looping: true,
+            speed: 1.0,
+            selection: None,
+            undo: Vec::new(),
+            redo: Vec::new(),
+            drag: None,
+            status: Status {
+                solve_ms,
+                ..Status::default()
+            },
+        };
+        state.refine();
+        Ok(state)
+    }
+
+    fn file(&self) -> String {
+        file_name(self.path.as_deref())
+    }
+
+    /// Full-body refinement of every character along the current result.
+    fn refine(&mut self) {
+        let start = Instant::now();
+        let (clips, _, _) = self.edit.full_clips(&self.scene);
+        self.clips = clips;
+        self.status.refine_ms = start.elapsed().as_secs_f64() * 1e3;
+    }
+
+    /// Path-edited clips (no refinement): what a drag shows.
+    fn follow_paths(&mut self) {
+        self.clips = (0..self.scene.characters.len())
+            .map(|k| self.edit.path_edited_clip(&self.scene, k))
+            .collect();
+    }
+
+    /// Rebuilds the solver for the current constraints; on failure restores `previous`.
+    fn rebuild(&mut self, previous: Vec<scene::Constraint>) -> Result<(), String> {
+        let start = Instant::now();
+        match SceneEdit::new(&self.scene, Options::default(), &self.file()) {
+            Ok(edit) => {
+                self.edit = edit;
+                self.status.solve_ms = start.elapsed().as_secs_f64() * 1e3;
+                self.refine();
+                Ok(())
+            }
+            Err(e) => {
+                self.scene.scene.constraints = previous;
+                Err(e.to_string())
+            }
+        }
+    }
+
+    /// Applies a command; on error the scene is as before and the reason is in [`Status::message`].
+    pub fn apply(&mut self, command: Command) -> Result<(), String> {
+        let result = self.apply_inner(command);
+        self.status.message = result.as_ref().err().cloned();
+        result
+    }
+
+    fn change(&mut self, f: impl FnOnce(&mut Vec<scene::Constraint>)) -> Result<(), String> {
+        let before = self.scene.scene.constraints.clone();
+        f(&mut self.scene.scene.constraints);
+        if self.scene.scene.constraints == before {
+            return Ok(());
+        }
+        self.rebuild(before.clone())?;
+        self.undo.push(before);
+        self.redo.clear();
+        Ok(())
+    }
+
+    fn pin_index(&self, character: usize, frame: usize) -> Option<usize> {
+        let name = &self.scene.characters[character].name;
+        self.scene.scene.constraints.iter().position(|c| {
+            matches!(c, scene::Constraint::PinPosition { character: ch, frames: Frames::Instant { frame: f }, .. }
+                if ch == name && *f == frame)
+        })
+    }
+
+    fn check_frame(&self, character: usize, frame: usize) -> Result<(), String> {
+        let n = self
+            .scene
+            .characters
+            .get(character)
+            .map(|c| c.clip.frame_count())
+            .ok_or_else(|| format!("no character {character}"))?;
+        if frame < n {
+            Ok(())
+        } else {
+            Err(format!("frame {frame} is outside 0..{n}"))
+        }
+    }
+
+    fn apply_inner(&mut self, command: Command) -> Result<(), String> {
+        match command {
+            Command::SetPin {
+                character,
+                frame,
+                target,
+            } => {
+                self.check_frame(character, frame)?;
+                if !target.iter().all(|x| x.is_finite()) {
+                    return Err("the target is not a finite point".into());
+                }
+                let name = self.scene.characters[character].name.clone();
+                let existing = self.pin_index(character, frame);
+                self.change(|cs| match existing {
+                    Some(i) => {
+                        if let scene::Constraint::PinPosition { target: t, .. } = &mut cs[i] {
+                            *t = target;
+                        }
+                    }
+                    None => cs.push(scene::Constraint::PinPosition {
+                        character: name,
+                        frames: Frames::Instant { frame },
+                        target,
+                        strength: Strength::hard(),
+                    }),
+                })
+            }
+            Command::BeginDrag { character, frame } => {
+                self.check_frame(character, frame)?;
+                let before = self.scene.scene.constraints.clone();
+                if self.pin_index(character, frame).is_none() {
+                    let p = self.edited_points(character)[frame];
+                    let name = self.scene.characters[character].name.clone();
+                    self.scene.scene.constraints.push(scene::Constraint::PinPosition {
+                        character: name,
+                        frames: Frames::Instant { frame },
+                        target: [p.x, p.y],
+                        strength: Strength::hard(),
+                    });
+                    self.rebuild(before.clone())?;
+                }
+                let scene_index = self
+                    .pin_index(character, frame)
+                    .ok_or("the pin could not be created")?;
+                let solver = self.solver_index(scene_index)?;
+                self.edit
+                    .editor
+                    .begin_drag(solver)
+                    .map_err(|e| e.to_string())?;
+                self.drag = Some(Drag {
+                    scene_index,
+                    before,
+                });
+                self.selection = Some(Selection { character, frame });
+                Ok(())
+            }
+            Command::DragTo { target } => {
+                let Some(drag) = &self.drag else {
+                    return Err("nothing is being dragged".into());
+                };
+                if !target.iter().all(|x| x.is_finite()) {
+                    return Err("the target is not a finite point".into());
+                }
+                let i = drag.scene_index;
+                let start = Instant::now();
+                self.edit
+                    .editor
+                    .drag_to(Target::Point(DVec2::from(target)))
+                    .map_err(|e| e.to_string())?;
+                self.status.solve_ms = start.elapsed().as_secs_f64() * 1e3;
+                if let Some(scene::Constraint::PinPosition { target: t, .. }) =
+                    self.scene.scene.constraints.get_mut(i)
+                {
+                    *t = target;
+                }
+                self.follow_paths();
+                Ok(())
+            }
+            Command::EndDrag => {
+                let Some(drag) = self.drag.take() else {
+                    return Ok(());
+                };
+                self.edit.editor.end_drag();
+                if self.scene.scene.constraints != drag.before {
+                    self.undo.push(drag.before);
+                    self.redo.clear();
+                }
+                self.refine();
+                Ok(())
+            }
+            Command::SetHard { index, hard } => {
+                self.constraint_exists(index)?;
+                self.change(|cs| strength_mut(&mut cs[index]).hard = hard)
+            }
+            Command::SetWeight { index, weight } => {
+                self.constraint_exists(index)?;
+                if !(weight.is_finite() && weight > 0.0) {
+                    return Err("a weight must be a positive number".into());
+                }
+                self.change(|cs| strength_mut(&mut cs[index]).weight = weight)
+            }
+            Command::Delete { index } => {
+                self.constraint_exists(index)?;
+                self.change(|cs| {
+                    cs.remove(index);
+                })
+            }
+            Command::Undo => {
+                let Some(previous) = self.undo.pop() else {
+                    return Ok(());
+                };
+                let now = std::mem::replace(&mut self.scene.scene.constraints, previous);
+                self.rebuild(now.clone())?;
+                self.redo.push(now);
+                Ok(())
+            }
+            Command::Redo => {
+                let Some(next) = self.redo.pop() else {
+                    return Ok(());
+                };
+                let now = std::mem::replace(&mut self.scene.scene.constraints, next);
+                self.rebuild(now.clone())?;
+                self.undo.push(now);
+                Ok(())
+            }
+            Command::Select(s) => {
+                if let Some(s) = s {
+                    self.check_frame(s.character, s.frame)?;
+                }
+                self.selection = s;
+                Ok(())
+            }
+            Command::Seek(t) => {
+                if t.is_finite() {
+                    self.playhead = t.clamp(0.0, self.end_time());
+                }
+                Ok(())
+            }
+            Command::Play(p) => {
+                self.playing = p;
+                Ok(())
+            }
+        }
+    }
+
+    fn constraint_exists(&self, index: usize) -> Result<(), String> {
+        if index < self.scene.scene.constraints.len() {
+            Ok(())
+        } else {
+            Err(format!("no constraint {index}"))
+        }
+    }
+
+    fn solver_index(&self, scene_index: usize) -> Result<usize, String> {
+        self.edit
+            .paths
+            .scene_index
+            .iter()
+            .position(|&s| s == scene_index)
+            .ok_or_else(|| format!("constraint {scene_index} is not a path constraint"))
+    }
+
+    /// Whether there is something to undo / redo.
+    #[must_use]
+    pub fn can_undo(&self) -> (bool, bool) {
+        (!self.undo.is_empty(), !self.redo.is_empty())
+    }
+
+    /// Advances the playhead by `dt` seconds of wall time when playing.
+    pub fn tick(&mut self, dt: f64) {
+        if !self.playing || !dt.is_finite() {
+            return;
+        }
+        let end = self.end_time();
+        self.playhead += dt * self.speed;
+        if self.playhead > end {
+            if self.looping && end > 0.0 {
+                self.playhead %= end;
+            } else {
+                self.playhead = end;
+                self.playing = false;
+            }
+        }
+    }
+
+    /// The scene's end on its clock (the latest character's last frame), seconds.
+    #[must_use]
+    pub fn end_time(&self) -> f64 {
+        self.edit.end_time()
+    }
+
+    /// Original ground path of character `k`.
+    #[must_use]
+    pub fn original_points(&self, k: usize) -> &[DVec2] {
+        &self.edit.paths.specs[k].points
+    }
+
+    /// Edited ground path of character `k`.
+    #[must_use]
+    pub fn edited_points(&self, k: usize) -> &[DVec2] {
+        &self.edit.editor.result().paths[k].points
+    }
+
+    /// Scene-clock times of character `k`'s frames.
+    #[must_use]
+    pub fn times(&self, k: usize) -> &[f64] {
+        &self.edit.editor.result().paths[k].times
+    }
+
+    /// Fractional frame of character `k` at scene time `t`.
+    #[must_use]
+    pub fn frame_at(&self, k: usize, t: f64) -> f64 {
+        frame_at_time(self.times(k), t)
+    }
+
+    /// World transform of every joint of character `k` at scene time `t` (between frames, rotations
+    /// slerped and positions interpolated).
+    #[must_use]
+    pub fn pose_at(&self, k: usize, t: f64) -> Vec<DAffine3> {
+        pose_at(&self.scene.characters[k].skeleton, &self.clips[k], self.frame_at(k, t))
+    }
+
+    /// Whether the constraints differ from the file as opened.
+    #[must_use]
+    pub fn is_modified(&self) -> bool {
+        self.scene.scene.constraints != self.original_constraints
+    }
+
+    /// The scene as text: the file as opened when nothing changed, otherwise the scene serialised.
+    pub fn scene_text(&self) -> Result<String, MotionError> {
+        if !self.is_modified()
+            && let Some(t) = &self.original_text
+        {
+            return Ok(t.clone());
+        }
+        let mut text = serde_json::to_string_pretty(&self.scene.scene)
+            .map_err(|e| MotionError::invalid(format!("the scene cannot be written: {e}")))?;
+        text.push('\n');
+        Ok(text)
+    }
+
+    /// Saves the scene (atomically) to `path`, or to the file it came from.
+    pub fn save(&mut self, path: Option<&Path>) -> Result<PathBuf, MotionError> {
+        let target = path
+            .map(Path::to_path_buf)
+            .or_else(|| self.path.clone())
+            .ok_or_else(|| MotionError::invalid("the scene has no file yet: use save as"))?;
+        let text = self.scene_text()?;
+        motion_core::io::write_atomic(&target, text.as_bytes())?;
+        if path.is_none() || Some(target.as_path()) == self.path.as_deref() {
+            self.original_text = Some(text);
+            self.original_constraints = self.scene.scene.constraints.clone();
+        }
+        Ok(target)
+    }
+}
+
+fn strength_mut(c: &mut scene::Constraint) -> &mut Strength {
+    match c {
+        scene::Constraint::PinPosition { strength, .. }
+        | scene::Constraint::PinDirection { strength, .. }
+        | scene::Constraint::RelativePosition { strength, .. }
+        | scene::Constraint::RelativeDirection { strength, .. }
+        | scene::Constraint::PropRelative { strength, .. }
+        | scene::Constraint::EndEffector { strength, .. }
+        | scene::Constraint::AbsoluteTime { strength, .. }
+        | scene::Constraint::Duration { strength, .. }
+        | scene::Constraint::Sync { strength, .. } => strength,
+    }
+}
+
+/// World transforms of every joint at fractional frame `u` of `clip`.
+#[must_use]
+pub fn pose_at(skeleton: &motion_core::Skeleton, clip: &Clip, u: f64) -> Vec<DAffine3> {
+    let n = clip.frame_count();
+    if n == 0 {
+        return Vec::new();
+    }
+    let u = u.clamp(0.0, (n - 1) as f64);
+    let f0 = (u.floor() as usize).min(n - 1);
+    let f1 = (f0 + 1).min(n - 1);
+    let s = u - f0 as f64;
+    let (mut a, mut b) = (Vec::new(), Vec::new());
+    clip.world_transforms(skeleton, f0, &mut a);
+    if f1 == f0 || s <= 0.0 {
+        return a;
+    }
+    clip.world_transforms(skeleton, f1, &mut b);
+    a.iter()
+        .zip(&b)
+        .map(|(x, y)| {
+            let (rx, ry) = (
+                motion_core::ik::rotation_of(x),
+                motion_core::ik::rotation_of(y),
+            );
+            DAffine3::from_rotation_translation(
+                motion_core::clip::slerp_short(rx, ry, s),
+                x.translation.lerp(y.translation, s),
+            )
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn demo() -> EditorState {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/scenes/demo.json");
+        EditorState::open(&path).unwrap()
+    }
+
+    #[test]
+    fn dragging_a_pin_moves_the_path_and_undo_restores_the_file() {
+        let mut s = demo();
+        let original = s.scene_text().unwrap();
+        let before = s.edited_points(0).to_vec();
+        let last = before.len() - 1;
+        s.apply(Command::BeginDrag {
+            character: 0,
+            frame: last,
+        })
+        .unwrap();
+        for k in 1..=10 {
+            let t = before[last] + DVec2::new(0.05 * f64::from(k), 0.0);
+            s.apply(Command::DragTo { target: [t.x, t.y] }).unwrap();
+        }
+        s.apply(Command::EndDrag).unwrap();
+        let after = s.edited_points(0).to_vec();
+        assert!((after[last] - (before[last] + DVec2::new(0.5, 0.0))).length() < 1e-6);
+        assert!(s.is_modified());
+        // One drag is one undo step; undo gives the file back byte for byte.
+        s.apply(Command::Undo).unwrap();
+        assert!(!s.is_modified());
+        assert_eq!(s.scene_text().unwrap(), original);
+        assert!((s.edited_points(0)[last] - before[last]).length() < 1e-9);
+        s.apply(Command::Redo).unwrap();
+        assert!((s.edited_points(0)[last] - after[last]).length() < 1e-9);
+    }
+
+    #[test]
+    fn bad_commands_are_errors_and_change_nothing() {
+        let mut s = demo();
+        let text = s.scene_text().unwrap();
+        assert!(s.apply(Command::Delete { index: 999 }).is_err());
+        assert!(
+            s.apply(Command::SetPin {
+                character: 0,
+                frame: 100_000,
+                target: [0.0, 0.0]
+            })
+            .is_err()
+        );
+        assert!(
+            s.apply(Command::SetWeight {
+                index: 0,
+                weight: f64::NAN
+            })
+            .is_err()
+        );
+        assert!(s.apply(Command::DragTo { target: [1.0, 1.0] }).is_err());
+        assert!(s.status.message.is_some());
+        assert_eq!(s.scene_text().unwrap(), text);
+    }
+}
