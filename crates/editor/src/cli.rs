@@ -50,6 +50,28 @@ pub enum Command {
     Bench(BenchArgs),
     /// Build the motion graph of clips (BVH/GLB files or directories of them) and report it.
     Graph(GraphArgs),
+    /// Render the 3D view of a scene at a time to a PNG, offscreen (no window).
+    Render(RenderArgs),
+}
+
+/// `troupe render`.
+#[derive(Debug, Args)]
+pub struct RenderArgs {
+    /// The scene file.
+    pub scene: PathBuf,
+    /// Scene time, seconds.
+    #[arg(long, default_value_t = 0.0)]
+    pub time: f64,
+    /// Output PNG.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Image size, WIDTHxHEIGHT.
+    #[arg(long, default_value = "1280x720")]
+    pub size: String,
+    /// Camera as YAW,PITCH,DISTANCE (degrees, degrees, metres) about the scene's centre; frames
+    /// everything when absent.
+    #[arg(long)]
+    pub camera: Option<String>,
 }
 
 /// `troupe graph`.
@@ -239,6 +261,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Edit(args) => edit(&args),
         Command::Bench(args) => bench(&args),
         Command::Graph(args) => graph(&args),
+        Command::Render(args) => render(&args),
     }
 }
 
@@ -1191,4 +1214,65 @@ fn graph(args: &GraphArgs) -> anyhow::Result<()> {
         );
     }
     Ok(())
+}
+
+fn parse_size(text: &str) -> anyhow::Result<[u32; 2]> {
+    let (w, h) = text
+        .split_once(['x', 'X'])
+        .ok_or_else(|| anyhow::anyhow!("--size {text}: expected WIDTHxHEIGHT"))?;
+    let (w, h): (u32, u32) = (
+        w.trim()
+            .parse()
+            .with_context(|| format!("--size {text}: width"))?,
+        h.trim()
+            .parse()
+            .with_context(|| format!("--size {text}: height"))?,
+    );
+    anyhow::ensure!(
+        (16..=8192).contains(&w) && (16..=8192).contains(&h),
+        "--size {text}: each side must be 16 to 8192 pixels"
+    );
+    Ok([w, h])
+}
+
+fn render(args: &RenderArgs) -> anyhow::Result<()> {
+    let size = parse_size(&args.size)?;
+    anyhow::ensure!(args.time.is_finite(), "--time must be a number");
+    let mut state = troupe_editor_state(&args.scene)?;
+    let _ = state.apply(crate::state::Command::Seek(args.time));
+    let camera = match &args.camera {
+        None => None,
+        Some(text) => {
+            let v: Vec<f32> = text
+                .split(',')
+                .map(|x| x.trim().parse::<f32>())
+                .collect::<Result<_, _>>()
+                .with_context(|| format!("--camera {text}: expected YAW,PITCH,DISTANCE"))?;
+            anyhow::ensure!(
+                v.len() == 3 && v.iter().all(|x| x.is_finite()) && v[2] > 0.0,
+                "--camera {text}: expected YAW,PITCH,DISTANCE with a positive distance"
+            );
+            let mut c = crate::render3d::OrbitCamera::default();
+            let (min, max) = crate::view::SceneView::bounds(&state);
+            c.frame_box(min, max);
+            c.yaw = v[0].to_radians();
+            c.pitch = v[1].to_radians().clamp(-1.45, 1.45);
+            c.distance = v[2];
+            Some(c)
+        }
+    };
+    let adapter = crate::headless::render_png(&state, camera, size, &args.out)?;
+    say!(
+        "{}: rendered t = {:.2} s at {}x{} on {adapter} to {}",
+        args.scene.display(),
+        state.playhead,
+        size[0],
+        size[1],
+        args.out.display()
+    );
+    Ok(())
+}
+
+fn troupe_editor_state(path: &Path) -> anyhow::Result<crate::state::EditorState> {
+    Ok(crate::state::EditorState::open(path)?)
 }

@@ -4,4 +4,7 @@
 //! [`state`], apart from drawing, as a client of `motion-core` like any game tool.
 
 pub mod cli;
+pub mod headless;
+pub mod render3d;
 pub mod state;
+pub mod view;

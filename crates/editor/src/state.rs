@@ -298,12 +298,15 @@ impl EditorState {
                 if self.pin_index(character, frame).is_none() {
                     let p = self.edited_points(character)[frame];
                     let name = self.scene.characters[character].name.clone();
-                    self.scene.scene.constraints.push(scene::Constraint::PinPosition {
-                        character: name,
-                        frames: Frames::Instant { frame },
-                        target: [p.x, p.y],
-                        strength: Strength::hard(),
-                    });
+                    self.scene
+                        .scene
+                        .constraints
+                        .push(scene::Constraint::PinPosition {
+                            character: name,
+                            frames: Frames::Instant { frame },
+                            target: [p.x, p.y],
+                            strength: Strength::hard(),
+                        });
                     self.rebuild(before.clone())?;
                 }
                 let scene_index = self
@@ -484,7 +487,11 @@ impl EditorState {
     /// slerped and positions interpolated).
     #[must_use]
     pub fn pose_at(&self, k: usize, t: f64) -> Vec<DAffine3> {
-        pose_at(&self.scene.characters[k].skeleton, &self.clips[k], self.frame_at(k, t))
+        pose_at(
+            &self.scene.characters[k].skeleton,
+            &self.clips[k],
+            self.frame_at(k, t),
+        )
     }
 
     /// Whether the constraints differ from the file as opened.

@@ -1,0 +1,283 @@
+//! What the 3D view shows of an [`EditorState`]: characters skinned at the playhead, props, the ground
+//! grid, every character's motion path (original faint, edited bold, a tick every ten frames) and the
+//! constraint glyphs — as a [`Frame`] for [`crate::render3d::Renderer3d`].
+
+use glam::{DAffine3, DMat4, DVec2, DVec3, Mat4, Vec3};
+use motion_core::constraints::Frames;
+use motion_core::io::gltf::{DEFAULT_MANNEQUIN_RADIUS, SkinnedMesh, mannequin_mesh};
+use motion_core::props::PropMotion;
+use motion_core::scene;
+
+use crate::render3d::{DrawMesh, Frame, LineVertex, OrbitCamera, box_mesh};
+use crate::state::EditorState;
+
+/// Colours given to characters without one of their own (linear RGB).
+pub const PALETTE: [[f32; 3]; 8] = [
+    [0.85, 0.35, 0.25],
+    [0.25, 0.55, 0.85],
+    [0.35, 0.75, 0.35],
+    [0.85, 0.70, 0.25],
+    [0.65, 0.40, 0.80],
+    [0.25, 0.75, 0.75],
+    [0.85, 0.50, 0.65],
+    [0.60, 0.60, 0.60],
+];
+
+/// Meshes of a scene (one mannequin per character, then a box for props) and how to draw them.
+#[derive(Clone, Debug)]
+pub struct SceneView {
+    /// The meshes, for [`crate::render3d::Renderer3d::new`].
+    pub meshes: Vec<SkinnedMesh>,
+    box_index: usize,
+}
+
+/// The colour of character `k`.
+#[must_use]
+pub fn color_of(state: &EditorState, k: usize) -> [f32; 3] {
+    state.scene.scene.characters[k]
+        .color
+        .unwrap_or(PALETTE[k % PALETTE.len()])
+}
+
+fn push_line(out: &mut Vec<LineVertex>, a: Vec3, b: Vec3, color: [f32; 4]) {
+    out.push(LineVertex {
+        position: a.to_array(),
+        color,
+    });
+    out.push(LineVertex {
+        position: b.to_array(),
+        color,
+    });
+}
+
+fn ground(p: DVec2, y: f32) -> Vec3 {
+    Vec3::new(p.x as f32, y, p.y as f32)
+}
+
+impl SceneView {
+    /// Meshes for the characters of `state` (a mannequin generated from each skeleton).
+    #[must_use]
+    pub fn new(state: &EditorState) -> Self {
+        let mut meshes: Vec<SkinnedMesh> = state
+            .scene
+            .characters
+            .iter()
+            .map(|c| mannequin_mesh(&c.skeleton, DEFAULT_MANNEQUIN_RADIUS * 1.6))
+            .collect();
+        meshes.push(box_mesh());
+        Self {
+            box_index: meshes.len() - 1,
+            meshes,
+        }
+    }
+
+    /// Ground bounds `(min, max)` of every path, edited and original.
+    #[must_use]
+    pub fn bounds(state: &EditorState) -> (Vec3, Vec3) {
+        let mut min = Vec3::splat(f32::INFINITY);
+        let mut max = Vec3::splat(f32::NEG_INFINITY);
+        for k in 0..state.scene.characters.len() {
+            for p in state
+                .edited_points(k)
+                .iter()
+                .chain(state.original_points(k))
+            {
+                let g = ground(*p, 0.0);
+                min = min.min(g);
+                max = max.max(g + Vec3::Y * 1.8);
+            }
+        }
+        if !min.is_finite() {
+            return (Vec3::splat(-1.0), Vec3::splat(1.0));
+        }
+        (min, max)
+    }
+
+    /// The frame to draw at the playhead, seen by `camera` in an image of `aspect`.
+    #[must_use]
+    pub fn frame(&self, state: &EditorState, camera: &OrbitCamera, aspect: f32) -> Frame {
+        let t = state.playhead;
+        let mut frame = Frame {
+            view_proj: camera.view_proj(aspect),
+            ..Frame::default()
+        };
+        let poses: Vec<Vec<DAffine3>> = (0..state.scene.characters.len())
+            .map(|k| state.pose_at(k, t))
+            .collect();
+        for (k, pose) in poses.iter().enumerate() {
+            let mesh = &self.meshes[k];
+            let joints = pose
+                .iter()
+                .zip(&mesh.inverse_bind)
+                .map(|(w, ib)| (DMat4::from(*w) * *ib).as_mat4())
+                .collect();
+            frame.meshes.push(DrawMesh {
+                mesh: k,
+                color: color_of(state, k),
+                joints,
+            });
+        }
+        // Props at the playhead.
+        let root_at = |c: usize, time: f64| {
+            state
+                .pose_at(c, time)
+                .first()
+                .copied()
+                .unwrap_or(DAffine3::IDENTITY)
+        };
+        for spec in &state.scene.scene.props {
+            let motion = PropMotion::new(spec, &state.scene, &root_at);
+            let pose = motion.pose(t, &root_at);
+            let size = DVec3::from(spec.size);
+            let m = DMat4::from(pose)
+                * DMat4::from_translation(DVec3::new(0.0, size.y * 0.5, 0.0))
+                * DMat4::from_scale(size);
+            frame.meshes.push(DrawMesh {
+                mesh: self.box_index,
+                color: [0.62, 0.47, 0.30],
+                joints: vec![m.as_mat4()],
+            });
+        }
+        self.lines(state, &mut frame.lines);
+        frame
+    }
+
+    fn lines(&self, state: &EditorState, out: &mut Vec<LineVertex>) {
+        let _ = self;
+        // Ground grid, one metre apart, around everything.
+        let (min, max) = Self::bounds(state);
+        let (x0, x1) = ((min.x - 3.0).floor() as i32, (max.x + 3.0).ceil() as i32);
+        let (z0, z1) = ((min.z - 3.0).floor() as i32, (max.z + 3.0).ceil() as i32);
+        let grid = [0.55, 0.57, 0.60, 0.28];
+        for x in x0..=x1 {
+            let c = if x == 0 { [0.8, 0.3, 0.3, 0.7] } else { grid };
+            push_line(
+                out,
+                Vec3::new(x as f32, 0.0, z0 as f32),
+                Vec3::new(x as f32, 0.0, z1 as f32),
+                c,
+            );
+        }
+        for z in z0..=z1 {
+            let c = if z == 0 { [0.3, 0.4, 0.85, 0.7] } else { grid };
+            push_line(
+                out,
+                Vec3::new(x0 as f32, 0.0, z as f32),
+                Vec3::new(x1 as f32, 0.0, z as f32),
+                c,
+            );
+        }
+        // Paths.
+        for k in 0..state.scene.characters.len() {
+            let [r, g, b] = color_of(state, k);
+            for w in state.original_points(k).windows(2) {
+                push_line(out, ground(w[0], 0.01), ground(w[1], 0.01), [r, g, b, 0.3]);
+            }
+            let edited = state.edited_points(k);
+            for w in edited.windows(2) {
+                push_line(out, ground(w[0], 0.02), ground(w[1], 0.02), [r, g, b, 1.0]);
+            }
+            for (i, p) in edited.iter().enumerate().step_by(10) {
+                let tangent = edited[(i + 1).min(edited.len() - 1)] - edited[i.saturating_sub(1)];
+                let n = DVec2::new(tangent.y, -tangent.x).normalize_or_zero() * 0.06;
+                push_line(
+                    out,
+                    ground(*p - n, 0.02),
+                    ground(*p + n, 0.02),
+                    [r, g, b, 0.9],
+                );
+            }
+            // The character's own point at the playhead.
+            let u = state.frame_at(k, state.playhead);
+            if let Some(p) = edited.get(u.round() as usize) {
+                push_line(out, ground(*p, 0.0), ground(*p, 0.25), [r, g, b, 1.0]);
+            }
+        }
+        // Constraint glyphs.
+        for c in &state.scene.scene.constraints {
+            match c {
+                scene::Constraint::PinPosition {
+                    target, strength, ..
+                } => {
+                    let p = DVec2::from(*target);
+                    let col = if strength.hard {
+                        [1.0, 1.0, 1.0, 0.95]
+                    } else {
+                        [1.0, 0.85, 0.3, 0.95]
+                    };
+                    push_line(out, ground(p, 0.0), ground(p, 0.6), col);
+                    for d in [DVec2::new(0.12, 0.12), DVec2::new(0.12, -0.12)] {
+                        push_line(out, ground(p - d, 0.02), ground(p + d, 0.02), col);
+                    }
+                }
+                scene::Constraint::RelativePosition {
+                    character,
+                    frames,
+                    other,
+                    other_frame,
+                    ..
+                } => {
+                    let (Some(a), Some(b)) = (
+                        state.scene.character_index(character),
+                        state.scene.character_index(other),
+                    ) else {
+                        continue;
+                    };
+                    let f = match frames {
+                        Frames::Instant { frame } => *frame,
+                        Frames::Range { frames, .. } => frames[0],
+                    };
+                    if let (Some(p), Some(q)) = (
+                        state.edited_points(a).get(f),
+                        state.edited_points(b).get(*other_frame),
+                    ) {
+                        push_line(
+                            out,
+                            ground(*p, 0.05),
+                            ground(*q, 0.05),
+                            [0.3, 0.9, 0.9, 0.9],
+                        );
+                    }
+                }
+                _ => {}
+            }
+        }
+        if let Some(s) = state.selection
+            && let Some(p) = state.edited_points(s.character).get(s.frame)
+        {
+            push_line(out, ground(*p, 0.0), ground(*p, 1.0), [1.0, 0.55, 0.1, 1.0]);
+        }
+    }
+}
+
+/// Projects a world point to pixel coordinates of an image `size` (x right, y down); `None` behind the
+/// camera.
+#[must_use]
+pub fn project(view_proj: &Mat4, p: Vec3, size: [f32; 2]) -> Option<[f32; 2]> {
+    let c = *view_proj * p.extend(1.0);
+    if c.w <= 1e-6 {
+        return None;
+    }
+    let ndc = c.truncate() / c.w;
+    Some([(ndc.x * 0.5 + 0.5) * size[0], (0.5 - ndc.y * 0.5) * size[1]])
+}
+
+/// The ground point (y = 0) under pixel `px` of an image `size`, if the ray meets the ground ahead.
+#[must_use]
+pub fn ground_under(view_proj: &Mat4, px: [f32; 2], size: [f32; 2]) -> Option<DVec2> {
+    let inv = view_proj.inverse();
+    let ndc = [px[0] / size[0] * 2.0 - 1.0, 1.0 - px[1] / size[1] * 2.0];
+    let near = inv * glam::Vec4::new(ndc[0], ndc[1], 0.0, 1.0);
+    let far = inv * glam::Vec4::new(ndc[0], ndc[1], 1.0, 1.0);
+    let (a, b) = (near.truncate() / near.w, far.truncate() / far.w);
+    let d = b - a;
+    if d.y.abs() < 1e-9 {
+        return None;
+    }
+    let s = -a.y / d.y;
+    if s <= 0.0 {
+        return None;
+    }
+    let g = a + d * s;
+    Some(DVec2::new(f64::from(g.x), f64::from(g.z)))
+}
