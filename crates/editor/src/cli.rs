@@ -28,9 +28,9 @@ macro_rules! say {
 #[derive(Debug, Parser)]
 #[command(name = "troupe", version, about, long_about = None)]
 pub struct Cli {
-    /// What to do.
+    /// What to do (without a subcommand: open the editor on the shipped demo scene).
     #[command(subcommand)]
-    pub command: Command,
+    pub command: Option<Command>,
 }
 
 /// Subcommands.
@@ -52,6 +52,15 @@ pub enum Command {
     Graph(GraphArgs),
     /// Render the 3D view of a scene at a time to a PNG, offscreen (no window).
     Render(RenderArgs),
+    /// Open the editor window on a scene (the shipped demo when none is given).
+    Editor(EditorArgs),
+}
+
+/// `troupe editor`.
+#[derive(Debug, Args)]
+pub struct EditorArgs {
+    /// The scene file.
+    pub scene: Option<PathBuf>,
 }
 
 /// `troupe render`.
@@ -253,7 +262,10 @@ fn one_line(e: &anyhow::Error) -> String {
 
 /// Runs a parsed command line.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
-    match cli.command {
+    let Some(command) = cli.command else {
+        return editor(&EditorArgs { scene: None });
+    };
+    match command {
         Command::Inspect(args) => inspect(&args),
         Command::Convert(args) => convert(&args),
         Command::Scene(args) => scene(&args),
@@ -262,7 +274,25 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Bench(args) => bench(&args),
         Command::Graph(args) => graph(&args),
         Command::Render(args) => render(&args),
+        Command::Editor(args) => editor(&args),
     }
+}
+
+/// The demo scene that ships with the project: `assets/scenes/demo.json` under the working directory,
+/// else beside the sources this binary was built from.
+#[must_use]
+pub fn demo_scene() -> PathBuf {
+    let here = PathBuf::from("assets/scenes/demo.json");
+    if here.is_file() {
+        return here;
+    }
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/scenes/demo.json")
+}
+
+fn editor(args: &EditorArgs) -> anyhow::Result<()> {
+    let path = args.scene.clone().unwrap_or_else(demo_scene);
+    let state = crate::state::EditorState::open(&path)?;
+    crate::app::run(state).map_err(|e| anyhow::anyhow!(e))
 }
 
 /// One clip of a file, as the CLI sees it.

@@ -1,0 +1,504 @@
+//! The editor window (eframe): a 3D viewport, the constraint list, per-character timelines. The UI only
+//! reads [`EditorState`] and sends [`Command`]s (STYLE.md §9); the viewport is drawn by
+//! [`Renderer3d`] into a texture that egui shows (STYLE.md §10: built once, per frame only uploads).
+//!
+//! Mouse and keys, as a Blender or Maya user expects: middle-drag (or Alt + left-drag, or left-drag on
+//! empty ground) orbits, Shift + middle-drag or right-drag pans, the wheel zooms, `F` frames everything;
+//! left-drag a path point to pin and move it (the partner characters follow live), click to select;
+//! Space plays and pauses, Ctrl+Z / Ctrl+Shift+Z undo and redo (a drag is one step), Ctrl+S saves.
+
+use std::path::PathBuf;
+
+use egui::{Color32, Pos2, Rect, Sense, Stroke, Vec2};
+
+use crate::render3d::{OrbitCamera, Renderer3d};
+use crate::state::{Command, EditorState, Selection};
+use crate::view::{SceneView, color_of, ground_under, project};
+
+struct Viewport {
+    renderer: Renderer3d,
+    texture: Option<egui::TextureId>,
+}
+
+/// The editor application.
+pub struct TroupeApp {
+    /// The state (public for tests and embedding).
+    pub state: EditorState,
+    view: SceneView,
+    /// The viewport camera.
+    pub camera: OrbitCamera,
+    viewport: Option<Viewport>,
+    dragging_pin: bool,
+    save_as: String,
+    open_path: String,
+    /// Milliseconds the last viewport draw took (CPU side: frame building, uploads).
+    pub draw_ms: f64,
+}
+
+impl std::fmt::Debug for TroupeApp {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("TroupeApp")
+            .field("state", &self.state)
+            .finish_non_exhaustive()
+    }
+}
+
+fn color32(c: [f32; 3], alpha: u8) -> Color32 {
+    let f = |x: f32| (x.clamp(0.0, 1.0) * 255.0) as u8;
+    Color32::from_rgba_unmultiplied(f(c[0]), f(c[1]), f(c[2]), alpha)
+}
+
+impl TroupeApp {
+    /// An editor over `state`.
+    #[must_use]
+    pub fn new(state: EditorState) -> Self {
+        let view = SceneView::new(&state);
+        let mut camera = OrbitCamera::default();
+        let (min, max) = SceneView::bounds(&state);
+        camera.frame_box(min, max);
+        let save_as = state
+            .path
+            .as_ref()
+            .map(|p| p.display().to_string())
+            .unwrap_or_default();
+        Self {
+            open_path: save_as.clone(),
+            save_as,
+            state,
+            view,
+            camera,
+            viewport: None,
+            dragging_pin: false,
+            draw_ms: 0.0,
+        }
+    }
+
+    fn send(&mut self, command: Command) {
+        // Errors land in the status bar (state.status.message), never a panic.
+        let _ = self.state.apply(command);
+    }
+
+    fn open(&mut self, path: PathBuf) {
+        match EditorState::open(&path) {
+            Ok(s) => *self = Self::new(s),
+            Err(e) => self.state.status.message = Some(e.to_string()),
+        }
+    }
+
+    fn keys(&mut self, ctx: &egui::Context) {
+        let (undo, redo, save, play, frame_all) = ctx.input(|i| {
+            let cmd = i.modifiers.command;
+            (
+                cmd && !i.modifiers.shift && i.key_pressed(egui::Key::Z),
+                cmd && i.modifiers.shift && i.key_pressed(egui::Key::Z),
+                cmd && i.key_pressed(egui::Key::S),
+                i.key_pressed(egui::Key::Space),
+                !cmd && i.key_pressed(egui::Key::F),
+            )
+        });
+        if ctx.egui_wants_keyboard_input() {
+            return;
+        }
+        if undo {
+            self.send(Command::Undo);
+        }
+        if redo {
+            self.send(Command::Redo);
+        }
+        if save {
+            self.save(None);
+        }
+        if play {
+            let p = !self.state.playing;
+            self.send(Command::Play(p));
+        }
+        if frame_all {
+            let (min, max) = SceneView::bounds(&self.state);
+            self.camera.frame_box(min, max);
+        }
+    }
+
+    fn save(&mut self, to: Option<PathBuf>) {
+        match self.state.save(to.as_deref()) {
+            Ok(p) => self.state.status.message = Some(format!("saved {}", p.display())),
+            Err(e) => self.state.status.message = Some(e.to_string()),
+        }
+    }
+
+    fn top_bar(&mut self, ui: &mut egui::Ui) {
+        ui.horizontal(|ui| {
+            ui.label("Scene:");
+            ui.add(egui::TextEdit::singleline(&mut self.open_path).desired_width(260.0));
+            if ui.button("Open").clicked() {
+                let p = PathBuf::from(self.open_path.trim());
+                self.open(p);
+            }
+            ui.separator();
+            if ui.button("Save").clicked() {
+                self.save(None);
+            }
+            ui.add(egui::TextEdit::singleline(&mut self.save_as).desired_width(200.0));
+            if ui.button("Save as").clicked() {
+                let p = PathBuf::from(self.save_as.trim());
+                self.save(Some(p));
+            }
+            ui.separator();
+            let (can_undo, can_redo) = self.state.can_undo();
+            if ui.add_enabled(can_undo, egui::Button::new("Undo")).clicked() {
+                self.send(Command::Undo);
+            }
+            if ui.add_enabled(can_redo, egui::Button::new("Redo")).clicked() {
+                self.send(Command::Redo);
+            }
+            if ui.button("Frame all").clicked() {
+                let (min, max) = SceneView::bounds(&self.state);
+                self.camera.frame_box(min, max);
+            }
+        });
+    }
+
+    fn status_bar(&self, ui: &mut egui::Ui) {
+        ui.horizontal(|ui| {
+            let s = &self.state.status;
+            ui.label(format!(
+                "solve {:.2} ms · refine {:.1} ms · draw {:.2} ms · {} characters · t = {:.2} / {:.2} s{}",
+                s.solve_ms,
+                s.refine_ms,
+                self.draw_ms,
+                self.state.scene.characters.len(),
+                self.state.playhead,
+                self.state.end_time(),
+                if self.state.is_modified() { " · modified" } else { "" }
+            ));
+            if let Some(m) = &s.message {
+                ui.colored_label(Color32::from_rgb(240, 170, 90), m);
+            }
+        });
+    }
+
+    fn side_panel(&mut self, ui: &mut egui::Ui) {
+        ui.heading("Characters");
+        let mut pick = None;
+        for (k, c) in self.state.scene.characters.iter().enumerate() {
+            let selected = self.state.selection.is_some_and(|s| s.character == k);
+            let text = egui::RichText::new(c.name.clone())
+                .color(color32(color_of(&self.state, k), 255));
+            if ui.selectable_label(selected, text).clicked() {
+                pick = Some(k);
+            }
+        }
+        if let Some(k) = pick {
+            self.send(Command::Select(Some(Selection {
+                character: k,
+                frame: 0,
+            })));
+        }
+        ui.separator();
+        ui.heading("Constraints");
+        let mut commands = Vec::new();
+        egui::ScrollArea::vertical().show(ui, |ui| {
+            for (i, c) in self.state.scene.scene.constraints.iter().enumerate() {
+                ui.horizontal(|ui| {
+                    let frames = match c {
+                        motion_core::scene::Constraint::PinPosition { frames, .. }
+                        | motion_core::scene::Constraint::PinDirection { frames, .. }
+                        | motion_core::scene::Constraint::RelativePosition { frames, .. }
+                        | motion_core::scene::Constraint::RelativeDirection { frames, .. }
+                        | motion_core::scene::Constraint::PropRelative { frames, .. }
+                        | motion_core::scene::Constraint::EndEffector { frames, .. } => {
+                            let (a, b) = frames.bounds();
+                            if a == b {
+                                format!("{a}")
+                            } else {
+                                format!("{a}–{b}")
+                            }
+                        }
+                        motion_core::scene::Constraint::AbsoluteTime { frame, .. }
+                        | motion_core::scene::Constraint::Sync { frame, .. } => format!("{frame}"),
+                        motion_core::scene::Constraint::Duration { from, to, .. } => {
+                            format!("{from}–{to}")
+                        }
+                    };
+                    ui.label(format!("{i}: {} {} @{frames}", c.kind(), c.character()));
+                    let mut hard = c.strength().hard;
+                    if ui.checkbox(&mut hard, "hard").changed() {
+                        commands.push(Command::SetHard { index: i, hard });
+                    }
+                    if !hard {
+                        let mut w = c.strength().weight;
+                        if ui
+                            .add(egui::DragValue::new(&mut w).range(0.01..=10_000.0).speed(0.1))
+                            .changed()
+                        {
+                            commands.push(Command::SetWeight {
+                                index: i,
+                                weight: w,
+                            });
+                        }
+                    }
+                    if ui.small_button("x").on_hover_text("delete").clicked() {
+                        commands.push(Command::Delete { index: i });
+                    }
+                });
+            }
+        });
+        for c in commands {
+            self.send(c);
+        }
+    }
+
+    fn timeline(&mut self, ui: &mut egui::Ui) {
+        ui.horizontal(|ui| {
+            let label = if self.state.playing { "Pause" } else { "Play" };
+            if ui.button(label).clicked() {
+                let p = !self.state.playing;
+                self.send(Command::Play(p));
+            }
+            ui.checkbox(&mut self.state.looping, "loop");
+            ui.add(
+                egui::DragValue::new(&mut self.state.speed)
+                    .range(0.1..=4.0)
+                    .speed(0.02)
+                    .prefix("speed ×"),
+            );
+        });
+        let n = self.state.scene.characters.len();
+        let track = 18.0;
+        let (rect, response) = ui.allocate_exact_size(
+            Vec2::new(ui.available_width(), track * n as f32 + 10.0),
+            Sense::click_and_drag(),
+        );
+        let painter = ui.painter_at(rect);
+        painter.rect_filled(rect, 2.0, Color32::from_gray(30));
+        let end = self.state.end_time().max(1e-3);
+        let x_of = |t: f64| rect.left() + (t / end) as f32 * rect.width();
+        for k in 0..n {
+            let times = self.state.times(k);
+            let (Some(&t0), Some(&t1)) = (times.first(), times.last()) else {
+                continue;
+            };
+            let y = rect.top() + 5.0 + k as f32 * track;
+            let c = color_of(&self.state, k);
+            painter.rect_filled(
+                Rect::from_min_max(Pos2::new(x_of(t0), y), Pos2::new(x_of(t1), y + track - 4.0)),
+                3.0,
+                color32(c, 90),
+            );
+            // A tick every ten frames: their spacing shows the time warp.
+            for t in times.iter().step_by(10) {
+                let x = x_of(*t);
+                painter.line_segment(
+                    [Pos2::new(x, y + 2.0), Pos2::new(x, y + track - 6.0)],
+                    Stroke::new(1.0, color32(c, 255)),
+                );
+            }
+            painter.text(
+                Pos2::new(x_of(t0) + 4.0, y + 1.0),
+                egui::Align2::LEFT_TOP,
+                &self.state.scene.characters[k].name,
+                egui::FontId::proportional(11.0),
+                Color32::WHITE,
+            );
+        }
+        // Synchronisation links between tracks.
+        for c in &self.state.scene.scene.constraints {
+            if let motion_core::scene::Constraint::Sync {
+                character,
+                frame,
+                other,
+                other_frame,
+                ..
+            } = c
+                && let (Some(a), Some(b)) = (
+                    self.state.scene.character_index(character),
+                    self.state.scene.character_index(other),
+                )
+                && let (Some(ta), Some(tb)) = (
+                    self.state.times(a).get(*frame),
+                    self.state.times(b).get(*other_frame),
+                )
+            {
+                let ya = rect.top() + 5.0 + a as f32 * track + track * 0.5;
+                let yb = rect.top() + 5.0 + b as f32 * track + track * 0.5;
+                painter.line_segment(
+                    [Pos2::new(x_of(*ta), ya), Pos2::new(x_of(*tb), yb)],
+                    Stroke::new(1.5, Color32::from_rgb(80, 230, 230)),
+                );
+            }
+        }
+        let x = x_of(self.state.playhead);
+        painter.line_segment(
+            [Pos2::new(x, rect.top()), Pos2::new(x, rect.bottom())],
+            Stroke::new(2.0, Color32::from_rgb(255, 140, 30)),
+        );
+        if (response.clicked() || response.dragged())
+            && let Some(p) = response.interact_pointer_pos()
+        {
+            let t = f64::from((p.x - rect.left()) / rect.width().max(1.0)) * end;
+            self.send(Command::Seek(t));
+        }
+    }
+
+    /// The nearest edited path point within `radius` pixels of `pos`, as (character, frame).
+    fn pick(&self, view_proj: &glam::Mat4, rect: Rect, pos: Pos2, radius: f32) -> Option<(usize, usize)> {
+        let size = [rect.width(), rect.height()];
+        let local = [pos.x - rect.left(), pos.y - rect.top()];
+        let mut best: Option<(f32, usize, usize)> = None;
+        for k in 0..self.state.scene.characters.len() {
+            for (f, p) in self.state.edited_points(k).iter().enumerate() {
+                let w = glam::Vec3::new(p.x as f32, 0.02, p.y as f32);
+                if let Some(s) = project(view_proj, w, size) {
+                    let d = (s[0] - local[0]).hypot(s[1] - local[1]);
+                    if d < radius && best.is_none_or(|b| d < b.0) {
+                        best = Some((d, k, f));
+                    }
+                }
+            }
+        }
+        best.map(|(_, k, f)| (k, f))
+    }
+
+    fn viewport(&mut self, ui: &mut egui::Ui, render_state: Option<&egui_wgpu::RenderState>) {
+        let rect = ui.available_rect_before_wrap();
+        let response = ui.allocate_rect(rect, Sense::click_and_drag());
+        let size = [rect.width().max(1.0), rect.height().max(1.0)];
+        let view_proj = self.camera.view_proj(size[0] / size[1]);
+        // Interaction.
+        let (modifiers, scroll) = ui.input(|i| (i.modifiers, i.smooth_scroll_delta.y));
+        if response.hovered() && scroll != 0.0 {
+            self.camera.zoom(scroll / 50.0);
+        }
+        let local = |p: Pos2| [p.x - rect.left(), p.y - rect.top()];
+        if response.drag_started_by(egui::PointerButton::Primary)
+            && !modifiers.alt
+            && let Some(p) = response.interact_pointer_pos()
+            && let Some((k, f)) = self.pick(&view_proj, rect, p, 10.0)
+        {
+            self.send(Command::BeginDrag {
+                character: k,
+                frame: f,
+            });
+            self.dragging_pin = self.state.status.message.is_none();
+        }
+        if self.dragging_pin {
+            if response.dragged_by(egui::PointerButton::Primary)
+                && let Some(p) = response.interact_pointer_pos()
+                && let Some(g) = ground_under(&view_proj, local(p), size)
+            {
+                self.send(Command::DragTo { target: [g.x, g.y] });
+            }
+            if response.drag_stopped() {
+                self.send(Command::EndDrag);
+                self.dragging_pin = false;
+            }
+        } else {
+            let d = response.drag_delta();
+            let middle = response.dragged_by(egui::PointerButton::Middle);
+            if (middle && modifiers.shift) || response.dragged_by(egui::PointerButton::Secondary) {
+                self.camera.pan(d.x, d.y, size[1]);
+            } else if middle || response.dragged_by(egui::PointerButton::Primary) {
+                self.camera.orbit(d.x, d.y);
+            }
+        }
+        if response.clicked()
+            && let Some(p) = response.interact_pointer_pos()
+        {
+            let s = self
+                .pick(&view_proj, rect, p, 10.0)
+                .map(|(character, frame)| Selection { character, frame });
+            self.send(Command::Select(s));
+        }
+        // Drawing.
+        let Some(rs) = render_state else {
+            ui.painter().text(
+                rect.center(),
+                egui::Align2::CENTER_CENTER,
+                "no wgpu device: the 3D view needs the wgpu renderer",
+                egui::FontId::proportional(16.0),
+                Color32::LIGHT_RED,
+            );
+            return;
+        };
+        let start = std::time::Instant::now();
+        let ppp = ui.ctx().pixels_per_point();
+        let px = [
+            (size[0] * ppp).round() as u32,
+            (size[1] * ppp).round() as u32,
+        ];
+        let viewport = self.viewport.get_or_insert_with(|| Viewport {
+            renderer: Renderer3d::new(&rs.device, &self.view.meshes),
+            texture: None,
+        });
+        let frame = self.view.frame(&self.state, &self.camera, size[0] / size[1]);
+        let recreated = viewport.renderer.render(&rs.device, &rs.queue, px, &frame);
+        if let Some(view) = viewport.renderer.color_view() {
+            let mut renderer = rs.renderer.write();
+            match viewport.texture {
+                Some(id) if recreated => renderer.update_egui_texture_from_wgpu_texture(
+                    &rs.device,
+                    view,
+                    wgpu::FilterMode::Linear,
+                    id,
+                ),
+                Some(_) => {}
+                None => {
+                    viewport.texture = Some(renderer.register_native_texture(
+                        &rs.device,
+                        view,
+                        wgpu::FilterMode::Linear,
+                    ));
+                }
+            }
+        }
+        if let Some(id) = viewport.texture {
+            ui.painter().image(
+                id,
+                rect,
+                Rect::from_min_max(Pos2::ZERO, Pos2::new(1.0, 1.0)),
+                Color32::WHITE,
+            );
+        }
+        self.draw_ms = start.elapsed().as_secs_f64() * 1e3;
+    }
+}
+
+impl eframe::App for TroupeApp {
+    fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
+        let ctx = ui.ctx().clone();
+        self.keys(&ctx);
+        if self.state.playing {
+            let dt = ctx.input(|i| f64::from(i.stable_dt));
+            self.state.tick(dt.min(0.1));
+            ctx.request_repaint();
+        }
+        egui::Panel::top("top").show(ui, |ui| self.top_bar(ui));
+        egui::Panel::bottom("status").show(ui, |ui| self.status_bar(ui));
+        egui::Panel::bottom("timeline")
+            .resizable(true)
+            .default_size(140.0)
+            .show(ui, |ui| self.timeline(ui));
+        egui::Panel::left("constraints")
+            .resizable(true)
+            .default_size(330.0)
+            .show(ui, |ui| self.side_panel(ui));
+        let render_state = frame.wgpu_render_state().cloned();
+        egui::CentralPanel::no_frame().show(ui, |ui| self.viewport(ui, render_state.as_ref()));
+    }
+}
+
+/// Opens the editor window on `state` (blocks until it is closed).
+pub fn run(state: EditorState) -> Result<(), String> {
+    let options = eframe::NativeOptions {
+        viewport: egui::ViewportBuilder::default()
+            .with_title("Troupe")
+            .with_inner_size([1440.0, 900.0]),
+        renderer: eframe::Renderer::Wgpu,
+        ..eframe::NativeOptions::default()
+    };
+    eframe::run_native(
+        "Troupe",
+        options,
+        Box::new(move |_cc| Ok(Box::new(TroupeApp::new(state)))),
+    )
+    .map_err(|e| format!("the editor window failed: {e}"))
+}
