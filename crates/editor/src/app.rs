@@ -33,6 +33,8 @@ pub struct TroupeApp {
     open_path: String,
     /// Milliseconds the last viewport draw took (CPU side: frame building, uploads).
     pub draw_ms: f64,
+    /// Where the viewport was last drawn (points), for tests that drive it.
+    pub viewport_rect: Option<Rect>,
 }
 
 impl std::fmt::Debug for TroupeApp {
@@ -70,6 +72,7 @@ impl TroupeApp {
             viewport: None,
             dragging_pin: false,
             draw_ms: 0.0,
+            viewport_rect: None,
         }
     }
 
@@ -127,8 +130,9 @@ impl TroupeApp {
 
     fn top_bar(&mut self, ui: &mut egui::Ui) {
         ui.horizontal(|ui| {
-            ui.label("Scene:");
-            ui.add(egui::TextEdit::singleline(&mut self.open_path).desired_width(260.0));
+            let label = ui.label("Scene:");
+            ui.add(egui::TextEdit::singleline(&mut self.open_path).desired_width(260.0))
+                .labelled_by(label.id);
             if ui.button("Open").clicked() {
                 let p = PathBuf::from(self.open_path.trim());
                 self.open(p);
@@ -137,17 +141,25 @@ impl TroupeApp {
             if ui.button("Save").clicked() {
                 self.save(None);
             }
-            ui.add(egui::TextEdit::singleline(&mut self.save_as).desired_width(200.0));
+            let label = ui.label("as:");
+            ui.add(egui::TextEdit::singleline(&mut self.save_as).desired_width(200.0))
+                .labelled_by(label.id);
             if ui.button("Save as").clicked() {
                 let p = PathBuf::from(self.save_as.trim());
                 self.save(Some(p));
             }
             ui.separator();
             let (can_undo, can_redo) = self.state.can_undo();
-            if ui.add_enabled(can_undo, egui::Button::new("Undo")).clicked() {
+            if ui
+                .add_enabled(can_undo, egui::Button::new("Undo"))
+                .clicked()
+            {
                 self.send(Command::Undo);
             }
-            if ui.add_enabled(can_redo, egui::Button::new("Redo")).clicked() {
+            if ui
+                .add_enabled(can_redo, egui::Button::new("Redo"))
+                .clicked()
+            {
                 self.send(Command::Redo);
             }
             if ui.button("Frame all").clicked() {
@@ -181,8 +193,8 @@ impl TroupeApp {
         let mut pick = None;
         for (k, c) in self.state.scene.characters.iter().enumerate() {
             let selected = self.state.selection.is_some_and(|s| s.character == k);
-            let text = egui::RichText::new(c.name.clone())
-                .color(color32(color_of(&self.state, k), 255));
+            let text =
+                egui::RichText::new(c.name.clone()).color(color32(color_of(&self.state, k), 255));
             if ui.selectable_label(selected, text).clicked() {
                 pick = Some(k);
             }
@@ -226,8 +238,14 @@ impl TroupeApp {
                     }
                     if !hard {
                         let mut w = c.strength().weight;
+                        let label = ui.label("weight");
                         if ui
-                            .add(egui::DragValue::new(&mut w).range(0.01..=10_000.0).speed(0.1))
+                            .add(
+                                egui::DragValue::new(&mut w)
+                                    .range(0.01..=10_000.0)
+                                    .speed(0.1),
+                            )
+                            .labelled_by(label.id)
                             .changed()
                         {
                             commands.push(Command::SetWeight {
@@ -255,12 +273,14 @@ impl TroupeApp {
                 self.send(Command::Play(p));
             }
             ui.checkbox(&mut self.state.looping, "loop");
+            let label = ui.label("speed");
             ui.add(
                 egui::DragValue::new(&mut self.state.speed)
                     .range(0.1..=4.0)
                     .speed(0.02)
-                    .prefix("speed ×"),
-            );
+                    .prefix("×"),
+            )
+            .labelled_by(label.id);
         });
         let n = self.state.scene.characters.len();
         let track = 18.0;
@@ -339,8 +359,25 @@ impl TroupeApp {
         }
     }
 
+    /// Where path point `frame` of character `k` appears on screen (points), if the viewport was drawn.
+    #[must_use]
+    pub fn screen_of(&self, k: usize, frame: usize) -> Option<Pos2> {
+        let rect = self.viewport_rect?;
+        let p = self.state.edited_points(k).get(frame)?;
+        let size = [rect.width().max(1.0), rect.height().max(1.0)];
+        let vp = self.camera.view_proj(size[0] / size[1]);
+        let s = project(&vp, glam::Vec3::new(p.x as f32, 0.02, p.y as f32), size)?;
+        Some(Pos2::new(rect.left() + s[0], rect.top() + s[1]))
+    }
+
     /// The nearest edited path point within `radius` pixels of `pos`, as (character, frame).
-    fn pick(&self, view_proj: &glam::Mat4, rect: Rect, pos: Pos2, radius: f32) -> Option<(usize, usize)> {
+    fn pick(
+        &self,
+        view_proj: &glam::Mat4,
+        rect: Rect,
+        pos: Pos2,
+        radius: f32,
+    ) -> Option<(usize, usize)> {
         let size = [rect.width(), rect.height()];
         let local = [pos.x - rect.left(), pos.y - rect.top()];
         let mut best: Option<(f32, usize, usize)> = None;
@@ -360,6 +397,7 @@ impl TroupeApp {
 
     fn viewport(&mut self, ui: &mut egui::Ui, render_state: Option<&egui_wgpu::RenderState>) {
         let rect = ui.available_rect_before_wrap();
+        self.viewport_rect = Some(rect);
         let response = ui.allocate_rect(rect, Sense::click_and_drag());
         let size = [rect.width().max(1.0), rect.height().max(1.0)];
         let view_proj = self.camera.view_proj(size[0] / size[1]);
@@ -369,9 +407,10 @@ impl TroupeApp {
             self.camera.zoom(scroll / 50.0);
         }
         let local = |p: Pos2| [p.x - rect.left(), p.y - rect.top()];
+        let press = ui.input(|i| i.pointer.press_origin());
         if response.drag_started_by(egui::PointerButton::Primary)
             && !modifiers.alt
-            && let Some(p) = response.interact_pointer_pos()
+            && let Some(p) = press.or_else(|| response.interact_pointer_pos())
             && let Some((k, f)) = self.pick(&view_proj, rect, p, 10.0)
         {
             self.send(Command::BeginDrag {
@@ -429,7 +468,9 @@ impl TroupeApp {
             renderer: Renderer3d::new(&rs.device, &self.view.meshes),
             texture: None,
         });
-        let frame = self.view.frame(&self.state, &self.camera, size[0] / size[1]);
+        let frame = self
+            .view
+            .frame(&self.state, &self.camera, size[0] / size[1]);
         let recreated = viewport.renderer.render(&rs.device, &rs.queue, px, &frame);
         if let Some(view) = viewport.renderer.color_view() {
             let mut renderer = rs.renderer.write();

@@ -1,0 +1,112 @@
+//! The editor driven through its real UI (egui_kittest, AccessKit, a wgpu device: lavapipe or llvmpipe
+//! on machines without a GPU): open the demo, play, drag a path handle, see the partner follow, undo.
+
+#![allow(clippy::unwrap_used)] // in tests a panic is a failing test, which is what we want
+
+use egui_kittest::Harness;
+use egui_kittest::kittest::Queryable;
+use troupe_editor::app::TroupeApp;
+use troupe_editor::state::EditorState;
+
+fn demo() -> TroupeApp {
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/scenes/demo.json");
+    TroupeApp::new(EditorState::open(&path).unwrap())
+}
+
+fn harness() -> Harness<'static, TroupeApp> {
+    Harness::builder()
+        .with_size((1280.0, 800.0))
+        .wgpu()
+        .build_eframe(|_cc| demo())
+}
+
+/// Mean absolute difference of a rectangle of two images (0–255).
+fn region_difference(a: &image::RgbaImage, b: &image::RgbaImage) -> f64 {
+    let mut sum = 0u64;
+    let mut n = 0u64;
+    for (pa, pb) in a.pixels().zip(b.pixels()) {
+        for c in 0..3 {
+            sum += u64::from(pa[c].abs_diff(pb[c]));
+        }
+        n += 3;
+    }
+    sum as f64 / n.max(1) as f64
+}
+
+#[test]
+fn dragging_a_path_handle_moves_the_partner_and_undo_restores_it() {
+    let mut h = harness();
+    h.run();
+    let before = h.render().unwrap();
+    // The viewport shows something: not one flat colour.
+    let first = before.get_pixel(0, 0).0;
+    assert!(before.pixels().any(|p| p.0 != first));
+    std::fs::create_dir_all(concat!(env!("CARGO_TARGET_TMPDIR"), "/ui")).unwrap();
+    before
+        .save(concat!(env!("CARGO_TARGET_TMPDIR"), "/ui/editor_demo.png"))
+        .unwrap();
+
+    // A's last frame; B is held relative to A at its own last frame (constraint 2 of the demo).
+    let a_end = h.state().state.edited_points(0).len() - 1;
+    let b_end = h.state().state.edited_points(1).len() - 1;
+    let a0 = h.state().state.edited_points(0)[a_end];
+    let b0 = h.state().state.edited_points(1)[b_end];
+    let start = h.state().screen_of(0, a_end).unwrap();
+    h.hover_at(start);
+    h.run();
+    h.drag_at(start);
+    h.run();
+    for k in 1..=8 {
+        h.hover_at(start + egui::vec2(10.0 * k as f32, 0.0));
+        h.run();
+    }
+    h.drop_at(start + egui::vec2(80.0, 0.0));
+    h.run();
+    let a1 = h.state().state.edited_points(0)[a_end];
+    let b1 = h.state().state.edited_points(1)[b_end];
+    assert!(
+        (a1 - a0).length() > 0.2,
+        "A's end did not follow the drag: {a0} -> {a1}"
+    );
+    assert!((b1 - b0).length() > 0.2, "B did not follow A: {b0} -> {b1}");
+    assert!(h.state().state.is_modified());
+    let after = h.render().unwrap();
+    after
+        .save(concat!(
+            env!("CARGO_TARGET_TMPDIR"),
+            "/ui/editor_dragged.png"
+        ))
+        .unwrap();
+    assert!(
+        region_difference(&before, &after) > 0.05,
+        "the picture did not change"
+    );
+
+    // Undo through the button: both paths come back, the scene is as opened.
+    h.get_by_label("Undo").click();
+    h.run();
+    assert!((h.state().state.edited_points(0)[a_end] - a0).length() < 1e-9);
+    assert!((h.state().state.edited_points(1)[b_end] - b0).length() < 1e-9);
+    assert!(!h.state().state.is_modified());
+}
+
+#[test]
+fn play_advances_the_playhead_and_pause_stops_it() {
+    let mut h = harness();
+    h.run();
+    h.get_by_label("Play").click();
+    for _ in 0..10 {
+        h.step();
+    }
+    let t = h.state().state.playhead;
+    assert!(h.state().state.playing);
+    assert!(t > 0.0, "playhead {t}");
+    h.get_by_label("Pause").click();
+    h.run();
+    let t1 = h.state().state.playhead;
+    for _ in 0..5 {
+        h.step();
+    }
+    assert!((h.state().state.playhead - t1).abs() < 1e-12);
+}
