@@ -81,8 +81,8 @@ impl TroupeApp {
         let _ = self.state.apply(command);
     }
 
-    fn open(&mut self, path: PathBuf) {
-        match EditorState::open(&path) {
+    fn open(&mut self, path: &std::path::Path) {
+        match EditorState::open(path) {
             Ok(s) => *self = Self::new(s),
             Err(e) => self.state.status.message = Some(e.to_string()),
         }
@@ -121,8 +121,8 @@ impl TroupeApp {
         }
     }
 
-    fn save(&mut self, to: Option<PathBuf>) {
-        match self.state.save(to.as_deref()) {
+    fn save(&mut self, to: Option<&std::path::Path>) {
+        match self.state.save(to) {
             Ok(p) => self.state.status.message = Some(format!("saved {}", p.display())),
             Err(e) => self.state.status.message = Some(e.to_string()),
         }
@@ -135,7 +135,7 @@ impl TroupeApp {
                 .labelled_by(label.id);
             if ui.button("Open").clicked() {
                 let p = PathBuf::from(self.open_path.trim());
-                self.open(p);
+                self.open(&p);
             }
             ui.separator();
             if ui.button("Save").clicked() {
@@ -146,7 +146,7 @@ impl TroupeApp {
                 .labelled_by(label.id);
             if ui.button("Save as").clicked() {
                 let p = PathBuf::from(self.save_as.trim());
-                self.save(Some(p));
+                self.save(Some(&p));
             }
             ui.separator();
             let (can_undo, can_redo) = self.state.can_undo();

@@ -61,6 +61,9 @@ pub enum Command {
 pub struct EditorArgs {
     /// The scene file.
     pub scene: Option<PathBuf>,
+    /// Start with the playhead at this scene time, seconds.
+    #[arg(long, default_value_t = 0.0)]
+    pub time: f64,
 }
 
 /// `troupe render`.
@@ -74,7 +77,7 @@ pub struct RenderArgs {
     /// Output PNG.
     #[arg(long)]
     pub out: PathBuf,
-    /// Image size, WIDTHxHEIGHT.
+    /// Image size, `WIDTHxHEIGHT`.
     #[arg(long, default_value = "1280x720")]
     pub size: String,
     /// Camera as YAW,PITCH,DISTANCE (degrees, degrees, metres) about the scene's centre; frames
@@ -263,7 +266,10 @@ fn one_line(e: &anyhow::Error) -> String {
 /// Runs a parsed command line.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     let Some(command) = cli.command else {
-        return editor(&EditorArgs { scene: None });
+        return editor(&EditorArgs {
+            scene: None,
+            time: 0.0,
+        });
     };
     match command {
         Command::Inspect(args) => inspect(&args),
@@ -291,7 +297,8 @@ pub fn demo_scene() -> PathBuf {
 
 fn editor(args: &EditorArgs) -> anyhow::Result<()> {
     let path = args.scene.clone().unwrap_or_else(demo_scene);
-    let state = crate::state::EditorState::open(&path)?;
+    let mut state = crate::state::EditorState::open(&path)?;
+    let _ = state.apply(crate::state::Command::Seek(args.time));
     crate::app::run(state).map_err(|e| anyhow::anyhow!(e))
 }
 

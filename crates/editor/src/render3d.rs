@@ -555,6 +555,7 @@ impl Renderer3d {
     }
 
     /// Reads the last frame back as tightly packed RGBA8 rows (sRGB), top row first.
+    #[must_use]
     pub fn read_back(
         &self,
         device: &wgpu::Device,

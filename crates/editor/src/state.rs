@@ -40,7 +40,7 @@ pub struct Selection {
 }
 
 /// Everything the user can do to the scene.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Command {
     /// Pins `frame` of `character` at a ground point `(x, z)` (moves its pin, or creates a hard one).
     SetPin {

@@ -1,4 +1,4 @@
-//! The editor driven through its real UI (egui_kittest, AccessKit, a wgpu device: lavapipe or llvmpipe
+//! The editor driven through its real UI (`egui_kittest`, AccessKit, a wgpu device: lavapipe or llvmpipe
 //! on machines without a GPU): open the demo, play, drag a path handle, see the partner follow, undo.
 
 #![allow(clippy::unwrap_used)] // in tests a panic is a failing test, which is what we want
