@@ -166,6 +166,9 @@ impl TroupeApp {
                 let (min, max) = SceneView::bounds(&self.state);
                 self.camera.frame_box(min, max);
             }
+            ui.separator();
+            ui.checkbox(&mut self.state.discrete, "discrete editing")
+                .on_hover_text("insert and remove steps after each drag (Algorithm 1)");
         });
     }
 
@@ -304,6 +307,32 @@ impl TroupeApp {
                 3.0,
                 color32(c, 90),
             );
+            // Clip segments: every splice (a discrete change, or a segment of the file) is marked, and
+            // the segments after the first are shaded so inserted and replaced parts stand out.
+            let mut start = 0usize;
+            for (j, seg) in self.state.scene.scene.characters[k]
+                .segments
+                .iter()
+                .enumerate()
+            {
+                let len = seg.to.map_or(times.len().saturating_sub(start), |to| {
+                    to.saturating_sub(seg.from)
+                });
+                let end = (start + len).min(times.len());
+                if j > 0 && start < times.len() && end > start {
+                    let (xa, xb) = (x_of(times[start]), x_of(times[end - 1]));
+                    painter.rect_filled(
+                        Rect::from_min_max(Pos2::new(xa, y), Pos2::new(xb, y + track - 4.0)),
+                        0.0,
+                        color32([1.0, 1.0, 1.0], if j % 2 == 1 { 40 } else { 20 }),
+                    );
+                    painter.line_segment(
+                        [Pos2::new(xa, y - 1.0), Pos2::new(xa, y + track - 3.0)],
+                        Stroke::new(2.0, Color32::from_rgb(255, 230, 120)),
+                    );
+                }
+                start = end;
+            }
             // A tick every ten frames: their spacing shows the time warp.
             for t in times.iter().step_by(10) {
                 let x = x_of(*t);

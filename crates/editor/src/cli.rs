@@ -131,6 +131,9 @@ pub struct EditArgs {
 pub enum BenchKind {
     /// The continuous core: full update and drag update on Table-1-shaped scenes.
     Laplacian,
+    /// The editor's per-frame work during a drag (solve, motion, poses and skinning matrices, GPU upload
+    /// and draw) on generated crowd scenes of 10 and 78 characters.
+    Editor,
 }
 
 /// `troupe bench`.
@@ -1046,7 +1049,9 @@ fn bench(args: &BenchArgs) -> anyhow::Result<()> {
     use motion_core::edit::PathEditor;
     use std::time::Instant;
     motion_core::sparse::use_one_thread();
-    let BenchKind::Laplacian = args.kind;
+    if matches!(args.kind, BenchKind::Editor) {
+        return bench_editor(args);
+    }
     let sources = bench_clip_paths(&args.clips)?;
     let runs = args.runs.max(3);
     let mut rows = Vec::new();
@@ -1312,4 +1317,160 @@ fn render(args: &RenderArgs) -> anyhow::Result<()> {
 
 fn troupe_editor_state(path: &Path) -> anyhow::Result<crate::state::EditorState> {
     Ok(crate::state::EditorState::open(path)?)
+}
+
+/// A generated crowd: `characters` walkers 1.5 m apart, each pinned at its start, held 1.5 m to the
+/// right of the previous one at two frames and synchronised with it; the first one's end pin is the
+/// drag handle. Written to `dir`, using the shipped walk.
+pub fn crowd_scene(dir: &Path, characters: usize) -> anyhow::Result<PathBuf> {
+    let clip = std::fs::canonicalize(demo_scene().with_file_name("../clips/walk.bvh"))
+        .context("the shipped clip assets/clips/walk.bvh")?;
+    let mut chars = Vec::new();
+    let mut constraints = Vec::new();
+    for c in 0..characters {
+        let name = format!("W{c}");
+        chars.push(
+            serde_json::json!({"name": name, "segments": [{"clip": clip.to_string_lossy()}],
+            "placement": {"position": [1.5 * c as f64, 0.0], "heading_deg": 0}}),
+        );
+        constraints.push(
+            serde_json::json!({"type": "pin_position", "character": name, "frame": 0,
+            "target": [1.5 * c as f64, 0.0], "hard": true}),
+        );
+        if c > 0 {
+            let prev = format!("W{}", c - 1);
+            for f in [40, 100] {
+                constraints.push(
+                    serde_json::json!({"type": "relative_position", "character": name,
+                    "frame": f, "other": prev, "other_frame": f, "hard": true}),
+                );
+            }
+            constraints.push(
+                serde_json::json!({"type": "sync", "character": name, "frame": 70,
+                "other": prev, "other_frame": 70, "hard": true}),
+            );
+        }
+    }
+    let scene = serde_json::json!({"version": 1, "name": format!("crowd of {characters}"),
+        "characters": chars, "constraints": constraints});
+    let path = dir.join(format!("crowd{characters}.json"));
+    std::fs::write(&path, serde_json::to_string_pretty(&scene)?)
+        .with_context(|| format!("{}", path.display()))?;
+    Ok(path)
+}
+
+fn bench_editor(args: &BenchArgs) -> anyhow::Result<()> {
+    use crate::render3d::{OrbitCamera, Renderer3d};
+    use crate::state::{Command as C, EditorState};
+    use crate::view::SceneView;
+    use std::time::Instant;
+    motion_core::sparse::use_one_thread();
+    let dir = tempfile::tempdir()?;
+    let gpu = crate::headless::gpu().ok();
+    let runs = args.runs.max(3);
+    let mut rows = Vec::new();
+    for characters in [10usize, 78] {
+        if !args.scene.is_empty() && !args.scene.contains(&format!("{characters}")) {
+            continue;
+        }
+        let path = crowd_scene(dir.path(), characters)?;
+        let mut state = EditorState::open(&path)?;
+        let view = SceneView::new(&state);
+        let mut camera = OrbitCamera::default();
+        let (min, max) = SceneView::bounds(&state);
+        camera.frame_box(min, max);
+        let mut renderer = gpu
+            .as_ref()
+            .map(|g| Renderer3d::new(&g.device, &view.meshes));
+        let last = state.edited_points(0).len() - 1;
+        let end = state.edited_points(0)[last];
+        state
+            .apply(C::BeginDrag {
+                character: 0,
+                frame: last,
+            })
+            .map_err(|e| anyhow::anyhow!(e))?;
+        let _ = state.apply(C::Seek(state.end_time() * 0.5));
+        let (mut solve, mut poses, mut upload, mut gpu_ms, mut total) =
+            (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        for r in 0..runs {
+            let t0 = Instant::now();
+            let target = end + glam::DVec2::new(0.02 * (r % 20) as f64, 0.0);
+            state
+                .apply(C::DragTo {
+                    target: [target.x, target.y],
+                })
+                .map_err(|e| anyhow::anyhow!(e))?;
+            let t1 = Instant::now();
+            let frame = view.frame(&state, &camera, 16.0 / 9.0);
+            let t2 = Instant::now();
+            let mut t2b = t2;
+            if let (Some(g), Some(rd)) = (&gpu, renderer.as_mut()) {
+                rd.render(&g.device, &g.queue, [1280, 720], &frame);
+                t2b = Instant::now();
+                let _ = g.device.poll(wgpu::PollType::Wait {
+                    submission_index: None,
+                    timeout: None,
+                });
+            }
+            let t3 = Instant::now();
+            solve.push((t1 - t0).as_secs_f64() * 1e3);
+            poses.push((t2 - t1).as_secs_f64() * 1e3);
+            upload.push((t2b - t2).as_secs_f64() * 1e3);
+            gpu_ms.push((t3 - t2b).as_secs_f64() * 1e3);
+            total.push((t2b - t0).as_secs_f64() * 1e3);
+        }
+        let t = Instant::now();
+        state.apply(C::EndDrag).map_err(|e| anyhow::anyhow!(e))?;
+        let release = t.elapsed().as_secs_f64() * 1e3;
+        let frames: usize = (0..characters).map(|k| state.edited_points(k).len()).sum();
+        let med = |v: &mut Vec<f64>| {
+            v.sort_by(f64::total_cmp);
+            v[v.len() / 2]
+        };
+        let p95 = |v: &Vec<f64>| v[((v.len() as f64 * 0.95) as usize).min(v.len() - 1)];
+        let (ms, mp, mu, mg, mt) = (
+            med(&mut solve),
+            med(&mut poses),
+            med(&mut upload),
+            med(&mut gpu_ms),
+            med(&mut total),
+        );
+        rows.push(
+            serde_json::json!({"characters": characters, "frames": frames,
+            "solve_ms": ms, "poses_and_skinning_ms": mp, "upload_and_submit_ms": mu,
+            "cpu_per_frame_ms": mt, "cpu_per_frame_p95_ms": p95(&total), "gpu_wait_ms": mg,
+            "release_refine_ms": release, "gpu": gpu.as_ref().map(|g| g.adapter.clone())}),
+        );
+    }
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&rows)?);
+        return Ok(());
+    }
+    say!(
+        "editor drag, CPU per frame (medians over {runs} drag steps): solve, poses and skinning matrices, \
+         uploads and submit; the GPU's own drawing (wait) apart; release = end of the drag, with refinement"
+    );
+    say!("chars  frames     solve  poses+skin  upload  CPU/frame (p95)  GPU wait  release");
+    for r in &rows {
+        let f = |k: &str| r[k].as_f64().unwrap_or(0.0);
+        say!(
+            "{:>5}  {:>6}  {:>6.2} ms  {:>7.2} ms  {:>4.2} ms  {:>6.2} ms ({:.2})  {:>5.1} ms  {:>5.1} ms",
+            r["characters"],
+            r["frames"],
+            f("solve_ms"),
+            f("poses_and_skinning_ms"),
+            f("upload_and_submit_ms"),
+            f("cpu_per_frame_ms"),
+            f("cpu_per_frame_p95_ms"),
+            f("gpu_wait_ms"),
+            f("release_refine_ms")
+        );
+    }
+    if let Some(g) = &gpu {
+        say!("GPU: {}", g.adapter);
+    } else {
+        say!("no GPU adapter: GPU time not measured");
+    }
+    Ok(())
 }

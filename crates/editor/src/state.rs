@@ -99,7 +99,15 @@ pub enum Command {
 #[derive(Clone, Debug)]
 struct Drag {
     scene_index: usize,
-    before: Vec<scene::Constraint>,
+    before: Snapshot,
+}
+
+/// What an undo step restores: the constraints and the characters' segments (discrete editing changes
+/// those).
+#[derive(Clone, Debug, PartialEq)]
+struct Snapshot {
+    constraints: Vec<scene::Constraint>,
+    characters: Vec<scene::CharacterSpec>,
 }
 
 /// The editor's state (no egui types).
@@ -108,7 +116,7 @@ pub struct EditorState {
     pub path: Option<PathBuf>,
     /// The text as opened: saved back unchanged when the constraints are as they were.
     original_text: Option<String>,
-    original_constraints: Vec<scene::Constraint>,
+    original: Snapshot,
     /// The scene and its clips.
     pub scene: LoadedScene,
     edit: SceneEdit,
@@ -124,9 +132,14 @@ pub struct EditorState {
     pub speed: f64,
     /// Selected frame.
     pub selection: Option<Selection>,
-    undo: Vec<Vec<scene::Constraint>>,
-    redo: Vec<Vec<scene::Constraint>>,
+    undo: Vec<Snapshot>,
+    redo: Vec<Snapshot>,
     drag: Option<Drag>,
+    /// Discrete editing (steps inserted and removed, [`motion_graph`]) after each drag; starts as the
+    /// scene's `discrete.enabled`.
+    pub discrete: bool,
+    /// During a drag the shown clips' roots lag the edited paths (see [`EditorState::pose_at`]).
+    roots_stale: bool,
     /// Timings and the last error.
     pub status: Status,
 }
@@ -167,7 +180,12 @@ impl EditorState {
         let mut state = Self {
             path,
             original_text,
-            original_constraints: scene.scene.constraints.clone(),
+            original: Snapshot {
+                constraints: scene.scene.constraints.clone(),
+                characters: scene.scene.characters.clone(),
+            },
+            discrete: scene.scene.discrete.enabled,
+            roots_stale: false,
             clips: Vec::new(),
             scene,
             edit,
@@ -197,14 +215,8 @@ impl EditorState {
         let start = Instant::now();
         let (clips, _, _) = self.edit.full_clips(&self.scene);
         self.clips = clips;
+        self.roots_stale = false;
         self.status.refine_ms = start.elapsed().as_secs_f64() * 1e3;
-    }
-
-    /// Path-edited clips (no refinement): what a drag shows.
-    fn follow_paths(&mut self) {
-        self.clips = (0..self.scene.characters.len())
-            .map(|k| self.edit.path_edited_clip(&self.scene, k))
-            .collect();
     }
 
     /// Rebuilds the solver for the current constraints; on failure restores `previous`.
@@ -231,13 +243,61 @@ impl EditorState {
         result
     }
 
+    fn snapshot(&self) -> Snapshot {
+        Snapshot {
+            constraints: self.scene.scene.constraints.clone(),
+            characters: self.scene.scene.characters.clone(),
+        }
+    }
+
+    /// Puts a snapshot back: a constraint change rebuilds the solver, a segment change reloads the scene.
+    fn restore(&mut self, s: Snapshot) -> Result<(), String> {
+        if s.characters == self.scene.scene.characters {
+            let previous = std::mem::replace(&mut self.scene.scene.constraints, s.constraints);
+            return self.rebuild(previous);
+        }
+        let mut spec = self.scene.scene.clone();
+        spec.constraints = s.constraints;
+        spec.characters = s.characters;
+        let loaded = spec
+            .resolve(&self.scene.base_dir, &self.file())
+            .map_err(|e| e.to_string())?;
+        let edit =
+            SceneEdit::new(&loaded, Options::default(), &self.file()).map_err(|e| e.to_string())?;
+        self.scene = loaded;
+        self.edit = edit;
+        self.refine();
+        Ok(())
+    }
+
+    /// Discrete editing of the current result (Algorithm 1 until nothing improves, at most 20 changes);
+    /// returns how many changes it made.
+    fn discrete_edit(&mut self) -> Result<usize, String> {
+        let start = Instant::now();
+        let file = self.file();
+        let outcome = motion_graph::scene_edit::edit_scene(&self.scene, &file, 20)
+            .map_err(|e| e.to_string())?;
+        if outcome.changes.is_empty() {
+            return Ok(0);
+        }
+        let loaded = outcome
+            .scene
+            .resolve(&self.scene.base_dir, &file)
+            .map_err(|e| e.to_string())?;
+        let edit = SceneEdit::new(&loaded, Options::default(), &file).map_err(|e| e.to_string())?;
+        self.scene = loaded;
+        self.edit = edit;
+        self.status.solve_ms = start.elapsed().as_secs_f64() * 1e3;
+        Ok(outcome.changes.len())
+    }
+
     fn change(&mut self, f: impl FnOnce(&mut Vec<scene::Constraint>)) -> Result<(), String> {
-        let before = self.scene.scene.constraints.clone();
+        let before = self.snapshot();
         f(&mut self.scene.scene.constraints);
-        if self.scene.scene.constraints == before {
+        if self.scene.scene.constraints == before.constraints {
             return Ok(());
         }
-        self.rebuild(before.clone())?;
+        self.rebuild(before.constraints.clone())?;
         self.undo.push(before);
         self.redo.clear();
         Ok(())
@@ -294,7 +354,7 @@ impl EditorState {
             }
             Command::BeginDrag { character, frame } => {
                 self.check_frame(character, frame)?;
-                let before = self.scene.scene.constraints.clone();
+                let before = self.snapshot();
                 if self.pin_index(character, frame).is_none() {
                     let p = self.edited_points(character)[frame];
                     let name = self.scene.characters[character].name.clone();
@@ -307,7 +367,7 @@ impl EditorState {
                             target: [p.x, p.y],
                             strength: Strength::hard(),
                         });
-                    self.rebuild(before.clone())?;
+                    self.rebuild(before.constraints.clone())?;
                 }
                 let scene_index = self
                     .pin_index(character, frame)
@@ -343,7 +403,9 @@ impl EditorState {
                 {
                     *t = target;
                 }
-                self.follow_paths();
+                // The bodies follow lazily: [`EditorState::pose_at`] moves the roots of the frames it
+                // shows onto the edited path; the whole clips are rebuilt (and refined) at the release.
+                self.roots_stale = true;
                 Ok(())
             }
             Command::EndDrag => {
@@ -351,12 +413,22 @@ impl EditorState {
                     return Ok(());
                 };
                 self.edit.editor.end_drag();
-                if self.scene.scene.constraints != drag.before {
+                let mut result = Ok(());
+                if self.discrete {
+                    match self.discrete_edit() {
+                        Ok(0) => {}
+                        Ok(n) => {
+                            self.status.message = Some(format!("discrete editing: {n} changes"));
+                        }
+                        Err(e) => result = Err(e),
+                    }
+                }
+                if self.snapshot() != drag.before {
                     self.undo.push(drag.before);
                     self.redo.clear();
                 }
                 self.refine();
-                Ok(())
+                result
             }
             Command::SetHard { index, hard } => {
                 self.constraint_exists(index)?;
@@ -379,8 +451,11 @@ impl EditorState {
                 let Some(previous) = self.undo.pop() else {
                     return Ok(());
                 };
-                let now = std::mem::replace(&mut self.scene.scene.constraints, previous);
-                self.rebuild(now.clone())?;
+                let now = self.snapshot();
+                if let Err(e) = self.restore(previous.clone()) {
+                    self.undo.push(previous);
+                    return Err(e);
+                }
                 self.redo.push(now);
                 Ok(())
             }
@@ -388,8 +463,11 @@ impl EditorState {
                 let Some(next) = self.redo.pop() else {
                     return Ok(());
                 };
-                let now = std::mem::replace(&mut self.scene.scene.constraints, next);
-                self.rebuild(now.clone())?;
+                let now = self.snapshot();
+                if let Err(e) = self.restore(next.clone()) {
+                    self.redo.push(next);
+                    return Err(e);
+                }
                 self.undo.push(now);
                 Ok(())
             }
@@ -487,17 +565,33 @@ impl EditorState {
     /// slerped and positions interpolated).
     #[must_use]
     pub fn pose_at(&self, k: usize, t: f64) -> Vec<DAffine3> {
-        pose_at(
-            &self.scene.characters[k].skeleton,
-            &self.clips[k],
-            self.frame_at(k, t),
-        )
+        let skeleton = &self.scene.characters[k].skeleton;
+        let u = self.frame_at(k, t);
+        if !self.roots_stale {
+            return pose_at(skeleton, &self.clips[k], u);
+        }
+        // Mid-drag: the two frames around `u` with their roots recomposed on the edited path.
+        let clip = &self.clips[k];
+        let n = clip.frame_count();
+        let f0 = (u.max(0.0).floor() as usize).min(n.saturating_sub(1));
+        let f1 = (f0 + 1).min(n.saturating_sub(1));
+        let out = &self.edit.editor.result().paths[k];
+        let roots = self.edit.paths.root_paths[k].recompose_with(
+            &out.points,
+            &out.flipped,
+            &out.rigid_rotation,
+        );
+        let Ok(two) = clip.trimmed(f0..f1 + 1) else {
+            return pose_at(skeleton, clip, u);
+        };
+        let two = motion_core::reconstruct::with_roots(&two, &roots[f0..=f1]);
+        pose_at(skeleton, &two, u - f0 as f64)
     }
 
-    /// Whether the constraints differ from the file as opened.
+    /// Whether the constraints or segments differ from the file as opened.
     #[must_use]
     pub fn is_modified(&self) -> bool {
-        self.scene.scene.constraints != self.original_constraints
+        self.snapshot() != self.original
     }
 
     /// The scene as text: the file as opened when nothing changed, otherwise the scene serialised.
@@ -523,7 +617,7 @@ impl EditorState {
         motion_core::io::write_atomic(&target, text.as_bytes())?;
         if path.is_none() || Some(target.as_path()) == self.path.as_deref() {
             self.original_text = Some(text);
-            self.original_constraints = self.scene.scene.constraints.clone();
+            self.original = self.snapshot();
         }
         Ok(target)
     }
@@ -610,6 +704,33 @@ mod tests {
         assert!((s.edited_points(0)[last] - before[last]).length() < 1e-9);
         s.apply(Command::Redo).unwrap();
         assert!((s.edited_points(0)[last] - after[last]).length() < 1e-9);
+    }
+
+    #[test]
+    fn a_drag_that_stretches_a_walk_inserts_steps_and_undo_takes_them_out() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/scenes/stretch.json");
+        let mut s = EditorState::open(&path).unwrap();
+        assert!(s.discrete, "the scene enables discrete editing");
+        let original = s.scene_text().unwrap();
+        let n = s.edited_points(0).len();
+        let end = s.edited_points(0)[n - 1];
+        s.apply(Command::BeginDrag {
+            character: 0,
+            frame: n - 1,
+        })
+        .unwrap();
+        for k in 1..=10 {
+            let t = end + DVec2::new(0.0, 0.1 * f64::from(k));
+            s.apply(Command::DragTo { target: [t.x, t.y] }).unwrap();
+        }
+        s.apply(Command::EndDrag).unwrap();
+        let m = s.edited_points(0).len();
+        assert!(m > n, "no steps inserted: {n} -> {m} frames");
+        // The pin moved with the last frame and still holds.
+        assert!((s.edited_points(0)[m - 1] - (end + DVec2::new(0.0, 1.0))).length() < 1e-6);
+        s.apply(Command::Undo).unwrap();
+        assert_eq!(s.edited_points(0).len(), n);
+        assert_eq!(s.scene_text().unwrap(), original);
     }
 
     #[test]
