@@ -111,6 +111,7 @@ struct Snapshot {
 }
 
 /// The editor's state (no egui types).
+#[allow(clippy::struct_excessive_bools)] // independent switches: playing, looping, discrete editing
 pub struct EditorState {
     /// The scene file, if the scene came from one.
     pub path: Option<PathBuf>,
