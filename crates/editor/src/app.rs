@@ -6,6 +6,8 @@
 //! empty ground) orbits, Shift + middle-drag or right-drag pans, the wheel zooms, `F` frames everything;
 //! left-drag a path point to pin and move it (the partner characters follow live), click to select;
 //! Space plays and pauses, Ctrl+Z / Ctrl+Shift+Z undo and redo (a drag is one step), Ctrl+S saves.
+//! Unsaved work is written every minute to `SCENE.recovery.json`; the next session offers to restore it
+//! (as Blender does), and saving removes it.
 
 use std::path::PathBuf;
 
@@ -35,7 +37,13 @@ pub struct TroupeApp {
     pub draw_ms: f64,
     /// Where the viewport was last drawn (points), for tests that drive it.
     pub viewport_rect: Option<Rect>,
+    /// A recovery file left by a session that did not save, offered for restoring.
+    pub recovery: Option<PathBuf>,
+    last_autosave: f64,
 }
+
+/// Seconds of unsaved work between autosaves to the recovery file.
+pub const AUTOSAVE_S: f64 = 60.0;
 
 impl std::fmt::Debug for TroupeApp {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -73,7 +81,79 @@ impl TroupeApp {
             dragging_pin: false,
             draw_ms: 0.0,
             viewport_rect: None,
+            recovery: None,
+            last_autosave: 0.0,
         }
+    }
+
+    /// An editor over `state` that offers to restore a recovery file left for its scene.
+    #[must_use]
+    pub fn with_recovery_check(state: EditorState) -> Self {
+        let recovery = state.path.as_deref().and_then(EditorState::recovery_for);
+        Self {
+            recovery,
+            ..Self::new(state)
+        }
+    }
+
+    fn recovery_prompt(&mut self, ctx: &egui::Context) {
+        let Some(rec) = self.recovery.clone() else {
+            return;
+        };
+        let mut choice = None;
+        egui::Window::new("Unsaved work found")
+            .collapsible(false)
+            .resizable(false)
+            .anchor(egui::Align2::CENTER_CENTER, Vec2::ZERO)
+            .show(ctx, |ui| {
+                ui.label(format!(
+                    "A previous session left unsaved changes in {}.",
+                    rec.display()
+                ));
+                ui.horizontal(|ui| {
+                    if ui.button("Restore").clicked() {
+                        choice = Some(true);
+                    }
+                    if ui.button("Discard").clicked() {
+                        choice = Some(false);
+                    }
+                });
+            });
+        match choice {
+            Some(true) => {
+                if let Some(scene) = self.state.path.clone() {
+                    match EditorState::restore_recovery(&scene) {
+                        Ok(s) => *self = Self::new(s),
+                        Err(e) => self.state.status.message = Some(e.to_string()),
+                    }
+                }
+                self.recovery = None;
+            }
+            Some(false) => {
+                let _ = std::fs::remove_file(&rec);
+                self.recovery = None;
+            }
+            None => {}
+        }
+    }
+
+    fn autosave(&mut self, ctx: &egui::Context) {
+        let now = ctx.input(|i| i.time);
+        if !self.state.is_modified() {
+            self.last_autosave = now;
+            return;
+        }
+        if now - self.last_autosave >= AUTOSAVE_S {
+            self.last_autosave = now;
+            match self.state.autosave() {
+                Ok(Some(p)) => {
+                    self.state.status.message = Some(format!("autosaved to {}", p.display()))
+                }
+                Ok(None) => {}
+                Err(e) => self.state.status.message = Some(e.to_string()),
+            }
+        }
+        ctx.request_repaint_after(std::time::Duration::from_secs(5));
     }
 
     fn send(&mut self, command: Command) {
@@ -535,6 +615,8 @@ impl TroupeApp {
 impl eframe::App for TroupeApp {
     fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
         let ctx = ui.ctx().clone();
+        self.recovery_prompt(&ctx);
+        self.autosave(&ctx);
         self.keys(&ctx);
         if self.state.playing {
             let dt = ctx.input(|i| f64::from(i.stable_dt));
@@ -568,7 +650,7 @@ pub fn run(state: EditorState) -> Result<(), String> {
     eframe::run_native(
         "Troupe",
         options,
-        Box::new(move |_cc| Ok(Box::new(TroupeApp::new(state)))),
+        Box::new(move |_cc| Ok(Box::new(TroupeApp::with_recovery_check(state)))),
     )
     .map_err(|e| format!("the editor window failed: {e}"))
 }

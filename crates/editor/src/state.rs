@@ -608,6 +608,60 @@ impl EditorState {
         Ok(text)
     }
 
+    /// Where unsaved work is kept between saves: `SCENE.recovery.json` beside the scene file.
+    #[must_use]
+    pub fn recovery_path(scene: &Path) -> PathBuf {
+        let mut name = scene
+            .file_name()
+            .map_or_else(|| "scene".into(), std::ffi::OsStr::to_os_string);
+        name.push(".recovery.json");
+        scene.with_file_name(name)
+    }
+
+    /// A recovery file for `scene` newer than the scene itself (left by a session that did not save).
+    #[must_use]
+    pub fn recovery_for(scene: &Path) -> Option<PathBuf> {
+        let rec = Self::recovery_path(scene);
+        let modified = |p: &Path| std::fs::metadata(p).and_then(|m| m.modified()).ok();
+        match (modified(&rec), modified(scene)) {
+            (Some(r), Some(s)) if r >= s => Some(rec),
+            (Some(_), None) => Some(rec),
+            _ => None,
+        }
+    }
+
+    /// Writes unsaved work to the recovery file (atomically); nothing when nothing changed.
+    pub fn autosave(&self) -> Result<Option<PathBuf>, MotionError> {
+        let Some(path) = &self.path else {
+            return Ok(None);
+        };
+        if !self.is_modified() {
+            return Ok(None);
+        }
+        let rec = Self::recovery_path(path);
+        motion_core::io::write_atomic(&rec, self.scene_text()?.as_bytes())?;
+        Ok(Some(rec))
+    }
+
+    /// Opens the recovery file of `scene` in place of the scene (saving goes to `scene`).
+    pub fn restore_recovery(scene: &Path) -> Result<Self, MotionError> {
+        let rec = Self::recovery_path(scene);
+        let mut state = Self::open(&rec)?;
+        let original = std::fs::read_to_string(scene).ok();
+        state.path = Some(scene.to_path_buf());
+        // Compared with the scene on disk, the recovered work counts as modified.
+        if let Some(text) = original
+            && let Ok(s) = Scene::from_json(&text, &scene.display().to_string())
+        {
+            state.original = Snapshot {
+                constraints: s.constraints,
+                characters: s.characters,
+            };
+            state.original_text = Some(text);
+        }
+        Ok(state)
+    }
+
     /// Saves the scene (atomically) to `path`, or to the file it came from.
     pub fn save(&mut self, path: Option<&Path>) -> Result<PathBuf, MotionError> {
         let target = path
@@ -616,6 +670,10 @@ impl EditorState {
             .ok_or_else(|| MotionError::invalid("the scene has no file yet: use save as"))?;
         let text = self.scene_text()?;
         motion_core::io::write_atomic(&target, text.as_bytes())?;
+        if let Some(own) = &self.path {
+            // Saved: the recovery file is no longer needed.
+            let _ = std::fs::remove_file(Self::recovery_path(own));
+        }
         if path.is_none() || Some(target.as_path()) == self.path.as_deref() {
             self.original_text = Some(text);
             self.original = self.snapshot();
@@ -732,6 +790,41 @@ mod tests {
         s.apply(Command::Undo).unwrap();
         assert_eq!(s.edited_points(0).len(), n);
         assert_eq!(s.scene_text().unwrap(), original);
+    }
+
+    #[test]
+    fn unsaved_work_is_autosaved_and_restored() {
+        let dir = tempfile::tempdir().unwrap();
+        let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/scenes/stretch.json");
+        let text = std::fs::read_to_string(&src).unwrap().replace(
+            "../clips/walk.bvh",
+            &src.with_file_name("../clips/walk.bvh")
+                .display()
+                .to_string(),
+        );
+        let scene = dir.path().join("s.json");
+        std::fs::write(&scene, &text).unwrap();
+        let mut s = EditorState::open(&scene).unwrap();
+        assert_eq!(
+            s.autosave().unwrap(),
+            None,
+            "nothing to keep before a change"
+        );
+        s.apply(Command::SetPin {
+            character: 0,
+            frame: 60,
+            target: [0.3, 3.0],
+        })
+        .unwrap();
+        let rec = s.autosave().unwrap().unwrap();
+        assert_eq!(EditorState::recovery_for(&scene), Some(rec.clone()));
+        // A crash later: the next session restores the work, and saving removes the recovery file.
+        let mut r = EditorState::restore_recovery(&scene).unwrap();
+        assert_eq!(r.scene.scene.constraints, s.scene.scene.constraints);
+        assert!(r.is_modified());
+        r.save(None).unwrap();
+        assert!(!rec.exists());
+        assert_eq!(EditorState::recovery_for(&scene), None);
     }
 
     #[test]
