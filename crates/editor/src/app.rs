@@ -4,7 +4,8 @@
 //!
 //! Mouse and keys, as a Blender or Maya user expects: middle-drag (or Alt + left-drag, or left-drag on
 //! empty ground) orbits, Shift + middle-drag or right-drag pans, the wheel zooms, `F` frames everything;
-//! left-drag a path point to pin and move it (the partner characters follow live), click to select;
+//! left-drag a path point to pin and move it (the partner characters follow live), click to select,
+//! Shift-click a frame of another character to link it to the selected one, `.` focuses the selection;
 //! Space plays and pauses, Ctrl+Z / Ctrl+Shift+Z undo and redo (a drag is one step), Ctrl+S saves.
 //! Unsaved work is written every minute to `SCENE.recovery.json`; the next session offers to restore it
 //! (as Blender does), and saving removes it.
@@ -147,7 +148,7 @@ impl TroupeApp {
             self.last_autosave = now;
             match self.state.autosave() {
                 Ok(Some(p)) => {
-                    self.state.status.message = Some(format!("autosaved to {}", p.display()))
+                    self.state.status.message = Some(format!("autosaved to {}", p.display()));
                 }
                 Ok(None) => {}
                 Err(e) => self.state.status.message = Some(e.to_string()),
@@ -169,7 +170,7 @@ impl TroupeApp {
     }
 
     fn keys(&mut self, ctx: &egui::Context) {
-        let (undo, redo, save, play, frame_all) = ctx.input(|i| {
+        let (undo, redo, save, play, frame_all, focus) = ctx.input(|i| {
             let cmd = i.modifiers.command;
             (
                 cmd && !i.modifiers.shift && i.key_pressed(egui::Key::Z),
@@ -177,6 +178,7 @@ impl TroupeApp {
                 cmd && i.key_pressed(egui::Key::S),
                 i.key_pressed(egui::Key::Space),
                 !cmd && i.key_pressed(egui::Key::F),
+                i.key_pressed(egui::Key::Period),
             )
         });
         if ctx.egui_wants_keyboard_input() {
@@ -198,6 +200,13 @@ impl TroupeApp {
         if frame_all {
             let (min, max) = SceneView::bounds(&self.state);
             self.camera.frame_box(min, max);
+        }
+        if focus
+            && let Some(s) = self.state.selection
+            && let Some(p) = self.state.edited_points(s.character).get(s.frame)
+        {
+            self.camera.target = glam::Vec3::new(p.x as f32, 0.9, p.y as f32);
+            self.camera.distance = self.camera.distance.min(5.0);
         }
     }
 
@@ -245,6 +254,21 @@ impl TroupeApp {
             if ui.button("Frame all").clicked() {
                 let (min, max) = SceneView::bounds(&self.state);
                 self.camera.frame_box(min, max);
+            }
+            if ui
+                .button("Export")
+                .on_hover_text("one BVH per character and scene.glb, beside the scene")
+                .clicked()
+            {
+                let dir = self
+                    .state
+                    .path
+                    .as_ref()
+                    .map_or_else(|| PathBuf::from("export"), |p| p.with_extension("export"));
+                self.state.status.message = Some(match self.state.export(&dir) {
+                    Ok(files) => format!("exported {} files to {}", files.len(), dir.display()),
+                    Err(e) => e.to_string(),
+                });
             }
             ui.separator();
             ui.checkbox(&mut self.state.discrete, "discrete editing")
@@ -542,7 +566,9 @@ impl TroupeApp {
         } else {
             let d = response.drag_delta();
             let middle = response.dragged_by(egui::PointerButton::Middle);
-            if (middle && modifiers.shift) || response.dragged_by(egui::PointerButton::Secondary) {
+            if (middle && (modifiers.shift || modifiers.alt))
+                || response.dragged_by(egui::PointerButton::Secondary)
+            {
                 self.camera.pan(d.x, d.y, size[1]);
             } else if middle || response.dragged_by(egui::PointerButton::Primary) {
                 self.camera.orbit(d.x, d.y);
@@ -554,7 +580,19 @@ impl TroupeApp {
             let s = self
                 .pick(&view_proj, rect, p, 10.0)
                 .map(|(character, frame)| Selection { character, frame });
-            self.send(Command::Select(s));
+            // Shift-click a frame of another character: hold it where it stands relative to the
+            // selected one (relative position and synchronisation).
+            match (self.state.selection, s) {
+                (Some(a), Some(b)) if modifiers.shift && a.character != b.character => {
+                    self.send(Command::Link {
+                        character: b.character,
+                        frame: b.frame,
+                        other: a.character,
+                        other_frame: a.frame,
+                    });
+                }
+                _ => self.send(Command::Select(s)),
+            }
         }
         // Drawing.
         let Some(rs) = render_state else {

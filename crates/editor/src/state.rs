@@ -84,6 +84,18 @@ pub enum Command {
         /// Constraint index.
         index: usize,
     },
+    /// Holds `frame` of `character` where it now stands relative to frame `other_frame` of `other`
+    /// (a hard relative-position constraint, Eq. 1), and at the same moment (a synchronisation).
+    Link {
+        /// The constrained character.
+        character: usize,
+        /// Its frame.
+        frame: usize,
+        /// The partner.
+        other: usize,
+        /// The partner's frame.
+        other_frame: usize,
+    },
     /// Undoes the last change.
     Undo,
     /// Redoes the last undone change.
@@ -472,6 +484,40 @@ impl EditorState {
                 self.undo.push(now);
                 Ok(())
             }
+            Command::Link {
+                character,
+                frame,
+                other,
+                other_frame,
+            } => {
+                self.check_frame(character, frame)?;
+                self.check_frame(other, other_frame)?;
+                if character == other {
+                    return Err("a relative constraint needs two characters".into());
+                }
+                let (a, b) = (
+                    self.scene.characters[character].name.clone(),
+                    self.scene.characters[other].name.clone(),
+                );
+                self.change(|cs| {
+                    cs.push(scene::Constraint::RelativePosition {
+                        character: a.clone(),
+                        frames: Frames::Instant { frame },
+                        other: b.clone(),
+                        other_frame,
+                        offset: None,
+                        strength: Strength::hard(),
+                    });
+                    cs.push(scene::Constraint::Sync {
+                        character: a,
+                        frame,
+                        other: b,
+                        other_frame,
+                        offset: 0.0,
+                        strength: Strength::hard(),
+                    });
+                })
+            }
             Command::Select(s) => {
                 if let Some(s) = s {
                     self.check_frame(s.character, s.frame)?;
@@ -606,6 +652,68 @@ impl EditorState {
             .map_err(|e| MotionError::invalid(format!("the scene cannot be written: {e}")))?;
         text.push('\n');
         Ok(text)
+    }
+
+    /// Exports the edited scene to `dir`: one BVH per character and `scene.glb` (mannequin meshes), all
+    /// characters on the scene clock, refined; everything computed before anything is written.
+    pub fn export(&self, dir: &Path) -> Result<Vec<PathBuf>, MotionError> {
+        use motion_core::io::{bvh, gltf};
+        let (clips, _) = self.edit.outputs(&self.scene)?;
+        std::fs::create_dir_all(dir).map_err(|e| MotionError::io(dir, e))?;
+        let meshes: Vec<Vec<gltf::SkinnedMesh>> = self
+            .scene
+            .characters
+            .iter()
+            .map(|c| {
+                vec![gltf::mannequin_mesh(
+                    &c.skeleton,
+                    gltf::DEFAULT_MANNEQUIN_RADIUS,
+                )]
+            })
+            .collect();
+        let named: Vec<Vec<(String, Clip)>> = clips
+            .iter()
+            .map(|c| vec![("edited".to_owned(), c.clone())])
+            .collect();
+        let characters: Vec<gltf::GlbCharacter<'_>> = self
+            .scene
+            .characters
+            .iter()
+            .enumerate()
+            .map(|(k, c)| {
+                let mut g = gltf::GlbCharacter::new(&c.name, &c.skeleton);
+                g.clips = &named[k];
+                g.meshes = &meshes[k];
+                g
+            })
+            .collect();
+        let glb = gltf::write_scene_glb(&characters)?;
+        let mut written = Vec::new();
+        for (k, c) in self.scene.characters.iter().enumerate() {
+            let name: String = c
+                .name
+                .chars()
+                .map(|ch| {
+                    if ch.is_ascii_alphanumeric() || ch == '-' || ch == '_' {
+                        ch
+                    } else {
+                        '_'
+                    }
+                })
+                .collect();
+            let path = dir.join(format!("{name}.bvh"));
+            bvh::write_file(
+                &path,
+                &c.skeleton,
+                &clips[k],
+                &bvh::BvhWriteOptions::default(),
+            )?;
+            written.push(path);
+        }
+        let path = dir.join("scene.glb");
+        motion_core::io::write_atomic(&path, &glb)?;
+        written.push(path);
+        Ok(written)
     }
 
     /// Where unsaved work is kept between saves: `SCENE.recovery.json` beside the scene file.
@@ -825,6 +933,57 @@ mod tests {
         r.save(None).unwrap();
         assert!(!rec.exists());
         assert_eq!(EditorState::recovery_for(&scene), None);
+    }
+
+    #[test]
+    fn linking_two_frames_holds_them_together_and_export_writes_every_file() {
+        let mut s = demo();
+        let n = s.scene.scene.constraints.len();
+        s.apply(Command::Link {
+            character: 2,
+            frame: 150,
+            other: 0,
+            other_frame: 150,
+        })
+        .unwrap();
+        assert_eq!(s.scene.scene.constraints.len(), n + 2);
+        // Moving A's end moves C's linked frame with A's (it keeps its place in A's frame: same distance,
+        // turned with A's path) and at the same moment.
+        let (c0, a0) = (s.edited_points(2)[150], s.edited_points(0)[150]);
+        let last = s.edited_points(0).len() - 1;
+        let end = s.edited_points(0)[last];
+        s.apply(Command::SetPin {
+            character: 0,
+            frame: last,
+            target: [end.x + 1.0, end.y],
+        })
+        .unwrap();
+        let (c1, a1) = (s.edited_points(2)[150], s.edited_points(0)[150]);
+        assert!((a1 - a0).length() > 0.01, "A's frame 150 did not move");
+        assert!(
+            ((c1 - a1).length() - (c0 - a0).length()).abs() < 1e-6,
+            "C drifted from A: {c0} {a0} -> {c1} {a1}"
+        );
+        assert!((s.times(2)[150] - s.times(0)[150]).abs() < 1e-6);
+        assert!(
+            s.apply(Command::Link {
+                character: 1,
+                frame: 0,
+                other: 1,
+                other_frame: 5
+            })
+            .is_err()
+        );
+        let dir = tempfile::tempdir().unwrap();
+        let files = s.export(dir.path()).unwrap();
+        assert_eq!(files.len(), 4);
+        for f in &files {
+            assert!(
+                std::fs::metadata(f).unwrap().len() > 1000,
+                "{}",
+                f.display()
+            );
+        }
     }
 
     #[test]
