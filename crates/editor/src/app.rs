@@ -34,6 +34,7 @@ pub struct TroupeApp {
     dragging_pin: bool,
     save_as: String,
     open_path: String,
+    import_path: String,
     /// Milliseconds the last viewport draw took (CPU side: frame building, uploads).
     pub draw_ms: f64,
     /// Where the viewport was last drawn (points), for tests that drive it.
@@ -74,6 +75,7 @@ impl TroupeApp {
             .unwrap_or_default();
         Self {
             open_path: save_as.clone(),
+            import_path: String::new(),
             save_as,
             state,
             view,
@@ -297,6 +299,22 @@ impl TroupeApp {
 
     fn side_panel(&mut self, ui: &mut egui::Ui) {
         ui.heading("Characters");
+        ui.horizontal(|ui| {
+            let label = ui.label("clip:");
+            ui.add(egui::TextEdit::singleline(&mut self.import_path).desired_width(200.0))
+                .labelled_by(label.id);
+            if ui
+                .button("Import")
+                .on_hover_text("add a character playing this BVH or GLB file")
+                .clicked()
+            {
+                let (_, max) = SceneView::bounds(&self.state);
+                self.send(Command::Import {
+                    path: PathBuf::from(self.import_path.trim()),
+                    position: [f64::from(max.x) + 1.5, 0.0],
+                });
+            }
+        });
         let mut pick = None;
         for (k, c) in self.state.scene.characters.iter().enumerate() {
             let selected = self.state.selection.is_some_and(|s| s.character == k);
@@ -592,6 +610,15 @@ impl TroupeApp {
                     });
                 }
                 _ => self.send(Command::Select(s)),
+            }
+        }
+        // A character added or removed (import, undo): new meshes.
+        if self.view.meshes.len() != self.state.scene.characters.len() + 1 {
+            self.view = SceneView::new(&self.state);
+            if let Some(old) = self.viewport.take()
+                && let (Some(id), Some(rs)) = (old.texture, render_state)
+            {
+                rs.renderer.write().free_texture(&id);
             }
         }
         // Drawing.

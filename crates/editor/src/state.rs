@@ -40,7 +40,7 @@ pub struct Selection {
 }
 
 /// Everything the user can do to the scene.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub enum Command {
     /// Pins `frame` of `character` at a ground point `(x, z)` (moves its pin, or creates a hard one).
     SetPin {
@@ -95,6 +95,14 @@ pub enum Command {
         other: usize,
         /// The partner's frame.
         other_frame: usize,
+    },
+    /// Adds a character playing a BVH or glTF/GLB clip file, its first frame placed at `position`
+    /// facing +Z.
+    Import {
+        /// The clip file.
+        path: PathBuf,
+        /// Ground position `(x, z)`.
+        position: [f64; 2],
     },
     /// Undoes the last change.
     Undo,
@@ -482,6 +490,57 @@ impl EditorState {
                     return Err(e);
                 }
                 self.undo.push(now);
+                Ok(())
+            }
+            Command::Import { path, position } => {
+                if !position.iter().all(|x| x.is_finite()) {
+                    return Err("the position is not a finite point".into());
+                }
+                let before = self.snapshot();
+                let taken: Vec<&str> = self
+                    .scene
+                    .characters
+                    .iter()
+                    .map(|c| c.name.as_str())
+                    .collect();
+                let stem = path.file_stem().map_or_else(
+                    || "character".to_owned(),
+                    |s| s.to_string_lossy().into_owned(),
+                );
+                let name = (1..=taken.len() + 1)
+                    .map(|i| {
+                        if i == 1 {
+                            stem.clone()
+                        } else {
+                            format!("{stem} {i}")
+                        }
+                    })
+                    .find(|n| !taken.contains(&n.as_str()))
+                    .unwrap_or(stem);
+                let clip = std::fs::canonicalize(&path)
+                    .map_err(|e| format!("{}: {e}", path.display()))?
+                    .to_string_lossy()
+                    .into_owned();
+                let mut after = before.clone();
+                after.characters.push(scene::CharacterSpec {
+                    name,
+                    segments: vec![scene::Segment {
+                        clip,
+                        animation: None,
+                        from: 0,
+                        to: None,
+                        import: scene::ImportSettings::default(),
+                    }],
+                    placement: Some(scene::Placement {
+                        position,
+                        heading_deg: 0.0,
+                    }),
+                    time_offset: 0.0,
+                    color: None,
+                });
+                self.restore(after)?;
+                self.undo.push(before);
+                self.redo.clear();
                 Ok(())
             }
             Command::Link {
@@ -984,6 +1043,30 @@ mod tests {
                 f.display()
             );
         }
+    }
+
+    #[test]
+    fn importing_a_clip_adds_a_character_and_undo_removes_it() {
+        let mut s = demo();
+        let n = s.scene.characters.len();
+        let clip = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/clips/jog.bvh");
+        s.apply(Command::Import {
+            path: clip.clone(),
+            position: [4.0, 0.0],
+        })
+        .unwrap();
+        assert_eq!(s.scene.characters.len(), n + 1);
+        assert_eq!(s.scene.characters[n].name, "jog");
+        assert!((s.edited_points(n)[0] - DVec2::new(4.0, 0.0)).length() < 1e-9);
+        assert_eq!(s.clips.len(), n + 1);
+        s.apply(Command::Undo).unwrap();
+        assert_eq!(s.scene.characters.len(), n);
+        assert!(!s.is_modified());
+        let missing = s.apply(Command::Import {
+            path: clip.with_file_name("no-such.bvh"),
+            position: [0.0, 0.0],
+        });
+        assert!(missing.unwrap_err().contains("no-such.bvh"));
     }
 
     #[test]
