@@ -6,6 +6,7 @@
 //! empty ground) orbits, Shift + middle-drag or right-drag pans, the wheel zooms, `F` frames everything;
 //! left-drag a path point to pin and move it (the partner characters follow live), click to select,
 //! Shift-click a frame of another character to link it to the selected one, `.` focuses the selection;
+//! on a timeline, click or drag to scrub, Ctrl-drag to move a frame in time (a time handle);
 //! Space plays and pauses, Ctrl+Z / Ctrl+Shift+Z undo and redo (a drag is one step), Ctrl+S saves.
 //! Unsaved work is written every minute to `SCENE.recovery.json`; the next session offers to restore it
 //! (as Blender does), and saving removes it.
@@ -32,6 +33,7 @@ pub struct TroupeApp {
     pub camera: OrbitCamera,
     viewport: Option<Viewport>,
     dragging_pin: bool,
+    dragging_time: bool,
     save_as: String,
     open_path: String,
     import_path: String,
@@ -82,6 +84,7 @@ impl TroupeApp {
             camera,
             viewport: None,
             dragging_pin: false,
+            dragging_time: false,
             draw_ms: 0.0,
             viewport_rect: None,
             recovery: None,
@@ -497,16 +500,62 @@ impl TroupeApp {
                 );
             }
         }
+        // Time handles (absolute-time constraints).
+        for c in &self.state.scene.scene.constraints {
+            if let motion_core::scene::Constraint::AbsoluteTime {
+                character, time, ..
+            } = c
+                && let Some(k) = self.state.scene.character_index(character)
+            {
+                let y = rect.top() + 5.0 + k as f32 * track + (track - 4.0) * 0.5;
+                let x = x_of(*time);
+                let d = 5.0;
+                painter.add(egui::Shape::convex_polygon(
+                    vec![
+                        Pos2::new(x, y - d),
+                        Pos2::new(x + d, y),
+                        Pos2::new(x, y + d),
+                        Pos2::new(x - d, y),
+                    ],
+                    Color32::from_rgb(255, 230, 120),
+                    Stroke::new(1.0, Color32::BLACK),
+                ));
+            }
+        }
         let x = x_of(self.state.playhead);
         painter.line_segment(
             [Pos2::new(x, rect.top()), Pos2::new(x, rect.bottom())],
             Stroke::new(2.0, Color32::from_rgb(255, 140, 30)),
         );
-        if (response.clicked() || response.dragged())
+        // Ctrl-drag on a track moves the time of the frame under the pointer (a time handle);
+        // otherwise clicking or dragging scrubs the playhead.
+        let time_at = |p: Pos2| f64::from((p.x - rect.left()) / rect.width().max(1.0)) * end;
+        let ctrl = ui.input(|i| i.modifiers.command);
+        if response.drag_started()
+            && ctrl
+            && let Some(p) = ui.input(|i| i.pointer.press_origin())
+        {
+            let k = (((p.y - rect.top() - 5.0) / track).floor().max(0.0) as usize)
+                .min(n.saturating_sub(1));
+            let frame = self.state.frame_at(k, time_at(p)).round() as usize;
+            self.send(Command::BeginTimeDrag {
+                character: k,
+                frame,
+            });
+            self.dragging_time = self.state.status.message.is_none();
+        }
+        if self.dragging_time {
+            if let Some(p) = response.interact_pointer_pos() {
+                self.send(Command::TimeTo { time: time_at(p) });
+            }
+            if response.drag_stopped() {
+                self.send(Command::EndDrag);
+                self.dragging_time = false;
+            }
+        } else if (response.clicked() || response.dragged())
             && let Some(p) = response.interact_pointer_pos()
         {
-            let t = f64::from((p.x - rect.left()) / rect.width().max(1.0)) * end;
-            self.send(Command::Seek(t));
+            self.send(Command::Seek(time_at(p)));
         }
     }
 

@@ -63,6 +63,19 @@ pub enum Command {
         /// Target `(x, z)`.
         target: [f64; 2],
     },
+    /// Starts dragging the time handle of `frame` of `character` on its timeline (an absolute-time
+    /// constraint, created at the frame's current time if missing).
+    BeginTimeDrag {
+        /// Character.
+        character: usize,
+        /// Frame.
+        frame: usize,
+    },
+    /// Moves the dragged time handle to scene time `time` (seconds).
+    TimeTo {
+        /// Scene time.
+        time: f64,
+    },
     /// Ends the drag (one undo step) and refines the bodies.
     EndDrag,
     /// Makes constraint `index` hard or soft.
@@ -403,6 +416,65 @@ impl EditorState {
                     before,
                 });
                 self.selection = Some(Selection { character, frame });
+                Ok(())
+            }
+            Command::BeginTimeDrag { character, frame } => {
+                self.check_frame(character, frame)?;
+                let before = self.snapshot();
+                let name = self.scene.characters[character].name.clone();
+                let find = |cs: &[scene::Constraint]| {
+                    cs.iter().position(|c| {
+                        matches!(c, scene::Constraint::AbsoluteTime { character: ch, frame: f, .. }
+                            if *ch == name && *f == frame)
+                    })
+                };
+                if find(&self.scene.scene.constraints).is_none() {
+                    let time = self.times(character)[frame];
+                    self.scene
+                        .scene
+                        .constraints
+                        .push(scene::Constraint::AbsoluteTime {
+                            character: name.clone(),
+                            frame,
+                            time,
+                            strength: Strength::hard(),
+                        });
+                    self.rebuild(before.constraints.clone())?;
+                }
+                let scene_index = find(&self.scene.scene.constraints)
+                    .ok_or("the time handle could not be made")?;
+                let solver = self.solver_index(scene_index)?;
+                self.edit
+                    .editor
+                    .begin_drag(solver)
+                    .map_err(|e| e.to_string())?;
+                self.drag = Some(Drag {
+                    scene_index,
+                    before,
+                });
+                self.selection = Some(Selection { character, frame });
+                Ok(())
+            }
+            Command::TimeTo { time } => {
+                let Some(drag) = &self.drag else {
+                    return Err("nothing is being dragged".into());
+                };
+                if !time.is_finite() {
+                    return Err("the time is not a number".into());
+                }
+                let i = drag.scene_index;
+                let start = Instant::now();
+                self.edit
+                    .editor
+                    .drag_to(Target::Scalar(time))
+                    .map_err(|e| e.to_string())?;
+                self.status.solve_ms = start.elapsed().as_secs_f64() * 1e3;
+                if let Some(scene::Constraint::AbsoluteTime { time: t, .. }) =
+                    self.scene.scene.constraints.get_mut(i)
+                {
+                    *t = time;
+                }
+                self.roots_stale = true;
                 Ok(())
             }
             Command::DragTo { target } => {
@@ -1067,6 +1139,34 @@ mod tests {
             position: [0.0, 0.0],
         });
         assert!(missing.unwrap_err().contains("no-such.bvh"));
+    }
+
+    #[test]
+    fn dragging_a_time_handle_retimes_the_character() {
+        let mut s = demo();
+        let f = 120;
+        let t0 = s.times(2)[f];
+        s.apply(Command::BeginTimeDrag {
+            character: 2,
+            frame: f,
+        })
+        .unwrap();
+        for k in 1..=5 {
+            s.apply(Command::TimeTo {
+                time: t0 + 0.1 * f64::from(k),
+            })
+            .unwrap();
+        }
+        s.apply(Command::EndDrag).unwrap();
+        assert!(
+            (s.times(2)[f] - (t0 + 0.5)).abs() < 1e-6,
+            "{} vs {}",
+            s.times(2)[f],
+            t0 + 0.5
+        );
+        s.apply(Command::Undo).unwrap();
+        assert!((s.times(2)[f] - t0).abs() < 1e-9);
+        assert!(!s.is_modified());
     }
 
     #[test]
