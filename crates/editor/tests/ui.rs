@@ -110,3 +110,52 @@ fn play_advances_the_playhead_and_pause_stops_it() {
     }
     assert!((h.state().state.playhead - t1).abs() < 1e-12);
 }
+
+#[test]
+fn stretching_a_walk_in_the_viewport_inserts_steps_shown_on_its_timeline() {
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/scenes/stretch.json");
+    let mut h = Harness::builder()
+        .with_size((1280.0, 800.0))
+        .wgpu()
+        .build_eframe(|_cc| TroupeApp::new(EditorState::open(&path).unwrap()));
+    h.run();
+    let n = h.state().state.edited_points(0).len();
+    let start = h.state().screen_of(0, n - 1).unwrap();
+    // Pull the end further along the walk: 2 m further on the ground.
+    let p = h.state().state.edited_points(0)[n - 1];
+    let far = {
+        let app = h.state();
+        let rect = app.viewport_rect.unwrap();
+        let size = [rect.width(), rect.height()];
+        let vp = app.camera.view_proj(size[0] / size[1]);
+        let s = troupe_editor::view::project(
+            &vp,
+            glam::Vec3::new(p.x as f32, 0.02, p.y as f32 + 2.0),
+            size,
+        )
+        .unwrap();
+        egui::pos2(rect.left() + s[0], rect.top() + s[1])
+    };
+    h.hover_at(start);
+    h.run();
+    h.drag_at(start);
+    h.run();
+    for k in 1..=10 {
+        h.hover_at(start + (far - start) * (k as f32 / 10.0));
+        h.run();
+    }
+    h.drop_at(far);
+    h.run();
+    let m = h.state().state.edited_points(0).len();
+    assert!(m > n, "no steps inserted ({n} -> {m} frames)");
+    assert!(h.state().state.scene.scene.characters[0].segments.len() > 1);
+    let image = h.render().unwrap();
+    std::fs::create_dir_all(concat!(env!("CARGO_TARGET_TMPDIR"), "/ui")).unwrap();
+    image
+        .save(concat!(
+            env!("CARGO_TARGET_TMPDIR"),
+            "/ui/editor_stretch.png"
+        ))
+        .unwrap();
+}
