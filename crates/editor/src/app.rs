@@ -662,7 +662,7 @@ impl TroupeApp {
             }
         }
         // A character added or removed (import, undo): new meshes.
-        if self.view.meshes.len() != self.state.scene.characters.len() + 1 {
+        if self.view.character_meshes.len() != self.state.scene.characters.len() {
             self.view = SceneView::new(&self.state);
             if let Some(old) = self.viewport.take()
                 && let (Some(id), Some(rs)) = (old.texture, render_state)

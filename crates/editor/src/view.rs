@@ -23,12 +23,73 @@ pub const PALETTE: [[f32; 3]; 8] = [
     [0.60, 0.60, 0.60],
 ];
 
-/// Meshes of a scene (one mannequin per character, then a box for props) and how to draw them.
+/// Meshes of a scene (each character's own skinned meshes when its clip is a glTF/GLB file with
+/// them, a mannequin generated from the skeleton otherwise; then a box for props) and how to draw them.
 #[derive(Clone, Debug)]
 pub struct SceneView {
     /// The meshes, for [`crate::render3d::Renderer3d::new`].
     pub meshes: Vec<SkinnedMesh>,
+    /// Per character, the indices of its meshes.
+    pub character_meshes: Vec<Vec<usize>>,
     box_index: usize,
+}
+
+/// The skinned meshes of a character whose first segment is a glTF/GLB file, if it has any.
+fn own_meshes(state: &EditorState, k: usize) -> Option<Vec<SkinnedMesh>> {
+    let seg = state.scene.scene.characters[k].segments.first()?;
+    let path = state.scene.base_dir.join(&seg.clip);
+    let ext = path.extension()?.to_str()?.to_ascii_lowercase();
+    if ext != "glb" && ext != "gltf" {
+        return None;
+    }
+    let import =
+        motion_core::io::gltf::read_file(&path, &motion_core::io::gltf::GltfOptions::default())
+            .ok()?;
+    let joints = state.scene.characters[k].skeleton.joint_count();
+    let mut rest = Vec::new();
+    import
+        .rest_pose
+        .world_transforms(&import.skeleton, 0, &mut rest);
+    let meshes: Vec<SkinnedMesh> = import
+        .meshes
+        .into_iter()
+        .filter(|m| {
+            m.inverse_bind.len() == joints
+                && joints <= crate::render3d::MAX_JOINTS
+                && bound_at_rest(m, &rest)
+        })
+        .collect();
+    (!meshes.is_empty()).then_some(meshes)
+}
+
+/// Whether `mesh` is bound at the skeleton's rest pose as imported: every joint's skinning matrix
+/// `world_j · inverse_bind_j` at rest is the same transform. A file whose inverse binds do not agree with
+/// the imported skeleton (RobotExpressive's carry the armature's 100× scale that the importer bakes out)
+/// would draw as scattered pieces, so such meshes are left out and a mannequin drawn instead.
+fn bound_at_rest(mesh: &SkinnedMesh, rest: &[DAffine3]) -> bool {
+    let used: std::collections::BTreeSet<usize> = mesh
+        .joints
+        .iter()
+        .zip(&mesh.weights)
+        .flat_map(|(j, w)| {
+            j.iter()
+                .zip(w)
+                .filter(|(_, w)| **w > 0.0)
+                .map(|(j, _)| usize::from(*j))
+        })
+        .collect();
+    let skin = |j: usize| DMat4::from(rest[j]) * mesh.inverse_bind[j];
+    let Some(&first) = used.iter().next() else {
+        return false;
+    };
+    let reference = skin(first);
+    used.iter().all(|&j| {
+        j < rest.len()
+            && (skin(j) - reference)
+                .to_cols_array()
+                .iter()
+                .all(|d| d.abs() < 1e-3)
+    })
 }
 
 /// The colour of character `k`.
@@ -58,16 +119,20 @@ impl SceneView {
     /// Meshes for the characters of `state` (a mannequin generated from each skeleton).
     #[must_use]
     pub fn new(state: &EditorState) -> Self {
-        let mut meshes: Vec<SkinnedMesh> = state
-            .scene
-            .characters
-            .iter()
-            .map(|c| mannequin_mesh(&c.skeleton, DEFAULT_MANNEQUIN_RADIUS * 1.6))
-            .collect();
+        let mut meshes: Vec<SkinnedMesh> = Vec::new();
+        let mut character_meshes = Vec::new();
+        for (k, c) in state.scene.characters.iter().enumerate() {
+            let own = own_meshes(state, k).unwrap_or_else(|| {
+                vec![mannequin_mesh(&c.skeleton, DEFAULT_MANNEQUIN_RADIUS * 1.6)]
+            });
+            character_meshes.push((meshes.len()..meshes.len() + own.len()).collect());
+            meshes.extend(own);
+        }
         meshes.push(box_mesh());
         Self {
             box_index: meshes.len() - 1,
             meshes,
+            character_meshes,
         }
     }
 
@@ -105,17 +170,19 @@ impl SceneView {
             .map(|k| state.pose_at(k, t))
             .collect();
         for (k, pose) in poses.iter().enumerate() {
-            let mesh = &self.meshes[k];
-            let joints = pose
-                .iter()
-                .zip(&mesh.inverse_bind)
-                .map(|(w, ib)| (DMat4::from(*w) * *ib).as_mat4())
-                .collect();
-            frame.meshes.push(DrawMesh {
-                mesh: k,
-                color: color_of(state, k),
-                joints,
-            });
+            for &m in &self.character_meshes[k] {
+                let mesh = &self.meshes[m];
+                let joints = pose
+                    .iter()
+                    .zip(&mesh.inverse_bind)
+                    .map(|(w, ib)| (DMat4::from(*w) * *ib).as_mat4())
+                    .collect();
+                frame.meshes.push(DrawMesh {
+                    mesh: m,
+                    color: color_of(state, k),
+                    joints,
+                });
+            }
         }
         // Props at the playhead.
         let root_at = |c: usize, time: f64| {
