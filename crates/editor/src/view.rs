@@ -64,7 +64,7 @@ fn own_meshes(state: &EditorState, k: usize) -> Option<Vec<SkinnedMesh>> {
 
 /// Whether `mesh` is bound at the skeleton's rest pose as imported: every joint's skinning matrix
 /// `world_j · inverse_bind_j` at rest is the same transform. A file whose inverse binds do not agree with
-/// the imported skeleton (RobotExpressive's carry the armature's 100× scale that the importer bakes out)
+/// the imported skeleton (`RobotExpressive`'s carry the armature's 100× scale that the importer bakes out)
 /// would draw as scattered pieces, so such meshes are left out and a mannequin drawn instead.
 fn bound_at_rest(mesh: &SkinnedMesh, rest: &[DAffine3]) -> bool {
     let used: std::collections::BTreeSet<usize> = mesh
