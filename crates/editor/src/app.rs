@@ -278,6 +278,13 @@ impl TroupeApp {
             ui.separator();
             ui.checkbox(&mut self.state.discrete, "discrete editing")
                 .on_hover_text("insert and remove steps after each drag (Algorithm 1)");
+            if self.state.discrete {
+                // Locality, stored in the scene's discrete block.
+                let d = &mut self.state.scene.scene.discrete;
+                ui.checkbox(&mut d.insertion, "insert");
+                ui.checkbox(&mut d.deletion, "delete");
+                ui.checkbox(&mut d.replacement, "replace");
+            }
         });
     }
 
@@ -333,6 +340,20 @@ impl TroupeApp {
                 frame: 0,
             })));
         }
+        if ui
+            .button("Duplicate all")
+            .on_hover_text(
+                "copy every character with the constraints among them, placed beside the group",
+            )
+            .clicked()
+        {
+            let (min, max) = SceneView::bounds(&self.state);
+            let all: Vec<usize> = (0..self.state.scene.characters.len()).collect();
+            self.send(Command::Duplicate {
+                characters: all,
+                offset: [f64::from(max.x - min.x) + 2.0, 0.0],
+            });
+        }
         ui.separator();
         ui.heading("Constraints");
         let mut commands = Vec::new();
@@ -360,6 +381,30 @@ impl TroupeApp {
                         }
                     };
                     ui.label(format!("{i}: {} {} @{frames}", c.kind(), c.character()));
+                    let instant = match c {
+                        motion_core::scene::Constraint::PinPosition { frames, .. }
+                        | motion_core::scene::Constraint::PinDirection { frames, .. }
+                        | motion_core::scene::Constraint::RelativePosition { frames, .. }
+                        | motion_core::scene::Constraint::RelativeDirection { frames, .. } => {
+                            match frames {
+                                motion_core::constraints::Frames::Instant { frame } => Some(*frame),
+                                motion_core::constraints::Frames::Range { .. } => None,
+                            }
+                        }
+                        motion_core::scene::Constraint::AbsoluteTime { frame, .. }
+                        | motion_core::scene::Constraint::Sync { frame, .. } => Some(*frame),
+                        _ => None,
+                    };
+                    if let Some(mut f) = instant {
+                        let label = ui.label("frame");
+                        if ui
+                            .add(egui::DragValue::new(&mut f).speed(0.3))
+                            .labelled_by(label.id)
+                            .changed()
+                        {
+                            commands.push(Command::SetFrame { index: i, frame: f });
+                        }
+                    }
                     let mut hard = c.strength().hard;
                     if ui.checkbox(&mut hard, "hard").changed() {
                         commands.push(Command::SetHard { index: i, hard });

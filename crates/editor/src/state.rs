@@ -92,6 +92,21 @@ pub enum Command {
         /// Weight (> 0).
         weight: f64,
     },
+    /// Moves instant constraint `index` to another frame of its character.
+    SetFrame {
+        /// Constraint index.
+        index: usize,
+        /// The new frame.
+        frame: usize,
+    },
+    /// Copies characters with the constraints among them (pins moved with them) and places the copy
+    /// `offset` metres away on the ground; names get a suffix.
+    Duplicate {
+        /// The characters to copy.
+        characters: Vec<usize>,
+        /// Ground offset `(x, z)` of the copy.
+        offset: [f64; 2],
+    },
     /// Deletes constraint `index`.
     Delete {
         /// Constraint index.
@@ -151,6 +166,7 @@ pub struct EditorState {
     /// The text as opened: saved back unchanged when the constraints are as they were.
     original_text: Option<String>,
     original: Snapshot,
+    original_discrete: scene::DiscreteSettings,
     /// The scene and its clips.
     pub scene: LoadedScene,
     edit: SceneEdit,
@@ -218,6 +234,7 @@ impl EditorState {
                 constraints: scene.scene.constraints.clone(),
                 characters: scene.scene.characters.clone(),
             },
+            original_discrete: scene.scene.discrete.clone(),
             discrete: scene.scene.discrete.enabled,
             roots_stale: false,
             clips: Vec::new(),
@@ -534,6 +551,117 @@ impl EditorState {
                 }
                 self.change(|cs| strength_mut(&mut cs[index]).weight = weight)
             }
+            Command::SetFrame { index, frame } => {
+                self.constraint_exists(index)?;
+                let c = &self.scene.scene.constraints[index];
+                let k = self
+                    .scene
+                    .character_index(c.character())
+                    .ok_or("the constraint's character is missing")?;
+                self.check_frame(k, frame)?;
+                self.change(|cs| match &mut cs[index] {
+                    scene::Constraint::PinPosition { frames, .. }
+                    | scene::Constraint::PinDirection { frames, .. }
+                    | scene::Constraint::RelativePosition { frames, .. }
+                    | scene::Constraint::RelativeDirection { frames, .. }
+                    | scene::Constraint::PropRelative { frames, .. }
+                    | scene::Constraint::EndEffector { frames, .. } => {
+                        if let Frames::Instant { frame: f } = frames {
+                            *f = frame;
+                        }
+                    }
+                    scene::Constraint::AbsoluteTime { frame: f, .. }
+                    | scene::Constraint::Sync { frame: f, .. } => *f = frame,
+                    scene::Constraint::Duration { .. } => {}
+                })
+            }
+            Command::Duplicate { characters, offset } => {
+                if !offset.iter().all(|x| x.is_finite()) {
+                    return Err("the offset is not a finite vector".into());
+                }
+                let before = self.snapshot();
+                let mut after = before.clone();
+                let taken: Vec<String> = before.characters.iter().map(|c| c.name.clone()).collect();
+                let mut renamed = std::collections::BTreeMap::new();
+                for &k in &characters {
+                    let spec = before
+                        .characters
+                        .get(k)
+                        .ok_or_else(|| format!("no character {k}"))?;
+                    let name = (2..=taken.len() + characters.len() + 2)
+                        .map(|i| format!("{} {i}", spec.name))
+                        .find(|n| !taken.contains(n) && !renamed.values().any(|v: &String| v == n))
+                        .ok_or("no free name")?;
+                    let mut copy = spec.clone();
+                    copy.name.clone_from(&name);
+                    // Where frame 0 stands now, moved by the offset.
+                    let p0 = self.original_points(k)[0];
+                    let heading = spec.placement.as_ref().map_or(0.0, |p| p.heading_deg);
+                    copy.placement = Some(match &spec.placement {
+                        Some(p) => scene::Placement {
+                            position: [p.position[0] + offset[0], p.position[1] + offset[1]],
+                            heading_deg: p.heading_deg,
+                        },
+                        None => scene::Placement {
+                            position: [p0.x + offset[0], p0.y + offset[1]],
+                            heading_deg: heading,
+                        },
+                    });
+                    renamed.insert(spec.name.clone(), name);
+                    after.characters.push(copy);
+                }
+                for c in &before.constraints {
+                    let mine = renamed.get(c.character());
+                    let partner = match c {
+                        scene::Constraint::RelativePosition { other, .. }
+                        | scene::Constraint::RelativeDirection { other, .. }
+                        | scene::Constraint::Sync { other, .. } => Some(renamed.get(other)),
+                        _ => None,
+                    };
+                    let (Some(new_name), true) = (mine, partner.is_none_or(|p| p.is_some())) else {
+                        continue;
+                    };
+                    let mut copy = c.clone();
+                    match &mut copy {
+                        scene::Constraint::PinPosition {
+                            character, target, ..
+                        } => {
+                            character.clone_from(new_name);
+                            target[0] += offset[0];
+                            target[1] += offset[1];
+                        }
+                        scene::Constraint::RelativePosition {
+                            character, other, ..
+                        }
+                        | scene::Constraint::RelativeDirection {
+                            character, other, ..
+                        }
+                        | scene::Constraint::Sync {
+                            character, other, ..
+                        } => {
+                            character.clone_from(new_name);
+                            if let Some(o) = renamed.get(other.as_str()) {
+                                other.clone_from(o);
+                            }
+                        }
+                        scene::Constraint::PinDirection { character, .. }
+                        | scene::Constraint::AbsoluteTime { character, .. }
+                        | scene::Constraint::Duration { character, .. } => {
+                            character.clone_from(new_name);
+                        }
+                        // Props and other characters' joints are not copied with the group.
+                        scene::Constraint::PropRelative { .. }
+                        | scene::Constraint::EndEffector { .. } => {
+                            continue;
+                        }
+                    }
+                    after.constraints.push(copy);
+                }
+                self.restore(after)?;
+                self.undo.push(before);
+                self.redo.clear();
+                Ok(())
+            }
             Command::Delete { index } => {
                 self.constraint_exists(index)?;
                 self.change(|cs| {
@@ -769,7 +897,7 @@ impl EditorState {
     /// Whether the constraints or segments differ from the file as opened.
     #[must_use]
     pub fn is_modified(&self) -> bool {
-        self.snapshot() != self.original
+        self.snapshot() != self.original || self.scene.scene.discrete != self.original_discrete
     }
 
     /// The scene as text: the file as opened when nothing changed, otherwise the scene serialised.
@@ -916,6 +1044,7 @@ impl EditorState {
         if path.is_none() || Some(target.as_path()) == self.path.as_deref() {
             self.original_text = Some(text);
             self.original = self.snapshot();
+            self.original_discrete = self.scene.scene.discrete.clone();
         }
         Ok(target)
     }
@@ -1166,6 +1295,47 @@ mod tests {
         );
         s.apply(Command::Undo).unwrap();
         assert!((s.times(2)[f] - t0).abs() < 1e-9);
+        assert!(!s.is_modified());
+    }
+
+    #[test]
+    fn duplicating_the_walkers_copies_their_constraints_and_frames_can_be_moved() {
+        let mut s = demo();
+        let (n, m) = (s.scene.characters.len(), s.scene.scene.constraints.len());
+        s.apply(Command::Duplicate {
+            characters: vec![0, 1],
+            offset: [0.0, -6.0],
+        })
+        .unwrap();
+        assert_eq!(s.scene.characters.len(), n + 2);
+        assert_eq!(s.scene.characters[n].name, "A 2");
+        // A's and B's path constraints come along (C's and the end effectors do not).
+        let copied = s.scene.scene.constraints.len() - m;
+        assert_eq!(copied, 8, "{copied}");
+        for (a, b) in [(0, n), (1, n + 1)] {
+            let (pa, pb) = (s.edited_points(a), s.edited_points(b));
+            let d = pb[pa.len() / 2] - pa[pa.len() / 2];
+            // The copy moves like the original (to a millimetre: the solver regularises a larger system).
+            assert!((d - DVec2::new(0.0, -6.0)).length() < 1e-2, "{d}");
+        }
+        // Move pin 0 (A, frame 0) to frame 5.
+        s.apply(Command::SetFrame { index: 0, frame: 5 }).unwrap();
+        assert!(matches!(
+            s.scene.scene.constraints[0],
+            scene::Constraint::PinPosition {
+                frames: Frames::Instant { frame: 5 },
+                ..
+            }
+        ));
+        assert!(
+            s.apply(Command::SetFrame {
+                index: 0,
+                frame: 99_999
+            })
+            .is_err()
+        );
+        s.apply(Command::Undo).unwrap();
+        s.apply(Command::Undo).unwrap();
         assert!(!s.is_modified());
     }
 
