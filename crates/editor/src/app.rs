@@ -289,10 +289,12 @@ impl TroupeApp {
     }
 
     fn status_bar(&self, ui: &mut egui::Ui) {
+        let dt = ui.input(|i| i.stable_dt).max(1e-4);
         ui.horizontal(|ui| {
             let s = &self.state.status;
             ui.label(format!(
-                "solve {:.2} ms · refine {:.1} ms · draw {:.2} ms · {} characters · t = {:.2} / {:.2} s{}",
+                "{:.0} fps · solve {:.2} ms · refine {:.1} ms · draw {:.2} ms · {} characters · t = {:.2} / {:.2} s{}",
+                1.0 / dt,
                 s.solve_ms,
                 s.refine_ms,
                 self.draw_ms,
