@@ -5,7 +5,8 @@
 //! Mouse and keys, as a Blender or Maya user expects: middle-drag (or Alt + left-drag, or left-drag on
 //! empty ground) orbits, Shift + middle-drag or right-drag pans, the wheel zooms, `F` frames everything;
 //! left-drag a path point to pin and move it (the partner characters follow live), click to select,
-//! Shift-click a frame of another character to link it to the selected one, `.` focuses the selection;
+//! Shift-click a frame of another character to link it to the selected one (after a Ctrl-click range
+//! end on the selected character: a variational link over the range), `.` focuses the selection;
 //! on a timeline, click or drag to scrub, Ctrl-drag to move a frame in time (a time handle);
 //! Space plays and pauses, Ctrl+Z / Ctrl+Shift+Z undo and redo (a drag is one step), Ctrl+S saves.
 //! Unsaved work is written every minute to `SCENE.recovery.json`; the next session offers to restore it
@@ -37,6 +38,9 @@ pub struct TroupeApp {
     save_as: String,
     open_path: String,
     import_path: String,
+    /// The other end of a frame range on the selected character (Ctrl-click), if any.
+    range_to: Option<usize>,
+    prop_choice: usize,
     /// Milliseconds the last viewport draw took (CPU side: frame building, uploads).
     pub draw_ms: f64,
     /// Where the viewport was last drawn (points), for tests that drive it.
@@ -78,6 +82,8 @@ impl TroupeApp {
         Self {
             open_path: save_as.clone(),
             import_path: String::new(),
+            range_to: None,
+            prop_choice: 0,
             save_as,
             state,
             view,
@@ -355,6 +361,45 @@ impl TroupeApp {
                 characters: all,
                 offset: [f64::from(max.x - min.x) + 2.0, 0.0],
             });
+        }
+        if let Some(sel) = self.state.selection {
+            let range = self.range_to.map_or_else(
+                || format!("frame {}", sel.frame),
+                |to| format!("frames {}–{}", sel.frame.min(to), sel.frame.max(to)),
+            );
+            ui.label(format!(
+                "selected: {} {range} (Ctrl-click: range end, Shift-click another character: link)",
+                self.state.scene.characters[sel.character].name
+            ));
+            let props: Vec<String> = self
+                .state
+                .scene
+                .scene
+                .props
+                .iter()
+                .map(|p| p.name.clone())
+                .collect();
+            if !props.is_empty() {
+                ui.horizontal(|ui| {
+                    self.prop_choice = self.prop_choice.min(props.len() - 1);
+                    egui::ComboBox::from_label("prop")
+                        .selected_text(props[self.prop_choice].clone())
+                        .show_ui(ui, |ui| {
+                            for (i, p) in props.iter().enumerate() {
+                                ui.selectable_value(&mut self.prop_choice, i, p);
+                            }
+                        });
+                    if ui.button("Hands on prop").clicked() {
+                        let to = self.range_to.unwrap_or(sel.frame);
+                        let cmd = Command::HandsOn {
+                            character: sel.character,
+                            frames: [sel.frame.min(to), sel.frame.max(to)],
+                            prop: props[self.prop_choice].clone(),
+                        };
+                        self.send(cmd);
+                    }
+                });
+            }
         }
         ui.separator();
         ui.heading("Constraints");
@@ -697,15 +742,32 @@ impl TroupeApp {
             // Shift-click a frame of another character: hold it where it stands relative to the
             // selected one (relative position and synchronisation).
             match (self.state.selection, s) {
-                (Some(a), Some(b)) if modifiers.shift && a.character != b.character => {
-                    self.send(Command::Link {
-                        character: b.character,
-                        frame: b.frame,
-                        other: a.character,
-                        other_frame: a.frame,
-                    });
+                // Ctrl-click on the selected character: the other end of a frame range.
+                (Some(a), Some(b)) if modifiers.command && a.character == b.character => {
+                    self.range_to = Some(b.frame);
                 }
-                _ => self.send(Command::Select(s)),
+                (Some(a), Some(b)) if modifiers.shift && a.character != b.character => {
+                    match self.range_to.take() {
+                        // A range: the partner's frames from the clicked one keep their relation.
+                        Some(to) => self.send(Command::LinkRange {
+                            character: a.character,
+                            frames: [a.frame.min(to), a.frame.max(to)],
+                            other: b.character,
+                            other_frame: b.frame,
+                            weight: 5.0,
+                        }),
+                        None => self.send(Command::Link {
+                            character: b.character,
+                            frame: b.frame,
+                            other: a.character,
+                            other_frame: a.frame,
+                        }),
+                    }
+                }
+                _ => {
+                    self.range_to = None;
+                    self.send(Command::Select(s));
+                }
             }
         }
         // A character added or removed (import, undo): new meshes.

@@ -132,6 +132,31 @@ pub enum Command {
         /// Ground position `(x, z)`.
         position: [f64; 2],
     },
+    /// Keeps frames `frames` of `character` where they stand relative to `other`'s frames from
+    /// `other_frame` on (a variational relative-position constraint, soft, weight `weight`), and in step
+    /// with them (a synchronisation at the first frame).
+    LinkRange {
+        /// The constrained character.
+        character: usize,
+        /// First and last frame.
+        frames: [usize; 2],
+        /// The partner.
+        other: usize,
+        /// The partner's first frame.
+        other_frame: usize,
+        /// Weight of the soft samples (the two ends are hard).
+        weight: f64,
+    },
+    /// Puts `character`'s hands on prop `prop` over `frames` (two end-effector constraints, one per hand,
+    /// on the prop's left and right faces).
+    HandsOn {
+        /// Character.
+        character: usize,
+        /// First and last frame.
+        frames: [usize; 2],
+        /// Prop name.
+        prop: String,
+    },
     /// Undoes the last change.
     Undo,
     /// Redoes the last undone change.
@@ -743,6 +768,91 @@ impl EditorState {
                 self.redo.clear();
                 Ok(())
             }
+            Command::LinkRange {
+                character,
+                frames: [a, b],
+                other,
+                other_frame,
+                weight,
+            } => {
+                if b <= a {
+                    return Err("a range needs its last frame after its first".into());
+                }
+                if !(weight.is_finite() && weight > 0.0) {
+                    return Err("a weight must be a positive number".into());
+                }
+                self.check_frame(character, b)?;
+                self.check_frame(other, other_frame + (b - a))?;
+                if character == other {
+                    return Err("a relative constraint needs two characters".into());
+                }
+                let (x, y) = (
+                    self.scene.characters[character].name.clone(),
+                    self.scene.characters[other].name.clone(),
+                );
+                self.change(|cs| {
+                    cs.push(scene::Constraint::RelativePosition {
+                        character: x.clone(),
+                        frames: Frames::Range {
+                            frames: [a, b],
+                            sample_every: 10,
+                        },
+                        other: y.clone(),
+                        other_frame,
+                        offset: None,
+                        strength: Strength { hard: true, weight },
+                    });
+                    cs.push(scene::Constraint::Sync {
+                        character: x,
+                        frame: a,
+                        other: y,
+                        other_frame,
+                        offset: 0.0,
+                        strength: Strength::hard(),
+                    });
+                })
+            }
+            Command::HandsOn {
+                character,
+                frames: [a, b],
+                prop,
+            } => {
+                if b < a {
+                    return Err("a range needs its last frame after its first".into());
+                }
+                self.check_frame(character, b)?;
+                let spec = self
+                    .scene
+                    .scene
+                    .props
+                    .iter()
+                    .find(|p| p.name == prop)
+                    .ok_or_else(|| format!("no prop \"{prop}\""))?;
+                let half = spec.size[0] * 0.5;
+                let skeleton = &self.scene.characters[character].skeleton;
+                let arms = motion_core::ik::arm_chains(skeleton)
+                    .ok_or("the character has no arms the solver can find")?;
+                let names = arms.map(|c| skeleton.names()[c.end].clone());
+                let who = self.scene.characters[character].name.clone();
+                self.change(|cs| {
+                    for (joint, x) in names.into_iter().zip([half, -half]) {
+                        cs.push(scene::Constraint::EndEffector {
+                            character: who.clone(),
+                            joint,
+                            frames: Frames::Range {
+                                frames: [a, b],
+                                sample_every: 10,
+                            },
+                            target: scene::EffectorTarget::Prop {
+                                prop: prop.clone(),
+                                offset: [x, 0.0, 0.0],
+                            },
+                            orientation: None,
+                            strength: Strength::soft(1.0),
+                        });
+                    }
+                })
+            }
             Command::Link {
                 character,
                 frame,
@@ -1333,6 +1443,51 @@ mod tests {
                 frame: 99_999
             })
             .is_err()
+        );
+        s.apply(Command::Undo).unwrap();
+        s.apply(Command::Undo).unwrap();
+        assert!(!s.is_modified());
+    }
+
+    #[test]
+    fn a_range_link_and_hands_on_a_prop_add_their_constraints() {
+        let mut s = demo();
+        let m = s.scene.scene.constraints.len();
+        s.apply(Command::LinkRange {
+            character: 2,
+            frames: [100, 160],
+            other: 0,
+            other_frame: 100,
+            weight: 5.0,
+        })
+        .unwrap();
+        assert_eq!(s.scene.scene.constraints.len(), m + 2);
+        assert!(
+            s.apply(Command::LinkRange {
+                character: 2,
+                frames: [160, 100],
+                other: 0,
+                other_frame: 100,
+                weight: 5.0
+            })
+            .is_err()
+        );
+        let prop = s.scene.scene.props[0].name.clone();
+        s.apply(Command::HandsOn {
+            character: 2,
+            frames: [0, 60],
+            prop: prop.clone(),
+        })
+        .unwrap();
+        assert_eq!(s.scene.scene.constraints.len(), m + 4);
+        assert!(
+            s.apply(Command::HandsOn {
+                character: 2,
+                frames: [0, 60],
+                prop: "no such prop".into()
+            })
+            .unwrap_err()
+            .contains("no such prop")
         );
         s.apply(Command::Undo).unwrap();
         s.apply(Command::Undo).unwrap();
