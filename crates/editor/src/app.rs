@@ -67,9 +67,10 @@ fn color32(c: [f32; 3], alpha: u8) -> Color32 {
 }
 
 impl TroupeApp {
-    /// An editor over `state`.
+    /// An editor over `state` (full-body refinement moves to a worker thread).
     #[must_use]
-    pub fn new(state: EditorState) -> Self {
+    pub fn new(mut state: EditorState) -> Self {
+        state.set_background(true);
         let view = SceneView::new(&state);
         let mut camera = OrbitCamera::default();
         let (min, max) = SceneView::bounds(&state);
@@ -838,6 +839,9 @@ impl TroupeApp {
 impl eframe::App for TroupeApp {
     fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
         let ctx = ui.ctx().clone();
+        if self.state.poll() || self.state.refining() {
+            ctx.request_repaint();
+        }
         self.recovery_prompt(&ctx);
         self.autosave(&ctx);
         self.keys(&ctx);

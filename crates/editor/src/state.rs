@@ -215,6 +215,10 @@ pub struct EditorState {
     pub discrete: bool,
     /// During a drag the shown clips' roots lag the edited paths (see [`EditorState::pose_at`]).
     roots_stale: bool,
+    background: bool,
+    generation: u64,
+    #[allow(clippy::type_complexity)]
+    pending: Option<std::sync::mpsc::Receiver<(u64, Result<Vec<Clip>, String>, f64)>>,
     /// Timings and the last error.
     pub status: Status,
 }
@@ -262,6 +266,9 @@ impl EditorState {
             original_discrete: scene.scene.discrete.clone(),
             discrete: scene.scene.discrete.enabled,
             roots_stale: false,
+            background: false,
+            generation: 0,
+            pending: None,
             clips: Vec::new(),
             scene,
             edit,
@@ -288,11 +295,81 @@ impl EditorState {
 
     /// Full-body refinement of every character along the current result.
     fn refine(&mut self) {
+        if self.background && self.clips.len() == self.scene.characters.len() {
+            self.refine_in_background();
+            return;
+        }
         let start = Instant::now();
         let (clips, _, _) = self.edit.full_clips(&self.scene);
         self.clips = clips;
         self.roots_stale = false;
+        self.pending = None;
         self.status.refine_ms = start.elapsed().as_secs_f64() * 1e3;
+    }
+
+    /// Full-body refinement on a worker thread (a solver of its own over a copy of the scene): until it
+    /// reports, the bodies ride their edited roots. A newer request supersedes an older one.
+    fn refine_in_background(&mut self) {
+        self.generation += 1;
+        let generation = self.generation;
+        let scene = self.scene.clone();
+        let file = self.file();
+        let (tx, rx) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            let start = Instant::now();
+            let clips = SceneEdit::new(&scene, Options::default(), &file)
+                .map(|edit| edit.full_clips(&scene).0)
+                .map_err(|e| e.to_string());
+            let _ = tx.send((generation, clips, start.elapsed().as_secs_f64() * 1e3));
+        });
+        self.pending = Some(rx);
+        self.roots_stale = true;
+    }
+
+    /// Takes the worker's refined clips if they are for the latest request; returns whether the motion
+    /// changed.
+    pub fn poll(&mut self) -> bool {
+        let Some(rx) = &self.pending else {
+            return false;
+        };
+        match rx.try_recv() {
+            Ok((generation, result, ms)) => {
+                self.pending = None;
+                if generation != self.generation {
+                    return false;
+                }
+                match result {
+                    Ok(clips) if clips.len() == self.scene.characters.len() => {
+                        self.clips = clips;
+                        self.roots_stale = false;
+                        self.status.refine_ms = ms;
+                        true
+                    }
+                    Ok(_) => false,
+                    Err(e) => {
+                        self.status.message = Some(e);
+                        false
+                    }
+                }
+            }
+            Err(std::sync::mpsc::TryRecvError::Empty) => false,
+            Err(std::sync::mpsc::TryRecvError::Disconnected) => {
+                self.pending = None;
+                false
+            }
+        }
+    }
+
+    /// Whether a background refinement is still running.
+    #[must_use]
+    pub fn refining(&self) -> bool {
+        self.pending.is_some()
+    }
+
+    /// Runs full-body refinement on a worker thread from now on (the window does; tests and the command
+    /// line refine in place).
+    pub fn set_background(&mut self, on: bool) {
+        self.background = on;
     }
 
     /// Rebuilds the solver for the current constraints; on failure restores `previous`.
@@ -1492,6 +1569,34 @@ mod tests {
         s.apply(Command::Undo).unwrap();
         s.apply(Command::Undo).unwrap();
         assert!(!s.is_modified());
+    }
+
+    #[test]
+    fn background_refinement_arrives_and_the_latest_request_wins() {
+        let mut s = demo();
+        s.set_background(true);
+        let last = s.edited_points(0).len() - 1;
+        let end = s.edited_points(0)[last];
+        for k in 1..=3 {
+            s.apply(Command::SetPin {
+                character: 0,
+                frame: last,
+                target: [end.x + 0.2 * f64::from(k), end.y],
+            })
+            .unwrap();
+        }
+        assert!(s.refining());
+        let start = Instant::now();
+        while s.refining() && start.elapsed().as_secs() < 60 {
+            s.poll();
+            std::thread::sleep(std::time::Duration::from_millis(5));
+        }
+        assert!(!s.refining());
+        // The same clips as refining in place.
+        let shown = s.clips.clone();
+        s.set_background(false);
+        s.refine();
+        assert_eq!(shown, s.clips);
     }
 
     #[test]
