@@ -21,6 +21,18 @@ fn harness() -> Harness<'static, TroupeApp> {
         .build_eframe(|_cc| demo())
 }
 
+/// Steps the UI until the background refinement has reported (at most a minute), then lets it settle.
+fn settle(h: &mut Harness<'static, TroupeApp>) {
+    let start = std::time::Instant::now();
+    while (h.state().state.refining() || start.elapsed().as_millis() < 20)
+        && start.elapsed().as_secs() < 60
+    {
+        h.step();
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    h.run();
+}
+
 /// Mean absolute difference of a rectangle of two images (0–255).
 fn region_difference(a: &image::RgbaImage, b: &image::RgbaImage) -> f64 {
     let mut sum = 0u64;
@@ -37,7 +49,7 @@ fn region_difference(a: &image::RgbaImage, b: &image::RgbaImage) -> f64 {
 #[test]
 fn dragging_a_path_handle_moves_the_partner_and_undo_restores_it() {
     let mut h = harness();
-    h.run();
+    settle(&mut h);
     let before = h.render().unwrap();
     // The viewport shows something: not one flat colour.
     let first = before.get_pixel(0, 0).0;
@@ -54,15 +66,15 @@ fn dragging_a_path_handle_moves_the_partner_and_undo_restores_it() {
     let b0 = h.state().state.edited_points(1)[b_end];
     let start = h.state().screen_of(0, a_end).unwrap();
     h.hover_at(start);
-    h.run();
+    settle(&mut h);
     h.drag_at(start);
-    h.run();
+    settle(&mut h);
     for k in 1..=8 {
         h.hover_at(start + egui::vec2(10.0 * k as f32, 0.0));
-        h.run();
+        settle(&mut h);
     }
     h.drop_at(start + egui::vec2(80.0, 0.0));
-    h.run();
+    settle(&mut h);
     let a1 = h.state().state.edited_points(0)[a_end];
     let b1 = h.state().state.edited_points(1)[b_end];
     assert!(
@@ -85,7 +97,7 @@ fn dragging_a_path_handle_moves_the_partner_and_undo_restores_it() {
 
     // Undo through the button: both paths come back, the scene is as opened.
     h.get_by_label("Undo").click();
-    h.run();
+    settle(&mut h);
     assert!((h.state().state.edited_points(0)[a_end] - a0).length() < 1e-9);
     assert!((h.state().state.edited_points(1)[b_end] - b0).length() < 1e-9);
     assert!(!h.state().state.is_modified());
@@ -94,7 +106,7 @@ fn dragging_a_path_handle_moves_the_partner_and_undo_restores_it() {
 #[test]
 fn play_advances_the_playhead_and_pause_stops_it() {
     let mut h = harness();
-    h.run();
+    settle(&mut h);
     h.get_by_label("Play").click();
     for _ in 0..10 {
         h.step();
@@ -103,7 +115,7 @@ fn play_advances_the_playhead_and_pause_stops_it() {
     assert!(h.state().state.playing);
     assert!(t > 0.0, "playhead {t}");
     h.get_by_label("Pause").click();
-    h.run();
+    settle(&mut h);
     let t1 = h.state().state.playhead;
     for _ in 0..5 {
         h.step();
@@ -119,7 +131,7 @@ fn stretching_a_walk_in_the_viewport_inserts_steps_shown_on_its_timeline() {
         .with_size((1280.0, 800.0))
         .wgpu()
         .build_eframe(|_cc| TroupeApp::new(EditorState::open(&path).unwrap()));
-    h.run();
+    settle(&mut h);
     let n = h.state().state.edited_points(0).len();
     let start = h.state().screen_of(0, n - 1).unwrap();
     // Pull the end further along the walk: 2 m further on the ground.
@@ -138,15 +150,15 @@ fn stretching_a_walk_in_the_viewport_inserts_steps_shown_on_its_timeline() {
         egui::pos2(rect.left() + s[0], rect.top() + s[1])
     };
     h.hover_at(start);
-    h.run();
+    settle(&mut h);
     h.drag_at(start);
-    h.run();
+    settle(&mut h);
     for k in 1..=10 {
         h.hover_at(start + (far - start) * (k as f32 / 10.0));
-        h.run();
+        settle(&mut h);
     }
     h.drop_at(far);
-    h.run();
+    settle(&mut h);
     let m = h.state().state.edited_points(0).len();
     assert!(m > n, "no steps inserted ({n} -> {m} frames)");
     assert!(h.state().state.scene.scene.characters[0].segments.len() > 1);
