@@ -4,7 +4,8 @@
 //!
 //! Mouse and keys, as a Blender or Maya user expects: middle-drag (or Alt + left-drag, or left-drag on
 //! empty ground) orbits, Shift + middle-drag or right-drag pans, the wheel zooms, `F` frames everything;
-//! left-drag a path point to pin and move it (the partner characters follow live), click to select,
+//! left-drag a path point to pin and move it (the partner characters follow live), R + left-drag to turn
+//! the travel direction there (a direction pin), click to select,
 //! Shift-click a frame of another character to link it to the selected one (after a Ctrl-click range
 //! end on the selected character: a variational link over the range), `.` focuses the selection;
 //! on a timeline, click or drag to scrub, Ctrl-drag to move a frame in time (a time handle);
@@ -26,6 +27,7 @@ struct Viewport {
 }
 
 /// The editor application.
+#[allow(clippy::struct_excessive_bools)] // separate interaction modes and UI toggles
 pub struct TroupeApp {
     /// The state (public for tests and embedding).
     pub state: EditorState,
@@ -35,6 +37,9 @@ pub struct TroupeApp {
     viewport: Option<Viewport>,
     dragging_pin: bool,
     dragging_time: bool,
+    turning: bool,
+    partner_choice: usize,
+    right_hand: bool,
     save_as: String,
     open_path: String,
     import_path: String,
@@ -92,6 +97,9 @@ impl TroupeApp {
             viewport: None,
             dragging_pin: false,
             dragging_time: false,
+            turning: false,
+            partner_choice: 0,
+            right_hand: true,
             draw_ms: 0.0,
             viewport_rect: None,
             recovery: None,
@@ -372,6 +380,38 @@ impl TroupeApp {
                 "selected: {} {range} (Ctrl-click: range end, Shift-click another character: link)",
                 self.state.scene.characters[sel.character].name
             ));
+            let others: Vec<(usize, String)> = self
+                .state
+                .scene
+                .characters
+                .iter()
+                .enumerate()
+                .filter(|(k, _)| *k != sel.character)
+                .map(|(k, c)| (k, c.name.clone()))
+                .collect();
+            if !others.is_empty() {
+                ui.horizontal(|ui| {
+                    self.partner_choice = self.partner_choice.min(others.len() - 1);
+                    egui::ComboBox::from_label("partner")
+                        .selected_text(others[self.partner_choice].1.clone())
+                        .show_ui(ui, |ui| {
+                            for (i, (_, name)) in others.iter().enumerate() {
+                                ui.selectable_value(&mut self.partner_choice, i, name);
+                            }
+                        });
+                    ui.checkbox(&mut self.right_hand, "right hand");
+                    if ui.button("Hand to hand").clicked() {
+                        let to = self.range_to.unwrap_or(sel.frame + 10);
+                        let cmd = Command::HandToHand {
+                            character: sel.character,
+                            frames: [sel.frame.min(to), sel.frame.max(to)],
+                            other: others[self.partner_choice].0,
+                            right: self.right_hand,
+                        };
+                        self.send(cmd);
+                    }
+                });
+            }
             let props: Vec<String> = self
                 .state
                 .scene
@@ -701,23 +741,46 @@ impl TroupeApp {
         }
         let local = |p: Pos2| [p.x - rect.left(), p.y - rect.top()];
         let press = ui.input(|i| i.pointer.press_origin());
+        let turning = ui.input(|i| i.key_down(egui::Key::R));
         if response.drag_started_by(egui::PointerButton::Primary)
             && !modifiers.alt
             && let Some(p) = press.or_else(|| response.interact_pointer_pos())
             && let Some((k, f)) = self.pick(&view_proj, rect, p, 10.0)
         {
-            self.send(Command::BeginDrag {
-                character: k,
-                frame: f,
+            // R held: turn the travel direction at that frame instead of moving it.
+            self.send(if turning {
+                Command::BeginDirectionDrag {
+                    character: k,
+                    frame: f,
+                }
+            } else {
+                Command::BeginDrag {
+                    character: k,
+                    frame: f,
+                }
             });
             self.dragging_pin = self.state.status.message.is_none();
+            self.turning = turning;
         }
         if self.dragging_pin {
             if response.dragged_by(egui::PointerButton::Primary)
                 && let Some(p) = response.interact_pointer_pos()
                 && let Some(g) = ground_under(&view_proj, local(p), size)
             {
-                self.send(Command::DragTo { target: [g.x, g.y] });
+                if self.turning {
+                    if let Some(sel) = self.state.selection
+                        && let Some(q) = self.state.edited_points(sel.character).get(sel.frame)
+                    {
+                        let d = g - *q;
+                        if d.length() > 0.05 {
+                            self.send(Command::DirectionTo {
+                                direction: [d.x, d.y],
+                            });
+                        }
+                    }
+                } else {
+                    self.send(Command::DragTo { target: [g.x, g.y] });
+                }
             }
             if response.drag_stopped() {
                 self.send(Command::EndDrag);

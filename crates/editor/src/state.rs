@@ -76,6 +76,31 @@ pub enum Command {
         /// Scene time.
         time: f64,
     },
+    /// Starts turning the travel direction at `frame` of `character` (a direction pin, created along
+    /// the current tangent if missing).
+    BeginDirectionDrag {
+        /// Character.
+        character: usize,
+        /// Frame.
+        frame: usize,
+    },
+    /// Turns the dragged direction pin to ground direction `(x, z)` (any non-zero length).
+    DirectionTo {
+        /// Direction.
+        direction: [f64; 2],
+    },
+    /// Puts `character`'s hand (`right` or left) on the opposite hand of `other` over `frames` (a
+    /// handshake or a slap: an end-effector constraint to the partner's joint at the same scene time).
+    HandToHand {
+        /// Character.
+        character: usize,
+        /// First and last frame.
+        frames: [usize; 2],
+        /// The partner.
+        other: usize,
+        /// The right hand (else the left).
+        right: bool,
+    },
     /// Ends the drag (one undo step) and refines the bodies.
     EndDrag,
     /// Makes constraint `index` hard or soft.
@@ -573,6 +598,115 @@ impl EditorState {
                 });
                 self.selection = Some(Selection { character, frame });
                 Ok(())
+            }
+            Command::BeginDirectionDrag { character, frame } => {
+                self.check_frame(character, frame)?;
+                let before = self.snapshot();
+                let name = self.scene.characters[character].name.clone();
+                let find = |cs: &[scene::Constraint]| {
+                    cs.iter().position(|c| {
+                        matches!(c, scene::Constraint::PinDirection { character: ch, frames: Frames::Instant { frame: f }, .. }
+                            if *ch == name && *f == frame)
+                    })
+                };
+                if find(&self.scene.scene.constraints).is_none() {
+                    let p = self.edited_points(character);
+                    let t = p[(frame + 1).min(p.len() - 1)] - p[frame.saturating_sub(1)];
+                    let t = if t.length() > 1e-9 { t } else { DVec2::Y };
+                    self.scene
+                        .scene
+                        .constraints
+                        .push(scene::Constraint::PinDirection {
+                            character: name.clone(),
+                            frames: Frames::Instant { frame },
+                            direction: [t.x, t.y],
+                            strength: Strength::hard(),
+                        });
+                    self.rebuild(before.constraints.clone())?;
+                }
+                let scene_index = find(&self.scene.scene.constraints)
+                    .ok_or("the direction pin could not be made")?;
+                let solver = self.solver_index(scene_index)?;
+                self.edit
+                    .editor
+                    .begin_drag(solver)
+                    .map_err(|e| e.to_string())?;
+                self.drag = Some(Drag {
+                    scene_index,
+                    before,
+                });
+                self.selection = Some(Selection { character, frame });
+                Ok(())
+            }
+            Command::DirectionTo { direction } => {
+                let Some(drag) = &self.drag else {
+                    return Err("nothing is being dragged".into());
+                };
+                let d = DVec2::from(direction);
+                if !d.is_finite() || d.length() < 1e-9 {
+                    return Err("a direction must be a finite, non-zero vector".into());
+                }
+                let i = drag.scene_index;
+                let start = Instant::now();
+                self.edit
+                    .editor
+                    .drag_to(Target::Point(d))
+                    .map_err(|e| e.to_string())?;
+                self.status.solve_ms = start.elapsed().as_secs_f64() * 1e3;
+                if let Some(scene::Constraint::PinDirection { direction: t, .. }) =
+                    self.scene.scene.constraints.get_mut(i)
+                {
+                    *t = direction;
+                }
+                self.roots_stale = true;
+                Ok(())
+            }
+            Command::HandToHand {
+                character,
+                frames: [a, b],
+                other,
+                right,
+            } => {
+                if b < a {
+                    return Err("a range needs its last frame after its first".into());
+                }
+                if character == other {
+                    return Err("a hand-to-hand constraint needs two characters".into());
+                }
+                self.check_frame(character, b)?;
+                self.check_frame(other, 0)?;
+                let arms = |k: usize| {
+                    let sk = &self.scene.characters[k].skeleton;
+                    motion_core::ik::arm_chains(sk).map(|c| c.map(|x| sk.names()[x.end].clone()))
+                };
+                let (Some(mine), Some(theirs)) = (arms(character), arms(other)) else {
+                    return Err("both characters need arms the solver can find".into());
+                };
+                // Left is index 0, right 1: a right hand meets the partner's right hand (facing).
+                let side = usize::from(right);
+                let (joint, partner_joint) = (mine[side].clone(), theirs[side].clone());
+                let (who, partner) = (
+                    self.scene.characters[character].name.clone(),
+                    self.scene.characters[other].name.clone(),
+                );
+                self.change(|cs| {
+                    cs.push(scene::Constraint::EndEffector {
+                        character: who,
+                        joint,
+                        frames: Frames::Range {
+                            frames: [a, b],
+                            sample_every: 10,
+                        },
+                        target: scene::EffectorTarget::Joint {
+                            character: partner,
+                            joint: partner_joint,
+                            offset: [0.0, 0.0, 0.0],
+                            frame: None,
+                        },
+                        orientation: None,
+                        strength: Strength::soft(1.0),
+                    });
+                })
             }
             Command::TimeTo { time } => {
                 let Some(drag) = &self.drag else {
@@ -1597,6 +1731,44 @@ mod tests {
         s.set_background(false);
         s.refine();
         assert_eq!(shown, s.clips);
+    }
+
+    #[test]
+    fn turning_a_direction_pin_turns_the_path_and_hands_meet() {
+        let mut s = demo();
+        let f = 150;
+        let p = s.edited_points(0).to_vec();
+        s.apply(Command::BeginDirectionDrag {
+            character: 0,
+            frame: f,
+        })
+        .unwrap();
+        let t = p[f + 1] - p[f - 1];
+        let turned = DVec2::new(t.x * 0.8 - t.y * 0.6, t.x * 0.6 + t.y * 0.8);
+        s.apply(Command::DirectionTo {
+            direction: [turned.x, turned.y],
+        })
+        .unwrap();
+        s.apply(Command::EndDrag).unwrap();
+        let q = s.edited_points(0);
+        let now = q[f + 1] - q[f - 1];
+        let angle = now.angle_to(turned).abs();
+        assert!(angle < 1e-6, "tangent off by {angle} rad");
+        assert!(
+            s.apply(Command::DirectionTo {
+                direction: [0.0, 0.0]
+            })
+            .is_err()
+        );
+        let m = s.scene.scene.constraints.len();
+        s.apply(Command::HandToHand {
+            character: 1,
+            frames: [200, 230],
+            other: 0,
+            right: true,
+        })
+        .unwrap();
+        assert_eq!(s.scene.scene.constraints.len(), m + 1);
     }
 
     #[test]
