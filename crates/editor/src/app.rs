@@ -8,7 +8,9 @@
 //! the travel direction there (a direction pin), click to select,
 //! Shift-click a frame of another character to link it to the selected one (after a Ctrl-click range
 //! end on the selected character: a variational link over the range), `.` focuses the selection;
-//! on a timeline, click or drag to scrub, Ctrl-drag to move a frame in time (a time handle);
+//! on a timeline, click or drag to scrub, Ctrl-drag to move a frame in time (a time handle); with
+//! discrete editing on, Shift-drag on a timeline adds a time zone and Shift + right-drag on the ground a
+//! region where steps may change;
 //! Space plays and pauses, Ctrl+Z / Ctrl+Shift+Z undo and redo (a drag is one step), Ctrl+S saves.
 //! Unsaved work is written every minute to `SCENE.recovery.json`; the next session offers to restore it
 //! (as Blender does), and saving removes it.
@@ -38,18 +40,20 @@ pub struct TroupeApp {
     dragging_pin: bool,
     dragging_time: bool,
     turning: bool,
+    zone_start: Option<f64>,
+    region_start: Option<glam::DVec2>,
     partner_choice: usize,
     right_hand: bool,
     save_as: String,
     open_path: String,
     import_path: String,
-    /// The other end of a frame range on the selected character (Ctrl-click), if any.
-    range_to: Option<usize>,
     prop_choice: usize,
     /// Milliseconds the last viewport draw took (CPU side: frame building, uploads).
     pub draw_ms: f64,
     /// Where the viewport was last drawn (points), for tests that drive it.
     pub viewport_rect: Option<Rect>,
+    /// Where the timeline tracks were last drawn (points).
+    pub timeline_rect: Option<Rect>,
     /// A recovery file left by a session that did not save, offered for restoring.
     pub recovery: Option<PathBuf>,
     last_autosave: f64,
@@ -88,7 +92,6 @@ impl TroupeApp {
         Self {
             open_path: save_as.clone(),
             import_path: String::new(),
-            range_to: None,
             prop_choice: 0,
             save_as,
             state,
@@ -98,10 +101,13 @@ impl TroupeApp {
             dragging_pin: false,
             dragging_time: false,
             turning: false,
+            zone_start: None,
+            region_start: None,
             partner_choice: 0,
             right_hand: true,
             draw_ms: 0.0,
             viewport_rect: None,
+            timeline_rect: None,
             recovery: None,
             last_autosave: 0.0,
         }
@@ -299,6 +305,15 @@ impl TroupeApp {
                 ui.checkbox(&mut d.insertion, "insert");
                 ui.checkbox(&mut d.deletion, "delete");
                 ui.checkbox(&mut d.replacement, "replace");
+                if (!d.time_zones.is_empty() || !d.regions.is_empty())
+                    && ui
+                        .button("anywhere")
+                        .on_hover_text("clear the time zones and ground regions")
+                        .clicked()
+                {
+                    d.time_zones.clear();
+                    d.regions.clear();
+                }
             }
         });
     }
@@ -372,7 +387,7 @@ impl TroupeApp {
             });
         }
         if let Some(sel) = self.state.selection {
-            let range = self.range_to.map_or_else(
+            let range = self.state.selection_end.map_or_else(
                 || format!("frame {}", sel.frame),
                 |to| format!("frames {}–{}", sel.frame.min(to), sel.frame.max(to)),
             );
@@ -401,7 +416,7 @@ impl TroupeApp {
                         });
                     ui.checkbox(&mut self.right_hand, "right hand");
                     if ui.button("Hand to hand").clicked() {
-                        let to = self.range_to.unwrap_or(sel.frame + 10);
+                        let to = self.state.selection_end.unwrap_or(sel.frame + 10);
                         let cmd = Command::HandToHand {
                             character: sel.character,
                             frames: [sel.frame.min(to), sel.frame.max(to)],
@@ -431,7 +446,7 @@ impl TroupeApp {
                             }
                         });
                     if ui.button("Hands on prop").clicked() {
-                        let to = self.range_to.unwrap_or(sel.frame);
+                        let to = self.state.selection_end.unwrap_or(sel.frame);
                         let cmd = Command::HandsOn {
                             character: sel.character,
                             frames: [sel.frame.min(to), sel.frame.max(to)],
@@ -549,6 +564,7 @@ impl TroupeApp {
             Vec2::new(ui.available_width(), track * n as f32 + 10.0),
             Sense::click_and_drag(),
         );
+        self.timeline_rect = Some(rect);
         let painter = ui.painter_at(rect);
         painter.rect_filled(rect, 2.0, Color32::from_gray(30));
         let end = self.state.end_time().max(1e-3);
@@ -664,6 +680,40 @@ impl TroupeApp {
         // otherwise clicking or dragging scrubs the playhead.
         let time_at = |p: Pos2| f64::from((p.x - rect.left()) / rect.width().max(1.0)) * end;
         let ctrl = ui.input(|i| i.modifiers.command);
+        let shift = ui.input(|i| i.modifiers.shift);
+        // Discrete-editing time zones: shaded; Shift-drag adds one.
+        if self.state.discrete {
+            for z in &self.state.scene.scene.discrete.time_zones {
+                painter.rect_filled(
+                    Rect::from_min_max(
+                        Pos2::new(x_of(z[0]), rect.top()),
+                        Pos2::new(x_of(z[1]), rect.bottom()),
+                    ),
+                    0.0,
+                    Color32::from_rgba_unmultiplied(220, 80, 220, 40),
+                );
+            }
+        }
+        if self.state.discrete && response.drag_started() && shift {
+            self.zone_start = ui.input(|i| i.pointer.press_origin()).map(time_at);
+        }
+        if let Some(t0) = self.zone_start {
+            if response.drag_stopped() {
+                if let Some(p) = response.interact_pointer_pos() {
+                    let t1 = time_at(p);
+                    if (t1 - t0).abs() > 1e-3 {
+                        self.state
+                            .scene
+                            .scene
+                            .discrete
+                            .time_zones
+                            .push([t0.min(t1), t0.max(t1)]);
+                    }
+                }
+                self.zone_start = None;
+            }
+            return;
+        }
         if response.drag_started()
             && ctrl
             && let Some(p) = ui.input(|i| i.pointer.press_origin())
@@ -786,6 +836,31 @@ impl TroupeApp {
                 self.send(Command::EndDrag);
                 self.dragging_pin = false;
             }
+        } else if self.state.discrete
+            && modifiers.shift
+            && (response.dragged_by(egui::PointerButton::Secondary) || self.region_start.is_some())
+        {
+            // Shift + right-drag: a ground region where discrete changes may happen.
+            if self.region_start.is_none() {
+                self.region_start = press.and_then(|p| ground_under(&view_proj, local(p), size));
+            }
+            if response.drag_stopped() {
+                if let (Some(a), Some(p)) =
+                    (self.region_start.take(), response.interact_pointer_pos())
+                    && let Some(b) = ground_under(&view_proj, local(p), size)
+                {
+                    self.state
+                        .scene
+                        .scene
+                        .discrete
+                        .regions
+                        .push(motion_core::scene::Region {
+                            min: [a.x.min(b.x), a.y.min(b.y)],
+                            max: [a.x.max(b.x), a.y.max(b.y)],
+                        });
+                }
+                self.region_start = None;
+            }
         } else {
             let d = response.drag_delta();
             let middle = response.dragged_by(egui::PointerButton::Middle);
@@ -808,10 +883,10 @@ impl TroupeApp {
             match (self.state.selection, s) {
                 // Ctrl-click on the selected character: the other end of a frame range.
                 (Some(a), Some(b)) if modifiers.command && a.character == b.character => {
-                    self.range_to = Some(b.frame);
+                    self.state.selection_end = Some(b.frame);
                 }
                 (Some(a), Some(b)) if modifiers.shift && a.character != b.character => {
-                    match self.range_to.take() {
+                    match self.state.selection_end.take() {
                         // A range: the partner's frames from the clicked one keep their relation.
                         Some(to) => self.send(Command::LinkRange {
                             character: a.character,
@@ -829,7 +904,7 @@ impl TroupeApp {
                     }
                 }
                 _ => {
-                    self.range_to = None;
+                    self.state.selection_end = None;
                     self.send(Command::Select(s));
                 }
             }

@@ -232,6 +232,8 @@ pub struct EditorState {
     pub speed: f64,
     /// Selected frame.
     pub selection: Option<Selection>,
+    /// The other end of a selected frame range on the selected character, if any.
+    pub selection_end: Option<usize>,
     undo: Vec<Snapshot>,
     redo: Vec<Snapshot>,
     drag: Option<Drag>,
@@ -302,6 +304,7 @@ impl EditorState {
             looping: true,
             speed: 1.0,
             selection: None,
+            selection_end: None,
             undo: Vec::new(),
             redo: Vec::new(),
             drag: None,

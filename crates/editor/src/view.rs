@@ -206,6 +206,7 @@ impl SceneView {
             });
         }
         self.lines(state, &mut frame.lines);
+        Self::effector_lines(state, &poses, &mut frame.lines);
         frame
     }
 
@@ -313,6 +314,90 @@ impl SceneView {
             && let Some(p) = state.edited_points(s.character).get(s.frame)
         {
             push_line(out, ground(*p, 0.0), ground(*p, 1.0), [1.0, 0.55, 0.1, 1.0]);
+            // The selected range, drawn three times a little apart so that it reads as a thick stroke.
+            if let Some(end) = state.selection_end {
+                let pts = state.edited_points(s.character);
+                let (a, b) = (s.frame.min(end), s.frame.max(end).min(pts.len() - 1));
+                for lift in [0.03f32, 0.045, 0.06] {
+                    for w in pts[a..=b].windows(2) {
+                        push_line(
+                            out,
+                            ground(w[0], lift),
+                            ground(w[1], lift),
+                            [1.0, 0.55, 0.1, 1.0],
+                        );
+                    }
+                }
+            }
+        }
+        // Discrete-editing regions.
+        if state.discrete {
+            for r in &state.scene.scene.discrete.regions {
+                let (a, b) = (DVec2::from(r.min), DVec2::from(r.max));
+                let corners = [a, DVec2::new(b.x, a.y), b, DVec2::new(a.x, b.y), a];
+                for w in corners.windows(2) {
+                    push_line(
+                        out,
+                        ground(w[0], 0.03),
+                        ground(w[1], 0.03),
+                        [0.9, 0.3, 0.9, 0.9],
+                    );
+                }
+            }
+        }
+    }
+
+    /// End-effector targets at the playhead: a cross at a world target, a line from the hand to the
+    /// partner's joint for a joint target.
+    fn effector_lines(state: &EditorState, poses: &[Vec<DAffine3>], out: &mut Vec<LineVertex>) {
+        for c in &state.scene.scene.constraints {
+            let scene::Constraint::EndEffector {
+                character,
+                joint,
+                frames,
+                target,
+                ..
+            } = c
+            else {
+                continue;
+            };
+            let Some(k) = state.scene.character_index(character) else {
+                continue;
+            };
+            let u = state.frame_at(k, state.playhead);
+            let (a, b) = frames.bounds();
+            if u < a as f64 - 0.5 || u > b as f64 + 0.5 {
+                continue;
+            }
+            let col = [0.4, 1.0, 0.6, 0.95];
+            match target {
+                scene::EffectorTarget::World(p) => {
+                    let p = DVec3::from(*p).as_vec3();
+                    for d in [Vec3::X, Vec3::Y, Vec3::Z] {
+                        push_line(out, p - d * 0.06, p + d * 0.06, col);
+                    }
+                }
+                scene::EffectorTarget::Joint {
+                    character: other,
+                    joint: other_joint,
+                    ..
+                } => {
+                    let (Some(o), Some(j), Some(oj)) = (
+                        state.scene.character_index(other),
+                        state.scene.characters[k].skeleton.find(joint),
+                        state
+                            .scene
+                            .character_index(other)
+                            .and_then(|o| state.scene.characters[o].skeleton.find(other_joint)),
+                    ) else {
+                        continue;
+                    };
+                    if let (Some(x), Some(y)) = (poses[k].get(j), poses[o].get(oj)) {
+                        push_line(out, x.translation.as_vec3(), y.translation.as_vec3(), col);
+                    }
+                }
+                scene::EffectorTarget::Prop { .. } => {}
+            }
         }
     }
 }

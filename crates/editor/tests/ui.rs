@@ -171,3 +171,52 @@ fn stretching_a_walk_in_the_viewport_inserts_steps_shown_on_its_timeline() {
         ))
         .unwrap();
 }
+
+#[test]
+fn shift_dragging_on_a_timeline_adds_a_time_zone_for_discrete_editing() {
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/scenes/stretch.json");
+    let mut h = Harness::builder()
+        .with_size((1280.0, 800.0))
+        .wgpu()
+        .build_eframe(|_cc| TroupeApp::new(EditorState::open(&path).unwrap()));
+    settle(&mut h);
+    let rect = h.state().timeline_rect.unwrap();
+    let end = h.state().state.end_time();
+    let (p0, p1) = (
+        egui::pos2(rect.left() + rect.width() * 0.25, rect.center().y),
+        egui::pos2(rect.left() + rect.width() * 0.5, rect.center().y),
+    );
+    let shift = egui::Modifiers::SHIFT;
+    h.event(egui::Event::ModifiersChanged(shift));
+    h.hover_at(p0);
+    settle(&mut h);
+    h.event(egui::Event::PointerButton {
+        pos: p0,
+        button: egui::PointerButton::Primary,
+        pressed: true,
+        modifiers: shift,
+    });
+    settle(&mut h);
+    for k in 1..=5 {
+        h.hover_at(p0 + (p1 - p0) * (k as f32 / 5.0));
+        settle(&mut h);
+    }
+    h.event(egui::Event::PointerButton {
+        pos: p1,
+        button: egui::PointerButton::Primary,
+        pressed: false,
+        modifiers: shift,
+    });
+    settle(&mut h);
+    h.event(egui::Event::ModifiersChanged(egui::Modifiers::NONE));
+    settle(&mut h);
+    let zones = h.state().state.scene.scene.discrete.time_zones.clone();
+    assert_eq!(zones.len(), 1, "{zones:?}");
+    assert!((zones[0][0] - 0.25 * end).abs() < 0.1 * end, "{zones:?}");
+    assert!((zones[0][1] - 0.5 * end).abs() < 0.1 * end, "{zones:?}");
+    assert!(
+        h.state().state.is_modified(),
+        "a new zone is a change to save"
+    );
+}
