@@ -272,3 +272,51 @@ fn graph_reports_the_shipped_clips() {
     assert_eq!(err.trim().lines().count(), 1, "{err}");
     assert!(err.contains("README.md"), "{err}");
 }
+
+#[test]
+fn render_writes_a_picture_of_the_demo_and_bad_sizes_are_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("shot.png");
+    let scene = root().join("assets/scenes/demo.json");
+    let run = troupe()
+        .args([
+            "render".as_ref(),
+            scene.as_os_str(),
+            "--time".as_ref(),
+            "3".as_ref(),
+        ])
+        .args([
+            "--size".as_ref(),
+            "320x200".as_ref(),
+            "--out".as_ref(),
+            out.as_os_str(),
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let bytes = std::fs::read(&out).unwrap();
+    assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
+    // Width and height from the IHDR chunk.
+    let w = u32::from_be_bytes(bytes[16..20].try_into().unwrap());
+    let h = u32::from_be_bytes(bytes[20..24].try_into().unwrap());
+    assert_eq!((w, h), (320, 200));
+    // A character, a path, a grid: more than a few kilobytes of picture, not one flat colour.
+    assert!(bytes.len() > 5_000, "{} bytes", bytes.len());
+    let bad = troupe()
+        .args([
+            "render".as_ref(),
+            scene.as_os_str(),
+            "--size".as_ref(),
+            "0x5".as_ref(),
+        ])
+        .args(["--out".as_ref(), dir.path().join("bad.png").as_os_str()])
+        .output()
+        .unwrap();
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("--size"));
+    assert!(!dir.path().join("bad.png").exists());
+}
