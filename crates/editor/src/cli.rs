@@ -873,59 +873,14 @@ fn edit(args: &EditArgs) -> anyhow::Result<()> {
     std::fs::create_dir_all(&args.out).map_err(|e| MotionError::io(&args.out, e))?;
     // Everything is computed before anything is written.
     let (clips, report) = edit.outputs(&loaded)?;
-    let meshes: Vec<Vec<gltf::SkinnedMesh>> = loaded
-        .characters
-        .iter()
-        .map(|c| {
-            if args.no_mesh {
-                Vec::new()
-            } else {
-                vec![gltf::mannequin_mesh(
-                    &c.skeleton,
-                    gltf::DEFAULT_MANNEQUIN_RADIUS,
-                )]
-            }
-        })
-        .collect();
-    let named: Vec<Vec<(String, Clip)>> = clips
-        .iter()
-        .map(|c| vec![("edited".to_owned(), c.clone())])
-        .collect();
-    let characters: Vec<gltf::GlbCharacter<'_>> = loaded
-        .characters
-        .iter()
-        .enumerate()
-        .map(|(k, c)| {
-            let mut g = gltf::GlbCharacter::new(&c.name, &c.skeleton);
-            g.clips = &named[k];
-            g.meshes = &meshes[k];
-            g
-        })
-        .collect();
-    let glb = gltf::write_scene_glb(&characters)?;
+    let glb = crate::export::scene_glb(&loaded, &clips, !args.no_mesh)?;
     let mut report_value = serde_json::to_value(&report)?;
     if let (Some((_, section, _)), Some(obj)) = (&discrete, report_value.as_object_mut()) {
         obj.insert("discrete".into(), section.clone());
     }
     let mut report_json = serde_json::to_string_pretty(&report_value)?;
     report_json.push('\n');
-    let mut written = Vec::new();
-    for (k, c) in loaded.characters.iter().enumerate() {
-        let name: String = c
-            .name
-            .chars()
-            .map(|ch| {
-                if ch.is_ascii_alphanumeric() || ch == '-' || ch == '_' {
-                    ch
-                } else {
-                    '_'
-                }
-            })
-            .collect();
-        let path = args.out.join(format!("{name}.bvh"));
-        bvh::write_file(&path, &c.skeleton, &clips[k], &BvhWriteOptions::default())?;
-        written.push(path);
-    }
+    let written = crate::export::write_bvhs(&loaded, &clips, &args.out)?;
     let glb_path = args.out.join("scene.glb");
     motion_core::io::write_atomic(&glb_path, &glb)?;
     let report_path = args.out.join("report.json");

@@ -7,6 +7,7 @@
 
 pub mod app;
 pub mod cli;
+pub mod export;
 pub mod headless;
 pub mod render3d;
 pub mod state;

@@ -534,135 +534,74 @@ impl EditorState {
                 })
             }
             Command::BeginDrag { character, frame } => {
-                self.check_frame(character, frame)?;
-                let before = self.snapshot();
-                if self.pin_index(character, frame).is_none() {
-                    let p = self.edited_points(character)[frame];
-                    let name = self.scene.characters[character].name.clone();
-                    self.scene
-                        .scene
-                        .constraints
-                        .push(scene::Constraint::PinPosition {
-                            character: name,
+                let name = self.scene.characters.get(character).map(|c| c.name.clone());
+                self.begin_drag_of(
+                    character,
+                    frame,
+                    &|c: &scene::Constraint| {
+                        matches!(c, scene::Constraint::PinPosition { character: ch, frames: Frames::Instant { frame: f }, .. }
+                            if Some(ch) == name.as_ref() && *f == frame)
+                    },
+                    |s: &Self| {
+                        let p = s.edited_points(character)[frame];
+                        scene::Constraint::PinPosition {
+                            character: s.scene.characters[character].name.clone(),
                             frames: Frames::Instant { frame },
                             target: [p.x, p.y],
                             strength: Strength::hard(),
-                        });
-                    self.rebuild(before.constraints.clone())?;
-                }
-                let scene_index = self
-                    .pin_index(character, frame)
-                    .ok_or("the pin could not be created")?;
-                let solver = self.solver_index(scene_index)?;
-                self.edit
-                    .editor
-                    .begin_drag(solver)
-                    .map_err(|e| e.to_string())?;
-                self.drag = Some(Drag {
-                    scene_index,
-                    before,
-                });
-                self.selection = Some(Selection { character, frame });
-                Ok(())
+                        }
+                    },
+                )
             }
             Command::BeginTimeDrag { character, frame } => {
-                self.check_frame(character, frame)?;
-                let before = self.snapshot();
-                let name = self.scene.characters[character].name.clone();
-                let find = |cs: &[scene::Constraint]| {
-                    cs.iter().position(|c| {
+                let name = self.scene.characters.get(character).map(|c| c.name.clone());
+                self.begin_drag_of(
+                    character,
+                    frame,
+                    &|c: &scene::Constraint| {
                         matches!(c, scene::Constraint::AbsoluteTime { character: ch, frame: f, .. }
-                            if *ch == name && *f == frame)
-                    })
-                };
-                if find(&self.scene.scene.constraints).is_none() {
-                    let time = self.times(character)[frame];
-                    self.scene
-                        .scene
-                        .constraints
-                        .push(scene::Constraint::AbsoluteTime {
-                            character: name.clone(),
-                            frame,
-                            time,
-                            strength: Strength::hard(),
-                        });
-                    self.rebuild(before.constraints.clone())?;
-                }
-                let scene_index = find(&self.scene.scene.constraints)
-                    .ok_or("the time handle could not be made")?;
-                let solver = self.solver_index(scene_index)?;
-                self.edit
-                    .editor
-                    .begin_drag(solver)
-                    .map_err(|e| e.to_string())?;
-                self.drag = Some(Drag {
-                    scene_index,
-                    before,
-                });
-                self.selection = Some(Selection { character, frame });
-                Ok(())
+                            if Some(ch) == name.as_ref() && *f == frame)
+                    },
+                    |s: &Self| scene::Constraint::AbsoluteTime {
+                        character: s.scene.characters[character].name.clone(),
+                        frame,
+                        time: s.times(character)[frame],
+                        strength: Strength::hard(),
+                    },
+                )
             }
             Command::BeginDirectionDrag { character, frame } => {
-                self.check_frame(character, frame)?;
-                let before = self.snapshot();
-                let name = self.scene.characters[character].name.clone();
-                let find = |cs: &[scene::Constraint]| {
-                    cs.iter().position(|c| {
+                let name = self.scene.characters.get(character).map(|c| c.name.clone());
+                self.begin_drag_of(
+                    character,
+                    frame,
+                    &|c: &scene::Constraint| {
                         matches!(c, scene::Constraint::PinDirection { character: ch, frames: Frames::Instant { frame: f }, .. }
-                            if *ch == name && *f == frame)
-                    })
-                };
-                if find(&self.scene.scene.constraints).is_none() {
-                    let p = self.edited_points(character);
-                    let t = p[(frame + 1).min(p.len() - 1)] - p[frame.saturating_sub(1)];
-                    let t = if t.length() > 1e-9 { t } else { DVec2::Y };
-                    self.scene
-                        .scene
-                        .constraints
-                        .push(scene::Constraint::PinDirection {
-                            character: name.clone(),
+                            if Some(ch) == name.as_ref() && *f == frame)
+                    },
+                    |s: &Self| {
+                        let p = s.edited_points(character);
+                        let t = p[(frame + 1).min(p.len() - 1)] - p[frame.saturating_sub(1)];
+                        let t = if t.length() > 1e-9 { t } else { DVec2::Y };
+                        scene::Constraint::PinDirection {
+                            character: s.scene.characters[character].name.clone(),
                             frames: Frames::Instant { frame },
                             direction: [t.x, t.y],
                             strength: Strength::hard(),
-                        });
-                    self.rebuild(before.constraints.clone())?;
-                }
-                let scene_index = find(&self.scene.scene.constraints)
-                    .ok_or("the direction pin could not be made")?;
-                let solver = self.solver_index(scene_index)?;
-                self.edit
-                    .editor
-                    .begin_drag(solver)
-                    .map_err(|e| e.to_string())?;
-                self.drag = Some(Drag {
-                    scene_index,
-                    before,
-                });
-                self.selection = Some(Selection { character, frame });
-                Ok(())
+                        }
+                    },
+                )
             }
             Command::DirectionTo { direction } => {
-                let Some(drag) = &self.drag else {
-                    return Err("nothing is being dragged".into());
-                };
                 let d = DVec2::from(direction);
                 if !d.is_finite() || d.length() < 1e-9 {
                     return Err("a direction must be a finite, non-zero vector".into());
                 }
-                let i = drag.scene_index;
-                let start = Instant::now();
-                self.edit
-                    .editor
-                    .drag_to(Target::Point(d))
-                    .map_err(|e| e.to_string())?;
-                self.status.solve_ms = start.elapsed().as_secs_f64() * 1e3;
-                if let Some(scene::Constraint::PinDirection { direction: t, .. }) =
-                    self.scene.scene.constraints.get_mut(i)
-                {
-                    *t = direction;
-                }
-                self.roots_stale = true;
-                Ok(())
+                self.drag_target(Target::Point(d), |c| {
+                    if let scene::Constraint::PinDirection { direction: t, .. } = c {
+                        *t = direction;
+                    }
+                })
             }
             Command::HandToHand {
                 character,
@@ -712,50 +651,24 @@ impl EditorState {
                 })
             }
             Command::TimeTo { time } => {
-                let Some(drag) = &self.drag else {
-                    return Err("nothing is being dragged".into());
-                };
                 if !time.is_finite() {
                     return Err("the time is not a number".into());
                 }
-                let i = drag.scene_index;
-                let start = Instant::now();
-                self.edit
-                    .editor
-                    .drag_to(Target::Scalar(time))
-                    .map_err(|e| e.to_string())?;
-                self.status.solve_ms = start.elapsed().as_secs_f64() * 1e3;
-                if let Some(scene::Constraint::AbsoluteTime { time: t, .. }) =
-                    self.scene.scene.constraints.get_mut(i)
-                {
-                    *t = time;
-                }
-                self.roots_stale = true;
-                Ok(())
+                self.drag_target(Target::Scalar(time), |c| {
+                    if let scene::Constraint::AbsoluteTime { time: t, .. } = c {
+                        *t = time;
+                    }
+                })
             }
             Command::DragTo { target } => {
-                let Some(drag) = &self.drag else {
-                    return Err("nothing is being dragged".into());
-                };
                 if !target.iter().all(|x| x.is_finite()) {
                     return Err("the target is not a finite point".into());
                 }
-                let i = drag.scene_index;
-                let start = Instant::now();
-                self.edit
-                    .editor
-                    .drag_to(Target::Point(DVec2::from(target)))
-                    .map_err(|e| e.to_string())?;
-                self.status.solve_ms = start.elapsed().as_secs_f64() * 1e3;
-                if let Some(scene::Constraint::PinPosition { target: t, .. }) =
-                    self.scene.scene.constraints.get_mut(i)
-                {
-                    *t = target;
-                }
-                // The bodies follow lazily: [`EditorState::pose_at`] moves the roots of the frames it
-                // shows onto the edited path; the whole clips are rebuilt (and refined) at the release.
-                self.roots_stale = true;
-                Ok(())
+                self.drag_target(Target::Point(DVec2::from(target)), |c| {
+                    if let scene::Constraint::PinPosition { target: t, .. } = c {
+                        *t = target;
+                    }
+                })
             }
             Command::EndDrag => {
                 let Some(drag) = self.drag.take() else {
@@ -1121,6 +1034,67 @@ impl EditorState {
         }
     }
 
+    /// Starts dragging the constraint of `character` that `find` recognises, first creating it with
+    /// `make` if there is none (rebuilding the solver once); the drag is one undo step.
+    fn begin_drag_of(
+        &mut self,
+        character: usize,
+        frame: usize,
+        find: &dyn Fn(&scene::Constraint) -> bool,
+        make: impl FnOnce(&Self) -> scene::Constraint,
+    ) -> Result<(), String> {
+        self.check_frame(character, frame)?;
+        let before = self.snapshot();
+        if !self.scene.scene.constraints.iter().any(find) {
+            let c = make(self);
+            self.scene.scene.constraints.push(c);
+            self.rebuild(before.constraints.clone())?;
+        }
+        let scene_index = self
+            .scene
+            .scene
+            .constraints
+            .iter()
+            .position(find)
+            .ok_or("the handle could not be made")?;
+        let solver = self.solver_index(scene_index)?;
+        self.edit
+            .editor
+            .begin_drag(solver)
+            .map_err(|e| e.to_string())?;
+        self.drag = Some(Drag {
+            scene_index,
+            before,
+        });
+        self.selection = Some(Selection { character, frame });
+        Ok(())
+    }
+
+    /// Moves the dragged constraint's target through the solver's cached factorisations and records it
+    /// in the scene with `set`. The bodies follow lazily ([`EditorState::pose_at`] moves the roots of
+    /// the frames it shows onto the edited path); the clips are rebuilt and refined at the release.
+    fn drag_target(
+        &mut self,
+        target: Target,
+        set: impl FnOnce(&mut scene::Constraint),
+    ) -> Result<(), String> {
+        let Some(drag) = &self.drag else {
+            return Err("nothing is being dragged".into());
+        };
+        let i = drag.scene_index;
+        let start = Instant::now();
+        self.edit
+            .editor
+            .drag_to(target)
+            .map_err(|e| e.to_string())?;
+        self.status.solve_ms = start.elapsed().as_secs_f64() * 1e3;
+        if let Some(c) = self.scene.scene.constraints.get_mut(i) {
+            set(c);
+        }
+        self.roots_stale = true;
+        Ok(())
+    }
+
     fn constraint_exists(&self, index: usize) -> Result<(), String> {
         if index < self.scene.scene.constraints.len() {
             Ok(())
@@ -1240,59 +1214,10 @@ impl EditorState {
     /// Exports the edited scene to `dir`: one BVH per character and `scene.glb` (mannequin meshes), all
     /// characters on the scene clock, refined; everything computed before anything is written.
     pub fn export(&self, dir: &Path) -> Result<Vec<PathBuf>, MotionError> {
-        use motion_core::io::{bvh, gltf};
         let (clips, _) = self.edit.outputs(&self.scene)?;
+        let glb = crate::export::scene_glb(&self.scene, &clips, true)?;
         std::fs::create_dir_all(dir).map_err(|e| MotionError::io(dir, e))?;
-        let meshes: Vec<Vec<gltf::SkinnedMesh>> = self
-            .scene
-            .characters
-            .iter()
-            .map(|c| {
-                vec![gltf::mannequin_mesh(
-                    &c.skeleton,
-                    gltf::DEFAULT_MANNEQUIN_RADIUS,
-                )]
-            })
-            .collect();
-        let named: Vec<Vec<(String, Clip)>> = clips
-            .iter()
-            .map(|c| vec![("edited".to_owned(), c.clone())])
-            .collect();
-        let characters: Vec<gltf::GlbCharacter<'_>> = self
-            .scene
-            .characters
-            .iter()
-            .enumerate()
-            .map(|(k, c)| {
-                let mut g = gltf::GlbCharacter::new(&c.name, &c.skeleton);
-                g.clips = &named[k];
-                g.meshes = &meshes[k];
-                g
-            })
-            .collect();
-        let glb = gltf::write_scene_glb(&characters)?;
-        let mut written = Vec::new();
-        for (k, c) in self.scene.characters.iter().enumerate() {
-            let name: String = c
-                .name
-                .chars()
-                .map(|ch| {
-                    if ch.is_ascii_alphanumeric() || ch == '-' || ch == '_' {
-                        ch
-                    } else {
-                        '_'
-                    }
-                })
-                .collect();
-            let path = dir.join(format!("{name}.bvh"));
-            bvh::write_file(
-                &path,
-                &c.skeleton,
-                &clips[k],
-                &bvh::BvhWriteOptions::default(),
-            )?;
-            written.push(path);
-        }
+        let mut written = crate::export::write_bvhs(&self.scene, &clips, dir)?;
         let path = dir.join("scene.glb");
         motion_core::io::write_atomic(&path, &glb)?;
         written.push(path);
