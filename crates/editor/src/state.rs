@@ -1165,6 +1165,40 @@ impl EditorState {
         frame_at_time(self.times(k), t)
     }
 
+    /// World transform of character `k`'s root (joint 0) at scene time `t`: what props follow, without
+    /// the forward kinematics of the other joints.
+    #[must_use]
+    pub fn root_at(&self, k: usize, t: f64) -> DAffine3 {
+        let clip = &self.clips[k];
+        let n = clip.frame_count();
+        if n == 0 {
+            return DAffine3::IDENTITY;
+        }
+        let u = self.frame_at(k, t).clamp(0.0, (n - 1) as f64);
+        let f0 = (u.floor() as usize).min(n - 1);
+        let f1 = (f0 + 1).min(n - 1);
+        let s = u - f0 as f64;
+        let (a, b) = if self.roots_stale {
+            let out = &self.edit.editor.result().paths[k];
+            let roots = self.edit.paths.root_paths[k].recompose_with(
+                &out.points,
+                &out.flipped,
+                &out.rigid_rotation,
+            );
+            (roots[f0], roots[f1])
+        } else {
+            (clip.local(f0, 0), clip.local(f1, 0))
+        };
+        DAffine3::from_rotation_translation(
+            motion_core::clip::slerp_short(
+                motion_core::ik::rotation_of(&a),
+                motion_core::ik::rotation_of(&b),
+                s,
+            ),
+            a.translation.lerp(b.translation, s),
+        )
+    }
+
     /// World transform of every joint of character `k` at scene time `t` (between frames, rotations
     /// slerped and positions interpolated).
     #[must_use]
@@ -1697,6 +1731,34 @@ mod tests {
         })
         .unwrap();
         assert_eq!(s.scene.scene.constraints.len(), m + 1);
+    }
+
+    #[test]
+    fn the_root_alone_matches_the_root_of_the_full_pose() {
+        let mut s = demo();
+        for t in [0.0, 1.37, 4.5, 8.9] {
+            for k in 0..s.scene.characters.len() {
+                let (a, b) = (s.root_at(k, t), s.pose_at(k, t)[0]);
+                assert!(
+                    (a.translation - b.translation).length() < 1e-9,
+                    "{k} at {t}"
+                );
+            }
+        }
+        // Mid-drag the roots ride the edited path in both.
+        let last = s.edited_points(0).len() - 1;
+        let end = s.edited_points(0)[last];
+        s.apply(Command::BeginDrag {
+            character: 0,
+            frame: last,
+        })
+        .unwrap();
+        s.apply(Command::DragTo {
+            target: [end.x + 0.5, end.y],
+        })
+        .unwrap();
+        let t = s.times(0)[last];
+        assert!((s.root_at(0, t).translation - s.pose_at(0, t)[0].translation).length() < 1e-9);
     }
 
     #[test]

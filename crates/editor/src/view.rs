@@ -185,13 +185,7 @@ impl SceneView {
             }
         }
         // Props at the playhead.
-        let root_at = |c: usize, time: f64| {
-            state
-                .pose_at(c, time)
-                .first()
-                .copied()
-                .unwrap_or(DAffine3::IDENTITY)
-        };
+        let root_at = |c: usize, time: f64| state.root_at(c, time);
         for spec in &state.scene.scene.props {
             let motion = PropMotion::new(spec, &state.scene, &root_at);
             let pose = motion.pose(t, &root_at);
@@ -205,13 +199,12 @@ impl SceneView {
                 joints: vec![m.as_mat4()],
             });
         }
-        self.lines(state, &mut frame.lines);
+        Self::lines(state, &mut frame.lines);
         Self::effector_lines(state, &poses, &mut frame.lines);
         frame
     }
 
-    fn lines(&self, state: &EditorState, out: &mut Vec<LineVertex>) {
-        let _ = self;
+    fn lines(state: &EditorState, out: &mut Vec<LineVertex>) {
         // Ground grid, one metre apart, around everything.
         let (min, max) = Self::bounds(state);
         let (x0, x1) = ((min.x - 3.0).floor() as i32, (max.x + 3.0).ceil() as i32);

@@ -1277,16 +1277,16 @@ impl Ctx<'_> {
                     let old_other = old.other_frame_value();
                     for f in frames.samples() {
                         let d = f - a;
-                        let j = other_frame + d;
-                        let (me, me_old, partner, pf, pf_old) = if mine {
-                            (f, old_a + d, *other, j, old_other + d)
+                        // The partner keeps its frame numbers (only this character's change), so its
+                        // current result is read at the old ones.
+                        let (me, me_old, partner, pf_old) = if mine {
+                            (f, old_a + d, *other, old_other + d)
                         } else {
-                            (j, old_other + d, *path, f, old_a + d)
+                            (other_frame + d, old_other + d, *path, old_a + d)
                         };
-                        let _ = me_old;
                         if mine {
                             // p_me = P_partner[j] + R(Δ_partner) · world offset.
-                            let Some(pp) = partner_point(partner, pf) else {
+                            let Some(pp) = partner_point(partner, pf_old) else {
                                 continue;
                             };
                             let world = match offset {
@@ -1346,10 +1346,10 @@ impl Ctx<'_> {
                     let old_other = old.other_frame_value();
                     for f in frames.samples() {
                         let d = f - a;
-                        let (me, partner, pf_old, me_old) = if mine {
-                            (f, *other, old_other + d, old_a + d)
+                        let (me, partner, pf_old) = if mine {
+                            (f, *other, old_other + d)
                         } else {
-                            (other_frame + d, *path, old_a + d, old_other + d)
+                            (other_frame + d, *path, old_a + d)
                         };
                         let pt = partner_tangent(partner, pf_old);
                         if pt.length() < 1e-12 {
@@ -1363,7 +1363,6 @@ impl Ctx<'_> {
                             };
                             signed_angle(tb, ta)
                         });
-                        let _ = me_old;
                         let dir = if mine {
                             rotate(pt, ang)
                         } else {
