@@ -54,6 +54,20 @@ pub enum Command {
     Render(RenderArgs),
     /// Open the editor window on a scene (the shipped demo when none is given).
     Editor(EditorArgs),
+    /// Build the paper's demo scenes (high five, chair, adventure, stacking, relay, spiral relay) from
+    /// the annotated clips, and write them as DIR/NAME.json.
+    Scenes(ScenesArgs),
+}
+
+/// `troupe scenes`.
+#[derive(Debug, Args)]
+pub struct ScenesArgs {
+    /// Output directory; the scenes refer to the clips as `../clips/NAME.bvh`.
+    #[arg(default_value = "assets/scenes")]
+    pub dir: PathBuf,
+    /// Directory of the clips (default: DIR/../clips).
+    #[arg(long)]
+    pub clips: Option<PathBuf>,
 }
 
 /// `troupe editor`.
@@ -281,6 +295,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Solve(args) => solve(&args),
         Command::Edit(args) => edit(&args),
         Command::Bench(args) => bench(&args),
+        Command::Scenes(args) => scenes(&args),
         Command::Graph(args) => graph(&args),
         Command::Render(args) => render(&args),
         Command::Editor(args) => editor(&args),
@@ -1267,6 +1282,28 @@ fn render(args: &RenderArgs) -> anyhow::Result<()> {
         size[1],
         args.out.display()
     );
+    Ok(())
+}
+
+fn scenes(args: &ScenesArgs) -> anyhow::Result<()> {
+    let clips = args
+        .clips
+        .clone()
+        .unwrap_or_else(|| args.dir.join("..").join("clips"));
+    let built = motion_core::demo_scenes::build_all(&clips)?;
+    std::fs::create_dir_all(&args.dir).map_err(|e| MotionError::io(&args.dir, e))?;
+    for (name, scene) in &built {
+        let path = args.dir.join(format!("{name}.json"));
+        scene.save(&path)?;
+        let frames: usize = scene.script.iter().map(|s| s.targets.len()).sum();
+        say!(
+            "{}: {} characters, {} props, {} constraints, scripted drag of {frames} steps",
+            path.display(),
+            scene.characters.len(),
+            scene.props.len(),
+            scene.constraints.len()
+        );
+    }
     Ok(())
 }
 

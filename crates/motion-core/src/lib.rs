@@ -8,10 +8,12 @@
 //!
 //! Units are metres and seconds, Y is up and the ground is the XZ plane (a path point is `(x, z)`).
 
+pub mod annotation;
 pub mod benchmark;
 pub mod clip;
 pub mod constraints;
 pub mod contact;
+pub mod demo_scenes;
 pub mod displacement;
 pub mod edit;
 pub mod error;

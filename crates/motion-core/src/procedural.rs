@@ -36,6 +36,10 @@ use crate::error::MotionError;
 use crate::io::bvh::{self, BvhWriteOptions};
 use crate::skeleton::Skeleton;
 
+mod actions;
+
+pub use actions::{BOX_SIZE, CHAIR_SIZE, SEAT_HEIGHT, action_library, annotate};
+
 /// Frames per second of every generated clip.
 pub const FPS: f64 = 30.0;
 
@@ -445,6 +449,8 @@ struct Plan {
     /// Breathing and weight-shift sway while standing.
     idle_sway: bool,
     wave: Option<Wave>,
+    /// Actions layered over the gait (crouch, lean, reaching hands, jumps); empty for plain gaits.
+    actions: actions::Actions,
 }
 
 /// A ground path from the origin heading +Z: straight runs and circular arcs, extended straight beyond
@@ -760,23 +766,30 @@ struct LegPose {
 /// knee bending towards `pole` (roughly forward). The ankle is reached exactly when
 /// `|ankle - hip| <= THIGH + SHIN`.
 fn solve_leg(hip: DVec3, ankle: DVec3, pole: DVec3) -> LegPose {
-    let d = ankle - hip;
+    let (knee, end, n) = solve_chain(hip, ankle, pole, THIGH, SHIN);
+    LegPose {
+        thigh: bone_frame(knee - hip, n),
+        shin: bone_frame((end - knee).normalize(), n),
+    }
+}
+
+/// Two-bone chain from `root` towards `target` with bone lengths `a` and `b`, the middle joint pushed
+/// towards `pole`: returns the middle joint, the reached end point and the unit bend direction (the part
+/// of `pole` perpendicular to the root-target line).
+fn solve_chain(root: DVec3, target: DVec3, pole: DVec3, a: f64, b: f64) -> (DVec3, DVec3, DVec3) {
+    let d = target - root;
     let len = d.length();
     let dir = if len > 1e-12 { d / len } else { -DVec3::Y };
-    let c = len.clamp((THIGH - SHIN).abs() + 1e-6, (THIGH + SHIN) * (1.0 - 1e-12));
+    let c = len.clamp((a - b).abs() + 1e-6, (a + b) * (1.0 - 1e-12));
     let mut n = pole - dir * pole.dot(dir);
     if n.length_squared() < 1e-12 {
         n = dir.any_orthonormal_vector();
     }
     let n = n.normalize();
-    let cos_hip = ((THIGH * THIGH + c * c - SHIN * SHIN) / (2.0 * THIGH * c)).clamp(-1.0, 1.0);
-    let sin_hip = (1.0 - cos_hip * cos_hip).max(0.0).sqrt();
-    let knee = hip + (dir * cos_hip + n * sin_hip) * THIGH;
-    let shin_dir = (hip + dir * c - knee).normalize();
-    LegPose {
-        thigh: bone_frame(knee - hip, n),
-        shin: bone_frame(shin_dir, n),
-    }
+    let cos_root = ((a * a + c * c - b * b) / (2.0 * a * c)).clamp(-1.0, 1.0);
+    let sin_root = (1.0 - cos_root * cos_root).max(0.0).sqrt();
+    let middle = root + (dir * cos_root + n * sin_root) * a;
+    (middle, root + dir * c, n)
 }
 
 /// Highest pelvis height at which a hip at `hip_rel` from the pelvis (ground position `pelvis_xz`)
@@ -835,6 +848,36 @@ fn wave_arm(wave: &Wave, t: f64, rest: [DQuat; 4]) -> [DQuat; 4] {
     [rest[0], arm, forearm, hand]
 }
 
+/// Upper-arm and forearm lengths of [`biped_skeleton`] (shoulder ball to elbow, elbow to wrist).
+const UPPER_ARM: f64 = 0.30;
+const FOREARM: f64 = 0.26;
+
+/// Local rotations `[arm, forearm, hand]` of arm `side` putting the wrist (the `*Hand` joint) at
+/// `target`, the elbow pushed towards `pole`, given the rest of the pose in `rot` and the pelvis at `p`
+/// (analytic two-bone IK through [`solve_chain`]; the elbow is a hinge about the forearm's local X axis,
+/// as in [`swing_arm`]).
+fn reach_arm(side: usize, rot: &[DQuat; 21], p: DVec3, target: DVec3, pole: DVec3) -> [DQuat; 3] {
+    let sign = side_sign(side);
+    let [shoulder, _, _, hand] = ARM_JOINTS[side];
+    let spine = rot[HIPS] * rot[SPINE];
+    let chest = spine * rot[CHEST];
+    let chest_pos = p + rot[HIPS] * DVec3::new(0.0, 0.10, 0.0) + spine * DVec3::new(0.0, 0.15, 0.0);
+    let clavicle = chest * rot[shoulder];
+    let ball = chest_pos
+        + chest * DVec3::new(0.03 * sign, 0.19, 0.0)
+        + clavicle * DVec3::new(0.15 * sign, 0.0, 0.0);
+    let (elbow, wrist, n) = solve_chain(ball, target, pole, UPPER_ARM, FOREARM);
+    let upper = (elbow - ball).normalize();
+    let fore = (wrist - elbow).normalize();
+    let mut front = fore - upper * fore.dot(upper);
+    if front.length_squared() < 1e-10 {
+        front = -n;
+    }
+    let arm_world = bone_frame(upper, front);
+    let forearm = DQuat::from_rotation_arc(-DVec3::Y, (arm_world.inverse() * fore).normalize());
+    [clavicle.inverse() * arm_world, forearm, rot[hand]]
+}
+
 /// Samples `plan` into a clip of [`biped_skeleton`] at [`FPS`].
 fn synthesize(plan: &Plan) -> Clip {
     let skeleton = biped_skeleton();
@@ -853,14 +896,27 @@ fn synthesize(plan: &Plan) -> Clip {
         // Standing: a slow weight shift (6 s) and breathing (3 s); both loop over 6 s.
         let shift = (TAU * t / 6.0).sin();
         let breath = (TAU * t / 3.0).sin();
-        let mut p = DVec3::new(px, 0.0, pz)
+        let acts = &plan.actions;
+        let ground = DVec3::new(px, 0.0, pz);
+        let mut p = ground
             + leftward(heading) * (0.012 * shift * idle)
             + forward(heading) * (0.004 * (TAU * t / 3.0 + 0.7).sin() * idle);
+        if acts.is_active() {
+            p += forward(heading) * acts.shift(t);
+        }
+        let flight = acts.flight(t);
 
-        let feet = [
+        let mut feet = [
             foot_state(&plan.feet[0], style, t),
             foot_state(&plan.feet[1], style, t),
         ];
+        if flight.0 > 0.0 {
+            for state in &mut feet {
+                state.ankle.y += flight.0 + flight.1;
+            }
+        }
+        let extra_lean = acts.lean(t);
+        let side_lean = acts.side_lean(t);
         let fwd = forward(heading);
         let forwardness =
             feet.map(|s| (flat(s.ankle - p).dot(fwd) / style.half_step).clamp(-1.5, 1.5));
@@ -869,12 +925,14 @@ fn synthesize(plan: &Plan) -> Clip {
         let roll =
             style.list * ((lifted[1] - lifted[0]) / 0.08).clamp(-1.0, 1.0) + 0.02 * shift * idle;
         let pelvis_rot = DQuat::from_rotation_y(heading + turn)
-            * DQuat::from_rotation_x(style.tilt * sf)
-            * DQuat::from_rotation_z(roll);
+            * DQuat::from_rotation_x(style.tilt * sf + 0.35 * extra_lean)
+            * DQuat::from_rotation_z(roll + 0.3 * side_lean);
 
         // Height: nominal bob, capped so that both legs reach.
         let nominal = lerp(IDLE_HEIGHT, style.height, sf) + style.bob * sf * pelvis.bob(t)
-            - 0.002 * idle * (1.0 - breath);
+            - 0.002 * idle * (1.0 - breath)
+            + acts.crouch(t)
+            + flight.0;
         // The cap is sharper when standing so that the knees can be nearly straight.
         let softness = lerp(0.002, 0.012, sf);
         p.y = nominal;
@@ -897,13 +955,13 @@ fn synthesize(plan: &Plan) -> Clip {
         }
 
         // Spine counter-rotation, lean and breathing; the head looks level along the heading.
-        let lean = style.lean * sf;
+        let lean = style.lean * sf + 0.65 * extra_lean;
         rot[SPINE] = DQuat::from_rotation_y(-0.8 * turn)
             * DQuat::from_rotation_x(0.5 * lean)
-            * DQuat::from_rotation_z(-0.6 * roll);
+            * DQuat::from_rotation_z(-0.6 * roll + 0.35 * side_lean);
         rot[CHEST] = DQuat::from_rotation_y(-0.8 * turn)
             * DQuat::from_rotation_x(0.5 * lean - 0.012 * breath * idle)
-            * DQuat::from_rotation_z(-0.3 * roll);
+            * DQuat::from_rotation_z(-0.3 * roll + 0.35 * side_lean);
         let chest_world = pelvis_rot * rot[SPINE] * rot[CHEST];
         let gaze = DQuat::from_rotation_y(heading) * DQuat::from_rotation_x(0.05);
         let needed = chest_world.inverse() * gaze;
@@ -924,6 +982,15 @@ fn synthesize(plan: &Plan) -> Clip {
             }
             for (j, r) in ARM_JOINTS[side].iter().zip(q) {
                 rot[*j] = r;
+            }
+            if let Some(reach) = acts.reach(side, t) {
+                let frame = DQuat::from_rotation_y(heading);
+                let target = ground + frame * reach.target;
+                let pole = frame * reach.pole;
+                let ik = reach_arm(side, &rot, p, target, pole);
+                for (k, j) in ARM_JOINTS[side].iter().enumerate().skip(1) {
+                    rot[*j] = rot[*j].slerp(ik[k - 1], reach.weight);
+                }
             }
         }
 
@@ -975,6 +1042,7 @@ fn standing_plan(duration: f64, wave: Option<Wave>) -> Plan {
         duration,
         idle_sway: true,
         wave,
+        actions: actions::Actions::default(),
     }
 }
 
@@ -991,6 +1059,7 @@ pub fn walk() -> Clip {
         duration: 4.0,
         idle_sway: false,
         wave: None,
+        actions: actions::Actions::default(),
     })
 }
 
@@ -1007,6 +1076,7 @@ pub fn jog() -> Clip {
         duration: 3.5,
         idle_sway: false,
         wave: None,
+        actions: actions::Actions::default(),
     })
 }
 
@@ -1032,6 +1102,7 @@ fn turn(left: bool) -> Clip {
         duration: 4.5,
         idle_sway: false,
         wave: None,
+        actions: actions::Actions::default(),
     })
 }
 
@@ -1101,6 +1172,7 @@ pub fn walk_start_stop() -> Clip {
         duration: mid(n + 1) + 1.2,
         idle_sway: true,
         wave: None,
+        actions: actions::Actions::default(),
     })
 }
 
@@ -1143,6 +1215,7 @@ fn side_step(left: bool) -> Clip {
         duration: trail_land + 1.0,
         idle_sway: true,
         wave: None,
+        actions: actions::Actions::default(),
     })
 }
 
@@ -1182,8 +1255,9 @@ pub fn library() -> Vec<(String, Clip)> {
         .collect()
 }
 
-/// Writes every clip of [`library`] to `dir` as `NAME.bvh` (metres, default writer options), creating
-/// `dir` if needed. Returns the paths written, in library order.
+/// Writes every clip of [`library`] and of [`action_library`] to `dir` as `NAME.bvh` (metres, default
+/// writer options), and each action clip's annotations as `NAME.events.json`, creating `dir` if needed.
+/// Returns the paths written: the gait clips, then each action clip followed by its annotations.
 pub fn write_library(dir: &Path) -> Result<Vec<PathBuf>, MotionError> {
     std::fs::create_dir_all(dir).map_err(|e| MotionError::io(dir, e))?;
     let skeleton = biped_skeleton();
@@ -1192,6 +1266,14 @@ pub fn write_library(dir: &Path) -> Result<Vec<PathBuf>, MotionError> {
     for (name, clip) in library() {
         let path = dir.join(format!("{name}.bvh"));
         bvh::write_file(&path, &skeleton, &clip, &options)?;
+        paths.push(path);
+    }
+    for (name, clip, notes) in action_library() {
+        let path = dir.join(format!("{name}.bvh"));
+        bvh::write_file(&path, &skeleton, &clip, &options)?;
+        paths.push(path);
+        let path = dir.join(format!("{name}.events.json"));
+        notes.save(&path)?;
         paths.push(path);
     }
     Ok(paths)

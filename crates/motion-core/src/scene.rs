@@ -56,6 +56,20 @@ pub struct Scene {
     /// Discrete-editing settings (Section 5).
     #[serde(default)]
     pub discrete: DiscreteSettings,
+    /// Scripted drags stored with the scene, replayed by `troupe bench table1`.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub script: Vec<ScriptedDrag>,
+}
+
+/// A scripted drag: a `pin_position` constraint moved through a sequence of ground targets, one per
+/// update, as a user dragging its handle would.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScriptedDrag {
+    /// Index of the `pin_position` constraint whose target moves.
+    pub constraint: usize,
+    /// Its targets `(x, z)`, in order.
+    pub targets: Vec<[f64; 2]>,
 }
 
 /// A character: a sequence of clip segments, placed on the ground and in time.
@@ -769,6 +783,29 @@ impl Scene {
                     ));
                 }
                 last_end = a.put_down;
+            }
+        }
+        for (i, d) in self.script.iter().enumerate() {
+            let ok = matches!(
+                self.constraints.get(d.constraint),
+                Some(Constraint::PinPosition { .. })
+            );
+            if !ok {
+                return Err(json_err(
+                    file,
+                    format!("script[{i}].constraint"),
+                    format!(
+                        "constraint {} is not a pin_position (a scripted drag moves a pin)",
+                        d.constraint
+                    ),
+                ));
+            }
+            if d.targets.is_empty() || d.targets.iter().flatten().any(|v| !v.is_finite()) {
+                return Err(json_err(
+                    file,
+                    format!("script[{i}].targets"),
+                    "a scripted drag needs finite targets",
+                ));
             }
         }
         for (i, c) in self.constraints.iter().enumerate() {

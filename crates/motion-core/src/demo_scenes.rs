@@ -1,0 +1,886 @@
+//! The paper's example scenes (Fig. 1, Fig. 3 and Fig. 8), built from the project's annotated procedural
+//! clips ([`crate::procedural::action_library`]): high five, chair carrying, adventure, box stacking, box
+//! relay, and the 78-character spiral relay made by duplicating the relay group along a spiral.
+//!
+//! Every scene is built the way the paper's Section 6 describes its workflow: clips are placed so that
+//! their annotated moments meet (a slap, a push, a hand-over, a grasp), and each meeting becomes
+//! constraints — a hard relative position of the two roots (Eq. 1) and a hard synchronisation of the two
+//! frames (Section 3.2), plus end-effector constraints putting the hands on the prop or the partner
+//! (Section 4.3). One character's start is pinned hard and is the handle of the scene's scripted drag
+//! ([`crate::scene::ScriptedDrag`]), which `troupe bench table1` replays.
+//!
+//! [`build_all`] returns the scenes; `troupe scenes DIR` writes them (the committed files in
+//! `assets/scenes/` are its output, and a test checks they equal a fresh build).
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+use glam::{DQuat, DVec3};
+use serde_json::{Value, json};
+
+use crate::annotation::{ClipAnnotations, ClipEvent, from_ground_frame, root_frames};
+use crate::error::MotionError;
+use crate::procedural;
+use crate::scene::{Scene, load_segment_source};
+
+/// A segment of a character being placed: clip name (in the clips directory, without `.bvh`), first
+/// frame and end frame (exclusive; `None` = the clip's end).
+#[derive(Clone, Copy, Debug)]
+pub struct Seg<'a> {
+    /// Clip name.
+    pub clip: &'a str,
+    /// First frame.
+    pub from: usize,
+    /// End frame (exclusive).
+    pub to: Option<usize>,
+}
+
+/// A whole clip as one segment.
+#[must_use]
+pub fn whole(clip: &str) -> Seg<'_> {
+    Seg {
+        clip,
+        from: 0,
+        to: None,
+    }
+}
+
+/// A root ground frame in the world: position on the ground and heading (radians, 0 faces +Z).
+pub type Frame = (DVec3, f64);
+
+const PALETTE: [[f32; 3]; 10] = [
+    [0.85, 0.35, 0.25],
+    [0.25, 0.5, 0.85],
+    [0.3, 0.7, 0.35],
+    [0.9, 0.75, 0.2],
+    [0.65, 0.4, 0.8],
+    [0.2, 0.75, 0.75],
+    [0.9, 0.5, 0.7],
+    [0.55, 0.55, 0.55],
+    [0.6, 0.45, 0.3],
+    [0.45, 0.8, 0.9],
+];
+
+#[derive(Clone, Debug)]
+struct Placed {
+    value: Value,
+    frames: Vec<Frame>,
+    seg_starts: Vec<usize>,
+    froms: Vec<usize>,
+    t0: f64,
+}
+
+/// Builds one scene: characters placed so that annotated moments meet, props, constraints, a script.
+#[derive(Debug)]
+pub struct SceneBuilder {
+    clips_dir: PathBuf,
+    clips_rel: String,
+    notes: HashMap<String, ClipAnnotations>,
+    chars: Vec<Placed>,
+    props: Vec<Value>,
+    attachments: HashMap<String, Vec<Value>>,
+    constraints: Vec<Value>,
+    script: Vec<Value>,
+    fps: f64,
+    /// Relative positions of meetings are soft (weight 30) rather than hard.
+    pub soft_meetings: bool,
+}
+
+fn err(m: impl Into<String>) -> MotionError {
+    MotionError::invalid(m.into())
+}
+
+fn round(x: f64) -> f64 {
+    (x * 1e4).round() / 1e4
+}
+
+impl SceneBuilder {
+    /// A builder reading clips from `clips_dir`, which the scene files name as `clips_rel/NAME.bvh`.
+    #[must_use]
+    pub fn new(clips_dir: &Path, clips_rel: &str) -> Self {
+        let notes = procedural::action_library()
+            .into_iter()
+            .map(|(n, _, a)| (n, a))
+            .collect();
+        Self {
+            clips_dir: std::fs::canonicalize(clips_dir).unwrap_or_else(|_| clips_dir.to_path_buf()),
+            clips_rel: clips_rel.to_owned(),
+            notes,
+            chars: Vec::new(),
+            props: Vec::new(),
+            attachments: HashMap::new(),
+            constraints: Vec::new(),
+            script: Vec::new(),
+            fps: procedural::FPS,
+            soft_meetings: false,
+        }
+    }
+
+    /// The annotated event `name` of clip `clip`.
+    pub fn event(&self, clip: &str, name: &str) -> Result<&ClipEvent, MotionError> {
+        self.notes
+            .get(clip)
+            .and_then(|a| a.event(name))
+            .ok_or_else(|| err(format!("clip \"{clip}\" has no event \"{name}\"")))
+    }
+
+    fn load(
+        &self,
+        segs: &[Seg<'_>],
+        pos: [f64; 2],
+        heading_deg: f64,
+    ) -> Result<Placed, MotionError> {
+        let segments: Vec<Value> = segs
+            .iter()
+            .map(|s| {
+                let mut v = json!({"clip": format!("{}/{}.bvh", self.clips_rel, s.clip)});
+                if s.from > 0 {
+                    v["from"] = json!(s.from);
+                }
+                if let Some(to) = s.to {
+                    v["to"] = json!(to);
+                }
+                v
+            })
+            .collect();
+        let value = json!({"name": "x", "segments": segments,
+            "placement": {"position": [round(pos[0]), round(pos[1])], "heading_deg": round(heading_deg)}});
+        // Load it as the scene loader will, with clip paths resolved in the clips directory's parent.
+        let mut probe = value.clone();
+        for s in probe["segments"].as_array_mut().into_iter().flatten() {
+            let name = s["clip"]
+                .as_str()
+                .unwrap_or_default()
+                .rsplit('/')
+                .next()
+                .unwrap_or_default()
+                .to_owned();
+            s["clip"] = json!(self.clips_dir.join(name).to_string_lossy());
+        }
+        let text = json!({"version": 1, "characters": [probe]}).to_string();
+        let loaded = Scene::from_json(&text, "builder")?.resolve(&self.clips_dir, "builder")?;
+        let c = &loaded.characters[0];
+        let frames = root_frames(&c.skeleton, &c.clip);
+        let mut seg_starts = Vec::new();
+        let mut start = 0;
+        for s in segs {
+            seg_starts.push(start);
+            let seg = crate::scene::Segment {
+                clip: self
+                    .clips_dir
+                    .join(format!("{}.bvh", s.clip))
+                    .to_string_lossy()
+                    .into_owned(),
+                animation: None,
+                from: s.from,
+                to: s.to,
+                import: crate::scene::ImportSettings::default(),
+            };
+            let (_, clip) = load_segment_source(&self.clips_dir, &seg, 1.0 / self.fps)?;
+            start += s.to.unwrap_or(clip.frame_count()) - s.from;
+        }
+        Ok(Placed {
+            value,
+            frames,
+            seg_starts,
+            froms: segs.iter().map(|s| s.from).collect(),
+            t0: 0.0,
+        })
+    }
+
+    /// Adds a character at a placement; returns its index.
+    pub fn add(
+        &mut self,
+        name: &str,
+        segs: &[Seg<'_>],
+        pos: [f64; 2],
+        heading_deg: f64,
+        t0: f64,
+    ) -> Result<usize, MotionError> {
+        let mut p = self.load(segs, pos, heading_deg)?;
+        p.value["name"] = json!(name);
+        p.value["time_offset"] = json!(round(t0));
+        p.value["color"] = json!(PALETTE[self.chars.len() % PALETTE.len()]);
+        p.t0 = round(t0);
+        self.chars.push(p);
+        Ok(self.chars.len() - 1)
+    }
+
+    /// Adds a character placed so that at segment `seg`'s event `event` its root stands at `at` (world
+    /// ground frame) and plays at scene time `time`; returns its index.
+    #[allow(clippy::too_many_arguments)]
+    pub fn add_at_event(
+        &mut self,
+        name: &str,
+        segs: &[Seg<'_>],
+        seg: usize,
+        event: &str,
+        at: Frame,
+        time: f64,
+    ) -> Result<usize, MotionError> {
+        let probe = self.load(segs, [0.0, 0.0], 0.0)?;
+        let e = self.event(segs[seg].clip, event)?;
+        let f = probe.seg_starts[seg] + e.frame - probe.froms[seg];
+        let (pe, psi) = probe.frames[f];
+        let h = at.1 - psi;
+        let pos = at.0 - DQuat::from_rotation_y(h) * pe;
+        let t0 = time - f as f64 / self.fps;
+        self.add(name, segs, [pos.x, pos.z], h.to_degrees(), t0)
+    }
+
+    /// Character `k`'s frame of segment `seg`'s event `event`.
+    pub fn frame(
+        &self,
+        k: usize,
+        seg: usize,
+        clip: &str,
+        event: &str,
+    ) -> Result<usize, MotionError> {
+        let e = self.event(clip, event)?;
+        Ok(self.chars[k].seg_starts[seg] + e.frame - self.chars[k].froms[seg])
+    }
+
+    /// Number of frames of character `k`.
+    #[must_use]
+    pub fn frames(&self, k: usize) -> usize {
+        self.chars[k].frames.len()
+    }
+
+    /// Character `k`'s root ground frame at frame `f` (world).
+    #[must_use]
+    pub fn root(&self, k: usize, f: usize) -> Frame {
+        self.chars[k].frames[f.min(self.chars[k].frames.len() - 1)]
+    }
+
+    /// A point of character `k`'s ground frame at frame `f`, in the world.
+    #[must_use]
+    pub fn world(&self, k: usize, f: usize, local: [f64; 3]) -> DVec3 {
+        from_ground_frame(self.root(k, f), DVec3::from_array(local))
+    }
+
+    /// The ground frame `(forward, left)` metres ahead of character `k`'s root at frame `f`, turned by
+    /// `turn_deg`.
+    #[must_use]
+    pub fn ahead(&self, k: usize, f: usize, offset: [f64; 2], turn_deg: f64) -> Frame {
+        let (p, psi) = self.root(k, f);
+        let q = DQuat::from_rotation_y(psi);
+        (
+            p + q * DVec3::new(offset[1], 0.0, offset[0]),
+            psi + turn_deg.to_radians(),
+        )
+    }
+
+    /// Scene time of character `k`'s frame `f`.
+    #[must_use]
+    pub fn time(&self, k: usize, f: usize) -> f64 {
+        self.chars[k].t0 + f as f64 / self.fps
+    }
+
+    fn name(&self, k: usize) -> String {
+        self.chars[k].value["name"]
+            .as_str()
+            .unwrap_or_default()
+            .to_owned()
+    }
+
+    /// Pins character `k`'s root at frame `f` where it is (hard or soft); returns the constraint index.
+    pub fn pin(&mut self, k: usize, f: usize, hard: bool) -> usize {
+        let (p, _) = self.root(k, f);
+        let mut c = json!({"type": "pin_position", "character": self.name(k), "frame": f,
+            "target": [round(p.x), round(p.z)], "hard": hard});
+        if !hard {
+            c["weight"] = json!(30.0);
+        }
+        self.constraints.push(c);
+        self.constraints.len() - 1
+    }
+
+    /// Holds `k` at frame `fk` where it stands relative to `j` at frame `fj` (Eq. 1, hard), and
+    /// synchronises the two frames (hard).
+    pub fn meet(&mut self, k: usize, fk: usize, j: usize, fj: usize) {
+        self.meet_space(k, fk, j, fj, !self.soft_meetings);
+        let (a, b) = (self.name(k), self.name(j));
+        self.constraints
+            .push(json!({"type": "sync", "character": a, "frame": fk,
+            "other": b, "other_frame": fj, "hard": true}));
+    }
+
+    /// Holds `k` relative to `j` over frames `[a, b]` of `k` (paired with `j`'s from `fj`; soft samples).
+    pub fn keep_beside(&mut self, k: usize, range: [usize; 2], j: usize, fj: usize) {
+        let (a, b) = (self.name(k), self.name(j));
+        self.constraints.push(
+            json!({"type": "relative_position", "character": a, "frames": range,
+            "other": b, "other_frame": fj, "weight": 30.0}),
+        );
+    }
+
+    /// Synchronises `k`'s frame `fk` with `j`'s frame `fj` plus `offset` seconds (hard).
+    pub fn sync(&mut self, k: usize, fk: usize, j: usize, fj: usize, offset: f64) {
+        let (a, b) = (self.name(k), self.name(j));
+        self.constraints
+            .push(json!({"type": "sync", "character": a, "frame": fk,
+            "other": b, "other_frame": fj, "offset": round(offset), "hard": true}));
+    }
+
+    /// Puts joint `joint` of `k` on joint `other_joint` of `j` at `j`'s frame `fj`, at `k`'s frame `fk`.
+    pub fn hand_on_joint(
+        &mut self,
+        k: usize,
+        joint: &str,
+        fk: usize,
+        j: usize,
+        other_joint: &str,
+        fj: usize,
+        offset: [f64; 3],
+    ) {
+        let (a, b) = (self.name(k), self.name(j));
+        self.constraints.push(json!({"type": "end_effector", "character": a, "joint": joint, "frame": fk,
+            "target": {"joint": {"character": b, "joint": other_joint, "offset": offset, "frame": fj}},
+            "hard": true}));
+    }
+
+    /// Puts the hands of `k` named in the clip event on prop `prop` at `k`'s frame `f`, the offsets
+    /// measured from the annotation (hand and prop in `k`'s ground frame; the prop's own heading
+    /// `prop_heading` in the world).
+    #[allow(clippy::too_many_arguments)]
+    pub fn hands_on_prop(
+        &mut self,
+        k: usize,
+        f: usize,
+        clip: &str,
+        event: &str,
+        prop: &str,
+        prop_origin: DVec3,
+        prop_heading: f64,
+        range: Option<[usize; 2]>,
+    ) -> Result<(), MotionError> {
+        let e = self.event(clip, event)?.clone();
+        for (joint, local) in &e.joints {
+            let hand = self.world(k, f, *local);
+            let off = DQuat::from_rotation_y(-prop_heading) * (hand - prop_origin);
+            let mut c = json!({"type": "end_effector", "character": self.name(k), "joint": joint,
+                "target": {"prop": {"prop": prop, "offset": [round(off.x), round(off.y), round(off.z)]}},
+                "hard": true});
+            match range {
+                Some(r) => c["frames"] = json!(r),
+                None => c["frame"] = json!(f),
+            }
+            self.constraints.push(c);
+        }
+        Ok(())
+    }
+
+    /// Where clip event `event` of `k` (at frame `f`) puts its prop: origin and heading in the world.
+    pub fn prop_at(
+        &self,
+        k: usize,
+        f: usize,
+        clip: &str,
+        event: &str,
+    ) -> Result<Frame, MotionError> {
+        let e = self.event(clip, event)?;
+        let local = e
+            .prop
+            .ok_or_else(|| err(format!("event \"{event}\" of \"{clip}\" has no prop")))?;
+        Ok((self.world(k, f, local), self.root(k, f).1))
+    }
+
+    /// Adds a prop resting at `at` (origin on the ground unless `height`).
+    pub fn prop(&mut self, name: &str, kind: &str, size: [f64; 3], at: Frame) {
+        self.props.push(json!({"name": name, "kind": kind, "size": size,
+            "placement": {"position": [round(at.0.x), round(at.0.z)], "heading_deg": round(at.1.to_degrees())},
+            "height": round(at.0.y.max(0.0))}));
+    }
+
+    /// Characters `carriers` carry prop `prop` from `pick_up` to `put_down` (scene times).
+    pub fn carry(&mut self, prop: &str, carriers: &[usize], pick_up: f64, put_down: f64) {
+        let names: Vec<String> = carriers.iter().map(|&k| self.name(k)).collect();
+        self.attachments.entry(prop.to_owned()).or_default().push(
+            json!({"characters": names, "pick_up": round(pick_up), "put_down": round(put_down)}),
+        );
+    }
+
+    /// Adds a scripted drag of pin constraint `constraint`: `steps` targets moving it by `by` (x, z)
+    /// metres in a straight line.
+    pub fn script(
+        &mut self,
+        constraint: usize,
+        by: [f64; 2],
+        steps: usize,
+    ) -> Result<(), MotionError> {
+        let c = &self.constraints[constraint];
+        let t = c["target"]
+            .as_array()
+            .ok_or_else(|| err("the scripted drag needs a pin_position"))?;
+        let (x, z) = (t[0].as_f64().unwrap_or(0.0), t[1].as_f64().unwrap_or(0.0));
+        let targets: Vec<Value> = (1..=steps)
+            .map(|s| {
+                let u = s as f64 / steps as f64;
+                json!([round(x + by[0] * u), round(z + by[1] * u)])
+            })
+            .collect();
+        self.script
+            .push(json!({"constraint": constraint, "targets": targets}));
+        Ok(())
+    }
+
+    /// The finished scene, checked by the scene parser.
+    pub fn finish(mut self, name: &str, discrete: bool) -> Result<Scene, MotionError> {
+        for p in &mut self.props {
+            let n = p["name"].as_str().unwrap_or_default().to_owned();
+            if let Some(a) = self.attachments.remove(&n) {
+                p["attachments"] = json!(a);
+            }
+        }
+        let chars: Vec<Value> = self.chars.into_iter().map(|c| c.value).collect();
+        let mut v = json!({"version": 1, "name": name, "frame_rate": self.fps, "characters": chars,
+            "props": self.props, "constraints": self.constraints, "script": self.script});
+        if discrete {
+            v["discrete"] = json!({"enabled": true});
+        }
+        Scene::from_json(&v.to_string(), name)
+    }
+}
+
+/// Two pairs walk past each other and slap hands, both slaps at the same moment.
+pub fn high_five(clips: &Path) -> Result<Scene, MotionError> {
+    let mut b = SceneBuilder::new(clips, "../clips");
+    let slap = b.event("high_five", "slap")?.clone();
+    let partner = slap
+        .partner
+        .ok_or_else(|| err("high_five has no partner"))?;
+    let a = b.add("A", &[whole("high_five")], [0.0, 0.0], 0.0, 0.0)?;
+    let fa = b.frame(a, 0, "high_five", "slap")?;
+    let at = b.ahead(a, fa, partner.offset, partner.heading_deg);
+    let bb = b.add_at_event("B", &[whole("high_five")], 0, "slap", at, b.time(a, fa))?;
+    let c = b.add("C", &[whole("high_five")], [4.0, 3.5], -90.0, 0.3)?;
+    let fc = b.frame(c, 0, "high_five", "slap")?;
+    let at = b.ahead(c, fc, partner.offset, partner.heading_deg);
+    let d = b.add_at_event("D", &[whole("high_five")], 0, "slap", at, b.time(c, fc))?;
+    let handle = b.pin(a, 0, true);
+    b.pin(c, 0, true);
+    let last = b.frames(bb) - 1;
+    b.pin(bb, last, false);
+    let last = b.frames(d) - 1;
+    b.pin(d, last, false);
+    for (x, fx, y) in [(bb, fa, a), (d, fc, c)] {
+        b.meet(x, fx, y, fx);
+        b.hand_on_joint(x, "RightHand", fx, y, "RightHand", fx, [0.0, 0.0, 0.0]);
+    }
+    // Both slaps at the same moment.
+    b.sync(c, fc, a, fa, 0.0);
+    b.script(handle, [-1.2, -0.8], 24)?;
+    b.finish("high five: two pairs slap hands at the same moment", true)
+}
+
+/// Two carriers bring a chair; a third person walks up, waits and sits on it.
+pub fn chair(clips: &Path) -> Result<Scene, MotionError> {
+    let mut b = SceneBuilder::new(clips, "../clips");
+    // The sitter: walks along −X, turns left to face +Z, slows to a stop, sits down.
+    let sitter_segs = [
+        Seg {
+            clip: "turn_left",
+            from: 0,
+            to: Some(105),
+        },
+        Seg {
+            clip: "walk_start_stop",
+            from: 165,
+            to: None,
+        },
+        whole("sit_down"),
+    ];
+    let s = b.add("S", &sitter_segs, [4.0, 0.0], -90.0, 0.0)?;
+    let fs = b.frame(s, 2, "sit_down", "sit")?;
+    let chair_at = b.prop_at(s, fs, "sit_down", "sit")?;
+    // The carrier on the chair's left puts it down there 1.2 s before the sitter is seated.
+    let rel = b.event("carry_chair_left", "release")?.clone();
+    let local = rel
+        .prop
+        .ok_or_else(|| err("no chair in carry_chair_left"))?;
+    let q = DQuat::from_rotation_y(chair_at.1);
+    let root = chair_at.0 - q * DVec3::new(local[0], 0.0, local[2]);
+    let l = b.add_at_event(
+        "L",
+        &[whole("carry_chair_left")],
+        0,
+        "release",
+        (DVec3::new(root.x, 0.0, root.z), chair_at.1),
+        b.time(s, fs) - 1.2,
+    )?;
+    let fl_grasp = b.frame(l, 0, "carry_chair_left", "grasp")?;
+    let fl_release = b.frame(l, 0, "carry_chair_left", "release")?;
+    let partner = rel
+        .partner
+        .ok_or_else(|| err("no partner in carry_chair_left"))?;
+    let at = b.ahead(l, fl_grasp, partner.offset, 0.0);
+    let r = b.add_at_event(
+        "R",
+        &[whole("carry_chair_right")],
+        0,
+        "grasp",
+        at,
+        b.time(l, fl_grasp),
+    )?;
+    let fr_grasp = b.frame(r, 0, "carry_chair_right", "grasp")?;
+    let fr_release = b.frame(r, 0, "carry_chair_right", "release")?;
+    let start = b.prop_at(l, fl_grasp, "carry_chair_left", "grasp")?;
+    b.prop(
+        "chair",
+        "chair",
+        procedural::CHAIR_SIZE,
+        (DVec3::new(start.0.x, 0.0, start.0.z), start.1),
+    );
+    b.carry("chair", &[l, r], b.time(l, fl_grasp), b.time(l, fl_release));
+    let handle = b.pin(l, 0, true);
+    b.pin(s, 0, true);
+    b.meet(r, fr_grasp, l, fl_grasp);
+    b.meet(r, fr_release, l, fl_release);
+    b.keep_beside(r, [fr_grasp, fr_release], l, fl_grasp);
+    b.meet(s, fs, l, fl_release);
+    let (origin, heading) = (DVec3::new(start.0.x, 0.0, start.0.z), start.1);
+    b.hands_on_prop(
+        l,
+        fl_grasp,
+        "carry_chair_left",
+        "grasp",
+        "chair",
+        origin,
+        heading,
+        Some([fl_grasp, fl_release]),
+    )?;
+    b.hands_on_prop(
+        r,
+        fr_grasp,
+        "carry_chair_right",
+        "grasp",
+        "chair",
+        origin,
+        heading,
+        Some([fr_grasp, fr_release]),
+    )?;
+    b.script(handle, [-1.5, 0.0], 24)?;
+    b.finish("chair: two carry a chair, a third sits on it", true)
+}
+
+/// Eight characters interacting in sequence: a pusher dodged by one, pushes another, who stumbles back
+/// into a third (who shrinks back); a jumper leaps across in front of a duck-walker; the same again
+/// further on, chained by synchronisation.
+pub fn adventure(clips: &Path) -> Result<Scene, MotionError> {
+    let mut b = SceneBuilder::new(clips, "../clips");
+    let mut prev_end: Option<(usize, usize)> = None;
+    let mut handle = 0;
+    for g in 0..2 {
+        let x0 = 7.0 * g as f64;
+        let t0 = 3.0 * g as f64;
+        let sfx = g + 1;
+        let p = b.add(&format!("push{sfx}"), &[whole("push")], [x0, 0.0], 0.0, t0)?;
+        let fp = b.frame(p, 0, "push", "push")?;
+        let ev = b.event("push", "push")?.clone();
+        let partner = ev.partner.ok_or_else(|| err("push has no partner"))?;
+        let at = b.ahead(p, fp, partner.offset, partner.heading_deg);
+        let v = b.add_at_event(
+            &format!("pushed{sfx}"),
+            &[whole("pushed")],
+            0,
+            "hit",
+            at,
+            b.time(p, fp),
+        )?;
+        let fv = b.frame(v, 0, "pushed", "hit")?;
+        b.meet(v, fv, p, fp);
+        b.hand_on_joint(p, "LeftHand", fp, v, "Chest", fv, [0.17, 0.05, 0.12]);
+        b.hand_on_joint(p, "RightHand", fp, v, "Chest", fv, [-0.17, 0.05, 0.12]);
+        if g == 1 {
+            if let Some((k, f)) = prev_end {
+                b.meet(p, 0, k, f);
+            }
+            continue;
+        }
+        // Behind the pushed one, facing it: shrinks back as it stumbles close.
+        let at = b.ahead(v, fv + 12, [-1.6, 0.0], 180.0);
+        let s = b.add_at_event(
+            &format!("shrink{sfx}"),
+            &[whole("shrink_back")],
+            0,
+            "flinch",
+            at,
+            b.time(v, fv) + 0.4,
+        )?;
+        let fs = b.frame(s, 0, "shrink_back", "flinch")?;
+        b.meet(s, fs, v, fv + 12);
+        // On the pusher's way in, 0.8 m to its left: dodges as the pusher comes by.
+        let at = b.ahead(p, 18, [1.4, 0.45], 180.0);
+        let d = b.add_at_event(
+            &format!("dodge{sfx}"),
+            &[whole("dodge")],
+            0,
+            "dodge",
+            at,
+            b.time(p, 18),
+        )?;
+        let fd = b.frame(d, 0, "dodge", "dodge")?;
+        b.meet(d, fd, p, 18);
+        handle = b.pin(p, 0, true);
+        // A jump across the path, landing 1 m ahead of a duck-walker (odd groups), chained after the shove.
+        {
+            let w = b.add(
+                "duck1",
+                &[whole("duck_walk")],
+                [x0 + 3.5, -2.0],
+                0.0,
+                t0 + 1.0,
+            )?;
+            let fw = 60;
+            let at = b.ahead(w, fw, [1.2, 0.6], -90.0);
+            let j = b.add_at_event("jump1", &[whole("jump")], 0, "land", at, b.time(w, fw))?;
+            let fj = b.frame(j, 0, "jump", "land")?;
+            b.meet(j, fj, w, fw);
+            b.sync(j, fj, v, fv, 1.5);
+            b.meet(w, 0, v, fv);
+            prev_end = Some((w, b.frames(w) - 1));
+        }
+    }
+    b.script(handle, [-0.8, -1.0], 24)?;
+    b.finish(
+        "adventure: dodge, push, stumble, shrink back, jump, duck",
+        true,
+    )
+}
+
+/// Carriers pick up boxes from a pile, carry them to a wall and set them down side by side (two rows of
+/// five, each box next to the previous one); ten characters.
+pub fn stacking(clips: &Path) -> Result<Scene, MotionError> {
+    let mut b = SceneBuilder::new(clips, "../clips");
+    let segs = [whole("pick_up"), whole("carry"), whole("put_down")];
+    let mut handle = 0;
+    let mut prev: Option<(usize, usize)> = None;
+    for k in 0..10 {
+        let row = k / 5;
+        let col = k % 5;
+        let x = -2.0 + 1.0 * col as f64;
+        let z = -6.0 - 1.2 * row as f64;
+        let c = b.add(&format!("S{k}"), &segs, [x, z], 0.0, 0.6 * k as f64)?;
+        let fg = b.frame(c, 0, "pick_up", "grasp")?;
+        let fr = b.frame(c, 2, "put_down", "release")?;
+        let at = b.prop_at(c, fg, "pick_up", "grasp")?;
+        let name = format!("box{k}");
+        let origin = DVec3::new(at.0.x, 0.0, at.0.z);
+        b.prop(&name, "box", procedural::BOX_SIZE, (origin, at.1));
+        b.carry(&name, &[c], b.time(c, fg), b.time(c, fr));
+        b.hands_on_prop(c, fg, "pick_up", "grasp", &name, origin, at.1, None)?;
+        let first = b.pin(c, 0, true);
+        if k == 0 {
+            handle = first;
+        }
+        // Each put-down beside the previous carrier's (Eq. 1), in the row order.
+        if let Some((p, fp)) = prev {
+            if col > 0 {
+                b.meet_space(c, fr, p, fp, true);
+            }
+            b.sync(c, fr, p, fp, 0.6);
+        }
+        prev = Some((c, fr));
+    }
+    b.script(handle, [0.0, -1.5], 24)?;
+    b.finish("stacking: ten carriers build a wall of boxes", true)
+}
+
+/// Adds one relay group (four members passing a box: the first picks it up, the last puts it down) with
+/// its first member's root at `start` at scene time `t0`; returns the members and the box name.
+fn relay_group(
+    b: &mut SceneBuilder,
+    tag: &str,
+    start: [f64; 2],
+    heading_deg: f64,
+    t0: f64,
+) -> Result<Vec<usize>, MotionError> {
+    let give = b.event("relay", "give")?.clone();
+    let recv_frame = b.event("relay", "receive")?.frame;
+    let stop = give.frame - 24;
+    let partner = give.partner.ok_or_else(|| err("relay has no partner"))?;
+    let first = [
+        whole("pick_up"),
+        Seg {
+            clip: "relay",
+            from: recv_frame + 15,
+            to: None,
+        },
+    ];
+    let a = b.add(&format!("{tag}A"), &first, start, heading_deg, t0)?;
+    let fg = b.frame(a, 0, "pick_up", "grasp")?;
+    let box_at = b.prop_at(a, fg, "pick_up", "grasp")?;
+    let name = format!("{tag}box");
+    let origin = DVec3::new(box_at.0.x, 0.0, box_at.0.z);
+    b.prop(&name, "box", procedural::BOX_SIZE, (origin, box_at.1));
+    b.hands_on_prop(a, fg, "pick_up", "grasp", &name, origin, box_at.1, None)?;
+    let mut members = vec![a];
+    let mut give_frame = b.frame(a, 1, "relay", "give")?;
+    let mut picked = b.time(a, fg);
+    for (i, m) in ["B", "C", "D"].iter().enumerate() {
+        let prev = members[members.len() - 1];
+        let at = b.ahead(prev, give_frame, partner.offset, partner.heading_deg);
+        let last = i == 2;
+        let segs_mid = [whole("relay")];
+        let segs_last = [
+            Seg {
+                clip: "relay",
+                from: 0,
+                to: Some(stop),
+            },
+            whole("put_down"),
+        ];
+        let segs: &[Seg<'_>] = if last { &segs_last } else { &segs_mid };
+        let t = b.time(prev, give_frame);
+        let k = b.add_at_event(&format!("{tag}{m}"), segs, 0, "receive", at, t)?;
+        let fr = b.frame(k, 0, "relay", "receive")?;
+        b.meet(k, fr, prev, give_frame);
+        // The box where the giver holds it out; both pairs of hands on it.
+        let held = b.prop_at(prev, give_frame, "relay", "give")?;
+        b.hands_on_prop(
+            prev, give_frame, "relay", "give", &name, held.0, held.1, None,
+        )?;
+        b.hands_on_prop(k, fr, "relay", "receive", &name, held.0, held.1, None)?;
+        b.carry(&name, &[prev], picked, t);
+        picked = t;
+        members.push(k);
+        give_frame = if last {
+            b.frame(k, 1, "put_down", "release")?
+        } else {
+            b.frame(k, 0, "relay", "give")?
+        };
+    }
+    let d = members[3];
+    b.carry(&name, &[d], picked, b.time(d, give_frame));
+    Ok(members)
+}
+
+/// A relay group of four passing a box, and two bystanders in the way (one waves, one stands).
+pub fn relay(clips: &Path) -> Result<Scene, MotionError> {
+    let mut b = SceneBuilder::new(clips, "../clips");
+    let members = relay_group(&mut b, "", [0.0, 0.0], 0.0, 0.0)?;
+    let handle = b.pin(members[0], 0, true);
+    let mid = b.frames(members[1]) / 2;
+    let at = b.ahead(members[1], mid, [0.0, 1.6], 90.0);
+    let w = b.add(
+        "wave",
+        &[whole("wave")],
+        [at.0.x, at.0.z],
+        at.1.to_degrees(),
+        0.0,
+    )?;
+    b.meet(w, 40, members[1], mid);
+    let at = b.ahead(members[2], mid, [0.0, -1.6], -90.0);
+    let i = b.add(
+        "idle",
+        &[whole("idle")],
+        [at.0.x, at.0.z],
+        at.1.to_degrees(),
+        0.0,
+    )?;
+    b.meet(i, 60, members[2], mid);
+    b.script(handle, [1.0, -1.0], 24)?;
+    b.finish("relay: four pass a box along, two stand in the way", true)
+}
+
+/// The spiral relay of Fig. 1: the relay group duplicated 19 times with its box and constraints, each
+/// copy starting where the previous one set its box down, turned a little more each time (a spiral), the
+/// copies chained by hard relative constraints; two bystanders at the centre: 78 characters.
+///
+/// Procedure: group `g`'s first member starts 1.2 m beyond the spot where group `g − 1` put its box down,
+/// facing the way that group's last member faced, turned left by `8° + 1.2° · g`; it starts `0.8 s` later.
+/// Every group's start is pinned hard; the first group's pin is the scripted drag's handle. (Chaining
+/// the groups by relative constraints, as the paper does, makes the shape phase's sparse LU meet a zero
+/// pivot on this scene — a solver limit recorded in `docs/performance.md`.)
+pub fn spiral_relay(clips: &Path) -> Result<Scene, MotionError> {
+    let mut b = SceneBuilder::new(clips, "../clips");
+    let mut groups: Vec<Vec<usize>> = Vec::new();
+    let mut start = ([0.0, 0.0], 0.0);
+    for g in 0..19 {
+        let members = relay_group(
+            &mut b,
+            &format!("g{g:02}"),
+            start.0,
+            start.1,
+            0.8 * g as f64,
+        )?;
+        let d = members[3];
+        let last = b.frames(d) - 1;
+        // Each group's start is pinned where it was placed.
+        b.pin(members[0], 0, true);
+        let turn = 8.0 + 1.2 * g as f64;
+        let next = b.ahead(d, last, [1.2, 0.0], turn);
+        start = ([next.0.x, next.0.z], next.1.to_degrees());
+        groups.push(members);
+    }
+    let handle = b.constraint_of_pin(groups[0][0]);
+    let centre = b.root(groups[9][0], 0).0;
+    let w1 = b.add(
+        "watcher1",
+        &[whole("wave")],
+        [centre.x + 0.5, centre.z],
+        0.0,
+        0.0,
+    )?;
+    let w2 = b.add(
+        "watcher2",
+        &[whole("idle")],
+        [centre.x - 0.5, centre.z],
+        180.0,
+        0.0,
+    )?;
+    // A standing character is one rigid stretch: without a pin nothing holds it in place.
+    b.pin(w1, 0, true);
+    b.pin(w2, 0, true);
+    b.script(handle, [-2.0, -1.0], 24)?;
+    b.finish(
+        "spiral relay: 19 relay groups along a spiral (78 characters)",
+        false,
+    )
+}
+
+impl SceneBuilder {
+    /// Index of the first `pin_position` constraint on character `k` (0 when it has none).
+    #[must_use]
+    pub fn constraint_of_pin(&self, k: usize) -> usize {
+        let name = self.name(k);
+        self.constraints
+            .iter()
+            .position(|c| c["type"] == "pin_position" && c["character"] == name.as_str())
+            .unwrap_or(0)
+    }
+
+    /// Holds `k` at frame `fk` where it stands relative to `j` at frame `fj` (Eq. 1; hard, or soft with
+    /// weight 30), without synchronising them.
+    pub fn meet_space(&mut self, k: usize, fk: usize, j: usize, fj: usize, hard: bool) {
+        let (a, b) = (self.name(k), self.name(j));
+        let mut c = json!({"type": "relative_position", "character": a, "frame": fk,
+            "other": b, "other_frame": fj, "hard": hard});
+        if !hard {
+            c["weight"] = json!(30.0);
+        }
+        self.constraints.push(c);
+    }
+}
+
+/// Every demo scene with its file name (`NAME.json`), built from the clips in `clips` (the scenes name
+/// them as `../clips/NAME.bvh`).
+pub fn build_all(clips: &Path) -> Result<Vec<(String, Scene)>, MotionError> {
+    type Make = fn(&Path) -> Result<Scene, MotionError>;
+    let makers: [(&str, Make); 6] = [
+        ("high-five", high_five),
+        ("chair", chair),
+        ("adventure", adventure),
+        ("stacking", stacking),
+        ("relay", relay),
+        ("spiral-relay", spiral_relay),
+    ];
+    makers
+        .into_iter()
+        .map(|(n, f)| {
+            f(clips)
+                .map(|s| (n.to_owned(), s))
+                .map_err(|e| err(format!("scene {n}: {e}")))
+        })
+        .collect()
+}
