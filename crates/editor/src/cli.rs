@@ -148,6 +148,9 @@ pub enum BenchKind {
     /// The editor's per-frame work during a drag (solve, motion, poses and skinning matrices, GPU upload
     /// and draw) on generated crowd scenes of 10 and 78 characters.
     Editor,
+    /// The paper's Table 1 on the demo scenes (`assets/scenes`): per-update discrete evaluation and
+    /// Laplacian editing over each scene's scripted drag, beside the paper's figures.
+    Table1,
 }
 
 /// `troupe bench`.
@@ -165,9 +168,12 @@ pub struct BenchArgs {
     /// Print JSON instead of a table.
     #[arg(long)]
     pub json: bool,
-    /// Only these scenes (e.g. `8x250`); all when absent.
+    /// Only these scenes (e.g. `8x250`, or `relay` for table1); all when absent.
     #[arg(long)]
     pub scene: Vec<String>,
+    /// table1: also write table1.json, table1.svg and table1.txt to this directory.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
 }
 
 /// Import options shared by the subcommands that read motion files.
@@ -1021,6 +1027,12 @@ fn bench(args: &BenchArgs) -> anyhow::Result<()> {
     motion_core::sparse::use_one_thread();
     if matches!(args.kind, BenchKind::Editor) {
         return bench_editor(args);
+    }
+    if matches!(args.kind, BenchKind::Table1) {
+        let dir = demo_scene()
+            .parent()
+            .map_or_else(|| PathBuf::from("assets/scenes"), Path::to_path_buf);
+        return crate::table1::run(&dir, &args.scene, args.out.as_ref(), args.json);
     }
     let sources = bench_clip_paths(&args.clips)?;
     let runs = args.runs.max(3);

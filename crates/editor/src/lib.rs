@@ -11,4 +11,5 @@ pub mod export;
 pub mod headless;
 pub mod render3d;
 pub mod state;
+pub mod table1;
 pub mod view;

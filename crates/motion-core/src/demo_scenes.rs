@@ -784,14 +784,14 @@ pub fn relay(clips: &Path) -> Result<Scene, MotionError> {
 }
 
 /// The spiral relay of Fig. 1: the relay group duplicated 19 times with its box and constraints, each
-/// copy starting where the previous one set its box down, turned a little more each time (a spiral), the
-/// copies chained by hard relative constraints; two bystanders at the centre: 78 characters.
+/// copy starting where the previous one set its box down, turned a little more each time (a spiral); two
+/// bystanders at the centre: 78 characters.
 ///
 /// Procedure: group `g`'s first member starts 1.2 m beyond the spot where group `g − 1` put its box down,
 /// facing the way that group's last member faced, turned left by `8° + 1.2° · g`; it starts `0.8 s` later.
-/// Every group's start is pinned hard; the first group's pin is the scripted drag's handle. (Chaining
-/// the groups by relative constraints, as the paper does, makes the shape phase's sparse LU meet a zero
-/// pivot on this scene — a solver limit recorded in `docs/performance.md`.)
+/// Its first frame is held where it stands relative to the previous group's last member as that one
+/// takes its box (Eq. 1, soft: weight 30), so the copies form one chain; the first group's start is
+/// pinned hard and is the scripted drag's handle.
 pub fn spiral_relay(clips: &Path) -> Result<Scene, MotionError> {
     let mut b = SceneBuilder::new(clips, "../clips");
     let mut groups: Vec<Vec<usize>> = Vec::new();
@@ -806,14 +806,20 @@ pub fn spiral_relay(clips: &Path) -> Result<Scene, MotionError> {
         )?;
         let d = members[3];
         let last = b.frames(d) - 1;
-        // Each group's start is pinned where it was placed.
-        b.pin(members[0], 0, true);
+        if let Some(prev) = groups.last() {
+            // Held where it stands relative to the previous group's last member as that one takes its
+            // box (Eq. 1, soft with weight 30): the copies form one chain. (Hard, 18 links of
+            // relative frames through stationary stretches multiply the condition number past 1e13.)
+            let pd = prev[3];
+            let fr = b.frame(pd, 0, "relay", "receive")?;
+            b.meet_space(members[0], 0, pd, fr, false);
+        }
         let turn = 8.0 + 1.2 * g as f64;
         let next = b.ahead(d, last, [1.2, 0.0], turn);
         start = ([next.0.x, next.0.z], next.1.to_degrees());
         groups.push(members);
     }
-    let handle = b.constraint_of_pin(groups[0][0]);
+    let handle = b.pin(groups[0][0], 0, true);
     let centre = b.root(groups[9][0], 0).0;
     let w1 = b.add(
         "watcher1",

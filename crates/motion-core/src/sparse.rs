@@ -140,6 +140,11 @@ pub struct Kkt {
     scatter_hard: Vec<usize>,
     /// Slots of the diagonal of the `x` block.
     diag: Vec<usize>,
+    /// Slots of the diagonal of the multiplier block (structural zeros).
+    multiplier_diag: Vec<usize>,
+    /// `δ > 0` when the last factorisation needed the multiplier block set to `−δ I` (see
+    /// [`Kkt::refactor`]); 0 otherwise.
+    static_delta: f64,
     soft_pattern: RowMatrix,
     hard_pattern: RowMatrix,
     /// `Mᵀ` stored by rows (the soft matrix by columns), so that `Mᵀ r` gathers instead of scattering:
@@ -194,7 +199,8 @@ impl Kkt {
         for i in 0..m {
             count[n + i + 1] += hard.row(i).0.len();
         }
-        for j in 0..n {
+        // Every diagonal entry, the multipliers' too (zero unless a retry regularises them).
+        for j in 0..size {
             count[j + 1] += 1;
         }
         for c in 0..size {
@@ -221,7 +227,7 @@ impl Kkt {
                 put(n + i, col);
             }
         }
-        for j in 0..n {
+        for j in 0..size {
             put(j, j);
         }
         let mut col_ptr = vec![0usize; size + 1];
@@ -268,6 +274,7 @@ impl Kkt {
             }
         }
         let diag = (0..n).map(|j| slot(j, j)).collect();
+        let multiplier_diag = (n..size).map(|j| slot(j, j)).collect();
         let nnz = row_idx.len();
         // Transpose of the soft matrix.
         let mut mt_ptr = vec![0usize; n + 1];
@@ -312,6 +319,8 @@ impl Kkt {
             scatter_soft,
             scatter_hard,
             diag,
+            multiplier_diag,
+            static_delta: 0.0,
             soft_pattern: soft.clone(),
             hard_pattern: hard.clone(),
             mt_ptr,
@@ -386,6 +395,51 @@ impl Kkt {
             }
         }
         self.norm1 = colsum.into_iter().fold(0.0, f64::max);
+        self.static_delta = 0.0;
+        let first = self.factor_numeric(mean);
+        self.condition = if first.is_ok() {
+            self.estimate_condition()
+        } else {
+            f64::INFINITY
+        };
+        if first.is_err() || !self.condition.is_finite() {
+            // The zero multiplier block with AMD's order can meet a pivot that the dynamic
+            // regularisation replaces by ±δ only for the elimination to overflow later (long chains of
+            // hard rows through rigid segments do). Setting that block to `−δ I` makes the matrix
+            // quasi-definite, which factors stably in any symmetric order (Vanderbei 1995); iterative
+            // refinement against the exact system then removes the perturbation (see `solve_with`).
+            // If even that overflows, factor a more strongly regularised matrix (the `x` block too);
+            // the refinement still works against the exact system.
+            let mut result = Err(KktError::Factorisation("not factored".into()));
+            for (delta, extra) in [(1e-8 / mean, 0.0), (1e-6 / mean, 1e-8 * mean)] {
+                for &d in &self.multiplier_diag {
+                    self.values[d] = -delta;
+                }
+                for &d in &self.diag {
+                    self.values[d] += extra;
+                }
+                self.static_delta = delta;
+                result = self.factor_numeric(mean);
+                for &d in &self.multiplier_diag {
+                    self.values[d] = 0.0;
+                }
+                for &d in &self.diag {
+                    self.values[d] -= extra;
+                }
+                if result.is_ok() {
+                    self.condition = self.estimate_condition();
+                    if self.condition.is_finite() {
+                        break;
+                    }
+                }
+            }
+            result?;
+        }
+        self.regularized = 0;
+        Ok(())
+    }
+
+    fn factor_numeric(&mut self, mean: f64) -> Result<(), KktError> {
         let mat = SparseColMatRef::new(self.pattern.as_ref(), &self.values);
         let regularization = LdltRegularization {
             dynamic_regularization_signs: Some(&self.signs),
@@ -407,10 +461,7 @@ impl Kkt {
             .map(|_| ())
             .map_err(|e| KktError::Factorisation(format!("{e:?}")));
         drop(scratch);
-        info?;
-        self.regularized = 0;
-        self.condition = self.estimate_condition();
-        Ok(())
+        info
     }
 
     /// 1-norm condition estimate of the last factorisation.
@@ -560,6 +611,12 @@ impl Kkt {
         self.solve_raw(&mut sol);
         let mut r = vec![0.0; n + m];
         let scale = hard_rhs.iter().fold(1.0f64, |a, v| a.max(v.abs()));
+        // A factorisation of the regularised (quasi-definite) system needs a few more steps.
+        let refine = if self.static_delta > 0.0 {
+            refine.max(20)
+        } else {
+            refine
+        };
         for _ in 0..refine {
             // Stop as soon as the hard rows hold far inside the tolerance (checked on `H` alone, which is
             // small, before forming the full residual); the first solve often does already.

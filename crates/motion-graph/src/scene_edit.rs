@@ -87,12 +87,14 @@ pub fn settings_of(loaded: &LoadedScene, file: &str) -> Result<Settings, MotionE
     })
 }
 
-/// Runs discrete editing on `loaded` (up to `max_updates` updates), whatever its `enabled` flag says.
-pub fn edit_scene(
+/// A scene's discrete editor: the motion graph of its clip files, one character per scene character
+/// (playing its segments as graph pieces), the scene's path constraints and discrete settings, and the
+/// end-effector frames protected. Returns the editor, each source's segment template and the graph's
+/// statistics.
+pub fn scene_editor(
     loaded: &LoadedScene,
     file: &str,
-    max_updates: usize,
-) -> Result<SceneOutcome, MotionError> {
+) -> Result<(DiscreteEditor, Vec<Segment>, GraphStats), MotionError> {
     let settings = settings_of(loaded, file)?;
     let frame_time = 1.0 / loaded.scene.frame_rate;
     // Sources: every distinct segment file (with its import settings), whole.
@@ -163,6 +165,16 @@ pub fn edit_scene(
             ed.protect(k, frames.clone());
         }
     }
+    Ok((ed, templates, graph_stats))
+}
+
+/// Runs discrete editing on `loaded` (up to `max_updates` updates), whatever its `enabled` flag says.
+pub fn edit_scene(
+    loaded: &LoadedScene,
+    file: &str,
+    max_updates: usize,
+) -> Result<SceneOutcome, MotionError> {
+    let (mut ed, templates, graph_stats) = scene_editor(loaded, file)?;
     let rank = ed.rank_check(40).ok();
     let mut updates = Vec::new();
     for _ in 0..max_updates {

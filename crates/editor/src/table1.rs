@@ -1,0 +1,323 @@
+//! `troupe bench table1`: the paper's Table 1 on our demo scenes.
+//!
+//! For each scene: characters, frames, soft and hard path constraints, plausible discrete transformations
+//! after pruning (at the end of the scripted drag, and at the start in parentheses, as the paper counts
+//! them), and the median and 95th-percentile time per update over the scene's scripted drag of discrete
+//! evaluation (Algorithm 1: enumerate, prune, evaluate, apply the best change) and of Laplacian editing
+//! (the continuous drag update with factor reuse). Printed beside the paper's figures, and written as JSON
+//! and an SVG plot of per-update latency over the drag.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::Context;
+use motion_core::constraints::Target;
+use motion_core::scene::{Constraint, Scene};
+use serde::Serialize;
+
+/// The paper's Table 1 per example: characters, discrete ms, Laplacian ms (Pentium-era PC, 2009).
+pub const PAPER: [(&str, usize, f64, f64); 5] = [
+    ("high-five", 4, 45.8, 58.9),
+    ("chair", 3, 68.8, 80.2),
+    ("adventure", 8, 123.1, 332.4),
+    ("stacking", 10, 112.7, 282.5),
+    ("relay", 10, 82.8, 206.1),
+];
+
+/// The demo scenes, in table order.
+pub const SCENES: [&str; 6] = [
+    "high-five",
+    "chair",
+    "adventure",
+    "stacking",
+    "relay",
+    "spiral-relay",
+];
+
+/// One scene's row.
+#[derive(Clone, Debug, Serialize)]
+pub struct Row {
+    /// Scene name.
+    pub scene: String,
+    /// Characters.
+    pub characters: usize,
+    /// Frames over all characters.
+    pub frames: usize,
+    /// Soft path and time constraints (end effectors apart).
+    pub soft: usize,
+    /// Hard path and time constraints.
+    pub hard: usize,
+    /// Plausible discrete transformations after pruning at the end of the drag.
+    pub discrete_after: usize,
+    /// The same at the start.
+    pub discrete_before: usize,
+    /// Discrete changes applied during the drag.
+    pub changes: usize,
+    /// Per-update discrete evaluation times, ms, in drag order.
+    pub discrete_ms: Vec<f64>,
+    /// Per-update Laplacian editing times, ms, in drag order.
+    pub laplacian_ms: Vec<f64>,
+    /// Median and 95th percentile of `discrete_ms`.
+    pub discrete_median_p95: [f64; 2],
+    /// Median and 95th percentile of `laplacian_ms`.
+    pub laplacian_median_p95: [f64; 2],
+    /// The paper's discrete and Laplacian ms for this example, when it has one.
+    pub paper_ms: Option<[f64; 2]>,
+}
+
+fn median_p95(v: &[f64]) -> [f64; 2] {
+    let mut s = v.to_vec();
+    s.sort_by(f64::total_cmp);
+    if s.is_empty() {
+        return [0.0, 0.0];
+    }
+    let q = |p: f64| s[((s.len() as f64 - 1.0) * p).round() as usize];
+    [q(0.5), q(0.95)]
+}
+
+/// Measures one scene file.
+pub fn measure(path: &Path, name: &str) -> anyhow::Result<Row> {
+    let file = path.display().to_string();
+    let loaded = Scene::load(path)?;
+    let scene = &loaded.scene;
+    let script = scene
+        .script
+        .first()
+        .with_context(|| format!("{file}: the scene has no scripted drag (\"script\")"))?;
+    let frames = loaded.characters.iter().map(|c| c.clip.frame_count()).sum();
+    let (mut soft, mut hard) = (0, 0);
+    for c in &scene.constraints {
+        if matches!(c, Constraint::EndEffector { .. }) {
+            continue;
+        }
+        if c.strength().hard {
+            hard += 1;
+        } else {
+            soft += 1;
+        }
+    }
+    let target = |t: &[f64; 2]| Target::Point(glam::DVec2::new(t[0], t[1]));
+
+    // Laplacian editing over the drag.
+    let mut edit = motion_core::reconstruct::SceneEdit::new(
+        &loaded,
+        motion_core::laplacian::Options::default(),
+        &file,
+    )?;
+    let index = edit
+        .paths
+        .scene_index
+        .iter()
+        .position(|&i| i == script.constraint)
+        .with_context(|| format!("{file}: script[0].constraint: not a path constraint"))?;
+    edit.editor
+        .begin_drag(index)
+        .map_err(|e| anyhow::anyhow!("{file}: {e}"))?;
+    let mut laplacian_ms = Vec::new();
+    for t in &script.targets {
+        let t0 = Instant::now();
+        edit.editor
+            .drag_to(target(t))
+            .map_err(|e| anyhow::anyhow!("{file}: {e}"))?;
+        laplacian_ms.push(t0.elapsed().as_secs_f64() * 1e3);
+    }
+    edit.editor.end_drag();
+
+    // Discrete evaluation over the same drag (one Algorithm 1 update per target).
+    let (mut ed, _, _) = motion_graph::scene_edit::scene_editor(&loaded, &file)?;
+    let discrete_before = ed.candidates().2.len();
+    let mut discrete_ms = Vec::new();
+    let mut changes = 0;
+    for t in &script.targets {
+        ed.set_target(index, target(t))
+            .map_err(|e| anyhow::anyhow!("{file}: {e}"))?;
+        let t0 = Instant::now();
+        let r = ed.update().map_err(|e| anyhow::anyhow!("{file}: {e}"))?;
+        discrete_ms.push(t0.elapsed().as_secs_f64() * 1e3);
+        changes += usize::from(r.change.is_some());
+    }
+    let discrete_after = ed.candidates().2.len();
+    let paper_ms = PAPER.iter().find(|p| p.0 == name).map(|p| [p.2, p.3]);
+    Ok(Row {
+        scene: name.to_owned(),
+        characters: loaded.characters.len(),
+        frames,
+        soft,
+        hard,
+        discrete_after,
+        discrete_before,
+        changes,
+        discrete_median_p95: median_p95(&discrete_ms),
+        laplacian_median_p95: median_p95(&laplacian_ms),
+        discrete_ms,
+        laplacian_ms,
+        paper_ms,
+    })
+}
+
+/// The table as text, ours beside the paper's.
+#[must_use]
+pub fn table(rows: &[Row]) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "scene          chars  frames  soft  hard  discrete   discrete ms (p95)   Laplacian ms (p95)  | paper: chars  discrete  Laplacian"
+    );
+    for r in rows {
+        let paper = PAPER.iter().find(|p| p.0 == r.scene).map_or_else(
+            || "|          -         -          -".to_owned(),
+            |p| format!("| {:>12}  {:>8.1}  {:>9.1}", p.1, p.2, p.3),
+        );
+        let _ = writeln!(
+            s,
+            "{:<13}  {:>5}  {:>6}  {:>4}  {:>4}  {:>4} ({:>3})  {:>8.2} ({:>7.2})  {:>8.2} ({:>7.2})  {paper}",
+            r.scene,
+            r.characters,
+            r.frames,
+            r.soft,
+            r.hard,
+            r.discrete_after,
+            r.discrete_before,
+            r.discrete_median_p95[0],
+            r.discrete_median_p95[1],
+            r.laplacian_median_p95[0],
+            r.laplacian_median_p95[1],
+        );
+    }
+    s
+}
+
+/// An SVG plot of per-update latency over the drag: one line per scene, discrete solid, Laplacian
+/// dashed, log-scaled milliseconds.
+#[must_use]
+pub fn plot(rows: &[Row]) -> String {
+    let (w, h, left, bottom, top, right) = (900.0, 480.0, 70.0, 50.0, 30.0, 170.0);
+    let colours = [
+        "#d9593f", "#3f7fd9", "#4db35a", "#e6bf33", "#a666cc", "#33bfbf",
+    ];
+    let all: Vec<f64> = rows
+        .iter()
+        .flat_map(|r| r.discrete_ms.iter().chain(&r.laplacian_ms))
+        .copied()
+        .filter(|v| *v > 0.0)
+        .collect();
+    let lo = all
+        .iter()
+        .copied()
+        .fold(f64::INFINITY, f64::min)
+        .max(1e-3)
+        .log10()
+        .floor();
+    let hi = all
+        .iter()
+        .copied()
+        .fold(0.0, f64::max)
+        .max(1e-2)
+        .log10()
+        .ceil()
+        .max(lo + 1.0);
+    let steps = rows
+        .iter()
+        .map(|r| r.laplacian_ms.len())
+        .max()
+        .unwrap_or(1)
+        .max(2);
+    let x = |i: usize| left + (w - left - right) * i as f64 / (steps - 1) as f64;
+    let y = |v: f64| {
+        let l = v.max(10f64.powf(lo)).log10();
+        top + (h - top - bottom) * (1.0 - (l - lo) / (hi - lo))
+    };
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" font-family="sans-serif" font-size="12">"#
+    );
+    let _ = writeln!(s, r#"<rect width="{w}" height="{h}" fill="white"/>"#);
+    let mut e = lo;
+    while e <= hi + 1e-9 {
+        let yy = y(10f64.powf(e));
+        let _ = writeln!(
+            s,
+            r##"<line x1="{left}" y1="{yy:.1}" x2="{:.1}" y2="{yy:.1}" stroke="#ddd"/><text x="{:.1}" y="{:.1}" text-anchor="end">{} ms</text>"##,
+            w - right,
+            left - 6.0,
+            yy + 4.0,
+            10f64.powf(e)
+        );
+        e += 1.0;
+    }
+    let _ = writeln!(
+        s,
+        r#"<text x="{:.1}" y="{:.1}" text-anchor="middle">update of the scripted drag</text>"#,
+        0.5 * (left + w - right),
+        h - 15.0
+    );
+    let _ = writeln!(
+        s,
+        r#"<text x="{left}" y="18">time per update (solid: discrete evaluation, dashed: Laplacian editing)</text>"#
+    );
+    for (k, r) in rows.iter().enumerate() {
+        let c = colours[k % colours.len()];
+        for (series, dash) in [
+            (&r.discrete_ms, ""),
+            (&r.laplacian_ms, r#" stroke-dasharray="5,3""#),
+        ] {
+            let pts: Vec<String> = series
+                .iter()
+                .enumerate()
+                .map(|(i, v)| format!("{:.1},{:.1}", x(i), y(*v)))
+                .collect();
+            let _ = writeln!(
+                s,
+                r#"<polyline fill="none" stroke="{c}" stroke-width="1.6"{dash} points="{}"/>"#,
+                pts.join(" ")
+            );
+        }
+        let ly = top + 18.0 * k as f64 + 10.0;
+        let _ = writeln!(
+            s,
+            r#"<line x1="{:.1}" y1="{ly:.1}" x2="{:.1}" y2="{ly:.1}" stroke="{c}" stroke-width="2"/><text x="{:.1}" y="{:.1}">{}</text>"#,
+            w - right + 10.0,
+            w - right + 30.0,
+            w - right + 36.0,
+            ly + 4.0,
+            r.scene
+        );
+    }
+    s.push_str("</svg>\n");
+    s
+}
+
+/// Runs the bench on the demo scenes in `dir` (those named in `only`, all when empty) and writes
+/// `table1.json` and `table1.svg` to `out` when given.
+pub fn run(dir: &Path, only: &[String], out: Option<&PathBuf>, json: bool) -> anyhow::Result<()> {
+    motion_core::sparse::use_one_thread();
+    let mut rows = Vec::new();
+    for name in SCENES {
+        if !only.is_empty() && !only.iter().any(|o| o == name) {
+            continue;
+        }
+        rows.push(measure(&dir.join(format!("{name}.json")), name)?);
+    }
+    let text = table(&rows);
+    if json {
+        println!("{}", serde_json::to_string_pretty(&rows)?);
+    } else {
+        print!("{text}");
+        println!(
+            "discrete = plausible transformations after pruning at the end of the drag (at its start); \
+             medians (95th percentiles) over {} drag updates",
+            rows.first().map_or(0, |r| r.laplacian_ms.len())
+        );
+    }
+    if let Some(out) = out {
+        std::fs::create_dir_all(out).map_err(|e| motion_core::MotionError::io(out, e))?;
+        let mut j = serde_json::to_string_pretty(&rows)?;
+        j.push('\n');
+        motion_core::io::write_atomic(&out.join("table1.json"), j.as_bytes())?;
+        motion_core::io::write_atomic(&out.join("table1.svg"), plot(&rows).as_bytes())?;
+        motion_core::io::write_atomic(&out.join("table1.txt"), text.as_bytes())?;
+    }
+    Ok(())
+}
