@@ -1165,6 +1165,36 @@ impl EditorState {
         frame_at_time(self.times(k), t)
     }
 
+    /// World positions of character `k`'s hands (the wrist joints of its arm chains) at scene time `t`:
+    /// the root from [`EditorState::root_at`] and the arm's forward kinematics below it, interpolated
+    /// between frames. `None` when no arms are found.
+    #[must_use]
+    pub fn hands_at(&self, k: usize, t: f64) -> Option<[glam::DVec3; 2]> {
+        let skeleton = &self.scene.characters.get(k)?.skeleton;
+        let [l, r] = motion_core::ik::arm_chains(skeleton)?;
+        let clip = self.clips.get(k)?;
+        let n = clip.frame_count();
+        if n == 0 {
+            return None;
+        }
+        let u = self.frame_at(k, t).clamp(0.0, (n - 1) as f64);
+        let f0 = (u.floor() as usize).min(n - 1);
+        let f1 = (f0 + 1).min(n - 1);
+        let s = u - f0 as f64;
+        // Position of joint `j` in its root's frame: the locals below the root, composed.
+        let in_root = |f: usize, j: usize| {
+            let mut m = DAffine3::IDENTITY;
+            let mut x = j;
+            while let Some(p) = skeleton.parents()[x] {
+                m = clip.local(f, x) * m;
+                x = p;
+            }
+            m.translation
+        };
+        let root = self.root_at(k, t);
+        Some([l.end, r.end].map(|j| root.transform_point3(in_root(f0, j).lerp(in_root(f1, j), s))))
+    }
+
     /// World transform of character `k`'s root (joint 0) at scene time `t`: what props follow, without
     /// the forward kinematics of the other joints.
     #[must_use]

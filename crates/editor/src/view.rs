@@ -186,9 +186,10 @@ impl SceneView {
         }
         // Props at the playhead.
         let root_at = |c: usize, time: f64| state.root_at(c, time);
+        let hands_at = |c: usize, time: f64| state.hands_at(c, time);
         for spec in &state.scene.scene.props {
-            let motion = PropMotion::new(spec, &state.scene, &root_at);
-            let pose = motion.pose(t, &root_at);
+            let motion = PropMotion::new(spec, &state.scene, &root_at, &hands_at);
+            let pose = motion.pose(t, &root_at, &hands_at);
             let size = DVec3::from(spec.size);
             let m = DMat4::from(pose)
                 * DMat4::from_translation(DVec3::new(0.0, size.y * 0.5, 0.0))

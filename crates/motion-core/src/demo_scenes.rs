@@ -295,6 +295,16 @@ impl SceneBuilder {
         self.constraints.len() - 1
     }
 
+    /// Fixes the scene time of character `k`'s frame `f` where it plays now (hard): the clock's anchor,
+    /// without which synchronisations alone leave the whole scene free to slide in time.
+    pub fn anchor_time(&mut self, k: usize, f: usize) {
+        let t = self.time(k, f);
+        self.constraints.push(
+            json!({"type": "absolute_time", "character": self.name(k), "frame": f,
+            "time": round(t), "hard": true}),
+        );
+    }
+
     /// Holds `k` at frame `fk` where it stands relative to `j` at frame `fj` (Eq. 1, hard), and
     /// synchronises the two frames (hard).
     pub fn meet(&mut self, k: usize, fk: usize, j: usize, fj: usize) {
@@ -458,6 +468,7 @@ pub fn high_five(clips: &Path) -> Result<Scene, MotionError> {
     let at = b.ahead(c, fc, partner.offset, partner.heading_deg);
     let d = b.add_at_event("D", &[whole("high_five")], 0, "slap", at, b.time(c, fc))?;
     let handle = b.pin(a, 0, true);
+    b.anchor_time(a, 0);
     b.pin(c, 0, true);
     let last = b.frames(bb) - 1;
     b.pin(bb, last, false);
@@ -533,11 +544,13 @@ pub fn chair(clips: &Path) -> Result<Scene, MotionError> {
     );
     b.carry("chair", &[l, r], b.time(l, fl_grasp), b.time(l, fl_release));
     let handle = b.pin(l, 0, true);
+    b.anchor_time(l, 0);
     b.pin(s, 0, true);
     b.meet(r, fr_grasp, l, fl_grasp);
     b.meet(r, fr_release, l, fl_release);
     b.keep_beside(r, [fr_grasp, fr_release], l, fl_grasp);
-    b.meet(s, fs, l, fl_release);
+    b.meet_space(s, fs, l, fl_release, true);
+    b.sync(s, fs, l, fl_release, 1.2);
     let (origin, heading) = (DVec3::new(start.0.x, 0.0, start.0.z), start.1);
     b.hands_on_prop(
         l,
@@ -593,7 +606,7 @@ pub fn adventure(clips: &Path) -> Result<Scene, MotionError> {
         b.hand_on_joint(p, "RightHand", fp, v, "Chest", fv, [-0.17, 0.05, 0.12]);
         if g == 1 {
             if let Some((k, f)) = prev_end {
-                b.meet(p, 0, k, f);
+                b.meet_space(p, 0, k, f, true);
             }
             continue;
         }
@@ -622,6 +635,7 @@ pub fn adventure(clips: &Path) -> Result<Scene, MotionError> {
         let fd = b.frame(d, 0, "dodge", "dodge")?;
         b.meet(d, fd, p, 18);
         handle = b.pin(p, 0, true);
+        b.anchor_time(p, 0);
         // A jump across the path, landing 1 m ahead of a duck-walker (odd groups), chained after the shove.
         {
             let w = b.add(
@@ -637,7 +651,7 @@ pub fn adventure(clips: &Path) -> Result<Scene, MotionError> {
             let fj = b.frame(j, 0, "jump", "land")?;
             b.meet(j, fj, w, fw);
             b.sync(j, fj, v, fv, 1.5);
-            b.meet(w, 0, v, fv);
+            b.meet_space(w, 0, v, fv, true);
             prev_end = Some((w, b.frames(w) - 1));
         }
     }
@@ -669,9 +683,12 @@ pub fn stacking(clips: &Path) -> Result<Scene, MotionError> {
         b.prop(&name, "box", procedural::BOX_SIZE, (origin, at.1));
         b.carry(&name, &[c], b.time(c, fg), b.time(c, fr));
         b.hands_on_prop(c, fg, "pick_up", "grasp", &name, origin, at.1, None)?;
+        let put = b.prop_at(c, fr, "put_down", "release")?;
+        b.hands_on_prop(c, fr, "put_down", "release", &name, put.0, put.1, None)?;
         let first = b.pin(c, 0, true);
         if k == 0 {
             handle = first;
+            b.anchor_time(c, 0);
         }
         // Each put-down beside the previous carrier's (Eq. 1), in the row order.
         if let Some((p, fp)) = prev {
@@ -751,6 +768,10 @@ fn relay_group(
         };
     }
     let d = members[3];
+    let put = b.prop_at(d, give_frame, "put_down", "release")?;
+    b.hands_on_prop(
+        d, give_frame, "put_down", "release", &name, put.0, put.1, None,
+    )?;
     b.carry(&name, &[d], picked, b.time(d, give_frame));
     Ok(members)
 }
@@ -760,6 +781,7 @@ pub fn relay(clips: &Path) -> Result<Scene, MotionError> {
     let mut b = SceneBuilder::new(clips, "../clips");
     let members = relay_group(&mut b, "", [0.0, 0.0], 0.0, 0.0)?;
     let handle = b.pin(members[0], 0, true);
+    b.anchor_time(members[0], 0);
     let mid = b.frames(members[1]) / 2;
     let at = b.ahead(members[1], mid, [0.0, 1.6], 90.0);
     let w = b.add(
@@ -769,7 +791,7 @@ pub fn relay(clips: &Path) -> Result<Scene, MotionError> {
         at.1.to_degrees(),
         0.0,
     )?;
-    b.meet(w, 40, members[1], mid);
+    b.meet_space(w, 40, members[1], mid, true);
     let at = b.ahead(members[2], mid, [0.0, -1.6], -90.0);
     let i = b.add(
         "idle",
@@ -778,7 +800,7 @@ pub fn relay(clips: &Path) -> Result<Scene, MotionError> {
         at.1.to_degrees(),
         0.0,
     )?;
-    b.meet(i, 60, members[2], mid);
+    b.meet_space(i, 60, members[2], mid, true);
     b.script(handle, [1.0, -1.0], 24)?;
     b.finish("relay: four pass a box along, two stand in the way", true)
 }
@@ -820,6 +842,7 @@ pub fn spiral_relay(clips: &Path) -> Result<Scene, MotionError> {
         groups.push(members);
     }
     let handle = b.pin(groups[0][0], 0, true);
+    b.anchor_time(groups[0][0], 0);
     let centre = b.root(groups[9][0], 0).0;
     let w1 = b.add(
         "watcher1",

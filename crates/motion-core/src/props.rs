@@ -2,11 +2,14 @@
 //! them while they carry it, and rests again where they put it down (or passes to the next carriers at a
 //! hand-over, when one attachment ends as the next begins).
 //!
-//! While attached, a prop keeps the pose it had relative to each carrier's *ground frame* at the pick-up —
-//! the carrier's root position with its facing turn only, so the box does not wobble with the pelvis's
-//! tilt — and with two carriers the two predictions are averaged (positions, and rotations by slerp). End
-//! effectors then put the hands on it ([`crate::refine`]), which is what the paper's Section 4.3 pairs
-//! with a root constraint near the prop.
+//! While attached, a prop keeps the pose it had relative to each carrier's *hold frame* at the pick-up —
+//! the point between the hands that take it (the hand nearest the prop's centre, and the other hand too
+//! when it is about as near: both for a box, the inner one for a chair carried by two), turned with the
+//! carrier's facing only, so the box rises when the hands lift it and does not wobble with the pelvis's
+//! tilt. Without hands (a skeleton with no arms found) the root stands in for them. With two carriers
+//! the two predictions are averaged (positions, and rotations by slerp). End effectors then put the
+//! hands exactly on it ([`crate::refine`]), which is what the paper's Section 4.3 pairs with a root
+//! constraint near the prop.
 
 use glam::{DAffine3, DQuat, DVec3};
 
@@ -22,12 +25,52 @@ pub fn ground_frame(t: &DAffine3) -> DAffine3 {
     DAffine3::from_rotation_translation(DQuat::from_rotation_y(yaw), t.translation)
 }
 
+/// World positions of a character's left and right hand (wrist joints) at a scene time, when it has
+/// arms.
+pub type HandsAt<'a> = &'a dyn Fn(usize, f64) -> Option<[DVec3; 2]>;
+
+/// Which hands hold: both, or only the left (0) or right (1).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Grip {
+    Root,
+    Both,
+    One(usize),
+}
+
+/// The hold frame of a carrier: its root's ground frame moved to the holding hands.
+fn hold_frame(root: &DAffine3, hands: Option<[DVec3; 2]>, grip: Grip) -> DAffine3 {
+    let g = ground_frame(root);
+    let point = match (grip, hands) {
+        (Grip::Both, Some([l, r])) => 0.5 * (l + r),
+        (Grip::One(side), Some(h)) => h[side],
+        _ => return g,
+    };
+    DAffine3::from_rotation_translation(rotation_of(&g), point)
+}
+
+/// The hands that take a prop whose centre is at `centre`: the nearest, and the other when it is within
+/// 15 cm as near.
+fn grip_for(hands: Option<[DVec3; 2]>, centre: DVec3) -> Grip {
+    let Some([l, r]) = hands else {
+        return Grip::Root;
+    };
+    let (dl, dr) = (l.distance(centre), r.distance(centre));
+    if (dl - dr).abs() <= 0.15 {
+        Grip::Both
+    } else if dl < dr {
+        Grip::One(0)
+    } else {
+        Grip::One(1)
+    }
+}
+
 #[derive(Clone, Debug, PartialEq)]
 struct Carried {
     carriers: Vec<usize>,
+    grips: Vec<Grip>,
     pick_up: f64,
     put_down: f64,
-    /// Prop pose in each carrier's ground frame at the pick-up.
+    /// Prop pose in each carrier's hold frame at the pick-up.
     relative: Vec<DAffine3>,
     /// Pose at the put-down.
     end: DAffine3,
@@ -68,13 +111,15 @@ fn average(poses: &[DAffine3]) -> DAffine3 {
 
 impl PropMotion {
     /// Builds the motion of `spec`; `root_at(character, t)` is that character's root (joint 0) world
-    /// transform at scene time `t`.
+    /// transform at scene time `t`, `hands_at` its hands' world positions.
     pub fn new(
         spec: &PropSpec,
         scene: &LoadedScene,
         root_at: &dyn Fn(usize, f64) -> DAffine3,
+        hands_at: HandsAt<'_>,
     ) -> Self {
         let rest = rest_pose(spec);
+        let half = DVec3::new(0.0, 0.5 * spec.size[1], 0.0);
         let mut carried: Vec<Carried> = Vec::new();
         let mut pose = rest;
         for a in &spec.attachments {
@@ -83,19 +128,28 @@ impl PropMotion {
                 .iter()
                 .filter_map(|c| scene.character_index(c))
                 .collect();
+            let centre = pose.transform_point3(half);
+            let grips: Vec<Grip> = carriers
+                .iter()
+                .map(|&c| grip_for(hands_at(c, a.pick_up), centre))
+                .collect();
+            let frame = |c: usize, g: Grip, t: f64| hold_frame(&root_at(c, t), hands_at(c, t), g);
             let relative: Vec<DAffine3> = carriers
                 .iter()
-                .map(|&c| ground_frame(&root_at(c, a.pick_up)).inverse() * pose)
+                .zip(&grips)
+                .map(|(&c, &g)| frame(c, g, a.pick_up).inverse() * pose)
                 .collect();
             let end = average(
                 &carriers
                     .iter()
+                    .zip(&grips)
                     .zip(&relative)
-                    .map(|(&c, r)| ground_frame(&root_at(c, a.put_down)) * *r)
+                    .map(|((&c, &g), r)| frame(c, g, a.put_down) * *r)
                     .collect::<Vec<_>>(),
             );
             carried.push(Carried {
                 carriers,
+                grips,
                 pick_up: a.pick_up,
                 put_down: a.put_down,
                 relative,
@@ -110,9 +164,14 @@ impl PropMotion {
         }
     }
 
-    /// Pose at scene time `t`.
+    /// Pose at scene time `t` (`root_at` and `hands_at` as for [`PropMotion::new`]).
     #[must_use]
-    pub fn pose(&self, t: f64, root_at: &dyn Fn(usize, f64) -> DAffine3) -> DAffine3 {
+    pub fn pose(
+        &self,
+        t: f64,
+        root_at: &dyn Fn(usize, f64) -> DAffine3,
+        hands_at: HandsAt<'_>,
+    ) -> DAffine3 {
         let mut pose = self.rest;
         for c in &self.carried {
             if t < c.pick_up {
@@ -122,8 +181,9 @@ impl PropMotion {
                 let predictions: Vec<DAffine3> = c
                     .carriers
                     .iter()
+                    .zip(&c.grips)
                     .zip(&c.relative)
-                    .map(|(&k, r)| ground_frame(&root_at(k, t)) * *r)
+                    .map(|((&k, &g), r)| hold_frame(&root_at(k, t), hands_at(k, t), g) * *r)
                     .collect();
                 return average(&predictions);
             }

@@ -526,11 +526,22 @@ impl SceneEdit {
                 frame_at_time(&times[c].times, t),
             )
         };
+        let arms: Vec<Option<[crate::ik::Chain; 2]>> = scene
+            .characters
+            .iter()
+            .map(|c| crate::ik::arm_chains(&c.skeleton))
+            .collect();
+        let hands_at = |c: usize, t: f64| -> Option<[glam::DVec3; 2]> {
+            let [l, r] = arms[c]?;
+            let u = frame_at_time(&times[c].times, t);
+            let sk = &scene.characters[c].skeleton;
+            Some([l.end, r.end].map(|j| joint_world_at(sk, &clips[c], j, u).translation))
+        };
         let props: Vec<crate::props::PropMotion> = scene
             .scene
             .props
             .iter()
-            .map(|p| crate::props::PropMotion::new(p, scene, &root_at))
+            .map(|p| crate::props::PropMotion::new(p, scene, &root_at, &hands_at))
             .collect();
         let mut goals = Vec::new();
         for (ci, c) in scene.scene.constraints.iter().enumerate() {
@@ -565,7 +576,7 @@ impl SceneEdit {
                     scene::EffectorTarget::Prop { prop, offset } => {
                         let motion = props.iter().find(|m| m.name == *prop);
                         motion.zip(times[k].times.get(f)).map(|(m, t)| {
-                            m.pose(*t, &root_at)
+                            m.pose(*t, &root_at, &hands_at)
                                 * DAffine3::from_translation(glam::DVec3::from(*offset))
                         })
                     }
