@@ -670,7 +670,7 @@ fn scene_text_errors_without_files() {
         ),
         (
             "[]",
-            "s.json: (document): invalid length 0, expected struct Scene with 7 elements at line 1 column 2",
+            "s.json: (document): invalid length 0, expected struct Scene with 8 elements at line 1 column 2",
         ),
         (
             "{",

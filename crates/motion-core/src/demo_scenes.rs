@@ -6,8 +6,10 @@
 //! their annotated moments meet (a slap, a push, a hand-over, a grasp), and each meeting becomes
 //! constraints — a hard relative position of the two roots (Eq. 1) and a hard synchronisation of the two
 //! frames (Section 3.2), plus end-effector constraints putting the hands on the prop or the partner
-//! (Section 4.3). One character's start is pinned hard and is the handle of the scene's scripted drag
-//! ([`crate::scene::ScriptedDrag`]), which `troupe bench table1` replays.
+//! (Section 4.3). One character's start is pinned hard and anchored in time; the handle of the scene's
+//! scripted drag ([`crate::scene::ScriptedDrag`]), which `troupe bench table1` replays, is a hard pin at a
+//! moment that moves the interaction (where a chair or the first box is set down, the first hand-over),
+//! or the start itself where nothing rests on the ground (high five, adventure).
 //!
 //! [`build_all`] returns the scenes; `troupe scenes DIR` writes them (the committed files in
 //! `assets/scenes/` are its output, and a test checks they equal a fresh build).
@@ -64,6 +66,8 @@ const PALETTE: [[f32; 3]; 10] = [
 #[derive(Clone, Debug)]
 struct Placed {
     value: Value,
+    skeleton: crate::Skeleton,
+    clip: crate::Clip,
     frames: Vec<Frame>,
     seg_starts: Vec<usize>,
     froms: Vec<usize>,
@@ -84,6 +88,8 @@ pub struct SceneBuilder {
     fps: f64,
     /// Relative positions of meetings are soft (weight 30) rather than hard.
     pub soft_meetings: bool,
+    /// Props are carried with the carriers' roots, not their hands (clips whose arms do not hold them).
+    pub hold_by_root: bool,
 }
 
 fn err(m: impl Into<String>) -> MotionError {
@@ -113,6 +119,7 @@ impl SceneBuilder {
             script: Vec::new(),
             fps: procedural::FPS,
             soft_meetings: false,
+            hold_by_root: false,
         }
     }
 
@@ -127,8 +134,7 @@ impl SceneBuilder {
     fn load(
         &self,
         segs: &[Seg<'_>],
-        pos: [f64; 2],
-        heading_deg: f64,
+        placement: Option<([f64; 2], f64)>,
     ) -> Result<Placed, MotionError> {
         let segments: Vec<Value> = segs
             .iter()
@@ -143,8 +149,11 @@ impl SceneBuilder {
                 v
             })
             .collect();
-        let value = json!({"name": "x", "segments": segments,
-            "placement": {"position": [round(pos[0]), round(pos[1])], "heading_deg": round(heading_deg)}});
+        let mut value = json!({"name": "x", "segments": segments});
+        if let Some((pos, heading_deg)) = placement {
+            value["placement"] = json!({"position": [round(pos[0]), round(pos[1])],
+                "heading_deg": round(heading_deg)});
+        }
         // Load it as the scene loader will, with clip paths resolved in the clips directory's parent.
         let mut probe = value.clone();
         for s in probe["segments"].as_array_mut().into_iter().flatten() {
@@ -179,8 +188,11 @@ impl SceneBuilder {
             let (_, clip) = load_segment_source(&self.clips_dir, &seg, 1.0 / self.fps)?;
             start += s.to.unwrap_or(clip.frame_count()) - s.from;
         }
+        let (skeleton, clip) = (c.skeleton.clone(), c.clip.clone());
         Ok(Placed {
             value,
+            skeleton,
+            clip,
             frames,
             seg_starts,
             froms: segs.iter().map(|s| s.from).collect(),
@@ -197,13 +209,45 @@ impl SceneBuilder {
         heading_deg: f64,
         t0: f64,
     ) -> Result<usize, MotionError> {
-        let mut p = self.load(segs, pos, heading_deg)?;
+        let p = self.load(segs, Some((pos, heading_deg)))?;
+        Ok(self.push(name, p, t0))
+    }
+
+    /// Adds a character that keeps its clip's own world coordinates (a captured pair); returns its index.
+    pub fn add_captured(
+        &mut self,
+        name: &str,
+        segs: &[Seg<'_>],
+        t0: f64,
+    ) -> Result<usize, MotionError> {
+        let p = self.load(segs, None)?;
+        Ok(self.push(name, p, t0))
+    }
+
+    /// World position of joint `joint` of character `k` at frame `f` (before any editing).
+    #[must_use]
+    pub fn joint_world(&self, k: usize, f: usize, joint: &str) -> Option<DVec3> {
+        self.joint_transform(k, f, joint).map(|t| t.translation)
+    }
+
+    /// World transform of joint `joint` of character `k` at frame `f` (before any editing).
+    #[must_use]
+    pub fn joint_transform(&self, k: usize, f: usize, joint: &str) -> Option<glam::DAffine3> {
+        let c = &self.chars[k];
+        let j = c.skeleton.find(joint)?;
+        let mut w = Vec::new();
+        let f = f.min(c.clip.frame_count().saturating_sub(1));
+        c.clip.world_transforms(&c.skeleton, f, &mut w);
+        Some(w[j])
+    }
+
+    fn push(&mut self, name: &str, mut p: Placed, t0: f64) -> usize {
         p.value["name"] = json!(name);
         p.value["time_offset"] = json!(round(t0));
         p.value["color"] = json!(PALETTE[self.chars.len() % PALETTE.len()]);
         p.t0 = round(t0);
         self.chars.push(p);
-        Ok(self.chars.len() - 1)
+        self.chars.len() - 1
     }
 
     /// Adds a character placed so that at segment `seg`'s event `event` its root stands at `at` (world
@@ -218,9 +262,35 @@ impl SceneBuilder {
         at: Frame,
         time: f64,
     ) -> Result<usize, MotionError> {
-        let probe = self.load(segs, [0.0, 0.0], 0.0)?;
-        let e = self.event(segs[seg].clip, event)?;
-        let f = probe.seg_starts[seg] + e.frame - probe.froms[seg];
+        let e = self.event(segs[seg].clip, event)?.frame;
+        let probe = self.load(segs, Some(([0.0, 0.0], 0.0)))?;
+        let f = probe.seg_starts[seg] + e - probe.froms[seg];
+        self.place_probe(name, segs, probe, f, at, time)
+    }
+
+    /// Adds a character placed so that at its frame `f` its root stands at `at` and plays at `time`.
+    pub fn add_at_frame(
+        &mut self,
+        name: &str,
+        segs: &[Seg<'_>],
+        f: usize,
+        at: Frame,
+        time: f64,
+    ) -> Result<usize, MotionError> {
+        let probe = self.load(segs, Some(([0.0, 0.0], 0.0)))?;
+        self.place_probe(name, segs, probe, f, at, time)
+    }
+
+    fn place_probe(
+        &mut self,
+        name: &str,
+        segs: &[Seg<'_>],
+        probe: Placed,
+        f: usize,
+        at: Frame,
+        time: f64,
+    ) -> Result<usize, MotionError> {
+        let f = f.min(probe.frames.len().saturating_sub(1));
         let (pe, psi) = probe.frames[f];
         let h = at.1 - psi;
         let pos = at.0 - DQuat::from_rotation_y(h) * pe;
@@ -315,6 +385,15 @@ impl SceneBuilder {
             "other": b, "other_frame": fj, "hard": true}));
     }
 
+    /// Keeps `k`'s facing at frame `fk` relative to `j`'s at `fj` as it is (Eq. 2, hard).
+    pub fn face(&mut self, k: usize, fk: usize, j: usize, fj: usize) {
+        let (a, b) = (self.name(k), self.name(j));
+        self.constraints.push(
+            json!({"type": "relative_direction", "character": a, "frame": fk,
+            "other": b, "other_frame": fj, "hard": true}),
+        );
+    }
+
     /// Holds `k` relative to `j` over frames `[a, b]` of `k` (paired with `j`'s from `fj`; soft samples).
     pub fn keep_beside(&mut self, k: usize, range: [usize; 2], j: usize, fj: usize) {
         let (a, b) = (self.name(k), self.name(j));
@@ -402,12 +481,16 @@ impl SceneBuilder {
             "height": round(at.0.y.max(0.0))}));
     }
 
-    /// Characters `carriers` carry prop `prop` from `pick_up` to `put_down` (scene times).
+    /// Characters `carriers` carry prop `prop` from `pick_up` to `put_down` (scene times), in their
+    /// hands (or with their roots when [`SceneBuilder::hold_by_root`] is set).
     pub fn carry(&mut self, prop: &str, carriers: &[usize], pick_up: f64, put_down: f64) {
         let names: Vec<String> = carriers.iter().map(|&k| self.name(k)).collect();
-        self.attachments.entry(prop.to_owned()).or_default().push(
-            json!({"characters": names, "pick_up": round(pick_up), "put_down": round(put_down)}),
-        );
+        let mut a =
+            json!({"characters": names, "pick_up": round(pick_up), "put_down": round(put_down)});
+        if self.hold_by_root {
+            a["hold"] = json!("root");
+        }
+        self.attachments.entry(prop.to_owned()).or_default().push(a);
     }
 
     /// Adds a scripted drag of pin constraint `constraint`: `steps` targets moving it by `by` (x, z)
@@ -543,8 +626,10 @@ pub fn chair(clips: &Path) -> Result<Scene, MotionError> {
         (DVec3::new(start.0.x, 0.0, start.0.z), start.1),
     );
     b.carry("chair", &[l, r], b.time(l, fl_grasp), b.time(l, fl_release));
-    let handle = b.pin(l, 0, true);
+    // The start holds; the handle is where the chair is put down (the sitter follows it).
+    b.pin(l, 0, true);
     b.anchor_time(l, 0);
+    let handle = b.pin(l, fl_release, true);
     b.pin(s, 0, true);
     b.meet(r, fr_grasp, l, fl_grasp);
     b.meet(r, fr_release, l, fl_release);
@@ -685,10 +770,11 @@ pub fn stacking(clips: &Path) -> Result<Scene, MotionError> {
         b.hands_on_prop(c, fg, "pick_up", "grasp", &name, origin, at.1, None)?;
         let put = b.prop_at(c, fr, "put_down", "release")?;
         b.hands_on_prop(c, fr, "put_down", "release", &name, put.0, put.1, None)?;
-        let first = b.pin(c, 0, true);
+        b.pin(c, 0, true);
         if k == 0 {
-            handle = first;
+            // The handle is where the first box is set down: the wall follows it.
             b.anchor_time(c, 0);
+            handle = b.pin(c, fr, true);
         }
         // Each put-down beside the previous carrier's (Eq. 1), in the row order.
         if let Some((p, fp)) = prev {
@@ -731,6 +817,13 @@ fn relay_group(
     let origin = DVec3::new(box_at.0.x, 0.0, box_at.0.z);
     b.prop(&name, "box", procedural::BOX_SIZE, (origin, box_at.1));
     b.hands_on_prop(a, fg, "pick_up", "grasp", &name, origin, box_at.1, None)?;
+    // Where it takes the box, the first member's root stays by the resting box (Section 4.3's root
+    // constraint), so a drag elsewhere does not pull it away from its box.
+    let who = b.name(a);
+    b.constraints.push(
+        json!({"type": "prop_relative", "character": who, "frame": fg,
+        "prop": name, "hard": true}),
+    );
     let mut members = vec![a];
     let mut give_frame = b.frame(a, 1, "relay", "give")?;
     let mut picked = b.time(a, fg);
@@ -752,6 +845,7 @@ fn relay_group(
         let k = b.add_at_event(&format!("{tag}{m}"), segs, 0, "receive", at, t)?;
         let fr = b.frame(k, 0, "relay", "receive")?;
         b.meet(k, fr, prev, give_frame);
+        b.face(k, fr, prev, give_frame);
         // The box where the giver holds it out; both pairs of hands on it.
         let held = b.prop_at(prev, give_frame, "relay", "give")?;
         b.hands_on_prop(
@@ -780,8 +874,11 @@ fn relay_group(
 pub fn relay(clips: &Path) -> Result<Scene, MotionError> {
     let mut b = SceneBuilder::new(clips, "../clips");
     let members = relay_group(&mut b, "", [0.0, 0.0], 0.0, 0.0)?;
-    let handle = b.pin(members[0], 0, true);
+    // The first carrier's start holds; the handle is the first hand-over, which the others follow.
+    b.pin(members[0], 0, true);
     b.anchor_time(members[0], 0);
+    let first_give = b.frame(members[0], 1, "relay", "give")?;
+    let handle = b.pin(members[0], first_give, true);
     let mid = b.frames(members[1]) / 2;
     let at = b.ahead(members[1], mid, [0.0, 1.6], 90.0);
     let w = b.add(
@@ -813,7 +910,7 @@ pub fn relay(clips: &Path) -> Result<Scene, MotionError> {
 /// facing the way that group's last member faced, turned left by `8° + 1.2° · g`; it starts `0.8 s` later.
 /// Its first frame is held where it stands relative to the previous group's last member as that one
 /// takes its box (Eq. 1, soft: weight 30), so the copies form one chain; the first group's start is
-/// pinned hard and is the scripted drag's handle.
+/// pinned hard, and its first hand-over is the scripted drag's handle.
 pub fn spiral_relay(clips: &Path) -> Result<Scene, MotionError> {
     let mut b = SceneBuilder::new(clips, "../clips");
     let mut groups: Vec<Vec<usize>> = Vec::new();
@@ -841,8 +938,10 @@ pub fn spiral_relay(clips: &Path) -> Result<Scene, MotionError> {
         start = ([next.0.x, next.0.z], next.1.to_degrees());
         groups.push(members);
     }
-    let handle = b.pin(groups[0][0], 0, true);
+    b.pin(groups[0][0], 0, true);
     b.anchor_time(groups[0][0], 0);
+    let first_give = b.frame(groups[0][0], 1, "relay", "give")?;
+    let handle = b.pin(groups[0][0], first_give, true);
     let centre = b.root(groups[9][0], 0).0;
     let w1 = b.add(
         "watcher1",
@@ -861,7 +960,7 @@ pub fn spiral_relay(clips: &Path) -> Result<Scene, MotionError> {
     // A standing character is one rigid stretch: without a pin nothing holds it in place.
     b.pin(w1, 0, true);
     b.pin(w2, 0, true);
-    b.script(handle, [-2.0, -1.0], 24)?;
+    b.script(handle, [-1.2, -0.8], 24)?;
     b.finish(
         "spiral relay: 19 relay groups along a spiral (78 characters)",
         false,
@@ -890,6 +989,137 @@ impl SceneBuilder {
         }
         self.constraints.push(c);
     }
+}
+
+/// The high-five scene's shape from captured data (`../shared/mocap`): the CMU 18_01/19_01 pair walking
+/// up to each other and shaking hands, kept in its captured world frame, and a copy of the pair 4 m to
+/// the side whose handshake is synchronised with the first's. At each handshake the roots are held
+/// together (Eq. 1 and a synchronisation, hard) and A's right hand is put on B's (end effector over
+/// seven frames); the first pair's start is pinned and is the scripted drag's handle.
+pub fn high_five_from_mocap(mocap: &Path) -> Result<Scene, MotionError> {
+    let dir = std::fs::canonicalize(mocap).map_err(|e| MotionError::io(mocap, e))?;
+    let mut b = SceneBuilder::new(&dir, &dir.to_string_lossy().replace('\\', "/"));
+    let (sa, sb) = (
+        "cmu_18_01_walk_shake_hands_subjA",
+        "cmu_19_01_walk_shake_hands_subjB",
+    );
+    let a = b.add_captured("A", &[whole(sa)], 0.0)?;
+    let bb = b.add_captured("B", &[whole(sb)], 0.0)?;
+    let n = b.frames(a).min(b.frames(bb));
+    let gap = |f: usize| match (
+        b.joint_world(a, f, "RightHand"),
+        b.joint_world(bb, f, "RightHand"),
+    ) {
+        (Some(p), Some(q)) => p.distance(q),
+        _ => f64::INFINITY,
+    };
+    let shake = (0..n)
+        .min_by(|&i, &j| gap(i).total_cmp(&gap(j)))
+        .ok_or_else(|| err("the handshake pair has no frames"))?;
+    let ((pa, ha), (pb, hb)) = (b.root(a, 0), b.root(bb, 0));
+    let c = b.add("C", &[whole(sa)], [pa.x + 4.0, pa.z], ha.to_degrees(), 0.3)?;
+    let d = b.add("D", &[whole(sb)], [pb.x + 4.0, pb.z], hb.to_degrees(), 0.3)?;
+    let handle = b.pin(a, 0, true);
+    b.anchor_time(a, 0);
+    b.pin(c, 0, true);
+    for (x, y) in [(bb, a), (d, c)] {
+        b.meet(x, shake, y, shake);
+        b.face(x, shake, y, shake);
+    }
+    b.sync(c, shake, a, shake, 0.0);
+    // The captured grip: A's wrist in B's hand frame at the handshake (the wrists are centimetres
+    // apart, not coincident), which the end effector keeps.
+    let (ta, tb) = (
+        b.joint_transform(a, shake, "RightHand"),
+        b.joint_transform(bb, shake, "RightHand"),
+    );
+    let grip = match (ta, tb) {
+        (Some(ta), Some(tb)) => tb.inverse().transform_point3(ta.translation),
+        _ => return Err(err("the handshake pair has no right hands")),
+    };
+    let grip = [round(grip.x), round(grip.y), round(grip.z)];
+    for (x, y) in [(a, bb), (c, d)] {
+        let (name, other) = (b.name(x), b.name(y));
+        b.constraints.push(json!({"type": "end_effector", "character": name, "joint": "RightHand",
+            "frames": [shake.saturating_sub(3), shake + 3],
+            "target": {"joint": {"character": other, "joint": "RightHand", "offset": grip}}, "hard": true}));
+    }
+    b.script(handle, [-1.0, 0.6], 24)?;
+    b.finish(
+        "high five from captured data: two handshake pairs (CMU 18_01/19_01)",
+        false,
+    )
+}
+
+/// The relay scene's shape from captured data (`../shared/mocap`): four walkers (CMU 02_01) crossing in
+/// alternate directions, 0.44 m apart, each handing a box to the next as they pass; the box rides at each
+/// carrier's right front and both hands are held on it over the whole carry by end-effector constraints
+/// (the captured arms swing: refinement puts them on the box). Two standing bystanders (CMU 141_16).
+pub fn relay_from_mocap(mocap: &Path) -> Result<Scene, MotionError> {
+    let dir = std::fs::canonicalize(mocap).map_err(|e| MotionError::io(mocap, e))?;
+    let mut b = SceneBuilder::new(&dir, &dir.to_string_lossy().replace('\\', "/"));
+    // The captured arms swing: the box rides with the roots, and end effectors pose the arms on it.
+    b.hold_by_root = true;
+    let walk = "cmu_02_01_walk";
+    let a = b.add("A", &[whole(walk)], [0.0, 0.0], 0.0, 0.0)?;
+    let last = b.frames(a) - 1;
+    let (give, take) = ((last * 7) / 10, (last * 3) / 10);
+    // The box at the carrier's right front, its centre at 0.9 m.
+    let size = [0.36, 0.3, 0.3];
+    let box_local = [-0.22, 0.9 - 0.5 * size[1], 0.25];
+    let origin = b.world(a, 0, box_local);
+    let heading = b.root(a, 0).1;
+    b.prop("box", "box", size, (origin, heading));
+    b.pin(a, 0, true);
+    b.anchor_time(a, 0);
+    let handle = b.pin(a, give, true);
+    let mut members = vec![a];
+    let mut picked = 0.0;
+    for (i, name) in ["B", "C", "D"].iter().enumerate() {
+        let prev = members[i];
+        let at = b.ahead(prev, give, [0.5, -0.44], 180.0);
+        let t = b.time(prev, give);
+        let k = b.add_at_frame(name, &[whole(walk)], take, at, t)?;
+        b.meet(k, take, prev, give);
+        b.face(k, take, prev, give);
+        b.carry("box", &[prev], picked, t);
+        picked = t;
+        members.push(k);
+    }
+    let d = members[3];
+    b.carry("box", &[d], picked, b.time(d, last));
+    // Both hands on the box over each carry: box-local x is the first carrier's left.
+    for (i, &k) in members.iter().enumerate() {
+        let range = if i == 0 {
+            [0, give]
+        } else if i == 3 {
+            [take, last]
+        } else {
+            [take, give]
+        };
+        let sign = if i % 2 == 0 { 1.0 } else { -1.0 };
+        for (joint, x) in [("LeftHand", 0.2 * sign), ("RightHand", -0.2 * sign)] {
+            b.constraints.push(json!({"type": "end_effector", "character": b.name(k), "joint": joint,
+                "frames": range, "target": {"prop": {"prop": "box", "offset": [x, 0.5 * size[1], 0.0]}},
+                "hard": true}));
+        }
+    }
+    for (name, k, side) in [("E", members[1], 1.6), ("F", members[2], -1.6)] {
+        let at = b.ahead(k, take, [0.0, side], if side > 0.0 { -90.0 } else { 90.0 });
+        let w = b.add(
+            name,
+            &[whole("cmu_141_16_wave_hello")],
+            [at.0.x, at.0.z],
+            at.1.to_degrees(),
+            0.0,
+        )?;
+        b.pin(w, 0, true);
+    }
+    b.script(handle, [1.0, -0.8], 24)?;
+    b.finish(
+        "relay from captured data: four walkers hand a box on (CMU 02_01)",
+        false,
+    )
 }
 
 /// Every demo scene with its file name (`NAME.json`), built from the clips in `clips` (the scenes name

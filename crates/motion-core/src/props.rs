@@ -6,7 +6,8 @@
 //! the point between the hands that take it (the hand nearest the prop's centre, and the other hand too
 //! when it is about as near: both for a box, the inner one for a chair carried by two), turned with the
 //! carrier's facing only, so the box rises when the hands lift it and does not wobble with the pelvis's
-//! tilt. Without hands (a skeleton with no arms found) the root stands in for them. With two carriers
+//! tilt. Without hands (a skeleton with no arms found, or no hand within 27 cm of the prop's centre at the
+//! pick-up: a clip whose arms do not hold it) the root stands in for them. With two carriers
 //! the two predictions are averaged (positions, and rotations by slerp). End effectors then put the
 //! hands exactly on it ([`crate::refine`]), which is what the paper's Section 4.3 pairs with a root
 //! constraint near the prop.
@@ -49,13 +50,16 @@ fn hold_frame(root: &DAffine3, hands: Option<[DVec3; 2]>, grip: Grip) -> DAffine
 }
 
 /// The hands that take a prop whose centre is at `centre`: the nearest, and the other when it is within
-/// 15 cm as near.
+/// 15 cm as near; none (the root carries it) when no hand is within 27 cm of the centre — a clip whose
+/// arms do not hold the prop, which end effectors then bring to it.
 fn grip_for(hands: Option<[DVec3; 2]>, centre: DVec3) -> Grip {
     let Some([l, r]) = hands else {
         return Grip::Root;
     };
     let (dl, dr) = (l.distance(centre), r.distance(centre));
-    if (dl - dr).abs() <= 0.15 {
+    if dl.min(dr) > 0.27 {
+        Grip::Root
+    } else if (dl - dr).abs() <= 0.15 {
         Grip::Both
     } else if dl < dr {
         Grip::One(0)
@@ -131,7 +135,10 @@ impl PropMotion {
             let centre = pose.transform_point3(half);
             let grips: Vec<Grip> = carriers
                 .iter()
-                .map(|&c| grip_for(hands_at(c, a.pick_up), centre))
+                .map(|&c| match a.hold {
+                    crate::scene::Hold::Hands => grip_for(hands_at(c, a.pick_up), centre),
+                    crate::scene::Hold::Root => Grip::Root,
+                })
                 .collect();
             let frame = |c: usize, g: Grip, t: f64| hold_frame(&root_at(c, t), hands_at(c, t), g);
             let relative: Vec<DAffine3> = carriers

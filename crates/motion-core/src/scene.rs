@@ -185,6 +185,28 @@ pub struct Attachment {
     pub pick_up: f64,
     /// Scene time of the put-down, seconds.
     pub put_down: f64,
+    /// What carries it: the hands that take it (default), or the carriers' roots — for clips whose
+    /// arms do not hold it (captured walks), which end-effector constraints then pose on it.
+    #[serde(default, skip_serializing_if = "Hold::is_hands")]
+    pub hold: Hold,
+}
+
+/// What a carried prop moves with (see [`crate::props`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Hold {
+    /// The carriers' hands that take it.
+    #[default]
+    Hands,
+    /// The carriers' root ground frames.
+    Root,
+}
+
+impl Hold {
+    #[allow(clippy::trivially_copy_pass_by_ref)] // serde's `skip_serializing_if` passes a reference
+    fn is_hands(&self) -> bool {
+        *self == Self::Hands
+    }
 }
 
 /// Where an end effector should be.

@@ -402,10 +402,11 @@ impl Kkt {
         } else {
             f64::INFINITY
         };
-        if first.is_err() || !self.condition.is_finite() {
+        if first.is_err() || !(self.condition < 1e16) {
             // The zero multiplier block with AMD's order can meet a pivot that the dynamic
-            // regularisation replaces by ±δ only for the elimination to overflow later (long chains of
-            // hard rows through rigid segments do). Setting that block to `−δ I` makes the matrix
+            // regularisation replaces by ±δ only for the elimination to overflow later, or to leave a
+            // factorisation whose condition estimate is beyond any double's precision (long chains of
+            // hard rows through rigid segments do both). Setting that block to `−δ I` makes the matrix
             // quasi-definite, which factors stably in any symmetric order (Vanderbei 1995); iterative
             // refinement against the exact system then removes the perturbation (see `solve_with`).
             // If even that overflows, factor a more strongly regularised matrix (the `x` block too);

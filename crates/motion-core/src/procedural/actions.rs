@@ -4,7 +4,9 @@
 //! down, carrying a chair with a partner), each annotated with its moments of contact
 //! ([`crate::annotation`]).
 //!
-//! Every action is a set of keyed curves (monotone cubic, [`Pchip`]) on the scene clock of the clip:
+//! Every action is a set of keyed curves ([`Eased`]: each key a pose, eased in and out between keys with
+//! a quintic smoothstep, so every action starts and stops with zero velocity and acceleration) on the
+//! clip's clock:
 //! pelvis height change, pelvis forward shift, trunk forward and side lean, per-hand reach weight and
 //! target, and flight phases. The targets are in the *nominal* ground frame of the pelvis plan (its
 //! ground position and heading without the idle sway), so a box held in both hands keeps its place while
@@ -15,13 +17,41 @@ use std::collections::BTreeMap;
 use glam::DVec3;
 
 use super::{
-    ANKLE_HEIGHT, FPS, Pchip, Plan, SIDE_STYLE, Stance, Style, WALK_STYLE, bump, forward, leftward,
-    side_sign, synthesize,
+    ANKLE_HEIGHT, FPS, Plan, SIDE_STYLE, Stance, Style, WALK_STYLE, bump, forward, leftward,
+    side_sign, smootherstep, synthesize,
 };
 use crate::annotation::{
     ClipAnnotations, ClipEvent, EventKind, Partner, measure, root_frames, round_mm,
 };
 use crate::clip::Clip;
+
+/// Keyed values eased between keys: constant before the first and after the last key, and between two
+/// keys `v_i + (v_{i+1} − v_i)·s(u)` with the quintic smoothstep `s(u) = 10u³ − 15u⁴ + 6u⁵`.
+#[derive(Clone, Debug)]
+pub(super) struct Eased {
+    keys: Vec<(f64, f64)>,
+}
+
+impl Eased {
+    fn new(mut keys: Vec<(f64, f64)>) -> Self {
+        keys.sort_by(|a, b| a.0.total_cmp(&b.0));
+        Self { keys }
+    }
+
+    fn eval(&self, t: f64) -> f64 {
+        let k = &self.keys;
+        match k.len() {
+            0 => 0.0,
+            _ if t <= k[0].0 => k[0].1,
+            n if t >= k[n - 1].0 => k[n - 1].1,
+            _ => {
+                let i = k.partition_point(|p| p.0 <= t) - 1;
+                let (a, b) = (k[i], k[i + 1]);
+                a.1 + (b.1 - a.1) * smootherstep((t - a.0) / (b.0 - a.0))
+            }
+        }
+    }
+}
 
 /// A hand's reach at one time: blend weight (0 = the gait's own arm swing, 1 = the IK pose), wrist target
 /// and elbow pole in the ground frame.
@@ -35,9 +65,9 @@ pub(super) struct Reach {
 /// Keyed reach of one hand.
 #[derive(Clone, Debug)]
 struct ReachTrack {
-    weight: Pchip,
-    target: [Pchip; 3],
-    pole: [Pchip; 3],
+    weight: Eased,
+    target: [Eased; 3],
+    pole: [Eased; 3],
 }
 
 /// A reach key: `(time, weight, target, pole)`, target and pole in the ground frame (+X left, +Z ahead).
@@ -46,7 +76,7 @@ type ReachKey = (f64, f64, [f64; 3], [f64; 3]);
 impl ReachTrack {
     fn new(keys: &[ReachKey]) -> Self {
         let curve =
-            |f: &dyn Fn(&ReachKey) -> f64| Pchip::new(keys.iter().map(|k| (k.0, f(k))).collect());
+            |f: &dyn Fn(&ReachKey) -> f64| Eased::new(keys.iter().map(|k| (k.0, f(k))).collect());
         Self {
             weight: curve(&|k| k.1),
             target: [curve(&|k| k.2[0]), curve(&|k| k.2[1]), curve(&|k| k.2[2])],
@@ -85,16 +115,16 @@ struct Flight {
 /// Actions layered over a gait plan; all empty by default (plain gaits).
 #[derive(Clone, Debug, Default)]
 pub(super) struct Actions {
-    crouch: Option<Pchip>,
-    shift: Option<Pchip>,
-    lean: Option<Pchip>,
-    side_lean: Option<Pchip>,
+    crouch: Option<Eased>,
+    shift: Option<Eased>,
+    lean: Option<Eased>,
+    side_lean: Option<Eased>,
     reach: [Option<ReachTrack>; 2],
     flights: Vec<Flight>,
 }
 
-fn curve(keys: &[(f64, f64)]) -> Option<Pchip> {
-    Some(Pchip::new(keys.to_vec()))
+fn curve(keys: &[(f64, f64)]) -> Option<Eased> {
+    Some(Eased::new(keys.to_vec()))
 }
 
 impl Actions {
@@ -375,8 +405,8 @@ enum PropAt {
     /// A prop offset from one hand: `offset` is the hand's position in the prop's frame (the prop facing
     /// the character's way).
     FromHand(&'static str, [f64; 3], [f64; 3]),
-    /// At a fixed place of the ground frame.
-    Fixed([f64; 3], [f64; 3]),
+    /// On the ground under a joint, offset `(x, z)` from it in the ground frame.
+    UnderJoint(&'static str, [f64; 2], [f64; 3]),
 }
 
 #[derive(Clone, Debug)]
@@ -443,7 +473,10 @@ fn annotate_events(name: &str, clip: &Clip, specs: &[EventSpec]) -> ClipAnnotati
                 Some(PropAt::FromHand(hand, offset, size)) => {
                     (at(hand).map(|h| h - DVec3::from_array(offset)), Some(size))
                 }
-                Some(PropAt::Fixed(origin, size)) => (Some(DVec3::from_array(origin)), Some(size)),
+                Some(PropAt::UnderJoint(joint, d, size)) => (
+                    at(joint).map(|j| DVec3::new(j.x + d[0], 0.0, j.z + d[1])),
+                    Some(size),
+                ),
                 None => (None, None),
             };
             e.prop = prop.map(round_mm);
@@ -557,6 +590,7 @@ fn relay() -> (Plan, Vec<EventSpec>) {
     let receive = 1.2;
     let mut planner = Planner::stand(DVec3::ZERO, 0.0, 1.7);
     let heading = planner.pivot(0.0, std::f64::consts::PI, 4);
+    let turned = planner.time;
     planner.time += 0.1;
     planner.walk(&[0.3, 0.5, 0.6, 0.6, 0.6, 0.5, 0.3], 0, heading);
     let stop = planner.time;
@@ -579,6 +613,13 @@ fn relay() -> (Plan, Vec<EventSpec>) {
             (stop, 0.0),
             (give, 0.12),
             (give + 0.8, 0.0),
+        ]),
+        // Knees a little bent while turning on the spot, so the first lift of each foot is gentle.
+        crouch: curve(&[
+            (1.3, 0.0),
+            (1.7, -0.04),
+            (turned - 0.1, -0.04),
+            (turned + 0.3, 0.0),
         ]),
         ..Actions::default()
     };
@@ -662,7 +703,7 @@ fn push() -> (Plan, Vec<EventSpec>) {
     let actions = Actions {
         reach: both_hands(&[
             (hit - 0.9, 0.0, LOW),
-            (hit - 0.35, 1.0, [0.17, 1.25, 0.3]),
+            (hit - 0.45, 1.0, [0.17, 1.25, 0.3]),
             (hit, 1.0, chest),
             (hit + 0.15, 1.0, chest),
             (hit + 1.0, 0.0, LOW),
@@ -703,11 +744,11 @@ fn pushed() -> (Plan, Vec<EventSpec>) {
         ]),
         crouch: curve(&[(hit, 0.0), (hit + 0.3, -0.05), (hit + 1.2, 0.0)]),
         reach: [0, 1].map(|side| {
-            let pole = [0.8 * side_sign(side), -0.5, -0.2];
+            let pole = [0.2 * side_sign(side), -0.2, -1.0];
             Some(ReachTrack::new(&[
                 (hit, 0.0, side_target(side, LOW), pole),
-                (hit + 0.25, 0.9, side_target(side, flail), pole),
-                (hit + 0.7, 0.6, side_target(side, flail), pole),
+                (hit + 0.45, 0.75, side_target(side, flail), pole),
+                (hit + 0.8, 0.55, side_target(side, flail), pole),
                 (hit + 1.6, 0.0, side_target(side, LOW), pole),
             ]))
         }),
@@ -840,7 +881,7 @@ fn dodge() -> (Plan, Vec<EventSpec>) {
         lean: curve(&[(0.9, 0.0), (at, 0.25), (at + 1.3, 0.0)]),
         reach: both_hands(&[
             (0.9, 0.0, LOW),
-            (at, 0.6, [0.25, 1.2, 0.3]),
+            (at + 0.2, 0.6, [0.25, 1.2, 0.3]),
             (at + 1.2, 0.0, LOW),
         ]),
         ..Actions::default()
@@ -875,8 +916,8 @@ fn shrink_back() -> (Plan, Vec<EventSpec>) {
         reach: [0, 1].map(|side| {
             let pole = [0.4 * side_sign(side), -1.0, 0.1];
             Some(ReachTrack::new(&[
-                (at - 0.05, 0.0, side_target(side, LOW), pole),
-                (at + 0.3, 1.0, side_target(side, guard), pole),
+                (at - 0.1, 0.0, side_target(side, LOW), pole),
+                (at + 0.5, 1.0, side_target(side, guard), pole),
                 (at + 1.4, 1.0, side_target(side, guard), pole),
                 (at + 2.2, 0.0, side_target(side, LOW), pole),
             ]))
@@ -909,7 +950,7 @@ fn sit_down() -> (Plan, Vec<EventSpec>) {
     };
     let events = vec![with_prop(
         event("sit", EventKind::Sit, seated, &["Hips"]),
-        PropAt::Fixed([0.0, 0.0, -0.33], CHAIR_SIZE),
+        PropAt::UnderJoint("Hips", [0.0, -0.03], CHAIR_SIZE),
     )];
     (plan(feet, WALK_STYLE, 5.0, actions), events)
 }
