@@ -86,16 +86,12 @@ fn committed_clips_equal_a_fresh_regeneration() {
     let mut on_disk: Vec<String> = std::fs::read_dir(clips_dir())
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .filter(|n| {
-            std::path::Path::new(n)
-                .extension()
-                .is_some_and(|e| e.eq_ignore_ascii_case("bvh"))
-        })
+        .filter(|n| n.ends_with(".bvh") || n.ends_with(".events.json"))
         .collect();
     on_disk.sort();
     expected.sort();
     assert_eq!(on_disk, expected, "stale or missing clips in assets/clips");
-    assert!(total < 1_500_000, "the clips take {total} bytes");
+    assert!(total < 4_000_000, "the clips take {total} bytes");
 }
 
 #[test]

@@ -456,8 +456,15 @@ impl EditorState {
     fn discrete_edit(&mut self) -> Result<usize, String> {
         let start = Instant::now();
         let file = self.file();
-        let outcome = motion_graph::scene_edit::edit_scene(&self.scene, &file, 20)
-            .map_err(|e| e.to_string())?;
+        let outcome = match motion_graph::scene_edit::edit_scene(&self.scene, &file, 20) {
+            Ok(outcome) => outcome,
+            Err(e) => {
+                // The motion-graph pieces do not solve where the scene's own clips do (their stationary
+                // stretches can differ by a frame): the drag's continuous result stands.
+                self.status.message = Some(format!("discrete editing skipped: {e}"));
+                return Ok(0);
+            }
+        };
         if outcome.changes.is_empty() {
             return Ok(0);
         }
@@ -465,7 +472,18 @@ impl EditorState {
             .scene
             .resolve(&self.scene.base_dir, &file)
             .map_err(|e| e.to_string())?;
-        let edit = SceneEdit::new(&loaded, Options::default(), &file).map_err(|e| e.to_string())?;
+        let edit = match SceneEdit::new(&loaded, Options::default(), &file) {
+            Ok(edit) => edit,
+            Err(e) => {
+                // The changed clips do not solve under the scene's hard constraints (a stationary
+                // stretch moved under a relative constraint, say): keep the continuous result, say why.
+                self.status.message = Some(format!(
+                    "discrete editing: {} changes left out, the changed scene does not solve: {e}",
+                    outcome.changes.len()
+                ));
+                return Ok(0);
+            }
+        };
         self.scene = loaded;
         self.edit = edit;
         self.status.solve_ms = start.elapsed().as_secs_f64() * 1e3;

@@ -276,3 +276,85 @@ fn scene_errors_name_the_json_path_in_one_line() {
         "{line}"
     );
 }
+
+#[test]
+fn bench_table1_prints_the_table_and_writes_json_and_a_plot() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = troupe(&[
+        "bench".as_ref(),
+        "table1".as_ref(),
+        "--scene".as_ref(),
+        "high-five".as_ref(),
+        "--out".as_ref(),
+        dir.path().as_os_str(),
+    ]);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    // Our row beside the paper's (4 characters, 45.8 ms discrete, 58.9 ms Laplacian).
+    let row = stdout
+        .lines()
+        .find(|l| l.starts_with("high-five"))
+        .unwrap_or_else(|| panic!("no high-five row: {stdout}"));
+    assert!(row.contains("45.8") && row.contains("58.9"), "{row}");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("table1.json")).unwrap())
+            .unwrap();
+    let r = &json[0];
+    assert_eq!(r["scene"], "high-five");
+    assert_eq!(r["characters"], 4);
+    assert_eq!(r["laplacian_ms"].as_array().unwrap().len(), 24);
+    assert_eq!(r["discrete_ms"].as_array().unwrap().len(), 24);
+    let [median, p95] = [0, 1].map(|i| r["laplacian_median_p95"][i].as_f64().unwrap());
+    assert!(median > 0.0 && median <= p95, "{median} {p95}");
+    let svg = std::fs::read_to_string(dir.path().join("table1.svg")).unwrap();
+    assert!(
+        svg.starts_with("<svg") && svg.contains("polyline") && svg.trim_end().ends_with("</svg>")
+    );
+}
+
+#[test]
+fn scenes_writes_the_demo_scenes_that_the_repository_ships() {
+    let dir = tempfile::tempdir().unwrap();
+    let scenes = dir.path().join("scenes");
+    let clips = workspace_root().join("assets").join("clips");
+    let out = troupe(&[
+        "scenes".as_ref(),
+        scenes.as_os_str(),
+        "--clips".as_ref(),
+        clips.as_os_str(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(
+        files_in(&scenes),
+        [
+            "adventure.json",
+            "chair.json",
+            "high-five.json",
+            "relay.json",
+            "spiral-relay.json",
+            "stacking.json"
+        ]
+    );
+    let committed =
+        std::fs::read_to_string(workspace_root().join("assets/scenes/high-five.json")).unwrap();
+    let fresh = std::fs::read_to_string(scenes.join("high-five.json")).unwrap();
+    assert_eq!(committed, fresh);
+    // A missing clips directory is a one-line error, and nothing is written.
+    let empty = dir.path().join("nothing");
+    let out = troupe(&[
+        "scenes".as_ref(),
+        empty.as_os_str(),
+        "--clips".as_ref(),
+        dir.path().join("no-clips").as_os_str(),
+    ]);
+    one_line_error(&out);
+    assert!(!empty.exists());
+}

@@ -907,7 +907,8 @@ pub fn relay(clips: &Path) -> Result<Scene, MotionError> {
 /// bystanders at the centre: 78 characters.
 ///
 /// Procedure: group `g`'s first member starts 1.2 m beyond the spot where group `g − 1` put its box down,
-/// facing the way that group's last member faced, turned left by `8° + 1.2° · g`; it starts `0.8 s` later.
+/// facing back towards it (it turns round with its box, as every member does) and turned left by
+/// `36° + 1.5° · g`, so the relay winds inwards; it starts `0.8 s` later.
 /// Its first frame is held where it stands relative to the previous group's last member as that one
 /// takes its box (Eq. 1, soft: weight 30), so the copies form one chain; the first group's start is
 /// pinned hard, and its first hand-over is the scripted drag's handle.
@@ -933,8 +934,10 @@ pub fn spiral_relay(clips: &Path) -> Result<Scene, MotionError> {
             let fr = b.frame(pd, 0, "relay", "receive")?;
             b.meet_space(members[0], 0, pd, fr, false);
         }
-        let turn = 8.0 + 1.2 * g as f64;
-        let next = b.ahead(d, last, [1.2, 0.0], turn);
+        // The next group picks its box up facing back along the way (its first member turns round
+        // with the box, as every member does), turned a little more each time: a spiral winding in.
+        let turn = 36.0 + 1.5 * g as f64;
+        let next = b.ahead(d, last, [1.2, 0.0], 180.0 + turn);
         start = ([next.0.x, next.0.z], next.1.to_degrees());
         groups.push(members);
     }

@@ -1,0 +1,63 @@
+//! Every shipped paper scene opens in the editor's state, plays, takes a live drag of its scripted
+//! handle (with discrete editing where the scene enables it), and undoes back to the file it opened.
+
+use std::path::Path;
+
+use glam::DVec2;
+use motion_core::scene::Constraint;
+use troupe_editor::state::{Command, EditorState};
+
+#[test]
+fn every_paper_scene_opens_plays_edits_and_undoes() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/scenes");
+    for name in [
+        "high-five",
+        "chair",
+        "adventure",
+        "stacking",
+        "relay",
+        "spiral-relay",
+    ] {
+        let mut s = EditorState::open(&dir.join(format!("{name}.json"))).unwrap();
+        let original = s.scene_text().unwrap();
+        // Plays.
+        s.apply(Command::Play(true)).unwrap();
+        s.tick(0.5);
+        assert!(s.playhead > 0.49, "{name}: playhead {}", s.playhead);
+        s.apply(Command::Play(false)).unwrap();
+        // Drags the scripted handle through the first third of its script.
+        let script = s.scene.scene.script[0].clone();
+        let Constraint::PinPosition {
+            character, frames, ..
+        } = s.scene.scene.constraints[script.constraint].clone()
+        else {
+            panic!("{name}: the script moves a pin");
+        };
+        let k = s.scene.character_index(&character).unwrap();
+        let frame = frames.bounds().0;
+        s.apply(Command::BeginDrag {
+            character: k,
+            frame,
+        })
+        .unwrap();
+        let steps = &script.targets[..script.targets.len() / 3];
+        for t in steps {
+            s.apply(Command::DragTo { target: *t }).unwrap();
+        }
+        s.apply(Command::EndDrag).unwrap();
+        let last = steps[steps.len() - 1];
+        let at = s.edited_points(k)[frame];
+        assert!(
+            (at - DVec2::new(last[0], last[1])).length() < 1e-6,
+            "{name}: the handle is at {at}, not {last:?}"
+        );
+        assert!(s.is_modified());
+        s.apply(Command::Undo).unwrap();
+        assert_eq!(s.scene_text().unwrap(), original, "{name}: undo");
+        println!(
+            "{name}: {} characters, dragged {} steps and undone",
+            s.scene.characters.len(),
+            steps.len()
+        );
+    }
+}
