@@ -696,6 +696,14 @@ fn scene_text_errors_without_files() {
             r#"{"version": 1, "frame_rate": 0, "characters": []}"#,
             "s.json: frame_rate: 0 is not a frame rate in (0, 1000]",
         ),
+        (
+            r#"{"version": 1, "characters": [], "script": [{"constraint": 0, "targets": [[0, 0]]}]}"#,
+            "s.json: script[0].constraint: constraint 0 is not a pin_position (a scripted drag moves a pin)",
+        ),
+        (
+            r#"{"version": 1, "characters": [], "script": [{"constraint": 0, "targets": [[0, "x"]]}]}"#,
+            "s.json: script[0].targets[0][1]: invalid type: string \"x\", expected f64 at line 1 column 81",
+        ),
     ];
     let mut failures = Vec::new();
     for (text, expected) in cases {

@@ -402,7 +402,7 @@ impl Kkt {
         } else {
             f64::INFINITY
         };
-        if first.is_err() || !(self.condition < 1e16) {
+        if first.is_err() || !(self.condition < 1e13) {
             // The zero multiplier block with AMD's order can meet a pivot that the dynamic
             // regularisation replaces by ±δ only for the elimination to overflow later, or to leave a
             // factorisation whose condition estimate is beyond any double's precision (long chains of
@@ -648,13 +648,32 @@ impl Kkt {
             let lambda = sol.split_off(n);
             return Ok((sol, lambda));
         }
-        let hx = hard.mul(&sol[..n]);
-        let worst = hx
-            .iter()
-            .zip(hard_rhs)
-            .map(|(a, b)| (a - b).abs())
-            .fold(0.0, f64::max);
-        if worst > HARD_TOLERANCE * scale {
+        let worst_of = |sol: &[f64]| {
+            hard.mul(&sol[..n])
+                .iter()
+                .zip(hard_rhs)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max)
+        };
+        let mut worst = worst_of(&sol);
+        // An ill-conditioned but consistent system (a condition estimate near 1e13) can need more
+        // refinement than the usual two steps; a contradiction does not converge however long we go.
+        let mut extra = 0;
+        while worst > HARD_TOLERANCE * scale && extra < 20 && worst.is_finite() {
+            self.residual(soft, soft_rhs, hard, hard_rhs, &sol, &mut r);
+            self.solve_raw(&mut r);
+            for (s, d) in sol.iter_mut().zip(&r) {
+                *s += d;
+            }
+            let next = worst_of(&sol);
+            extra += 1;
+            if !(next < 0.5 * worst) {
+                worst = next;
+                break;
+            }
+            worst = next;
+        }
+        if !(worst <= HARD_TOLERANCE * scale) {
             return Err(KktError::Singular {
                 residual: worst,
                 condition: self.condition,
