@@ -3,6 +3,9 @@
 //! files, their feet plant, no joint flips, speeds are plausible, knees bend forwards, and the annotated
 //! moments are what they say (hands on the box's sides, hands meeting a partner's, hips on the seat).
 
+#![allow(clippy::unwrap_used)] // in tests a panic is a failing test, which is what we want
+#![allow(clippy::print_stdout)] // the tests print the measurements they assert on
+
 use glam::DVec3;
 use motion_core::annotation::{ClipAnnotations, from_ground_frame, root_frames};
 use motion_core::io::bvh::{self, BvhOptions};
@@ -207,7 +210,7 @@ fn a_jump_leaves_the_ground_and_a_carry_keeps_the_box_steady() {
         notes.event("takeoff").unwrap().frame,
         notes.event("land").unwrap().frame,
     );
-    let mid = (takeoff + land) / 2;
+    let mid = takeoff.midpoint(land);
     for foot in ["LeftToe", "RightToe"] {
         let y = world_at(skel, clip, mid, foot).y;
         println!("jump: {foot} {y:.3} m up at mid-flight");
@@ -218,11 +221,9 @@ fn a_jump_leaves_the_ground_and_a_carry_keeps_the_box_steady() {
     let mut spread = 0.0f64;
     let first =
         motion_core::annotation::to_ground_frame(frames[0], world_at(skel, clip, 0, "LeftHand"));
-    for f in 0..clip.frame_count() {
-        let local = motion_core::annotation::to_ground_frame(
-            frames[f],
-            world_at(skel, clip, f, "LeftHand"),
-        );
+    for (f, frame) in frames.iter().enumerate() {
+        let local =
+            motion_core::annotation::to_ground_frame(*frame, world_at(skel, clip, f, "LeftHand"));
         spread = spread.max(local.distance(first));
     }
     println!("carry: the left hand moves {spread:.3} m in the root's frame");

@@ -3,6 +3,9 @@
 //! interactions (hands on props and partners, synchronised moments) — without `../shared`. The variants
 //! built from captured data run when `../shared` is there.
 
+#![allow(clippy::unwrap_used)] // in tests a panic is a failing test, which is what we want
+#![allow(clippy::print_stdout)] // the tests print the measurements they assert on
+
 use motion_core::constraints::Target;
 use motion_core::demo_scenes;
 use motion_core::laplacian::Options;
@@ -168,8 +171,8 @@ fn the_high_five_slaps_stay_together_after_the_drag() {
     }
     // All four slap at the same moment.
     let t0 = times[0].times[slap];
-    for k in 1..4 {
-        assert!((times[k].times[slap] - t0).abs() < 1e-6);
+    for path in &times[1..4] {
+        assert!((path.times[slap] - t0).abs() < 1e-6);
     }
     // The drag moved the pair: A's path is no longer the original one.
     let original = &edit.paths.specs[0].points;

@@ -86,7 +86,13 @@ fn committed_clips_equal_a_fresh_regeneration() {
     let mut on_disk: Vec<String> = std::fs::read_dir(clips_dir())
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .filter(|n| n.ends_with(".bvh") || n.ends_with(".events.json"))
+        .filter(|n| {
+            let lower = n.to_ascii_lowercase();
+            std::path::Path::new(&lower)
+                .extension()
+                .is_some_and(|e| e == "bvh")
+                || lower.ends_with(".events.json")
+        })
         .collect();
     on_disk.sort();
     expected.sort();

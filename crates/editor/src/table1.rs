@@ -6,6 +6,7 @@
 //! evaluation (Algorithm 1: enumerate, prune, evaluate, apply the best change) and of Laplacian editing
 //! (the continuous drag update with factor reuse). Printed beside the paper's figures, and written as JSON
 //! and an SVG plot of per-update latency over the drag.
+#![allow(clippy::print_stdout)] // a command's output
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};

@@ -189,16 +189,15 @@ impl SceneView {
         let hands_at = |c: usize, time: f64| state.hands_at(c, time);
         for spec in &state.scene.scene.props {
             let motion = PropMotion::new(spec, &state.scene, &root_at, &hands_at);
-            let pose = motion.pose(t, &root_at, &hands_at);
-            let size = DVec3::from(spec.size);
-            let m = DMat4::from(pose)
-                * DMat4::from_translation(DVec3::new(0.0, size.y * 0.5, 0.0))
-                * DMat4::from_scale(size);
-            frame.meshes.push(DrawMesh {
-                mesh: self.box_index,
-                color: [0.62, 0.47, 0.30],
-                joints: vec![m.as_mat4()],
-            });
+            let pose = DMat4::from(motion.pose(t, &root_at, &hands_at));
+            for (centre, size) in prop_parts(spec) {
+                let m = pose * DMat4::from_translation(centre) * DMat4::from_scale(size);
+                frame.meshes.push(DrawMesh {
+                    mesh: self.box_index,
+                    color: [0.62, 0.47, 0.30],
+                    joints: vec![m.as_mat4()],
+                });
+            }
         }
         Self::lines(state, &mut frame.lines);
         Self::effector_lines(state, &poses, &mut frame.lines);
@@ -426,4 +425,34 @@ pub fn ground_under(view_proj: &Mat4, px: [f32; 2], size: [f32; 2]) -> Option<DV
     }
     let g = a + d * s;
     Some(DVec2::new(f64::from(g.x), f64::from(g.z)))
+}
+
+/// The boxes a prop is drawn with, as `(centre, size)` in its frame (origin at the centre of its base):
+/// a box is one; a chair is a seat at half its height, four legs under it and a backrest behind (−Z,
+/// the sitter facing +Z).
+#[must_use]
+pub fn prop_parts(spec: &motion_core::scene::PropSpec) -> Vec<(DVec3, DVec3)> {
+    let [w, h, d] = spec.size;
+    match spec.kind {
+        motion_core::scene::PropKind::Box => {
+            vec![(DVec3::new(0.0, 0.5 * h, 0.0), DVec3::new(w, h, d))]
+        }
+        motion_core::scene::PropKind::Chair => {
+            let (seat, t) = (0.5 * h, 0.04_f64.min(0.2 * w));
+            let mut parts = vec![
+                (DVec3::new(0.0, seat - 0.5 * t, 0.0), DVec3::new(w, t, d)),
+                (
+                    DVec3::new(0.0, 0.5 * (seat + h), -0.5 * (d - t)),
+                    DVec3::new(w, h - seat, t),
+                ),
+            ];
+            for (sx, sz) in [(1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0)] {
+                parts.push((
+                    DVec3::new(sx * 0.5 * (w - t), 0.5 * (seat - t), sz * 0.5 * (d - t)),
+                    DVec3::new(t, seat - t, t),
+                ));
+            }
+            parts
+        }
+    }
 }

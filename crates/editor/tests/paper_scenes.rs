@@ -1,6 +1,9 @@
 //! Every shipped paper scene opens in the editor's state, plays, takes a live drag of its scripted
 //! handle (with discrete editing where the scene enables it), and undoes back to the file it opened.
 
+#![allow(clippy::unwrap_used)] // in tests a panic is a failing test, which is what we want
+#![allow(clippy::print_stdout)] // the tests print the measurements they assert on
+
 use std::path::Path;
 
 use glam::DVec2;

@@ -265,7 +265,7 @@ impl SceneBuilder {
         let e = self.event(segs[seg].clip, event)?.frame;
         let probe = self.load(segs, Some(([0.0, 0.0], 0.0)))?;
         let f = probe.seg_starts[seg] + e - probe.froms[seg];
-        self.place_probe(name, segs, probe, f, at, time)
+        self.place_probe(name, segs, &probe, f, at, time)
     }
 
     /// Adds a character placed so that at its frame `f` its root stands at `at` and plays at `time`.
@@ -278,14 +278,14 @@ impl SceneBuilder {
         time: f64,
     ) -> Result<usize, MotionError> {
         let probe = self.load(segs, Some(([0.0, 0.0], 0.0)))?;
-        self.place_probe(name, segs, probe, f, at, time)
+        self.place_probe(name, segs, &probe, f, at, time)
     }
 
     fn place_probe(
         &mut self,
         name: &str,
         segs: &[Seg<'_>],
-        probe: Placed,
+        probe: &Placed,
         f: usize,
         at: Frame,
         time: f64,
@@ -412,6 +412,7 @@ impl SceneBuilder {
     }
 
     /// Puts joint `joint` of `k` on joint `other_joint` of `j` at `j`'s frame `fj`, at `k`'s frame `fk`.
+    #[allow(clippy::too_many_arguments)]
     pub fn hand_on_joint(
         &mut self,
         k: usize,
@@ -994,7 +995,7 @@ impl SceneBuilder {
     }
 }
 
-/// The high-five scene's shape from captured data (`../shared/mocap`): the CMU 18_01/19_01 pair walking
+/// The high-five scene's shape from captured data (`../shared/mocap`): the CMU `18_01`/`19_01` pair walking
 /// up to each other and shaking hands, kept in its captured world frame, and a copy of the pair 4 m to
 /// the side whose handshake is synchronised with the first's. At each handshake the roots are held
 /// together (Eq. 1 and a synchronisation, hard) and A's right hand is put on B's (end effector over
@@ -1054,10 +1055,10 @@ pub fn high_five_from_mocap(mocap: &Path) -> Result<Scene, MotionError> {
     )
 }
 
-/// The relay scene's shape from captured data (`../shared/mocap`): four walkers (CMU 02_01) crossing in
+/// The relay scene's shape from captured data (`../shared/mocap`): four walkers (CMU `02_01`) crossing in
 /// alternate directions, 0.44 m apart, each handing a box to the next as they pass; the box rides at each
 /// carrier's right front and both hands are held on it over the whole carry by end-effector constraints
-/// (the captured arms swing: refinement puts them on the box). Two standing bystanders (CMU 141_16).
+/// (the captured arms swing: refinement puts them on the box). Two standing bystanders (CMU `141_16`).
 pub fn relay_from_mocap(mocap: &Path) -> Result<Scene, MotionError> {
     let dir = std::fs::canonicalize(mocap).map_err(|e| MotionError::io(mocap, e))?;
     let mut b = SceneBuilder::new(&dir, &dir.to_string_lossy().replace('\\', "/"));

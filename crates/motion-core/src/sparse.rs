@@ -402,7 +402,7 @@ impl Kkt {
         } else {
             f64::INFINITY
         };
-        if first.is_err() || !(self.condition < 1e13) {
+        if first.is_err() || !self.condition.is_finite() || self.condition >= 1e13 {
             // The zero multiplier block with AMD's order can meet a pivot that the dynamic
             // regularisation replaces by ±δ only for the elimination to overflow later, or to leave a
             // factorisation whose condition estimate is beyond any double's precision (long chains of
@@ -667,13 +667,13 @@ impl Kkt {
             }
             let next = worst_of(&sol);
             extra += 1;
-            if !(next < 0.5 * worst) {
+            if next.is_nan() || next >= 0.5 * worst {
                 worst = next;
                 break;
             }
             worst = next;
         }
-        if !(worst <= HARD_TOLERANCE * scale) {
+        if worst.is_nan() || worst > HARD_TOLERANCE * scale {
             return Err(KktError::Singular {
                 residual: worst,
                 condition: self.condition,

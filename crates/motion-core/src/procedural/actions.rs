@@ -123,6 +123,7 @@ pub(super) struct Actions {
     flights: Vec<Flight>,
 }
 
+#[allow(clippy::unnecessary_wraps)] // it fills the optional curves of `Actions`
 fn curve(keys: &[(f64, f64)]) -> Option<Eased> {
     Some(Eased::new(keys.to_vec()))
 }
