@@ -48,6 +48,11 @@ pub struct TroupeApp {
     open_path: String,
     import_path: String,
     prop_choice: usize,
+    /// Annotation being made: event name, kind, and whether the partner / prop take part.
+    event_name: String,
+    event_kind: usize,
+    with_partner: bool,
+    with_prop: bool,
     /// Milliseconds the last viewport draw took (CPU side: frame building, uploads).
     pub draw_ms: f64,
     /// Where the viewport was last drawn (points), for tests that drive it.
@@ -93,6 +98,10 @@ impl TroupeApp {
             open_path: save_as.clone(),
             import_path: String::new(),
             prop_choice: 0,
+            event_name: "contact".into(),
+            event_kind: 0,
+            with_partner: false,
+            with_prop: false,
             save_as,
             state,
             view,
@@ -339,6 +348,80 @@ impl TroupeApp {
         });
     }
 
+    /// Marking a moment of contact on the selected character's clip, and turning a marked one into
+    /// constraints (Section 6's annotations).
+    fn annotation_row(
+        &mut self,
+        ui: &mut egui::Ui,
+        sel: crate::state::Selection,
+        others: &[(usize, String)],
+        props: usize,
+    ) {
+        use motion_core::annotation::EventKind as K;
+        const KINDS: [(K, &str); 9] = [
+            (K::Contact, "contact"),
+            (K::Grasp, "grasp"),
+            (K::Release, "release"),
+            (K::Slap, "slap"),
+            (K::Push, "push"),
+            (K::Hit, "hit"),
+            (K::Sit, "sit"),
+            (K::Takeoff, "takeoff"),
+            (K::Land, "land"),
+        ];
+        ui.horizontal(|ui| {
+            ui.label("event");
+            ui.add(egui::TextEdit::singleline(&mut self.event_name).desired_width(80.0));
+            self.event_kind = self.event_kind.min(KINDS.len() - 1);
+            egui::ComboBox::from_id_salt("event kind")
+                .selected_text(KINDS[self.event_kind].1)
+                .show_ui(ui, |ui| {
+                    for (i, (_, label)) in KINDS.iter().enumerate() {
+                        ui.selectable_value(&mut self.event_kind, i, *label);
+                    }
+                });
+            if !others.is_empty() {
+                ui.checkbox(&mut self.with_partner, "partner");
+            }
+            if props > 0 {
+                ui.checkbox(&mut self.with_prop, "prop");
+            }
+        });
+        let partner = (self.with_partner && !others.is_empty())
+            .then(|| others[self.partner_choice.min(others.len() - 1)].0);
+        let prop =
+            (self.with_prop && props > 0).then_some(self.prop_choice.min(props.saturating_sub(1)));
+        ui.horizontal(|ui| {
+            if ui
+                .button("Mark contact")
+                .on_hover_text("record the hands (and partner or prop) here in the clip's annotation file")
+                .clicked()
+            {
+                self.send(Command::Annotate {
+                    character: sel.character,
+                    frame: sel.frame,
+                    name: self.event_name.clone(),
+                    kind: KINDS[self.event_kind].0,
+                    joints: Vec::new(),
+                    prop,
+                    partner,
+                });
+            }
+            if ui
+                .button("Use annotation")
+                .on_hover_text("turn the named event into constraints with the partner (same event name) or the prop")
+                .clicked()
+            {
+                self.send(Command::UseAnnotation {
+                    character: sel.character,
+                    event: self.event_name.clone(),
+                    partner: partner.map(|o| (o, self.event_name.clone())),
+                    prop,
+                });
+            }
+        });
+    }
+
     fn side_panel(&mut self, ui: &mut egui::Ui) {
         ui.heading("Characters");
         ui.horizontal(|ui| {
@@ -456,6 +539,7 @@ impl TroupeApp {
                     }
                 });
             }
+            self.annotation_row(ui, sel, &others, props.len());
         }
         ui.separator();
         ui.heading("Constraints");

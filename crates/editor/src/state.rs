@@ -124,6 +124,40 @@ pub enum Command {
         /// The new frame.
         frame: usize,
     },
+    /// Marks a moment of contact on the clip that `character` plays at `frame` (Section 6): the named
+    /// joints' positions in its root's ground frame as they are now (after refinement, so end effectors
+    /// pose the hands first), the prop's base if `prop` is given, where `partner`'s root stands if given;
+    /// written to `CLIP.events.json` beside the clip file, replacing an event of the same name.
+    Annotate {
+        /// Character.
+        character: usize,
+        /// Its frame.
+        frame: usize,
+        /// Event name.
+        name: String,
+        /// What happens.
+        kind: motion_core::annotation::EventKind,
+        /// Joints in contact (`LeftHand`, …); both hands when empty.
+        joints: Vec<String>,
+        /// Prop index, if a prop is involved.
+        prop: Option<usize>,
+        /// Partner character, if one is involved.
+        partner: Option<usize>,
+    },
+    /// Turns the annotated event `event` of `character`'s clip into constraints: with `partner` and its
+    /// clip's event `partner_event`, the annotated relation of the roots (hard relative position and
+    /// direction) and a hard synchronisation, plus the joints both events name put together (end
+    /// effectors); with `prop`, the annotated joints put on the prop (end effectors).
+    UseAnnotation {
+        /// Character.
+        character: usize,
+        /// Its clip's event.
+        event: String,
+        /// Partner character and its clip's event.
+        partner: Option<(usize, String)>,
+        /// Prop index.
+        prop: Option<usize>,
+    },
     /// Copies characters with the constraints among them (pins moved with them) and places the copy
     /// `offset` metres away on the ground; names get a suffix.
     Duplicate {
@@ -206,6 +240,7 @@ struct Drag {
 struct Snapshot {
     constraints: Vec<scene::Constraint>,
     characters: Vec<scene::CharacterSpec>,
+    props: Vec<scene::PropSpec>,
 }
 
 /// The editor's state (no egui types).
@@ -289,6 +324,7 @@ impl EditorState {
             original: Snapshot {
                 constraints: scene.scene.constraints.clone(),
                 characters: scene.scene.characters.clone(),
+                props: scene.scene.props.clone(),
             },
             original_discrete: scene.scene.discrete.clone(),
             discrete: scene.scene.discrete.enabled,
@@ -428,18 +464,20 @@ impl EditorState {
         Snapshot {
             constraints: self.scene.scene.constraints.clone(),
             characters: self.scene.scene.characters.clone(),
+            props: self.scene.scene.props.clone(),
         }
     }
 
     /// Puts a snapshot back: a constraint change rebuilds the solver, a segment change reloads the scene.
     fn restore(&mut self, s: Snapshot) -> Result<(), String> {
-        if s.characters == self.scene.scene.characters {
+        if s.characters == self.scene.scene.characters && s.props == self.scene.scene.props {
             let previous = std::mem::replace(&mut self.scene.scene.constraints, s.constraints);
             return self.rebuild(previous);
         }
         let mut spec = self.scene.scene.clone();
         spec.constraints = s.constraints;
         spec.characters = s.characters;
+        spec.props = s.props;
         let loaded = spec
             .resolve(&self.scene.base_dir, &self.file())
             .map_err(|e| e.to_string())?;
@@ -449,6 +487,316 @@ impl EditorState {
         self.edit = edit;
         self.refine();
         Ok(())
+    }
+
+    /// The clip file of the segment `character` plays at `frame`, and that frame in the segment's clip
+    /// (at the scene rate).
+    fn clip_frame(&self, character: usize, frame: usize) -> Result<(PathBuf, usize), String> {
+        self.check_frame(character, frame)?;
+        let spec = &self.scene.scene.characters[character];
+        let h = 1.0 / self.scene.scene.frame_rate;
+        let mut start = 0;
+        for seg in &spec.segments {
+            let (_, clip) = scene::load_segment_source(&self.scene.base_dir, seg, h)
+                .map_err(|e| e.to_string())?;
+            let len = seg
+                .to
+                .unwrap_or(clip.frame_count())
+                .saturating_sub(seg.from);
+            if frame < start + len {
+                return Ok((
+                    self.scene.base_dir.join(&seg.clip),
+                    seg.from + frame - start,
+                ));
+            }
+            start += len;
+        }
+        Err(format!("frame {frame} is past the last segment"))
+    }
+
+    /// The annotation file beside a clip file.
+    #[must_use]
+    pub fn annotation_path(clip: &Path) -> PathBuf {
+        let stem = clip
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        clip.with_file_name(format!("{stem}.events.json"))
+    }
+
+    /// The annotations of the clip `character` plays at `frame`, if it has a file.
+    pub fn annotations_of(
+        &self,
+        character: usize,
+        frame: usize,
+    ) -> Result<Option<motion_core::annotation::ClipAnnotations>, String> {
+        let (clip, _) = self.clip_frame(character, frame)?;
+        let path = Self::annotation_path(&clip);
+        if !path.exists() {
+            return Ok(None);
+        }
+        motion_core::annotation::ClipAnnotations::load(&path)
+            .map(Some)
+            .map_err(|e| e.to_string())
+    }
+
+    /// Root ground frame of character `k` at its frame `f` in the current result.
+    fn ground_frame_at(&self, k: usize, f: usize) -> (glam::DVec3, f64) {
+        let c = &self.scene.characters[k];
+        let frames = motion_core::annotation::root_frames(&c.skeleton, &self.clips[k]);
+        frames[f.min(frames.len().saturating_sub(1))]
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn annotate(
+        &mut self,
+        character: usize,
+        frame: usize,
+        name: &str,
+        kind: motion_core::annotation::EventKind,
+        joints: &[String],
+        prop: Option<usize>,
+        partner: Option<usize>,
+    ) -> Result<(), String> {
+        use motion_core::annotation::{self as ann, ClipAnnotations};
+        if name.trim().is_empty() {
+            return Err("an event needs a name".into());
+        }
+        let (clip_path, clip_frame) = self.clip_frame(character, frame)?;
+        let c = &self.scene.characters[character];
+        let root = self.ground_frame_at(character, frame);
+        let mut world = Vec::new();
+        self.clips[character].world_positions(&c.skeleton, frame, &mut world);
+        let joints: Vec<String> = if joints.is_empty() {
+            motion_core::ik::arm_chains(&c.skeleton)
+                .map(|arms| {
+                    arms.iter()
+                        .map(|a| c.skeleton.names()[a.end].clone())
+                        .collect()
+                })
+                .unwrap_or_default()
+        } else {
+            joints.to_vec()
+        };
+        let mut event_joints = std::collections::BTreeMap::new();
+        for j in &joints {
+            let i = c
+                .skeleton
+                .find(j)
+                .ok_or_else(|| format!("character \"{}\" has no joint \"{j}\"", c.name))?;
+            event_joints.insert(
+                j.clone(),
+                ann::round_mm(ann::to_ground_frame(root, world[i])),
+            );
+        }
+        let t = self.times(character)[frame];
+        let (mut prop_at, mut prop_size) = (None, None);
+        if let Some(p) = prop {
+            let spec = self
+                .scene
+                .scene
+                .props
+                .get(p)
+                .ok_or_else(|| format!("no prop {p}"))?;
+            let root_at = |k: usize, time: f64| self.root_at(k, time);
+            let hands_at = |k: usize, time: f64| self.hands_at(k, time);
+            let motion =
+                motion_core::props::PropMotion::new(spec, &self.scene, &root_at, &hands_at);
+            let pose = motion.pose(t, &root_at, &hands_at);
+            prop_at = Some(ann::round_mm(ann::to_ground_frame(root, pose.translation)));
+            prop_size = Some(spec.size);
+        }
+        let mut partner_at = None;
+        if let Some(o) = partner {
+            self.check_frame(o, 0)?;
+            let fo = (self.frame_at(o, t).round() as usize).min(self.clips[o].frame_count() - 1);
+            let other = self.ground_frame_at(o, fo);
+            let local = ann::to_ground_frame(root, other.0);
+            partner_at = Some(ann::Partner {
+                offset: [local.z, local.x],
+                heading_deg: (other.1 - root.1).to_degrees(),
+            });
+        }
+        let event = ann::ClipEvent {
+            name: name.trim().to_owned(),
+            kind,
+            frame: clip_frame,
+            joints: event_joints,
+            prop: prop_at,
+            prop_size,
+            partner: partner_at,
+        };
+        let path = Self::annotation_path(&clip_path);
+        let mut notes = if path.exists() {
+            ClipAnnotations::load(&path).map_err(|e| e.to_string())?
+        } else {
+            ClipAnnotations {
+                version: ann::ANNOTATION_VERSION,
+                clip: clip_path
+                    .file_name()
+                    .map(|n| n.to_string_lossy().into_owned())
+                    .unwrap_or_default(),
+                frame_rate: self.scene.scene.frame_rate,
+                events: Vec::new(),
+            }
+        };
+        if (notes.frame_rate - self.scene.scene.frame_rate).abs() > 1e-9 {
+            return Err(format!(
+                "{}: annotated at {} fps, the scene plays at {} fps",
+                path.display(),
+                notes.frame_rate,
+                self.scene.scene.frame_rate
+            ));
+        }
+        notes.events.retain(|e| e.name != event.name);
+        notes.events.push(event);
+        notes.events.sort_by_key(|e| e.frame);
+        notes.save(&path).map_err(|e| e.to_string())?;
+        self.status.message = Some(format!(
+            "annotated \"{}\" in {}",
+            name.trim(),
+            path.display()
+        ));
+        Ok(())
+    }
+
+    /// The character frame at which clip frame `clip_frame` of `clip` plays (first segment of that
+    /// clip containing it).
+    fn character_frame(&self, character: usize, clip: &Path, clip_frame: usize) -> Option<usize> {
+        let spec = &self.scene.scene.characters[character];
+        let h = 1.0 / self.scene.scene.frame_rate;
+        let mut start = 0;
+        for seg in &spec.segments {
+            let (_, c) = scene::load_segment_source(&self.scene.base_dir, seg, h).ok()?;
+            let to = seg.to.unwrap_or(c.frame_count());
+            if self.scene.base_dir.join(&seg.clip) == clip && (seg.from..to).contains(&clip_frame) {
+                return Some(start + clip_frame - seg.from);
+            }
+            start += to.saturating_sub(seg.from);
+        }
+        None
+    }
+
+    /// Finds the event `name` in the annotations of any clip `character` plays: its character frame
+    /// and the event.
+    fn find_event(
+        &self,
+        character: usize,
+        name: &str,
+    ) -> Result<(usize, motion_core::annotation::ClipEvent), String> {
+        let spec = &self.scene.scene.characters[character];
+        for seg in &spec.segments {
+            let clip = self.scene.base_dir.join(&seg.clip);
+            let path = Self::annotation_path(&clip);
+            if !path.exists() {
+                continue;
+            }
+            let notes =
+                motion_core::annotation::ClipAnnotations::load(&path).map_err(|e| e.to_string())?;
+            if let Some(e) = notes.event(name)
+                && let Some(f) = self.character_frame(character, &clip, e.frame)
+            {
+                return Ok((f, e.clone()));
+            }
+        }
+        Err(format!(
+            "no clip of \"{}\" has an event \"{name}\" in the frames it plays",
+            spec.name
+        ))
+    }
+
+    fn use_annotation(
+        &mut self,
+        character: usize,
+        event: &str,
+        partner: Option<(usize, String)>,
+        prop: Option<usize>,
+    ) -> Result<(), String> {
+        self.check_frame(character, 0)?;
+        let (fk, e) = self.find_event(character, event)?;
+        let me = self.scene.characters[character].name.clone();
+        let mut added = Vec::new();
+        if let Some((o, other_event)) = partner {
+            self.check_frame(o, 0)?;
+            let (fo, oe) = self.find_event(o, &other_event)?;
+            let other = self.scene.characters[o].name.clone();
+            let rel = e
+                .partner
+                .ok_or_else(|| format!("event \"{event}\" records no partner"))?;
+            // The annotation says where the partner stands in my frame; Eq. (1) wants me in the
+            // partner's frame: the inverse relation.
+            let h = rel.heading_deg.to_radians();
+            let mine = glam::DQuat::from_rotation_y(-h)
+                * -glam::DVec3::new(rel.offset[1], 0.0, rel.offset[0]);
+            added.push(scene::Constraint::RelativePosition {
+                character: me.clone(),
+                frames: Frames::Instant { frame: fk },
+                other: other.clone(),
+                other_frame: fo,
+                offset: Some([mine.z, mine.x]),
+                strength: Strength::hard(),
+            });
+            added.push(scene::Constraint::RelativeDirection {
+                character: me.clone(),
+                frames: Frames::Instant { frame: fk },
+                other: other.clone(),
+                other_frame: fo,
+                angle: Some(-h),
+                strength: Strength::hard(),
+            });
+            added.push(scene::Constraint::Sync {
+                character: me.clone(),
+                frame: fk,
+                other: other.clone(),
+                other_frame: fo,
+                offset: 0.0,
+                strength: Strength::hard(),
+            });
+            for j in e.joints.keys().filter(|j| oe.joints.contains_key(*j)) {
+                added.push(scene::Constraint::EndEffector {
+                    character: me.clone(),
+                    joint: j.clone(),
+                    frames: Frames::Instant { frame: fk },
+                    target: scene::EffectorTarget::Joint {
+                        character: other.clone(),
+                        joint: j.clone(),
+                        offset: [0.0; 3],
+                        frame: Some(fo),
+                    },
+                    orientation: None,
+                    strength: Strength::hard(),
+                });
+            }
+        }
+        if let Some(p) = prop {
+            let spec = self
+                .scene
+                .scene
+                .props
+                .get(p)
+                .ok_or_else(|| format!("no prop {p}"))?;
+            let at = e
+                .prop
+                .ok_or_else(|| format!("event \"{event}\" records no prop"))?;
+            for (j, local) in &e.joints {
+                let off = glam::DVec3::from_array(*local) - glam::DVec3::from_array(at);
+                added.push(scene::Constraint::EndEffector {
+                    character: me.clone(),
+                    joint: j.clone(),
+                    frames: Frames::Instant { frame: fk },
+                    target: scene::EffectorTarget::Prop {
+                        prop: spec.name.clone(),
+                        offset: [off.x, off.y, off.z],
+                    },
+                    orientation: None,
+                    strength: Strength::hard(),
+                });
+            }
+        }
+        if added.is_empty() {
+            return Err("give a partner or a prop to turn the event into constraints".into());
+        }
+        self.change(|cs| cs.extend(added))
     }
 
     /// Discrete editing of the current result (Algorithm 1 until nothing improves, at most 20 changes);
@@ -745,6 +1093,21 @@ impl EditorState {
                     scene::Constraint::Duration { .. } => {}
                 })
             }
+            Command::Annotate {
+                character,
+                frame,
+                name,
+                kind,
+                joints,
+                prop,
+                partner,
+            } => self.annotate(character, frame, &name, kind, &joints, prop, partner),
+            Command::UseAnnotation {
+                character,
+                event,
+                partner,
+                prop,
+            } => self.use_annotation(character, &event, partner, prop),
             Command::Duplicate { characters, offset } => {
                 if !offset.iter().all(|x| x.is_finite()) {
                     return Err("the offset is not a finite vector".into());
@@ -780,12 +1143,54 @@ impl EditorState {
                     renamed.insert(spec.name.clone(), name);
                     after.characters.push(copy);
                 }
+                // Props carried only by characters of the group come along, moved by the offset.
+                let prop_names: Vec<String> = before.props.iter().map(|p| p.name.clone()).collect();
+                let mut props_renamed = std::collections::BTreeMap::new();
+                for p in &before.props {
+                    let carriers: Vec<&String> =
+                        p.attachments.iter().flat_map(|a| &a.characters).collect();
+                    if carriers.is_empty() || !carriers.iter().all(|c| renamed.contains_key(*c)) {
+                        continue;
+                    }
+                    let name = (2..=prop_names.len() + before.props.len() + 2)
+                        .map(|i| format!("{} {i}", p.name))
+                        .find(|n| {
+                            !prop_names.contains(n)
+                                && !props_renamed.values().any(|v: &String| v == n)
+                        })
+                        .ok_or("no free prop name")?;
+                    let mut copy = p.clone();
+                    copy.name.clone_from(&name);
+                    copy.placement.position[0] += offset[0];
+                    copy.placement.position[1] += offset[1];
+                    for a in &mut copy.attachments {
+                        for c in &mut a.characters {
+                            if let Some(n) = renamed.get(c.as_str()) {
+                                c.clone_from(n);
+                            }
+                        }
+                    }
+                    props_renamed.insert(p.name.clone(), name);
+                    after.props.push(copy);
+                }
                 for c in &before.constraints {
                     let mine = renamed.get(c.character());
                     let partner = match c {
                         scene::Constraint::RelativePosition { other, .. }
                         | scene::Constraint::RelativeDirection { other, .. }
                         | scene::Constraint::Sync { other, .. } => Some(renamed.get(other)),
+                        scene::Constraint::PropRelative { prop, .. } => {
+                            Some(props_renamed.get(prop))
+                        }
+                        scene::Constraint::EndEffector { target, .. } => match target {
+                            scene::EffectorTarget::World(_) => None,
+                            scene::EffectorTarget::Prop { prop, .. } => {
+                                Some(props_renamed.get(prop))
+                            }
+                            scene::EffectorTarget::Joint { character, .. } => {
+                                Some(renamed.get(character))
+                            }
+                        },
                         _ => None,
                     };
                     let (Some(new_name), true) = (mine, partner.is_none_or(|p| p.is_some())) else {
@@ -819,10 +1224,34 @@ impl EditorState {
                         | scene::Constraint::Duration { character, .. } => {
                             character.clone_from(new_name);
                         }
-                        // Props and other characters' joints are not copied with the group.
-                        scene::Constraint::PropRelative { .. }
-                        | scene::Constraint::EndEffector { .. } => {
-                            continue;
+                        scene::Constraint::PropRelative {
+                            character, prop, ..
+                        } => {
+                            character.clone_from(new_name);
+                            if let Some(p) = props_renamed.get(prop.as_str()) {
+                                prop.clone_from(p);
+                            }
+                        }
+                        scene::Constraint::EndEffector {
+                            character, target, ..
+                        } => {
+                            character.clone_from(new_name);
+                            match target {
+                                scene::EffectorTarget::World(p) => {
+                                    p[0] += offset[0];
+                                    p[2] += offset[1];
+                                }
+                                scene::EffectorTarget::Prop { prop, .. } => {
+                                    if let Some(p) = props_renamed.get(prop.as_str()) {
+                                        prop.clone_from(p);
+                                    }
+                                }
+                                scene::EffectorTarget::Joint { character, .. } => {
+                                    if let Some(o) = renamed.get(character.as_str()) {
+                                        character.clone_from(o);
+                                    }
+                                }
+                            }
                         }
                     }
                     after.constraints.push(copy);
@@ -1354,6 +1783,7 @@ impl EditorState {
             state.original = Snapshot {
                 constraints: s.constraints,
                 characters: s.characters,
+                props: s.props,
             };
             state.original_text = Some(text);
         }
@@ -1627,6 +2057,145 @@ mod tests {
         s.apply(Command::Undo).unwrap();
         assert!((s.times(2)[f] - t0).abs() < 1e-9);
         assert!(!s.is_modified());
+    }
+
+    #[test]
+    fn annotating_a_slap_and_using_it_puts_the_partners_where_the_clip_says() {
+        let dir = tempfile::tempdir().unwrap();
+        let assets = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets");
+        std::fs::create_dir_all(dir.path().join("scenes")).unwrap();
+        std::fs::create_dir_all(dir.path().join("clips")).unwrap();
+        std::fs::copy(
+            assets.join("clips/high_five.bvh"),
+            dir.path().join("clips/high_five.bvh"),
+        )
+        .unwrap();
+        let scene = dir.path().join("scenes/high-five.json");
+        std::fs::copy(assets.join("scenes/high-five.json"), &scene).unwrap();
+        let mut s = EditorState::open(&scene).unwrap();
+        // Mark A's slap (frame 75 of its clip) with B as the partner.
+        s.apply(Command::Annotate {
+            character: 0,
+            frame: 75,
+            name: "slap".into(),
+            kind: motion_core::annotation::EventKind::Slap,
+            joints: vec!["RightHand".into()],
+            prop: None,
+            partner: Some(1),
+        })
+        .unwrap();
+        let notes = motion_core::annotation::ClipAnnotations::load(
+            &dir.path().join("clips/high_five.events.json"),
+        )
+        .unwrap();
+        let e = notes.event("slap").unwrap();
+        assert_eq!(e.frame, 75);
+        let p = e.partner.unwrap();
+        // The scene placed B where the generated clip's own annotation says: 0.6 m ahead, 0.6 m right.
+        assert!(
+            (p.offset[0] - 0.6).abs() < 0.03 && (p.offset[1] + 0.6).abs() < 0.03,
+            "{p:?}"
+        );
+        assert!((p.heading_deg.abs() - 180.0).abs() < 3.0, "{p:?}");
+        // Drop the scene's own constraints between B and A, then rebuild them from the annotation.
+        let before = s.scene.scene.constraints.len();
+        let ours: Vec<usize> = (0..before)
+            .rev()
+            .filter(|&i| s.scene.scene.constraints[i].character() == "B")
+            .collect();
+        for i in ours {
+            s.apply(Command::Delete { index: i }).unwrap();
+        }
+        let n = s.scene.scene.constraints.len();
+        s.apply(Command::UseAnnotation {
+            character: 1,
+            event: "slap".into(),
+            partner: Some((0, "slap".into())),
+            prop: None,
+        })
+        .unwrap();
+        let added = &s.scene.scene.constraints[n..];
+        assert_eq!(added.len(), 4, "{added:?}");
+        let scene::Constraint::RelativePosition {
+            offset: Some(o), ..
+        } = &added[0]
+        else {
+            panic!("{:?}", added[0]);
+        };
+        assert!(
+            (o[0] - 0.6).abs() < 0.05 && (o[1] + 0.6).abs() < 0.05,
+            "{o:?}"
+        );
+        // After refinement the two right hands meet at the slap.
+        let t = s.times(0)[75];
+        let (a, b) = (s.pose_at(0, t), s.pose_at(1, t));
+        let hand = s.scene.characters[0].skeleton.find("RightHand").unwrap();
+        let d = a[hand].translation.distance(b[hand].translation);
+        assert!(d < 0.03, "hands {d} m apart");
+        // A bad joint name is an error, nothing written.
+        assert!(
+            s.apply(Command::Annotate {
+                character: 0,
+                frame: 10,
+                name: "x".into(),
+                kind: motion_core::annotation::EventKind::Contact,
+                joints: vec!["Tail".into()],
+                prop: None,
+                partner: None,
+            })
+            .is_err()
+        );
+    }
+
+    #[test]
+    fn duplicating_a_relay_group_copies_its_box_and_the_hands_on_it() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/scenes/relay.json");
+        let mut s = EditorState::open(&path).unwrap();
+        let original = s.scene_text().unwrap();
+        let (n, props) = (s.scene.characters.len(), s.scene.scene.props.len());
+        let effectors = |s: &EditorState, prop: &str| {
+            s.scene
+                .scene
+                .constraints
+                .iter()
+                .filter(|c| {
+                    matches!(c, scene::Constraint::EndEffector { target: scene::EffectorTarget::Prop { prop: p, .. }, .. } if p == prop)
+                })
+                .count()
+        };
+        let on_box = effectors(&s, "box");
+        s.apply(Command::Duplicate {
+            characters: vec![0, 1, 2, 3],
+            offset: [6.0, 0.0],
+        })
+        .unwrap();
+        assert_eq!(s.scene.characters.len(), n + 4);
+        assert_eq!(s.scene.scene.props.len(), props + 1);
+        let copy = &s.scene.scene.props[props];
+        assert_eq!(copy.name, "box 2");
+        let original_box = &s.scene.scene.props[0];
+        assert!(
+            (copy.placement.position[0] - original_box.placement.position[0] - 6.0).abs() < 1e-12
+        );
+        // Its carriers are the copies, in the same hand-overs.
+        let carriers: Vec<&str> = copy
+            .attachments
+            .iter()
+            .flat_map(|a| a.characters.iter().map(String::as_str))
+            .collect();
+        assert_eq!(carriers, ["A 2", "B 2", "C 2", "D 2"]);
+        assert_eq!(effectors(&s, "box 2"), on_box);
+        // The copied box rides in the copied hands, 6 m over.
+        let t = s.scene.scene.props[0].attachments[1].pick_up + 1.0;
+        let hands = |k: usize| s.hands_at(k, t).unwrap();
+        let (a, b) = (hands(1), hands(n + 1));
+        assert!(
+            (b[0] - a[0] - glam::DVec3::new(6.0, 0.0, 0.0)).length() < 0.02,
+            "{a:?} {b:?}"
+        );
+        // One undo takes it all back.
+        s.apply(Command::Undo).unwrap();
+        assert_eq!(s.scene_text().unwrap(), original);
     }
 
     #[test]
