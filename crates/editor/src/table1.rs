@@ -2,9 +2,10 @@
 //!
 //! For each scene: characters, frames, soft and hard path constraints, plausible discrete transformations
 //! after pruning (at the end of the scripted drag, and at the start in parentheses, as the paper counts
-//! them), and the median and 95th-percentile time per update over the scene's scripted drag of discrete
-//! evaluation (Algorithm 1: enumerate, prune, evaluate, apply the best change) and of Laplacian editing
-//! (the continuous drag update with factor reuse). Printed beside the paper's figures, and written as JSON
+//! them), discrete changes applied, and the median and 95th-percentile time per update over the scene's
+//! scripted drag of discrete evaluation (one Algorithm 1 update: enumerating, pruning and evaluating the
+//! plausible transformations, as the paper's column measures; the continuous solve after an applied
+//! change is recorded apart) and of Laplacian editing (the continuous drag update with factor reuse). Printed beside the paper's figures, and written as JSON
 //! and an SVG plot of per-update latency over the drag.
 #![allow(clippy::print_stdout)] // a command's output
 
@@ -59,6 +60,8 @@ pub struct Row {
     pub discrete_ms: Vec<f64>,
     /// Per-update Laplacian editing times, ms, in drag order.
     pub laplacian_ms: Vec<f64>,
+    /// Per-update time of the continuous solve after an applied discrete change, ms (0 without one).
+    pub apply_ms: Vec<f64>,
     /// Median and 95th percentile of `discrete_ms`.
     pub discrete_median_p95: [f64; 2],
     /// Median and 95th percentile of `laplacian_ms`.
@@ -129,13 +132,16 @@ pub fn measure(path: &Path, name: &str) -> anyhow::Result<Row> {
     let (mut ed, _, _) = motion_graph::scene_edit::scene_editor(&loaded, &file)?;
     let discrete_before = ed.candidates().2.len();
     let mut discrete_ms = Vec::new();
+    let mut apply_ms = Vec::new();
     let mut changes = 0;
     for t in &script.targets {
         ed.set_target(index, target(t))
             .map_err(|e| anyhow::anyhow!("{file}: {e}"))?;
-        let t0 = Instant::now();
         let r = ed.update().map_err(|e| anyhow::anyhow!("{file}: {e}"))?;
-        discrete_ms.push(t0.elapsed().as_secs_f64() * 1e3);
+        // The paper's column: enumerating and evaluating the plausible transformations (not the
+        // continuous solve that follows an applied change, which `apply_ms` holds).
+        discrete_ms.push(r.discrete_ms);
+        apply_ms.push(r.continuous_ms);
         changes += usize::from(r.change.is_some());
     }
     let discrete_after = ed.candidates().2.len();
@@ -153,6 +159,7 @@ pub fn measure(path: &Path, name: &str) -> anyhow::Result<Row> {
         laplacian_median_p95: median_p95(&laplacian_ms),
         discrete_ms,
         laplacian_ms,
+        apply_ms,
         paper_ms,
     })
 }
@@ -163,7 +170,7 @@ pub fn table(rows: &[Row]) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "scene          chars  frames  soft  hard  discrete   discrete ms (p95)   Laplacian ms (p95)  | paper: chars  discrete  Laplacian"
+        "scene          chars  frames  soft  hard  discrete    changes  discrete ms (p95)   Laplacian ms (p95)  | paper: chars  discrete  Laplacian"
     );
     for r in rows {
         let paper = PAPER.iter().find(|p| p.0 == r.scene).map_or_else(
@@ -172,7 +179,7 @@ pub fn table(rows: &[Row]) -> String {
         );
         let _ = writeln!(
             s,
-            "{:<13}  {:>5}  {:>6}  {:>4}  {:>4}  {:>4} ({:>3})  {:>8.2} ({:>7.2})  {:>8.2} ({:>7.2})  {paper}",
+            "{:<13}  {:>5}  {:>6}  {:>4}  {:>4}  {:>5} ({:>5})  {:>7}  {:>8.2} ({:>7.2})  {:>8.2} ({:>7.2})  {paper}",
             r.scene,
             r.characters,
             r.frames,
@@ -180,6 +187,7 @@ pub fn table(rows: &[Row]) -> String {
             r.hard,
             r.discrete_after,
             r.discrete_before,
+            r.changes,
             r.discrete_median_p95[0],
             r.discrete_median_p95[1],
             r.laplacian_median_p95[0],
@@ -308,7 +316,7 @@ pub fn run(dir: &Path, only: &[String], out: Option<&PathBuf>, json: bool) -> an
         print!("{text}");
         println!(
             "discrete = plausible transformations after pruning at the end of the drag (at its start); \
-             medians (95th percentiles) over {} drag updates",
+             changes = discrete changes applied; medians (95th percentiles) over {} drag updates",
             rows.first().map_or(0, |r| r.laplacian_ms.len())
         );
     }
