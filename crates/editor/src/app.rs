@@ -370,10 +370,11 @@ impl TroupeApp {
             (K::Land, "land"),
         ];
         ui.horizontal(|ui| {
-            ui.label("event");
-            ui.add(egui::TextEdit::singleline(&mut self.event_name).desired_width(80.0));
+            let label = ui.label("event");
+            ui.add(egui::TextEdit::singleline(&mut self.event_name).desired_width(80.0))
+                .labelled_by(label.id);
             self.event_kind = self.event_kind.min(KINDS.len() - 1);
-            egui::ComboBox::from_id_salt("event kind")
+            egui::ComboBox::from_label("kind")
                 .selected_text(KINDS[self.event_kind].1)
                 .show_ui(ui, |ui| {
                     for (i, (_, label)) in KINDS.iter().enumerate() {

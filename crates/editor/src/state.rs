@@ -243,6 +243,14 @@ struct Snapshot {
     props: Vec<scene::PropSpec>,
 }
 
+/// What discrete editing on the worker hands back: the changed scene, its solver and refined clips.
+struct DiscreteResult {
+    scene: LoadedScene,
+    edit: SceneEdit,
+    clips: Vec<Clip>,
+    changes: usize,
+}
+
 /// The editor's state (no egui types).
 #[allow(clippy::struct_excessive_bools)] // independent switches: playing, looping, discrete editing
 pub struct EditorState {
@@ -281,6 +289,10 @@ pub struct EditorState {
     generation: u64,
     #[allow(clippy::type_complexity)]
     pending: Option<std::sync::mpsc::Receiver<(u64, Result<Vec<Clip>, String>, f64)>>,
+    /// Discrete editing running on a worker after a drag's release.
+    #[allow(clippy::type_complexity)]
+    pending_discrete:
+        Option<std::sync::mpsc::Receiver<(u64, Result<Option<DiscreteResult>, String>, f64)>>,
     /// Timings and the last error.
     pub status: Status,
 }
@@ -332,6 +344,7 @@ impl EditorState {
             background: false,
             generation: 0,
             pending: None,
+            pending_discrete: None,
             clips: Vec::new(),
             scene,
             edit,
@@ -390,11 +403,91 @@ impl EditorState {
         self.roots_stale = true;
     }
 
-    /// Takes the worker's refined clips if they are for the latest request; returns whether the motion
-    /// changed.
-    pub fn poll(&mut self) -> bool {
-        let Some(rx) = &self.pending else {
+    /// Discrete editing on a worker thread over a copy of the scene, for the current request
+    /// ([`EditorState::poll`] takes the result unless something newer came first).
+    fn discrete_in_background(&mut self) {
+        let generation = self.generation;
+        let scene = self.scene.clone();
+        let file = self.file();
+        let (tx, rx) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            let start = Instant::now();
+            let run = || -> Result<Option<DiscreteResult>, String> {
+                let outcome = motion_graph::scene_edit::edit_scene(&scene, &file, 20)
+                    .map_err(|e| format!("discrete editing skipped: {e}"))?;
+                if outcome.changes.is_empty() {
+                    return Ok(None);
+                }
+                let changes = outcome.changes.len();
+                let loaded = outcome
+                    .scene
+                    .resolve(&scene.base_dir, &file)
+                    .map_err(|e| e.to_string())?;
+                let edit = SceneEdit::new(&loaded, Options::default(), &file).map_err(|e| {
+                    format!(
+                        "discrete editing: {changes} changes left out, the changed scene does not solve: {e}"
+                    )
+                })?;
+                let clips = edit.full_clips(&loaded).0;
+                Ok(Some(DiscreteResult {
+                    scene: loaded,
+                    edit,
+                    clips,
+                    changes,
+                }))
+            };
+            let result = run();
+            let _ = tx.send((generation, result, start.elapsed().as_secs_f64() * 1e3));
+        });
+        self.pending_discrete = Some(rx);
+    }
+
+    /// Takes the discrete worker's result if it is for the latest request.
+    fn poll_discrete(&mut self) -> bool {
+        let Some(rx) = &self.pending_discrete else {
             return false;
+        };
+        match rx.try_recv() {
+            Ok((generation, result, ms)) => {
+                self.pending_discrete = None;
+                if generation != self.generation || self.drag.is_some() {
+                    return false;
+                }
+                match result {
+                    Ok(Some(r)) => {
+                        self.scene = r.scene;
+                        self.edit = r.edit;
+                        self.clips = r.clips;
+                        self.roots_stale = false;
+                        // Its clips are refined already: a refinement of the old segments is stale.
+                        self.pending = None;
+                        self.generation += 1;
+                        self.status.solve_ms = ms;
+                        self.status.message =
+                            Some(format!("discrete editing: {} changes", r.changes));
+                        true
+                    }
+                    Ok(None) => false,
+                    Err(e) => {
+                        self.status.message = Some(e);
+                        false
+                    }
+                }
+            }
+            Err(std::sync::mpsc::TryRecvError::Empty) => false,
+            Err(std::sync::mpsc::TryRecvError::Disconnected) => {
+                self.pending_discrete = None;
+                false
+            }
+        }
+    }
+
+    /// Takes the workers' results (refined clips, discrete changes) if they are for the latest request;
+    /// returns whether the motion changed.
+    pub fn poll(&mut self) -> bool {
+        let discrete = self.poll_discrete();
+        let Some(rx) = &self.pending else {
+            return discrete;
         };
         match rx.try_recv() {
             Ok((generation, result, ms)) => {
@@ -416,18 +509,18 @@ impl EditorState {
                     }
                 }
             }
-            Err(std::sync::mpsc::TryRecvError::Empty) => false,
+            Err(std::sync::mpsc::TryRecvError::Empty) => discrete,
             Err(std::sync::mpsc::TryRecvError::Disconnected) => {
                 self.pending = None;
-                false
+                discrete
             }
         }
     }
 
-    /// Whether a background refinement is still running.
+    /// Whether a background refinement or discrete edit is still running.
     #[must_use]
     pub fn refining(&self) -> bool {
-        self.pending.is_some()
+        self.pending.is_some() || self.pending_discrete.is_some()
     }
 
     /// Runs full-body refinement on a worker thread from now on (the window does; tests and the command
@@ -1042,7 +1135,8 @@ impl EditorState {
                 };
                 self.edit.editor.end_drag();
                 let mut result = Ok(());
-                if self.discrete {
+                let background = self.discrete && self.background;
+                if self.discrete && !background {
                     match self.discrete_edit() {
                         Ok(0) => {}
                         Ok(n) => {
@@ -1056,6 +1150,11 @@ impl EditorState {
                     self.redo.clear();
                 }
                 self.refine();
+                if background {
+                    // The continuous result shows now; the steps inserted or removed arrive from the
+                    // worker (the latest request wins, any later command supersedes it).
+                    self.discrete_in_background();
+                }
                 result
             }
             Command::SetHard { index, hard } => {
@@ -1892,6 +1991,40 @@ mod tests {
         assert!((s.edited_points(0)[last] - before[last]).length() < 1e-9);
         s.apply(Command::Redo).unwrap();
         assert!((s.edited_points(0)[last] - after[last]).length() < 1e-9);
+    }
+
+    #[test]
+    fn discrete_editing_on_the_worker_arrives_after_the_release_and_undoes() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/scenes/stretch.json");
+        let mut s = EditorState::open(&path).unwrap();
+        s.set_background(true);
+        let original = s.scene_text().unwrap();
+        let n = s.edited_points(0).len();
+        let end = s.edited_points(0)[n - 1];
+        s.apply(Command::BeginDrag {
+            character: 0,
+            frame: n - 1,
+        })
+        .unwrap();
+        for k in 1..=10 {
+            let t = end + DVec2::new(0.0, 0.1 * f64::from(k));
+            s.apply(Command::DragTo { target: [t.x, t.y] }).unwrap();
+        }
+        s.apply(Command::EndDrag).unwrap();
+        // The release returns at once with the continuous result; the steps come from the worker.
+        assert_eq!(s.edited_points(0).len(), n);
+        assert!(s.refining());
+        let start = Instant::now();
+        while s.refining() && start.elapsed().as_secs() < 120 {
+            s.poll();
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        }
+        assert!(!s.refining(), "the workers did not report");
+        let m = s.edited_points(0).len();
+        assert!(m > n, "no steps inserted: {n} -> {m} frames");
+        assert!((s.edited_points(0)[m - 1] - (end + DVec2::new(0.0, 1.0))).length() < 1e-6);
+        s.apply(Command::Undo).unwrap();
+        assert_eq!(s.scene_text().unwrap(), original);
     }
 
     #[test]
