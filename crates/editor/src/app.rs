@@ -568,7 +568,25 @@ impl TroupeApp {
                             format!("{from}–{to}")
                         }
                     };
-                    ui.label(format!("{i}: {} {} @{frames}", c.kind(), c.character()));
+                    ui.label(format!("{i}:"));
+                    let switchable = !matches!(
+                        c,
+                        motion_core::scene::Constraint::Duration { .. }
+                            | motion_core::scene::Constraint::PropRelative { .. }
+                            | motion_core::scene::Constraint::EndEffector { .. }
+                    );
+                    if switchable {
+                        if ui
+                            .small_button(c.kind())
+                            .on_hover_text("change to the other kind (position ↔ direction, sync ↔ absolute time)")
+                            .clicked()
+                        {
+                            commands.push(Command::ToggleType { index: i });
+                        }
+                    } else {
+                        ui.label(c.kind());
+                    }
+                    ui.label(format!("{} @{frames}", c.character()));
                     let instant = match c {
                         motion_core::scene::Constraint::PinPosition { frames, .. }
                         | motion_core::scene::Constraint::PinDirection { frames, .. }

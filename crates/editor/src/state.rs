@@ -110,6 +110,15 @@ pub enum Command {
         /// Hard?
         hard: bool,
     },
+    /// Changes constraint `index` to its counterpart of the other kind, keeping character, frames,
+    /// partner and strength: a position pin becomes a direction pin (the path's current direction
+    /// there) and back (its current position); a relative position becomes a relative direction and back
+    /// (both keeping the current relation); a synchronisation becomes an absolute time (the frame's current
+    /// time) and back (synchronised with the character's first partner at the same scene time).
+    ToggleType {
+        /// Constraint index.
+        index: usize,
+    },
     /// Sets the weight of soft constraint `index`.
     SetWeight {
         /// Constraint index.
@@ -580,6 +589,150 @@ impl EditorState {
         self.edit = edit;
         self.refine();
         Ok(())
+    }
+
+    /// The other kind of constraint `c` (see [`Command::ToggleType`]).
+    fn counterpart(&self, c: &scene::Constraint) -> Result<scene::Constraint, String> {
+        use scene::Constraint as C;
+        let k = self
+            .scene
+            .character_index(c.character())
+            .ok_or("the constraint's character is gone")?;
+        let points = self.edited_points(k);
+        // Unit tangent of character `c`'s edited path at frame `f`; where it stands still, its facing.
+        let tangent = |c: usize, f: usize| {
+            let p = self.edited_points(c);
+            let f = f.min(p.len() - 1);
+            let d = p[(f + 1).min(p.len() - 1)] - p[f.saturating_sub(1)];
+            if d.length() > 1e-6 {
+                return Some(d.normalize());
+            }
+            let facing = self
+                .root_at(c, self.times(c)[f])
+                .transform_vector3(glam::DVec3::Z);
+            let g = DVec2::new(facing.x, facing.z);
+            (g.length() > 1e-6).then(|| g.normalize())
+        };
+        let partner = |name: &str| self.scene.character_index(name);
+        Ok(match c.clone() {
+            C::PinPosition {
+                character,
+                frames,
+                strength,
+                ..
+            } => {
+                let f = frames.bounds().0.min(points.len() - 1);
+                let (a, b) = (f.saturating_sub(1), (f + 1).min(points.len() - 1));
+                let d = points[b] - points[a];
+                if d.length() < 1e-9 {
+                    return Err("the path does not move there: no direction to pin".into());
+                }
+                C::PinDirection {
+                    character,
+                    frames,
+                    direction: [d.x, d.y],
+                    strength,
+                }
+            }
+            C::PinDirection {
+                character,
+                frames,
+                strength,
+                ..
+            } => {
+                let p = points[frames.bounds().0.min(points.len() - 1)];
+                C::PinPosition {
+                    character,
+                    frames,
+                    target: [p.x, p.y],
+                    strength,
+                }
+            }
+            C::RelativePosition {
+                character,
+                frames,
+                other,
+                other_frame,
+                strength,
+                ..
+            } => {
+                // The current angle between the two paths' directions (Eq. 2's relation as it is).
+                let f = frames.bounds().0;
+                let angle = partner(&other).and_then(|o| {
+                    let (a, b) = (tangent(k, f)?, tangent(o, other_frame)?);
+                    let d = motion_core::path::heading(a) - motion_core::path::heading(b);
+                    Some(d.sin().atan2(d.cos()))
+                });
+                C::RelativeDirection {
+                    character,
+                    frames,
+                    other,
+                    other_frame,
+                    angle,
+                    strength,
+                }
+            }
+            C::RelativeDirection {
+                character,
+                frames,
+                other,
+                other_frame,
+                strength,
+                ..
+            } => {
+                // Where the character stands now in the partner's frame (Eq. 1's relation as it is).
+                let f = frames.bounds().0.min(points.len() - 1);
+                let offset = partner(&other).and_then(|o| {
+                    let t = tangent(o, other_frame)?;
+                    let q = self.edited_points(o);
+                    let d = points[f] - q[other_frame.min(q.len() - 1)];
+                    Some([d.dot(t), d.dot(DVec2::new(t.y, -t.x))])
+                });
+                C::RelativePosition {
+                    character,
+                    frames,
+                    other,
+                    other_frame,
+                    offset,
+                    strength,
+                }
+            }
+            C::Sync {
+                character,
+                frame,
+                strength,
+                ..
+            } => C::AbsoluteTime {
+                time: self.times(k)[frame.min(points.len() - 1)],
+                character,
+                frame,
+                strength,
+            },
+            C::AbsoluteTime {
+                character,
+                frame,
+                strength,
+                ..
+            } => {
+                let t = self.times(k)[frame.min(points.len() - 1)];
+                let o = (0..self.scene.characters.len())
+                    .find(|&o| o != k)
+                    .ok_or("a synchronisation needs another character")?;
+                let fo =
+                    (self.frame_at(o, t).round() as usize).min(self.edited_points(o).len() - 1);
+                C::Sync {
+                    character,
+                    frame,
+                    other: self.scene.characters[o].name.clone(),
+                    other_frame: fo,
+                    offset: t - self.times(o)[fo],
+                    strength,
+                }
+            }
+            C::Duration { .. } | C::PropRelative { .. } | C::EndEffector { .. } => {
+                return Err(format!("a {} has no counterpart to change to", c.kind()));
+            }
+        })
     }
 
     /// The clip file of the segment `character` plays at `frame`, and that frame in the segment's clip
@@ -1160,6 +1313,12 @@ impl EditorState {
             Command::SetHard { index, hard } => {
                 self.constraint_exists(index)?;
                 self.change(|cs| strength_mut(&mut cs[index]).hard = hard)
+            }
+            Command::ToggleType { index } => {
+                self.constraint_exists(index)?;
+                let c = self.scene.scene.constraints[index].clone();
+                let other = self.counterpart(&c)?;
+                self.change(|cs| cs[index] = other)
             }
             Command::SetWeight { index, weight } => {
                 self.constraint_exists(index)?;
@@ -1991,6 +2150,82 @@ mod tests {
         assert!((s.edited_points(0)[last] - before[last]).length() < 1e-9);
         s.apply(Command::Redo).unwrap();
         assert!((s.edited_points(0)[last] - after[last]).length() < 1e-9);
+    }
+
+    #[test]
+    fn a_constraint_changes_kind_and_back_keeping_the_result() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/scenes/high-five.json");
+        let mut s = EditorState::open(&path).unwrap();
+        let original = s.scene_text().unwrap();
+        let before: Vec<DVec2> = s.edited_points(1).to_vec();
+        // B's relative position to A at the slap (both walking); as a relative direction it keeps the
+        // angle the paths make now, and back as a relative position the place B stands now.
+        let i = s
+            .scene
+            .scene
+            .constraints
+            .iter()
+            .position(|c| matches!(c, scene::Constraint::RelativePosition { character, .. } if character == "B"))
+            .unwrap();
+        s.apply(Command::ToggleType { index: i }).unwrap();
+        assert!(matches!(
+            s.scene.scene.constraints[i],
+            scene::Constraint::RelativeDirection { angle: Some(_), .. }
+        ));
+        s.apply(Command::ToggleType { index: i }).unwrap();
+        let scene::Constraint::RelativePosition {
+            offset: Some(o), ..
+        } = s.scene.scene.constraints[i]
+        else {
+            panic!("{:?}", s.scene.scene.constraints[i]);
+        };
+        // The annotated pass: B 0.6 m ahead of A and 0.6 m to its right, in A's path frame.
+        assert!(
+            (o[0] - 0.6).abs() < 0.05 && (o[1] + 0.6).abs() < 0.05,
+            "{o:?}"
+        );
+        let moved = before
+            .iter()
+            .zip(s.edited_points(1))
+            .map(|(a, b)| a.distance(*b))
+            .fold(0.0, f64::max);
+        // The relation is read off the edited paths' tangents, which the solver's partner frame
+        // (its tangent stencil) matches to a few millimetres.
+        assert!(moved < 0.01, "B moved {moved} m");
+        // A sync becomes an absolute time at the frame's current time, and the timing stays.
+        let j = s
+            .scene
+            .scene
+            .constraints
+            .iter()
+            .position(
+                |c| matches!(c, scene::Constraint::Sync { character, .. } if character == "B"),
+            )
+            .unwrap();
+        let scene::Constraint::Sync { frame, .. } = s.scene.scene.constraints[j].clone() else {
+            unreachable!()
+        };
+        let t = s.times(1)[frame];
+        s.apply(Command::ToggleType { index: j }).unwrap();
+        let scene::Constraint::AbsoluteTime { time, .. } = s.scene.scene.constraints[j] else {
+            panic!("{:?}", s.scene.scene.constraints[j]);
+        };
+        assert!((time - t).abs() < 1e-9 && (s.times(1)[frame] - t).abs() < 1e-6);
+        // End effectors have no counterpart: an error, nothing changed.
+        let e = s
+            .scene
+            .scene
+            .constraints
+            .iter()
+            .position(|c| matches!(c, scene::Constraint::EndEffector { .. }))
+            .unwrap();
+        let text = s.scene_text().unwrap();
+        assert!(s.apply(Command::ToggleType { index: e }).is_err());
+        assert_eq!(s.scene_text().unwrap(), text);
+        for _ in 0..3 {
+            s.apply(Command::Undo).unwrap();
+        }
+        assert_eq!(s.scene_text().unwrap(), original);
     }
 
     #[test]
