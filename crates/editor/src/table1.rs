@@ -28,14 +28,7 @@ pub const PAPER: [(&str, usize, f64, f64); 5] = [
 ];
 
 /// The demo scenes, in table order.
-pub const SCENES: [&str; 6] = [
-    "high-five",
-    "chair",
-    "adventure",
-    "stacking",
-    "relay",
-    "spiral-relay",
-];
+pub use motion_core::demo_scenes::SCENES;
 
 /// One scene's row.
 #[derive(Clone, Debug, Serialize)]

@@ -13,14 +13,7 @@ use troupe_editor::state::{Command, EditorState};
 #[test]
 fn every_paper_scene_opens_plays_edits_and_undoes() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/scenes");
-    for name in [
-        "high-five",
-        "chair",
-        "adventure",
-        "stacking",
-        "relay",
-        "spiral-relay",
-    ] {
+    for name in motion_core::demo_scenes::SCENES {
         let mut s = EditorState::open(&dir.join(format!("{name}.json"))).unwrap();
         let original = s.scene_text().unwrap();
         // Plays.

@@ -1126,20 +1126,24 @@ pub fn relay_from_mocap(mocap: &Path) -> Result<Scene, MotionError> {
     )
 }
 
+/// The names of the demo scenes (`NAME.json`), in the order of the paper's Table 1 and then Fig. 1.
+pub const SCENES: [&str; 6] = [
+    "high-five",
+    "chair",
+    "adventure",
+    "stacking",
+    "relay",
+    "spiral-relay",
+];
+
 /// Every demo scene with its file name (`NAME.json`), built from the clips in `clips` (the scenes name
 /// them as `../clips/NAME.bvh`).
 pub fn build_all(clips: &Path) -> Result<Vec<(String, Scene)>, MotionError> {
     type Make = fn(&Path) -> Result<Scene, MotionError>;
-    let makers: [(&str, Make); 6] = [
-        ("high-five", high_five),
-        ("chair", chair),
-        ("adventure", adventure),
-        ("stacking", stacking),
-        ("relay", relay),
-        ("spiral-relay", spiral_relay),
-    ];
-    makers
+    let makers: [Make; 6] = [high_five, chair, adventure, stacking, relay, spiral_relay];
+    SCENES
         .into_iter()
+        .zip(makers)
         .map(|(n, f)| {
             f(clips)
                 .map(|s| (n.to_owned(), s))

@@ -502,52 +502,59 @@ fn annotate_events(name: &str, clip: &Clip, specs: &[EventSpec]) -> ClipAnnotati
 // ---------------------------------------------------------------------------------------------------
 // The clips.
 
-/// Standing, crouching to a box on the ground 0.5 m ahead, grasping it (2.1 s) and standing up with it
-/// held in front; 4.5 s.
-fn pick_up() -> (Plan, Vec<EventSpec>) {
+/// A squat to a box on the ground 0.5 m ahead and back up, standing still: down over 0.8–1.8 s, held
+/// to 2.3 s, up by 3.4 s, the trunk ending at `end_lean`; the hands through `reach` (left-hand targets),
+/// and the moment of contact `event` at 2.1 s.
+fn squat_to_the_ground(
+    end_lean: f64,
+    reach: &[(f64, f64, [f64; 3])],
+    event: EventSpec,
+) -> (Plan, Vec<EventSpec>) {
     let feet = Planner::stand(DVec3::ZERO, 0.0, f64::INFINITY).finish();
-    let grip = [0.21, GRIP, 0.45];
     let actions = Actions {
         crouch: curve(&[(0.8, 0.0), (1.8, -0.54), (2.3, -0.54), (3.4, 0.0)]),
         shift: curve(&[(0.8, 0.0), (1.8, -0.16), (2.3, -0.16), (3.4, 0.0)]),
-        lean: curve(&[(0.8, 0.0), (1.8, 1.2), (2.3, 1.2), (3.4, 0.04)]),
-        reach: both_hands(&[
-            (0.9, 0.0, LOW),
-            (1.8, 1.0, grip),
-            (2.3, 1.0, grip),
-            (3.4, 1.0, CARRY),
-        ]),
+        lean: curve(&[(0.8, 0.0), (1.8, 1.2), (2.3, 1.2), (3.4, end_lean)]),
+        reach: both_hands(reach),
         ..Actions::default()
     };
-    let events = vec![with_prop(
+    (
+        plan(feet, WALK_STYLE, 4.5, actions),
+        vec![with_prop(event, PropAt::BetweenHands)],
+    )
+}
+
+/// Where the hands take a box on the ground: its sides, at the grip height.
+const GROUND_GRIP: [f64; 3] = [0.21, GRIP, 0.45];
+
+/// Standing, crouching to a box on the ground 0.5 m ahead, grasping it (2.1 s) and standing up with it
+/// held in front; 4.5 s.
+fn pick_up() -> (Plan, Vec<EventSpec>) {
+    squat_to_the_ground(
+        0.04,
+        &[
+            (0.9, 0.0, LOW),
+            (1.8, 1.0, GROUND_GRIP),
+            (2.3, 1.0, GROUND_GRIP),
+            (3.4, 1.0, CARRY),
+        ],
         event("grasp", EventKind::Grasp, 2.1, HANDS),
-        PropAt::BetweenHands,
-    )];
-    (plan(feet, WALK_STYLE, 4.5, actions), events)
+    )
 }
 
 /// The reverse of [`pick_up`]: holding a box, crouching, setting it down 0.5 m ahead (release at 2.1 s),
 /// standing up; 4.5 s.
 fn put_down() -> (Plan, Vec<EventSpec>) {
-    let feet = Planner::stand(DVec3::ZERO, 0.0, f64::INFINITY).finish();
-    let grip = [0.21, GRIP, 0.45];
-    let actions = Actions {
-        crouch: curve(&[(0.8, 0.0), (1.8, -0.54), (2.3, -0.54), (3.4, 0.0)]),
-        shift: curve(&[(0.8, 0.0), (1.8, -0.16), (2.3, -0.16), (3.4, 0.0)]),
-        lean: curve(&[(0.8, 0.0), (1.8, 1.2), (2.3, 1.2), (3.4, 0.0)]),
-        reach: both_hands(&[
+    squat_to_the_ground(
+        0.0,
+        &[
             (0.8, 1.0, CARRY),
-            (1.8, 1.0, grip),
-            (2.2, 1.0, grip),
+            (1.8, 1.0, GROUND_GRIP),
+            (2.2, 1.0, GROUND_GRIP),
             (3.3, 0.0, LOW),
-        ]),
-        ..Actions::default()
-    };
-    let events = vec![with_prop(
+        ],
         event("release", EventKind::Release, 2.1, HANDS),
-        PropAt::BetweenHands,
-    )];
-    (plan(feet, WALK_STYLE, 4.5, actions), events)
+    )
 }
 
 /// Walking at 1.1 m/s with a box held in both hands, 4 s, looping (eight 0.55 m steps).
