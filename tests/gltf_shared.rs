@@ -118,7 +118,11 @@ fn shared_characters_load_with_every_clip_and_mesh() {
     assert_eq!(cesium.meshes.len(), 1);
     let names: Vec<&str> = robot.clips.iter().map(|(n, _)| n.as_str()).collect();
     assert_eq!(names, ROBOT_CLIPS);
+    // Four skinned primitives (the hands) and fifteen rigid body parts hanging under joint nodes.
     assert_eq!(robot.meshes.len(), 4);
+    assert_eq!(robot.rigid_meshes.len(), 15);
+    assert!(robot.rigid_meshes.iter().all(is_rigid));
+    assert!(cesium.rigid_meshes.is_empty());
 
     // CesiumMan stands upright, Y up, in metres: head well above the feet in frame 0.
     let s = &cesium.skeleton;
@@ -166,6 +170,15 @@ fn shared_characters_load_with_every_clip_and_mesh() {
     );
     println!("Robot skinned meshes in Idle frame 0: y from {lo:.3} to {hi:.3}");
     assert!(lo > p[foot][1] - 1.0 && hi < p[head][1] + 1.5 && hi > p[foot][1]);
+}
+
+/// Whether every vertex of `mesh` hangs on one joint with weight 1 (a mesh under a joint node, not a skin).
+fn is_rigid(mesh: &SkinnedMesh) -> bool {
+    let first = mesh.joints.first().map(|j| j[0]);
+    mesh.joints
+        .iter()
+        .zip(&mesh.weights)
+        .all(|(j, w)| Some(j[0]) == first && (w[0] - 1.0).abs() < 1e-6)
 }
 
 /// Bounding box of the meshes skinned in the rest pose.
@@ -432,5 +445,55 @@ fn bad_gltf_files_are_errors_naming_the_part_at_fault() {
             err.contains(expected),
             "{name}: the error does not name {expected}: {err}"
         );
+    }
+}
+
+/// The robot's body parts are meshes under joint nodes, not skins: they come in bound rigidly to their
+/// joint, and at rest they sit where the file puts them — around the skeleton, from the feet to above the
+/// head joint — and follow the joint when it moves.
+#[test]
+fn meshes_under_joint_nodes_are_bound_rigidly_to_their_joint() {
+    let Some(robot) = load("RobotExpressive.glb") else {
+        return;
+    };
+    let s = &robot.skeleton;
+    let mut w = Vec::new();
+    robot.rest_pose.world_transforms(s, 0, &mut w);
+    let (mut lo, mut hi) = (glam::DVec3::splat(f64::MAX), glam::DVec3::splat(f64::MIN));
+    for t in &w {
+        lo = lo.min(t.translation);
+        hi = hi.max(t.translation);
+    }
+    let rigid: Vec<&SkinnedMesh> = robot.rigid_meshes.iter().collect();
+    let (mut vlo, mut vhi) = (glam::DVec3::splat(f64::MAX), glam::DVec3::splat(f64::MIN));
+    for m in &rigid {
+        for v in m.skinned_positions(&w) {
+            vlo = vlo.min(v);
+            vhi = vhi.max(v);
+        }
+    }
+    println!("robot: joints {lo:.2}..{hi:.2}, rigid parts {vlo:.2}..{vhi:.2}");
+    let head = w[s.find("Head").unwrap()].translation;
+    assert!(
+        vlo.y > lo.y - 0.2 && vlo.y < lo.y + 0.2,
+        "feet: {vlo} vs {lo}"
+    );
+    assert!(
+        vhi.y > head.y,
+        "the head part tops the head joint: {vhi} vs {head}"
+    );
+    assert!((vhi - vlo).length() < 2.0 * (hi - lo).length());
+    // A rigid part follows its joint: in another frame it keeps its place relative to the joint.
+    let (_, walk) = robot.clips.iter().find(|(n, _)| n == "Walking").unwrap();
+    let mut w2 = Vec::new();
+    walk.world_transforms(s, 10, &mut w2);
+    for m in &rigid {
+        let j = usize::from(m.joints[0][0]);
+        let (a, b) = (m.skinned_positions(&w), m.skinned_positions(&w2));
+        for (p, q) in a.iter().zip(&b) {
+            let local_a = w[j].inverse().transform_point3(*p);
+            let local_b = w2[j].inverse().transform_point3(*q);
+            assert!((local_a - local_b).length() < 1e-6, "{}", m.name);
+        }
     }
 }

@@ -50,46 +50,60 @@ fn own_meshes(state: &EditorState, k: usize) -> Option<Vec<SkinnedMesh>> {
     import
         .rest_pose
         .world_transforms(&import.skeleton, 0, &mut rest);
+    // The scene may have rescaled the skeleton (units detected from the figure's height): the meshes
+    // follow. With joints `W' = S W S⁻¹` (S a uniform scale), vertices `S v` and inverse binds
+    // `S B S⁻¹` skin to `S (W B v)`.
+    let length = |sk: &motion_core::Skeleton| sk.offsets().iter().map(|o| o.length()).sum::<f64>();
+    let file_length = length(&import.skeleton);
+    let scale = if file_length > 1e-9 {
+        length(&state.scene.characters[k].skeleton) / file_length
+    } else {
+        1.0
+    };
+    let s = DMat4::from_scale(DVec3::splat(scale));
+    let s_inv = DMat4::from_scale(DVec3::splat(1.0 / scale));
     let meshes: Vec<SkinnedMesh> = import
         .meshes
         .into_iter()
+        .chain(import.rigid_meshes)
         .filter(|m| {
             m.inverse_bind.len() == joints
                 && joints <= crate::render3d::MAX_JOINTS
                 && bound_at_rest(m, &rest)
         })
+        .map(|mut m| {
+            if (scale - 1.0).abs() > 1e-9 {
+                for p in &mut m.positions {
+                    *p = p.map(|x| (f64::from(x) * scale) as f32);
+                }
+                for b in &mut m.inverse_bind {
+                    *b = s * *b * s_inv;
+                }
+            }
+            m
+        })
         .collect();
     (!meshes.is_empty()).then_some(meshes)
 }
 
-/// Whether `mesh` is bound at the skeleton's rest pose as imported: every joint's skinning matrix
-/// `world_j · inverse_bind_j` at rest is the same transform. A file whose inverse binds do not agree with
-/// the imported skeleton (`RobotExpressive`'s carry the armature's 100× scale that the importer bakes out)
-/// would draw as scattered pieces, so such meshes are left out and a mannequin drawn instead.
+/// Whether `mesh` skins onto the skeleton as imported: at the rest pose every vertex lies within the
+/// skeleton's joints' bounding box grown by half its diagonal (and by 30 cm). A file whose inverse binds
+/// do not agree with the imported skeleton (units baked differently, a wrong skin) puts its vertices
+/// metres away — it would draw as scattered pieces — so such meshes are left out and a mannequin drawn.
 fn bound_at_rest(mesh: &SkinnedMesh, rest: &[DAffine3]) -> bool {
-    let used: std::collections::BTreeSet<usize> = mesh
-        .joints
-        .iter()
-        .zip(&mesh.weights)
-        .flat_map(|(j, w)| {
-            j.iter()
-                .zip(w)
-                .filter(|(_, w)| **w > 0.0)
-                .map(|(j, _)| usize::from(*j))
-        })
-        .collect();
-    let skin = |j: usize| DMat4::from(rest[j]) * mesh.inverse_bind[j];
-    let Some(&first) = used.iter().next() else {
+    if rest.is_empty() || mesh.positions.is_empty() {
         return false;
-    };
-    let reference = skin(first);
-    used.iter().all(|&j| {
-        j < rest.len()
-            && (skin(j) - reference)
-                .to_cols_array()
-                .iter()
-                .all(|d| d.abs() < 1e-3)
-    })
+    }
+    let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
+    for w in rest {
+        lo = lo.min(w.translation);
+        hi = hi.max(w.translation);
+    }
+    let margin = 0.5 * (hi - lo).length() + 0.3;
+    let (lo, hi) = (lo - DVec3::splat(margin), hi + DVec3::splat(margin));
+    mesh.skinned_positions(rest)
+        .iter()
+        .all(|p| p.is_finite() && p.cmpge(lo).all() && p.cmple(hi).all())
 }
 
 /// The colour of character `k`.
@@ -454,5 +468,40 @@ pub fn prop_parts(spec: &motion_core::scene::PropSpec) -> Vec<(DVec3, DVec3)> {
             }
             parts
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The shared characters draw with their own meshes: `CesiumMan`'s skin, and `RobotExpressive`'s four
+    /// skinned hands with the fifteen body parts that hang under its joints.
+    #[test]
+    fn the_shared_glb_characters_draw_with_their_own_meshes() {
+        let chars =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/characters");
+        if !chars.join("RobotExpressive.glb").is_file() {
+            return;
+        }
+        let dir = tempfile::tempdir().unwrap();
+        let scene = dir.path().join("glb.json");
+        let clip = |f: &str| chars.join(f).to_string_lossy().replace('\\', "/");
+        let text = serde_json::json!({"version": 1, "characters": [
+            {"name": "Robot", "segments": [{"clip": clip("RobotExpressive.glb"), "animation": "Walking"}],
+             "placement": {"position": [0, 0]}},
+            {"name": "Cesium", "segments": [{"clip": clip("CesiumMan.glb")}],
+             "placement": {"position": [3, 0]}}]});
+        std::fs::write(&scene, text.to_string()).unwrap();
+        let state = EditorState::open(&scene).unwrap();
+        let view = SceneView::new(&state);
+        let count = |k: usize| view.character_meshes[k].len();
+        assert_eq!(count(0), 19, "the robot's own meshes");
+        assert_eq!(count(1), 1, "CesiumMan's mesh");
+        // Not the mannequin: the robot's first mesh has its file's vertex count.
+        assert_eq!(
+            view.meshes[view.character_meshes[0][0]].positions.len(),
+            256
+        );
     }
 }

@@ -192,6 +192,10 @@ pub struct GltfImport {
     pub clips: Vec<(String, Clip)>,
     /// Every triangle primitive skinned to the skeleton.
     pub meshes: Vec<SkinnedMesh>,
+    /// Every triangle primitive of a mesh that is not skinned but hangs under a joint node, bound
+    /// rigidly to that joint (weight 1, an inverse bind that puts it where the file has it at rest).
+    /// `RobotExpressive.glb` builds its body this way. The GLB writer does not write these back.
+    pub rigid_meshes: Vec<SkinnedMesh>,
     /// glTF node index of every joint (`None` for a synthetic root).
     pub joint_nodes: Vec<Option<usize>>,
     /// Index of the skin that was read.
@@ -1212,7 +1216,7 @@ impl<'d, 'a> Importer<'d, 'a> {
         for animation in &animations {
             clips.extend(self.read_animation(animation, &mut nonuniform)?);
         }
-        let meshes = self.read_meshes(&skeleton, &rest_pose, &rest.k)?;
+        let (meshes, rigid_meshes) = self.read_meshes(&skeleton, &rest_pose, &rest.k)?;
         if nonuniform {
             self.notes.push(
                 "a node baked into a joint has a non-uniform or mirroring scale: it was approximated by \
@@ -1237,6 +1241,7 @@ impl<'d, 'a> Importer<'d, 'a> {
             rest_pose,
             clips,
             meshes,
+            rigid_meshes,
             joint_nodes: self.rig.joint_nodes.clone(),
             skin_index: self.skin.index(),
             skin_count: self.data.doc.skins().len(),
@@ -1444,7 +1449,7 @@ impl<'d, 'a> Importer<'d, 'a> {
         skeleton: &Skeleton,
         rest_pose: &Clip,
         k: &[f64],
-    ) -> Result<Vec<SkinnedMesh>, MotionError> {
+    ) -> Result<(Vec<SkinnedMesh>, Vec<SkinnedMesh>), MotionError> {
         let mut rest_world = Vec::new();
         rest_pose.world_transforms(skeleton, 0, &mut rest_world);
         let default_ibm: Vec<DMat4> = rest_world
@@ -1507,6 +1512,7 @@ impl<'d, 'a> Importer<'d, 'a> {
                     mesh.index(),
                     &map,
                     skeleton.joint_count(),
+                    None,
                 )? {
                     meshes.push(SkinnedMesh {
                         inverse_bind: inverse_bind.clone(),
@@ -1516,9 +1522,66 @@ impl<'d, 'a> Importer<'d, 'a> {
                 }
             }
         }
-        Ok(meshes)
+        // Meshes that are not skinned but hang under a joint node move rigidly with that joint
+        // (`RobotExpressive.glb` builds its body this way): weight 1 on the joint, and an inverse bind
+        // that puts the mesh where the file has it at rest.
+        let mut rigid_meshes = Vec::new();
+        for node in &doc_nodes {
+            let (Some(mesh), None) = (node.mesh(), node.skin()) else {
+                continue;
+            };
+            let mut cur = Some(node.index());
+            let mut joint = None;
+            let mut guard = 0;
+            while let Some(n) = cur {
+                if let Some(&Some(j)) = self.rig.node_joint.get(n) {
+                    joint = Some(j);
+                    break;
+                }
+                cur = self.nodes.get(n).and_then(|x| x.parent);
+                guard += 1;
+                if guard > self.nodes.len() {
+                    break;
+                }
+            }
+            let Some(j) = joint.filter(|&j| j < rest_world.len()) else {
+                continue;
+            };
+            let world_from_node = DMat4::from(self.node_world(node.index()));
+            let mut inverse_bind = default_ibm.clone();
+            inverse_bind[j] = DMat4::from(rest_world[j]).inverse() * world_from_node;
+            let primitives = mesh.primitives().len();
+            for primitive in mesh.primitives() {
+                let base = mesh
+                    .name()
+                    .filter(|n| !n.is_empty())
+                    .map_or_else(|| format!("mesh {}", mesh.index()), str::to_owned);
+                let name = if primitives > 1 {
+                    format!("{base}/{}", primitive.index())
+                } else {
+                    base
+                };
+                if let Some(m) = self.read_primitive(
+                    &primitive,
+                    &name,
+                    mesh.index(),
+                    &[],
+                    skeleton.joint_count(),
+                    Some(j),
+                )? {
+                    rigid_meshes.push(SkinnedMesh {
+                        inverse_bind: inverse_bind.clone(),
+                        world_from_node,
+                        ..m
+                    });
+                }
+            }
+        }
+        Ok((meshes, rigid_meshes))
     }
 
+    /// Reads one triangle primitive; `rigid` binds every vertex to that skeleton joint (a mesh that is a
+    /// child of a joint node, not skinned) instead of reading `JOINTS_0`/`WEIGHTS_0`.
     fn read_primitive(
         &mut self,
         primitive: &gltf::Primitive<'_>,
@@ -1526,6 +1589,7 @@ impl<'d, 'a> Importer<'d, 'a> {
         mesh: usize,
         joint_map: &[usize],
         joint_count: usize,
+        rigid: Option<usize>,
     ) -> Result<Option<SkinnedMesh>, MotionError> {
         let p = primitive.index();
         let here = format!("mesh {mesh} primitive {p}");
@@ -1537,15 +1601,22 @@ impl<'d, 'a> Importer<'d, 'a> {
             return Ok(None);
         }
         let get = |s: gltf::Semantic| primitive.get(&s);
-        let (Some(pos), Some(joints), Some(weights)) = (
-            get(gltf::Semantic::Positions),
-            get(gltf::Semantic::Joints(0)),
-            get(gltf::Semantic::Weights(0)),
-        ) else {
-            self.notes.push(format!(
-                "{here} (\"{name}\") lacks POSITION, JOINTS_0 or WEIGHTS_0: skipped"
-            ));
-            return Ok(None);
+        let influences = match rigid {
+            Some(_) => None,
+            None => Some((
+                get(gltf::Semantic::Joints(0)),
+                get(gltf::Semantic::Weights(0)),
+            )),
+        };
+        let (pos, skin_attributes) = match (get(gltf::Semantic::Positions), influences) {
+            (Some(pos), None) => (pos, None),
+            (Some(pos), Some((Some(j), Some(w)))) => (pos, Some((j, w))),
+            _ => {
+                self.notes.push(format!(
+                    "{here} (\"{name}\") lacks POSITION, JOINTS_0 or WEIGHTS_0: skipped"
+                ));
+                return Ok(None);
+            }
         };
         let (positions, _) =
             self.data
@@ -1562,16 +1633,25 @@ impl<'d, 'a> Importer<'d, 'a> {
                 )))
             }
         };
-        counted(&joints, "JOINTS_0")?;
-        counted(&weights, "WEIGHTS_0")?;
-        let (j_raw, _) =
-            self.data
-                .read(&joints, &format!("JOINTS_0 of {here}"), &[Dimensions::Vec4])?;
-        let (w_raw, _) = self.data.read(
-            &weights,
-            &format!("WEIGHTS_0 of {here}"),
-            &[Dimensions::Vec4],
-        )?;
+        let (mut j_raw, mut w_raw) = (Vec::new(), Vec::new());
+        let (mut joints_index, mut weights_index) = (0, 0);
+        if let Some((joints, weights)) = &skin_attributes {
+            counted(joints, "JOINTS_0")?;
+            counted(weights, "WEIGHTS_0")?;
+            j_raw = self
+                .data
+                .read(joints, &format!("JOINTS_0 of {here}"), &[Dimensions::Vec4])?
+                .0;
+            w_raw = self
+                .data
+                .read(
+                    weights,
+                    &format!("WEIGHTS_0 of {here}"),
+                    &[Dimensions::Vec4],
+                )?
+                .0;
+            (joints_index, weights_index) = (joints.index(), weights.index());
+        }
         let normals = match get(gltf::Semantic::Normals) {
             Some(acc) => {
                 counted(&acc, "NORMAL")?;
@@ -1615,6 +1695,11 @@ impl<'d, 'a> Importer<'d, 'a> {
         let mut out_joints = Vec::with_capacity(n);
         let mut out_weights = Vec::with_capacity(n);
         for v in 0..n {
+            if let Some(j) = rigid.filter(|&j| j < joint_count) {
+                out_joints.push([j as u16, 0, 0, 0]);
+                out_weights.push([1.0, 0.0, 0.0, 0.0]);
+                continue;
+            }
             let js = j_raw.get(v * 4..v * 4 + 4).unwrap_or(&[0.0; 4]);
             let ws = w_raw.get(v * 4..v * 4 + 4).unwrap_or(&[0.0; 4]);
             let mut jo = [0u16; 4];
@@ -1626,8 +1711,7 @@ impl<'d, 'a> Importer<'d, 'a> {
                 );
                 if wv < -1e-6 {
                     return Err(self.data.err(format!(
-                        "accessor {} (WEIGHTS_0 of {here}): vertex {v} has a negative weight {wv}",
-                        weights.index()
+                        "accessor {weights_index} (WEIGHTS_0 of {here}): vertex {v} has a negative weight {wv}"
                     )));
                 }
                 if wv <= 0.0 {
@@ -1638,8 +1722,7 @@ impl<'d, 'a> Importer<'d, 'a> {
                     .filter(|_| jv.fract() == 0.0 && jv >= 0.0)
                 else {
                     return Err(self.data.err(format!(
-                        "accessor {} (JOINTS_0 of {here}): vertex {v} uses joint {jv}, but the skin has {} joints",
-                        joints.index(),
+                        "accessor {joints_index} (JOINTS_0 of {here}): vertex {v} uses joint {jv}, but the skin has {} joints",
                         joint_map.len()
                     )));
                 };
