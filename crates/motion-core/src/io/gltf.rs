@@ -678,6 +678,20 @@ impl Data<'_> {
 // Node hierarchy and skeleton
 // ---------------------------------------------------------------------------------------------------
 
+/// A mesh primitive's name: the mesh's name (`mesh N` if it has none), with `/P` appended for primitive
+/// `P` of a mesh with several primitives.
+fn primitive_name(mesh: &gltf::Mesh<'_>, primitive: &gltf::Primitive<'_>) -> String {
+    let base = mesh
+        .name()
+        .filter(|n| !n.is_empty())
+        .map_or_else(|| format!("mesh {}", mesh.index()), str::to_owned);
+    if mesh.primitives().len() > 1 {
+        format!("{base}/{}", primitive.index())
+    } else {
+        base
+    }
+}
+
 /// A node's local transform as translation, rotation and scale.
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct Trs {
@@ -1495,17 +1509,8 @@ impl<'d, 'a> Importer<'d, 'a> {
                 }
             }
             let world_from_node = DMat4::from(self.node_world(node.index()));
-            let primitives = mesh.primitives().len();
             for primitive in mesh.primitives() {
-                let base = mesh
-                    .name()
-                    .filter(|n| !n.is_empty())
-                    .map_or_else(|| format!("mesh {}", mesh.index()), str::to_owned);
-                let name = if primitives > 1 {
-                    format!("{base}/{}", primitive.index())
-                } else {
-                    base
-                };
+                let name = primitive_name(&mesh, &primitive);
                 if let Some(m) = self.read_primitive(
                     &primitive,
                     &name,
@@ -1550,17 +1555,8 @@ impl<'d, 'a> Importer<'d, 'a> {
             let world_from_node = DMat4::from(self.node_world(node.index()));
             let mut inverse_bind = default_ibm.clone();
             inverse_bind[j] = DMat4::from(rest_world[j]).inverse() * world_from_node;
-            let primitives = mesh.primitives().len();
             for primitive in mesh.primitives() {
-                let base = mesh
-                    .name()
-                    .filter(|n| !n.is_empty())
-                    .map_or_else(|| format!("mesh {}", mesh.index()), str::to_owned);
-                let name = if primitives > 1 {
-                    format!("{base}/{}", primitive.index())
-                } else {
-                    base
-                };
+                let name = primitive_name(&mesh, &primitive);
                 if let Some(m) = self.read_primitive(
                     &primitive,
                     &name,
