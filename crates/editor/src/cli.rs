@@ -894,7 +894,7 @@ fn edit(args: &EditArgs) -> anyhow::Result<()> {
     std::fs::create_dir_all(&args.out).map_err(|e| MotionError::io(&args.out, e))?;
     // Everything is computed before anything is written.
     let (clips, report) = edit.outputs(&loaded)?;
-    let glb = crate::export::scene_glb(&loaded, &clips, !args.no_mesh)?;
+    let glb = crate::export::scene_glb(&loaded, &clips, &report.clock, !args.no_mesh)?;
     let mut report_value = serde_json::to_value(&report)?;
     if let (Some((_, section, _)), Some(obj)) = (&discrete, report_value.as_object_mut()) {
         obj.insert("discrete".into(), section.clone());
@@ -917,11 +917,18 @@ fn edit(args: &EditArgs) -> anyhow::Result<()> {
         );
     }
     say!(
-        "{}: {} characters edited, {:.3} s of motion",
+        "{}: {} characters edited, {:.3} s of motion, {} frames per file",
         file,
         loaded.characters.len(),
-        edit.end_time()
+        edit.end_time(),
+        report.clock.frames
     );
+    if report.clock.start_s < 0.0 {
+        say!(
+            "  a character starts before 0 s: frame 0 of every file is at {:.3} s (report.json: clock.start_s)",
+            report.clock.start_s
+        );
+    }
     for c in &report.characters {
         say!(
             "  {}: path {:.2} m -> {:.2} m, time {:.2}-{:.2} s, steps x{:.2}-x{:.2}, {} rigid frames",

@@ -3,7 +3,10 @@
 
 use std::path::{Path, PathBuf};
 
+use glam::{DAffine3, DVec3};
 use motion_core::io::{bvh, gltf};
+use motion_core::props::PropMotion;
+use motion_core::reconstruct::OutputClock;
 use motion_core::scene::LoadedScene;
 use motion_core::{Clip, MotionError};
 
@@ -21,30 +24,64 @@ pub fn file_stem(name: &str) -> String {
         .collect()
 }
 
-/// The GLB of the scene's characters playing `clips` (one "edited" animation each), with a generated
-/// mannequin mesh per character when `meshes` is set.
+/// The glTF file a character's first segment plays, read back, when it is one.
+fn gltf_source(loaded: &LoadedScene, k: usize) -> Option<gltf::GltfImport> {
+    let seg = loaded.scene.characters.get(k)?.segments.first()?;
+    let path = loaded.base_dir.join(&seg.clip);
+    let ext = path.extension()?.to_str()?.to_ascii_lowercase();
+    if ext != "glb" && ext != "gltf" {
+        return None;
+    }
+    gltf::read_file(&path, &gltf::GltfOptions::default()).ok()
+}
+
+/// Pose of clip `clip` (uniform frames from scene time `start` every `frame_time`) at scene time `t`:
+/// the frames around it and the blend between them.
+fn frames_around(clip: &Clip, start: f64, frame_time: f64, t: f64) -> (usize, usize, f64) {
+    let n = clip.frame_count().max(1);
+    let u = ((t - start) / frame_time).clamp(0.0, (n - 1) as f64);
+    let f0 = (u.floor() as usize).min(n - 1);
+    (f0, (f0 + 1).min(n - 1), u - f0 as f64)
+}
+
+/// The GLB of the scene's characters playing `clips` (one "edited" animation each, on `clock`) and its
+/// props moving with them. With `meshes`, a character whose clip comes from a glTF file wears that
+/// file's own meshes, materials and textures (when they fit its skeleton); any other gets a generated
+/// mannequin.
 pub fn scene_glb(
     loaded: &LoadedScene,
     clips: &[Clip],
+    clock: &OutputClock,
     meshes: bool,
 ) -> Result<Vec<u8>, MotionError> {
+    let sources: Vec<Option<gltf::GltfImport>> = (0..loaded.characters.len())
+        .map(|k| if meshes { gltf_source(loaded, k) } else { None })
+        .collect();
     let mesh_lists: Vec<Vec<gltf::SkinnedMesh>> = loaded
         .characters
         .iter()
-        .map(|c| {
-            if meshes {
+        .zip(&sources)
+        .map(|(c, source)| {
+            if !meshes {
+                return Vec::new();
+            }
+            let own = source
+                .as_ref()
+                .map(|imp| gltf::meshes_for(imp, &c.skeleton))
+                .unwrap_or_default();
+            if own.is_empty() {
                 vec![gltf::mannequin_mesh(
                     &c.skeleton,
                     gltf::DEFAULT_MANNEQUIN_RADIUS,
                 )]
             } else {
-                Vec::new()
+                own
             }
         })
         .collect();
     let named: Vec<Vec<(String, Clip)>> = clips
         .iter()
-        .map(|c| vec![("edited".to_owned(), c.clone())])
+        .map(|c| vec![(ANIMATION.to_owned(), c.clone())])
         .collect();
     let characters: Vec<gltf::GlbCharacter<'_>> = loaded
         .characters
@@ -54,11 +91,76 @@ pub fn scene_glb(
             let mut g = gltf::GlbCharacter::new(&c.name, &c.skeleton);
             g.clips = &named[k];
             g.meshes = &mesh_lists[k];
+            if let Some(imp) = &sources[k]
+                && mesh_lists[k].iter().any(|m| m.material.is_some() || !m.tex_coords.is_empty())
+            {
+                g.materials = Some(&imp.materials);
+            }
             g
         })
         .collect();
-    gltf::write_scene_glb(&characters)
+    // Props, posed at every frame of the clock from the written motion.
+    let root_at = |k: usize, t: f64| -> DAffine3 {
+        let clip = &clips[k];
+        let (f0, f1, s) = frames_around(clip, clock.start_s, clock.frame_time_s, t);
+        let (a, b) = (clip.local(f0, 0), clip.local(f1, 0));
+        DAffine3::from_rotation_translation(
+            motion_core::clip::slerp_short(
+                motion_core::ik::rotation_of(&a),
+                motion_core::ik::rotation_of(&b),
+                s,
+            ),
+            a.translation.lerp(b.translation, s),
+        )
+    };
+    let hands_at = |k: usize, t: f64| -> Option<[DVec3; 2]> {
+        let skeleton = &loaded.characters.get(k)?.skeleton;
+        let [l, r] = motion_core::ik::arm_chains(skeleton)?;
+        let clip = clips.get(k)?;
+        let (f0, f1, s) = frames_around(clip, clock.start_s, clock.frame_time_s, t);
+        let mut world = Vec::new();
+        clip.world_positions(skeleton, f0, &mut world);
+        let a = [world[l.end], world[r.end]];
+        clip.world_positions(skeleton, f1, &mut world);
+        Some([a[0].lerp(world[l.end], s), a[1].lerp(world[r.end], s)])
+    };
+    let prop_data: Vec<(Vec<(DVec3, DVec3)>, Vec<DAffine3>)> = loaded
+        .scene
+        .props
+        .iter()
+        .map(|spec| {
+            let motion = PropMotion::new(spec, loaded, &root_at, &hands_at);
+            let poses = (0..clock.frames)
+                .map(|f| {
+                    let t = clock.start_s + f as f64 * clock.frame_time_s;
+                    motion.pose(t, &root_at, &hands_at)
+                })
+                .collect();
+            (motion_core::props::prop_parts(spec), poses)
+        })
+        .collect();
+    let props: Vec<gltf::GlbProp<'_>> = loaded
+        .scene
+        .props
+        .iter()
+        .zip(&prop_data)
+        .map(|(spec, (parts, poses))| gltf::GlbProp {
+            name: &spec.name,
+            parts,
+            color: PROP_COLOR,
+            animation: ANIMATION,
+            frame_time: clock.frame_time_s,
+            poses,
+        })
+        .collect();
+    gltf::write_scene_glb_with_props(&characters, &props)
 }
+
+/// Name of the animation `scene.glb` holds.
+pub const ANIMATION: &str = "edited";
+
+/// Colour of props in `scene.glb` (linear RGB; the editor draws them in the same brown).
+pub const PROP_COLOR: [f64; 3] = [0.62, 0.47, 0.30];
 
 /// Writes `clips[k]` of every character `k` to `dir/NAME.bvh` (each file atomically); returns the paths.
 pub fn write_bvhs(

@@ -12,7 +12,7 @@
 //! storage buffers in the vertex stage) draws the same thing.
 
 use bytemuck::{Pod, Zeroable};
-use glam::{DMat4, Mat4, Vec3};
+use glam::{Mat4, Vec3};
 use motion_core::io::gltf::SkinnedMesh;
 
 /// Joints per skinning block (a 16 KiB uniform block: a colour row and 255 matrices).
@@ -165,45 +165,7 @@ fn mesh_vertices(m: &SkinnedMesh) -> Vec<MeshVertex> {
         .collect()
 }
 
-/// A unit box (−0.5 … 0.5 on every axis) as a one-joint skinned mesh: joint 0's matrix places it.
-#[must_use]
-pub fn box_mesh() -> SkinnedMesh {
-    let mut positions = Vec::new();
-    let mut normals = Vec::new();
-    let mut indices = Vec::new();
-    for axis in 0..3 {
-        for sign in [-1.0f32, 1.0] {
-            let mut n = [0.0f32; 3];
-            n[axis] = sign;
-            let (u, v) = ((axis + 1) % 3, (axis + 2) % 3);
-            let base = positions.len() as u32;
-            for (a, b) in [(-0.5f32, -0.5f32), (0.5, -0.5), (0.5, 0.5), (-0.5, 0.5)] {
-                let mut p = [0.0f32; 3];
-                p[axis] = 0.5 * sign;
-                p[u] = a;
-                p[v] = b;
-                positions.push(p);
-                normals.push(n);
-            }
-            if sign > 0.0 {
-                indices.extend([base, base + 1, base + 2, base, base + 2, base + 3]);
-            } else {
-                indices.extend([base, base + 2, base + 1, base, base + 3, base + 2]);
-            }
-        }
-    }
-    let count = positions.len();
-    SkinnedMesh {
-        name: "box".into(),
-        positions,
-        normals,
-        joints: vec![[0; 4]; count],
-        weights: vec![[1.0, 0.0, 0.0, 0.0]; count],
-        indices,
-        inverse_bind: vec![DMat4::IDENTITY],
-        world_from_node: DMat4::IDENTITY,
-    }
-}
+pub use motion_core::io::gltf::box_mesh;
 
 impl Renderer3d {
     /// Builds the pipelines and uploads `meshes` (characters' and props' meshes, drawn by index).

@@ -1980,11 +1980,12 @@ impl EditorState {
         Ok(text)
     }
 
-    /// Exports the edited scene to `dir`: one BVH per character and `scene.glb` (mannequin meshes), all
-    /// characters on the scene clock, refined; everything computed before anything is written.
+    /// Exports the edited scene to `dir`: one BVH per character and `scene.glb` (each character's own
+    /// glTF meshes, or a mannequin; props as animated nodes), all characters on the output clock,
+    /// refined; everything computed before anything is written.
     pub fn export(&self, dir: &Path) -> Result<Vec<PathBuf>, MotionError> {
-        let (clips, _) = self.edit.outputs(&self.scene)?;
-        let glb = crate::export::scene_glb(&self.scene, &clips, true)?;
+        let (clips, report) = self.edit.outputs(&self.scene)?;
+        let glb = crate::export::scene_glb(&self.scene, &clips, &report.clock, true)?;
         std::fs::create_dir_all(dir).map_err(|e| MotionError::io(dir, e))?;
         let mut written = crate::export::write_bvhs(&self.scene, &clips, dir)?;
         let path = dir.join("scene.glb");

@@ -34,7 +34,8 @@ pub struct SceneView {
     box_index: usize,
 }
 
-/// The skinned meshes of a character whose first segment is a glTF/GLB file, if it has any.
+/// The skinned meshes of a character whose first segment is a glTF/GLB file, if it has any
+/// ([`motion_core::io::gltf::meshes_for`]; no more joints than the renderer's limit).
 fn own_meshes(state: &EditorState, k: usize) -> Option<Vec<SkinnedMesh>> {
     let seg = state.scene.scene.characters[k].segments.first()?;
     let path = state.scene.base_dir.join(&seg.clip);
@@ -45,65 +46,12 @@ fn own_meshes(state: &EditorState, k: usize) -> Option<Vec<SkinnedMesh>> {
     let import =
         motion_core::io::gltf::read_file(&path, &motion_core::io::gltf::GltfOptions::default())
             .ok()?;
-    let joints = state.scene.characters[k].skeleton.joint_count();
-    let mut rest = Vec::new();
-    import
-        .rest_pose
-        .world_transforms(&import.skeleton, 0, &mut rest);
-    // The scene may have rescaled the skeleton (units detected from the figure's height): the meshes
-    // follow. With joints `W' = S W S⁻¹` (S a uniform scale), vertices `S v` and inverse binds
-    // `S B S⁻¹` skin to `S (W B v)`.
-    let length = |sk: &motion_core::Skeleton| sk.offsets().iter().map(|o| o.length()).sum::<f64>();
-    let file_length = length(&import.skeleton);
-    let scale = if file_length > 1e-9 {
-        length(&state.scene.characters[k].skeleton) / file_length
-    } else {
-        1.0
-    };
-    let s = DMat4::from_scale(DVec3::splat(scale));
-    let s_inv = DMat4::from_scale(DVec3::splat(1.0 / scale));
-    let meshes: Vec<SkinnedMesh> = import
-        .meshes
-        .into_iter()
-        .chain(import.rigid_meshes)
-        .filter(|m| {
-            m.inverse_bind.len() == joints
-                && joints <= crate::render3d::MAX_JOINTS
-                && bound_at_rest(m, &rest)
-        })
-        .map(|mut m| {
-            if (scale - 1.0).abs() > 1e-9 {
-                for p in &mut m.positions {
-                    *p = p.map(|x| (f64::from(x) * scale) as f32);
-                }
-                for b in &mut m.inverse_bind {
-                    *b = s * *b * s_inv;
-                }
-            }
-            m
-        })
-        .collect();
+    let skeleton = &state.scene.characters[k].skeleton;
+    if skeleton.joint_count() > crate::render3d::MAX_JOINTS {
+        return None;
+    }
+    let meshes = motion_core::io::gltf::meshes_for(&import, skeleton);
     (!meshes.is_empty()).then_some(meshes)
-}
-
-/// Whether `mesh` skins onto the skeleton as imported: at the rest pose every vertex lies within the
-/// skeleton's joints' bounding box grown by half its diagonal (and by 30 cm). A file whose inverse binds
-/// do not agree with the imported skeleton (units baked differently, a wrong skin) puts its vertices
-/// metres away — it would draw as scattered pieces — so such meshes are left out and a mannequin drawn.
-fn bound_at_rest(mesh: &SkinnedMesh, rest: &[DAffine3]) -> bool {
-    if rest.is_empty() || mesh.positions.is_empty() {
-        return false;
-    }
-    let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
-    for w in rest {
-        lo = lo.min(w.translation);
-        hi = hi.max(w.translation);
-    }
-    let margin = 0.5 * (hi - lo).length() + 0.3;
-    let (lo, hi) = (lo - DVec3::splat(margin), hi + DVec3::splat(margin));
-    mesh.skinned_positions(rest)
-        .iter()
-        .all(|p| p.is_finite() && p.cmpge(lo).all() && p.cmple(hi).all())
 }
 
 /// The colour of character `k`.
@@ -204,7 +152,7 @@ impl SceneView {
         for spec in &state.scene.scene.props {
             let motion = PropMotion::new(spec, &state.scene, &root_at, &hands_at);
             let pose = DMat4::from(motion.pose(t, &root_at, &hands_at));
-            for (centre, size) in prop_parts(spec) {
+            for (centre, size) in motion_core::props::prop_parts(spec) {
                 let m = pose * DMat4::from_translation(centre) * DMat4::from_scale(size);
                 frame.meshes.push(DrawMesh {
                     mesh: self.box_index,
@@ -441,35 +389,6 @@ pub fn ground_under(view_proj: &Mat4, px: [f32; 2], size: [f32; 2]) -> Option<DV
     Some(DVec2::new(f64::from(g.x), f64::from(g.z)))
 }
 
-/// The boxes a prop is drawn with, as `(centre, size)` in its frame (origin at the centre of its base):
-/// a box is one; a chair is a seat at half its height, four legs under it and a backrest behind (−Z,
-/// the sitter facing +Z).
-#[must_use]
-pub fn prop_parts(spec: &motion_core::scene::PropSpec) -> Vec<(DVec3, DVec3)> {
-    let [w, h, d] = spec.size;
-    match spec.kind {
-        motion_core::scene::PropKind::Box => {
-            vec![(DVec3::new(0.0, 0.5 * h, 0.0), DVec3::new(w, h, d))]
-        }
-        motion_core::scene::PropKind::Chair => {
-            let (seat, t) = (0.5 * h, 0.04_f64.min(0.2 * w));
-            let mut parts = vec![
-                (DVec3::new(0.0, seat - 0.5 * t, 0.0), DVec3::new(w, t, d)),
-                (
-                    DVec3::new(0.0, 0.5 * (seat + h), -0.5 * (d - t)),
-                    DVec3::new(w, h - seat, t),
-                ),
-            ];
-            for (sx, sz) in [(1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0)] {
-                parts.push((
-                    DVec3::new(sx * 0.5 * (w - t), 0.5 * (seat - t), sz * 0.5 * (d - t)),
-                    DVec3::new(t, seat - t, t),
-                ));
-            }
-            parts
-        }
-    }
-}
 
 #[cfg(test)]
 mod tests {

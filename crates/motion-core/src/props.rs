@@ -225,3 +225,33 @@ mod tests {
         assert_eq!(g.translation, t.translation);
     }
 }
+
+/// The boxes a prop is drawn with, as `(centre, size)` in its frame (origin at the centre of its base):
+/// a box is one; a chair is a seat at half its height, four legs under it and a backrest behind (−Z,
+/// the sitter facing +Z).
+#[must_use]
+pub fn prop_parts(spec: &crate::scene::PropSpec) -> Vec<(DVec3, DVec3)> {
+    let [w, h, d] = spec.size;
+    match spec.kind {
+        crate::scene::PropKind::Box => {
+            vec![(DVec3::new(0.0, 0.5 * h, 0.0), DVec3::new(w, h, d))]
+        }
+        crate::scene::PropKind::Chair => {
+            let (seat, t) = (0.5 * h, 0.04_f64.min(0.2 * w));
+            let mut parts = vec![
+                (DVec3::new(0.0, seat - 0.5 * t, 0.0), DVec3::new(w, t, d)),
+                (
+                    DVec3::new(0.0, 0.5 * (seat + h), -0.5 * (d - t)),
+                    DVec3::new(w, h - seat, t),
+                ),
+            ];
+            for (sx, sz) in [(1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0)] {
+                parts.push((
+                    DVec3::new(sx * 0.5 * (w - t), 0.5 * (seat - t), sz * 0.5 * (d - t)),
+                    DVec3::new(t, seat - t, t),
+                ));
+            }
+            parts
+        }
+    }
+}

@@ -329,8 +329,11 @@ pub struct SceneEdit {
 pub struct CharacterReport {
     /// Name.
     pub name: String,
-    /// Frames of the character's own motion.
+    /// Frames written for the character: every file of the edit holds this many, on the output clock
+    /// ([`EditReport::clock`]).
     pub frames: usize,
+    /// Frames of the character's own (edited) motion, before it is played on the output clock.
+    pub motion_frames: usize,
     /// Path length before and after, metres.
     pub path_length_m: [f64; 2],
     /// Time of the first and last frame after the warp, seconds.
@@ -347,9 +350,24 @@ pub struct CharacterReport {
     pub effectors: Vec<crate::refine::EffectorReport>,
 }
 
+/// The common clock every written file of an edit plays on: frame `m` of a file is at scene time
+/// `start_s + m · frame_time_s`.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct OutputClock {
+    /// Scene time of frame 0: 0, or earlier (a whole number of frames) when a character starts before 0
+    /// (a negative time offset), so that no character loses frames.
+    pub start_s: f64,
+    /// Seconds per frame (the scene's frame rate).
+    pub frame_time_s: f64,
+    /// Frames in every file: enough to reach the last warped frame of any character.
+    pub frames: usize,
+}
+
 /// The whole report of `troupe edit`.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct EditReport {
+    /// The clock the written files play on.
+    pub clock: OutputClock,
     /// Per character.
     pub characters: Vec<CharacterReport>,
     /// Spatial and temporal residuals and energies.
@@ -422,8 +440,8 @@ impl SceneEdit {
             .fold(0.0, f64::max)
     }
 
-    /// Character `k` on the reference clock from time 0 to [`SceneEdit::end_time`] at the scene rate,
-    /// holding its first pose before it starts and its last pose after it ends.
+    /// Character `k` on the output clock ([`SceneEdit::output_clock`]) at the scene rate, holding its
+    /// first pose before it starts and its last pose after it ends.
     pub fn character_on_clock(&self, scene: &LoadedScene, k: usize) -> Result<Clip, MotionError> {
         self.on_clock(scene, k, &self.character_clip(scene, k))
     }
@@ -619,16 +637,46 @@ impl SceneEdit {
         goals
     }
 
-    /// `clip` (character `k` at its own frames) played through its time warp on the reference clock.
-    fn on_clock(&self, scene: &LoadedScene, k: usize, edited: &Clip) -> Result<Clip, MotionError> {
+    /// The clock the outputs play on: from 0 (or the frame at or before the earliest character's first
+    /// warped frame, when that is before 0) to the first frame at or after [`SceneEdit::end_time`], so
+    /// that every instant of every solved time span is covered.
+    #[must_use]
+    pub fn output_clock(&self, scene: &LoadedScene) -> OutputClock {
         let frame_time = 1.0 / scene.scene.frame_rate;
-        let total = (self.end_time() / frame_time + 1e-9).floor() as usize + 1;
+        // A warped time within a millionth of a frame of a frame instant is on it.
+        const SLACK: f64 = 1e-6;
+        let earliest = self
+            .editor
+            .result()
+            .paths
+            .iter()
+            .filter_map(|p| p.times.first().copied())
+            .fold(0.0, f64::min);
+        let first = (earliest / frame_time + SLACK).floor().min(0.0);
+        let start_s = first * frame_time;
+        let span = (self.end_time() - start_s) / frame_time;
+        let frames = if span.is_finite() {
+            (span - SLACK).ceil().max(0.0) as usize + 1
+        } else {
+            1
+        };
+        OutputClock {
+            start_s,
+            frame_time_s: frame_time,
+            frames,
+        }
+    }
+
+    /// `clip` (character `k` at its own frames) played through its time warp on the output clock
+    /// ([`SceneEdit::output_clock`]).
+    fn on_clock(&self, scene: &LoadedScene, k: usize, edited: &Clip) -> Result<Clip, MotionError> {
+        let clock = self.output_clock(scene);
         sample_frames(
             edited,
             &self.editor.result().paths[k].times,
-            0.0,
-            frame_time,
-            0..total as i64,
+            clock.start_s,
+            clock.frame_time_s,
+            0..clock.frames as i64,
         )
     }
 
@@ -648,6 +696,7 @@ impl SceneEdit {
         let mut refinements = refinements.into_iter();
         let mut effectors = effectors.into_iter();
         let r = self.editor.result();
+        let clock = self.output_clock(scene);
         let characters = scene
             .characters
             .iter()
@@ -664,7 +713,8 @@ impl SceneEdit {
                     .fold((f64::INFINITY, 0.0f64), |(a, b), s| (a.min(s), b.max(s)));
                 CharacterReport {
                     name: c.name.clone(),
-                    frames: p.points.len(),
+                    frames: clock.frames,
+                    motion_frames: p.points.len(),
                     path_length_m: [len(&self.paths.specs[k].points), len(&p.points)],
                     time_span_s: [
                         p.times.first().copied().unwrap_or(0.0),
@@ -687,6 +737,7 @@ impl SceneEdit {
             .map(|(i, _)| i)
             .collect();
         EditReport {
+            clock,
             characters,
             solution: crate::solve_format::Solution::from_result(r),
             deferred_constraints: deferred,

@@ -964,11 +964,25 @@ fn quat_to_zyx_continuous(q: DQuat, previous: Option<[f64; 3]>) -> [f64; 3] {
     if dist(&b) < dist(&a) { b } else { a }
 }
 
+/// Largest change (metres) of a non-root joint's local translation over a clip for which it is still
+/// written as a fixed `OFFSET` with three rotation channels: a micrometre, the resolution of the six
+/// decimals written in metres, so that no reader can see the difference.
+pub const CONSTANT_TRANSLATION_TOLERANCE: f64 = 1e-6;
+
 /// Writes a skeleton and clip as BVH text.
 ///
-/// The root gets six channels (its `OFFSET` is the skeleton's root offset and the position channels the
-/// rest of its translation); every other joint gets `Zrotation Yrotation Xrotation`, plus position
-/// channels if the clip moves it away from its rest offset. Euler angles are unwrapped to be continuous.
+/// The layout is the one every reader agrees on, whatever it does with position channels (Blender and
+/// bvhio take them as the joint's whole local translation, three.js adds them to its `OFFSET`, Troupe's
+/// reader adds on the root and replaces below it):
+/// - the root is written with `OFFSET 0 0 0` and six channels holding its absolute position;
+/// - a joint whose local translation stays within [`CONSTANT_TRANSLATION_TOLERANCE`] of its first frame's
+///   is written with that translation as its `OFFSET` and three rotation channels `Zrotation Yrotation
+///   Xrotation` (Bandai's six channels per joint and glTF rest translations that differ from the
+///   skeleton's offsets come out this way);
+/// - a joint whose translation does change is written like the root: `OFFSET 0 0 0` and six channels
+///   holding the translation itself, so that adding and replacing agree.
+///
+/// Euler angles are unwrapped to be continuous.
 pub fn write(
     skeleton: &Skeleton,
     clip: &Clip,
@@ -979,11 +993,23 @@ pub fn write(
     let frames = clip.frame_count();
     let s = options.units_per_metre;
     let nl = if options.crlf { "\r\n" } else { "\n" };
-    let translated: Vec<bool> = (0..n)
+    // Per joint: `Some(offset)` when it is written as a fixed OFFSET, `None` when it carries
+    // position channels (and an OFFSET of zero).
+    let fixed: Vec<Option<DVec3>> = (0..n)
         .map(|j| {
-            j == 0
-                || (0..frames)
-                    .any(|f| (clip.translations(f)[j] - skeleton.offsets()[j]).length() > 1e-9)
+            if j == 0 || frames == 0 {
+                return if j == 0 {
+                    None
+                } else {
+                    Some(skeleton.offsets()[j])
+                };
+            }
+            let first = clip.translations(0)[j];
+            let constant = (1..frames).all(|f| {
+                (clip.translations(f)[j] - first).abs().max_element()
+                    <= CONSTANT_TRANSLATION_TOLERANCE
+            });
+            constant.then_some(first)
         })
         .collect();
     let mut out = String::with_capacity(64 * n + frames * n * 30);
@@ -1013,7 +1039,7 @@ pub fn write(
             skeleton.names()[j],
             indent(depth)
         );
-        let o = skeleton.offsets()[j] * s;
+        let o = fixed[j].unwrap_or(DVec3::ZERO) * s;
         let _ = write!(
             out,
             "{}OFFSET {} {} {}{nl}",
@@ -1022,7 +1048,7 @@ pub fn write(
             fmt(o.y),
             fmt(o.z)
         );
-        let channels = if translated[j] {
+        let channels = if fixed[j].is_none() {
             "CHANNELS 6 Xposition Yposition Zposition Zrotation Yrotation Xrotation"
         } else {
             "CHANNELS 3 Zrotation Yrotation Xrotation"
@@ -1085,12 +1111,8 @@ pub fn write(
             let _ = write!(out, "{v:.6}");
         };
         for &j in &order {
-            if translated[j] {
-                let p = if j == 0 {
-                    (t[0] - skeleton.offsets()[0]) * s
-                } else {
-                    t[j] * s
-                };
+            if fixed[j].is_none() {
+                let p = t[j] * s;
                 push(&mut out, p.x);
                 push(&mut out, p.y);
                 push(&mut out, p.z);

@@ -135,6 +135,54 @@ pub struct SkinnedMesh {
     /// World transform of the node that instantiated the mesh in the file it was read from (identity for
     /// generated meshes). glTF skinning ignores it: it is for information only.
     pub world_from_node: DMat4,
+    /// Texture coordinate sets `TEXCOORD_0`, `TEXCOORD_1`, … (each one per vertex); empty for generated
+    /// meshes.
+    pub tex_coords: Vec<Vec<[f32; 2]>>,
+    /// Index of the primitive's material in [`GltfImport::materials`] (`None`: the default material).
+    pub material: Option<usize>,
+}
+
+/// Most texture coordinate sets read per primitive (`TEXCOORD_0` and `TEXCOORD_1`, as the core glTF
+/// materials use).
+pub const MAX_TEX_COORD_SETS: usize = 2;
+
+/// An image of a glTF file, as bytes (never decoded).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct GltfImage {
+    /// The image's name, if it has one.
+    pub name: Option<String>,
+    /// Its MIME type (`image/png`, `image/jpeg`, …): as the file states it, else found from the bytes.
+    pub mime_type: String,
+    /// The encoded image.
+    pub bytes: Vec<u8>,
+}
+
+/// The materials of a glTF file with the textures, samplers and images they use, kept as the file has
+/// them (extensions included) so that a written GLB carries them unchanged. Indices inside the JSON
+/// values refer to these lists, as in the file.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct GltfMaterials {
+    /// The `materials` array.
+    pub materials: Vec<Value>,
+    /// The `textures` array (`sampler` and `source` index [`GltfMaterials::samplers`] and
+    /// [`GltfMaterials::images`]).
+    pub textures: Vec<Value>,
+    /// The `samplers` array.
+    pub samplers: Vec<Value>,
+    /// The images, with their bytes (from buffer views, `data:` URIs or files beside the model).
+    pub images: Vec<GltfImage>,
+    /// Extensions used inside these materials, textures and samplers.
+    pub extensions_used: Vec<String>,
+    /// Those of them that the file lists as required.
+    pub extensions_required: Vec<String>,
+}
+
+impl GltfMaterials {
+    /// Whether there is nothing to write.
+    #[must_use]
+    pub fn is_empty(&self) -> bool {
+        self.materials.is_empty() && self.textures.is_empty() && self.images.is_empty()
+    }
 }
 
 impl SkinnedMesh {
@@ -194,8 +242,11 @@ pub struct GltfImport {
     pub meshes: Vec<SkinnedMesh>,
     /// Every triangle primitive of a mesh that is not skinned but hangs under a joint node, bound
     /// rigidly to that joint (weight 1, an inverse bind that puts it where the file has it at rest).
-    /// `RobotExpressive.glb` builds its body this way. The GLB writer does not write these back.
+    /// `RobotExpressive.glb` builds its body this way. The GLB writer writes them as skinned meshes
+    /// (weight 1 on their joint).
     pub rigid_meshes: Vec<SkinnedMesh>,
+    /// The file's materials, textures, samplers and images, which the meshes' `material` indices use.
+    pub materials: GltfMaterials,
     /// glTF node index of every joint (`None` for a synthetic root).
     pub joint_nodes: Vec<Option<usize>>,
     /// Index of the skin that was read.
@@ -241,7 +292,135 @@ pub fn read_slice(
         buffers,
     };
     data.check_layout()?;
-    Importer::new(&data, options)?.run()
+    let mut import = Importer::new(&data, options)?.run()?;
+    match read_materials(bytes, &data, base_dir) {
+        Ok(materials) => import.materials = materials,
+        Err(why) => {
+            import
+                .notes
+                .push(format!("materials and textures left out: {why}"));
+            for mesh in import.meshes.iter_mut().chain(&mut import.rigid_meshes) {
+                mesh.material = None;
+            }
+        }
+    }
+    Ok(import)
+}
+
+/// The JSON of glTF or GLB bytes (the GLB's JSON chunk), as a generic value.
+fn raw_json(bytes: &[u8]) -> Option<Value> {
+    let text = if bytes.starts_with(GLB_MAGIC) {
+        let len = u32::from_le_bytes(bytes.get(12..16)?.try_into().ok()?) as usize;
+        bytes.get(20..20usize.checked_add(len)?)?
+    } else {
+        bytes
+    };
+    serde_json::from_slice(text).ok()
+}
+
+/// The MIME type of an encoded image, from its first bytes.
+fn sniff_image(bytes: &[u8]) -> Option<&'static str> {
+    if bytes.starts_with(b"\x89PNG\r\n\x1a\n") {
+        Some("image/png")
+    } else if bytes.starts_with(&[0xFF, 0xD8, 0xFF]) {
+        Some("image/jpeg")
+    } else if bytes.len() >= 12 && bytes.starts_with(b"RIFF") && bytes.get(8..12) == Some(b"WEBP") {
+        Some("image/webp")
+    } else if bytes.starts_with(&[0xAB, b'K', b'T', b'X', b' ', b'2', b'0', 0xBB]) {
+        Some("image/ktx2")
+    } else {
+        None
+    }
+}
+
+/// Names of the extensions used anywhere inside `value`.
+fn collect_extensions(value: &Value, out: &mut Vec<String>) {
+    match value {
+        Value::Object(map) => {
+            for (key, v) in map {
+                if key == "extensions"
+                    && let Value::Object(ext) = v
+                {
+                    for name in ext.keys() {
+                        if !out.contains(name) {
+                            out.push(name.clone());
+                        }
+                    }
+                }
+                collect_extensions(v, out);
+            }
+        }
+        Value::Array(items) => {
+            for v in items {
+                collect_extensions(v, out);
+            }
+        }
+        _ => {}
+    }
+}
+
+/// The materials, textures, samplers and images of a file, for [`GltfImport::materials`].
+fn read_materials(
+    bytes: &[u8],
+    data: &Data<'_>,
+    base_dir: Option<&Path>,
+) -> Result<GltfMaterials, String> {
+    let root = raw_json(bytes).ok_or("the JSON could not be read again")?;
+    let list = |key: &str| -> Vec<Value> {
+        root.get(key)
+            .and_then(Value::as_array)
+            .cloned()
+            .unwrap_or_default()
+    };
+    let mut images = Vec::new();
+    for image in data.doc.images() {
+        let i = image.index();
+        let (bytes, stated) = match image.source() {
+            gltf::image::Source::View { view, mime_type } => {
+                let buffer = data
+                    .buffers
+                    .get(view.buffer().index())
+                    .ok_or_else(|| format!("image {i}: no buffer {}", view.buffer().index()))?;
+                let range = view.offset()..view.offset().saturating_add(view.length());
+                let bytes = buffer
+                    .get(range)
+                    .ok_or_else(|| format!("image {i}: buffer view {} out of range", view.index()))?
+                    .to_vec();
+                (bytes, Some(mime_type))
+            }
+            gltf::image::Source::Uri { uri, mime_type } => (
+                load_uri(uri, data.file, base_dir).map_err(|m| format!("image {i}: {m}"))?,
+                mime_type,
+            ),
+        };
+        let mime_type = stated
+            .map(str::to_owned)
+            .or_else(|| sniff_image(&bytes).map(str::to_owned))
+            .ok_or_else(|| format!("image {i}: unknown image type"))?;
+        images.push(GltfImage {
+            name: image.name().map(str::to_owned),
+            mime_type,
+            bytes,
+        });
+    }
+    let mut out = GltfMaterials {
+        materials: list("materials"),
+        textures: list("textures"),
+        samplers: list("samplers"),
+        images,
+        extensions_used: Vec::new(),
+        extensions_required: Vec::new(),
+    };
+    for v in out.materials.iter().chain(&out.textures).chain(&out.samplers) {
+        collect_extensions(v, &mut out.extensions_used);
+    }
+    out.extensions_required = list("extensionsRequired")
+        .iter()
+        .filter_map(Value::as_str)
+        .filter(|e| out.extensions_used.iter().any(|u| u == e))
+        .map(str::to_owned)
+        .collect();
+    Ok(out)
 }
 
 fn format_error(file: &str, message: impl Into<String>) -> MotionError {
@@ -1256,6 +1435,7 @@ impl<'d, 'a> Importer<'d, 'a> {
             clips,
             meshes,
             rigid_meshes,
+            materials: GltfMaterials::default(),
             joint_nodes: self.rig.joint_nodes.clone(),
             skin_index: self.skin.index(),
             skin_count: self.data.doc.skins().len(),
@@ -1659,6 +1839,29 @@ impl<'d, 'a> Importer<'d, 'a> {
             }
             None => None,
         };
+        let mut tex_coords = Vec::new();
+        for set in 0..MAX_TEX_COORD_SETS as u32 {
+            let Some(acc) = get(gltf::Semantic::TexCoords(set)) else {
+                break;
+            };
+            let what = format!("TEXCOORD_{set}");
+            counted(&acc, &what)?;
+            let (raw, _) = self
+                .data
+                .read(&acc, &format!("{what} of {here}"), &[Dimensions::Vec2])?;
+            if !raw.iter().all(|v| v.is_finite() && v.abs() < 1e30) {
+                return Err(self.data.err(format!(
+                    "accessor {} ({what} of {here}): a value is not finite",
+                    acc.index()
+                )));
+            }
+            tex_coords.push(
+                raw.chunks_exact(2)
+                    .map(|c| [c[0] as f32, c[1] as f32])
+                    .collect::<Vec<_>>(),
+            );
+        }
+        let material = primitive.material().index();
         let indices: Vec<u32> = if let Some(acc) = primitive.indices() {
             let what = format!("indices of {here}");
             let (raw, _) = self.data.read(&acc, &what, &[Dimensions::Scalar])?;
@@ -1760,6 +1963,8 @@ impl<'d, 'a> Importer<'d, 'a> {
             indices,
             inverse_bind: Vec::new(),
             world_from_node: DMat4::IDENTITY,
+            tex_coords,
+            material,
         }))
     }
 }
@@ -1837,6 +2042,11 @@ pub struct GlbCharacter<'a> {
     pub clips: &'a [(String, Clip)],
     /// Meshes skinned to the skeleton (each with its inverse bind matrices).
     pub meshes: &'a [SkinnedMesh],
+    /// More meshes, bound rigidly to one joint each ([`GltfImport::rigid_meshes`]); written like
+    /// [`GlbCharacter::meshes`].
+    pub rigid_meshes: &'a [SkinnedMesh],
+    /// The materials, textures and images the meshes' `material` indices refer to.
+    pub materials: Option<&'a GltfMaterials>,
 }
 
 impl<'a> GlbCharacter<'a> {
@@ -1849,10 +2059,13 @@ impl<'a> GlbCharacter<'a> {
             rest_pose: None,
             clips: &[],
             meshes: &[],
+            rigid_meshes: &[],
+            materials: None,
         }
     }
 
-    /// Everything a [`GltfImport`] holds: skeleton, rest pose, clips and meshes.
+    /// Everything a [`GltfImport`] holds: skeleton, rest pose, clips, skinned and rigid meshes, and
+    /// their materials, textures and images.
     #[must_use]
     pub fn from_import(import: &'a GltfImport) -> Self {
         Self {
@@ -1861,7 +2074,14 @@ impl<'a> GlbCharacter<'a> {
             rest_pose: Some(&import.rest_pose),
             clips: &import.clips,
             meshes: &import.meshes,
+            rigid_meshes: &import.rigid_meshes,
+            materials: Some(&import.materials),
         }
+    }
+
+    /// The skinned and the rigid meshes, in that order.
+    fn all_meshes(&self) -> impl Iterator<Item = &'a SkinnedMesh> + use<'a> {
+        self.meshes.iter().chain(self.rigid_meshes.iter())
     }
 }
 
@@ -1877,6 +2097,8 @@ pub fn write_glb(
         rest_pose: None,
         clips,
         meshes: mesh.map_or(&[], std::slice::from_ref),
+        rigid_meshes: &[],
+        materials: None,
     }])
 }
 
@@ -2051,9 +2273,24 @@ fn check_character(ch: &GlbCharacter<'_>) -> Result<(), MotionError> {
             return Err(who(format!("two clips are called \"{name}\"")));
         }
     }
-    for mesh in ch.meshes {
+    for mesh in ch.all_meshes() {
         let m = &mesh.name;
         let v = mesh.vertex_count();
+        if let Some(set) = mesh.tex_coords.iter().position(|uv| {
+            uv.len() != v || !uv.iter().flatten().all(|x| x.is_finite())
+        }) {
+            return Err(who(format!(
+                "mesh \"{m}\": TEXCOORD_{set} needs {v} finite values"
+            )));
+        }
+        if let Some(k) = mesh.material {
+            let count = ch.materials.map_or(0, |l| l.materials.len());
+            if k >= count {
+                return Err(who(format!(
+                    "mesh \"{m}\" uses material {k}, but there are {count}"
+                )));
+            }
+        }
         if v == 0 || mesh.indices.is_empty() || !mesh.indices.len().is_multiple_of(3) {
             return Err(who(format!(
                 "mesh \"{m}\" needs vertices and a whole number of triangles ({v} vertices, {} indices)",
@@ -2093,14 +2330,154 @@ fn check_character(ch: &GlbCharacter<'_>) -> Result<(), MotionError> {
     Ok(())
 }
 
+/// The materials, textures, samplers and images of every character being written, renumbered into one
+/// list each.
+#[derive(Default)]
+struct LibraryOut {
+    materials: Vec<Value>,
+    textures: Vec<Value>,
+    samplers: Vec<Value>,
+    images: Vec<Value>,
+    extensions_used: Vec<String>,
+    extensions_required: Vec<String>,
+}
+
+/// Adds `by` to every texture index of a material: the `index` of each texture reference (an object
+/// under a key ending in `Texture`, such as `baseColorTexture` or an extension's `clearcoatTexture`).
+fn shift_texture_refs(value: &mut Value, by: usize) {
+    match value {
+        Value::Object(map) => {
+            for (key, v) in map.iter_mut() {
+                if key.ends_with("Texture")
+                    && let Some(i) = v.get("index").and_then(Value::as_u64)
+                {
+                    v["index"] = json!(i as usize + by);
+                }
+                shift_texture_refs(v, by);
+            }
+        }
+        Value::Array(items) => {
+            for v in items {
+                shift_texture_refs(v, by);
+            }
+        }
+        _ => {}
+    }
+}
+
+/// Adds `by` to `key` of `value` when it is an index.
+fn shift_index(value: &mut Value, key: &str, by: usize) {
+    if let Some(i) = value.get(key).and_then(Value::as_u64) {
+        value[key] = json!(i as usize + by);
+    }
+}
+
+impl LibraryOut {
+    /// Appends a character's library (images into `bin`); returns the index its material 0 gets.
+    fn add(&mut self, bin: &mut Bin, library: Option<&GltfMaterials>) -> Option<usize> {
+        let library = library.filter(|l| !l.is_empty())?;
+        let (material_base, texture_base) = (self.materials.len(), self.textures.len());
+        let (sampler_base, image_base) = (self.samplers.len(), self.images.len());
+        for image in &library.images {
+            let view = bin.view(&image.bytes, None);
+            let mut value = json!({ "bufferView": view, "mimeType": image.mime_type });
+            if let Some(name) = &image.name {
+                value["name"] = json!(name);
+            }
+            self.images.push(value);
+        }
+        self.samplers.extend(library.samplers.iter().cloned());
+        for texture in &library.textures {
+            let mut t = texture.clone();
+            shift_index(&mut t, "sampler", sampler_base);
+            shift_index(&mut t, "source", image_base);
+            // Extensions that name an image of their own (KHR_texture_basisu, EXT_texture_webp, …).
+            if let Some(Value::Object(ext)) = t.get_mut("extensions") {
+                for e in ext.values_mut() {
+                    shift_index(e, "source", image_base);
+                }
+            }
+            self.textures.push(t);
+        }
+        for material in &library.materials {
+            let mut m = material.clone();
+            shift_texture_refs(&mut m, texture_base);
+            self.materials.push(m);
+        }
+        for e in &library.extensions_used {
+            if !self.extensions_used.contains(e) {
+                self.extensions_used.push(e.clone());
+            }
+        }
+        for e in &library.extensions_required {
+            if !self.extensions_required.contains(e) {
+                self.extensions_required.push(e.clone());
+            }
+        }
+        Some(material_base)
+    }
+
+    /// Puts the lists into the glTF root (empty ones left out, as the specification asks).
+    fn finish(self, root: &mut Value) {
+        for (key, list) in [
+            ("materials", self.materials),
+            ("textures", self.textures),
+            ("samplers", self.samplers),
+            ("images", self.images),
+        ] {
+            if !list.is_empty() {
+                root[key] = json!(list);
+            }
+        }
+        if !self.extensions_used.is_empty() {
+            root["extensionsUsed"] = json!(self.extensions_used);
+        }
+        if !self.extensions_required.is_empty() {
+            root["extensionsRequired"] = json!(self.extensions_required);
+        }
+    }
+}
+
 /// Writes characters into one GLB: one root node, skin(s) and meshes per character, animations merged
 /// by clip name (see the module documentation for the layout).
 pub fn write_scene_glb(characters: &[GlbCharacter<'_>]) -> Result<Vec<u8>, MotionError> {
+    write_scene_glb_with_props(characters, &[])
+}
+
+fn check_prop(prop: &GlbProp<'_>) -> Result<(), MotionError> {
+    let who = |m: &str| MotionError::invalid(format!("prop \"{}\": {m}", prop.name));
+    if prop.parts.is_empty() || prop.poses.is_empty() {
+        return Err(who("needs at least one box and one pose"));
+    }
+    if !(prop.frame_time.is_finite() && prop.frame_time > 0.0) {
+        return Err(who("the frame time is not a positive number"));
+    }
+    let finite = |v: DVec3| v.is_finite() && v.abs().max_element() < 1e30;
+    if !prop.parts.iter().all(|(c, s)| finite(*c) && finite(*s))
+        || !prop
+            .poses
+            .iter()
+            .all(|p| finite(p.translation) && p.matrix3.is_finite())
+    {
+        return Err(who("a box or a pose is not finite"));
+    }
+    Ok(())
+}
+
+/// [`write_scene_glb`] with props: each prop a node carrying a mesh of its boxes and a material of its
+/// colour, its poses written as translation and rotation channels in the animation it names.
+pub fn write_scene_glb_with_props(
+    characters: &[GlbCharacter<'_>],
+    props: &[GlbProp<'_>],
+) -> Result<Vec<u8>, MotionError> {
     if characters.is_empty() {
         return Err(MotionError::invalid("no character to write"));
     }
     for ch in characters {
         check_character(ch)?;
+    }
+    for prop in props {
+        check_prop(prop)?;
     }
     let mut bin = Bin::default();
     let mut nodes: Vec<Value> = Vec::new();
@@ -2109,6 +2486,7 @@ pub fn write_scene_glb(characters: &[GlbCharacter<'_>]) -> Result<Vec<u8>, Motio
     let mut meshes: Vec<Value> = Vec::new();
     let mut mesh_nodes: Vec<Value> = Vec::new();
     let mut joint_bases: Vec<usize> = Vec::new();
+    let mut library = LibraryOut::default();
     for ch in characters {
         let n = ch.skeleton.joint_count();
         let names = ch.skeleton.names();
@@ -2150,7 +2528,7 @@ pub fn write_scene_glb(characters: &[GlbCharacter<'_>]) -> Result<Vec<u8>, Motio
 
         // Skins: one per distinct set of inverse bind matrices.
         let mut ibm_sets: Vec<Vec<DMat4>> = Vec::new();
-        if ch.meshes.is_empty() {
+        if ch.all_meshes().next().is_none() {
             ibm_sets.push(
                 world_of(ch.skeleton, &rest)
                     .iter()
@@ -2159,7 +2537,7 @@ pub fn write_scene_glb(characters: &[GlbCharacter<'_>]) -> Result<Vec<u8>, Motio
             );
         }
         let mut mesh_skin = Vec::new();
-        for mesh in ch.meshes {
+        for mesh in ch.all_meshes() {
             let set = ibm_sets
                 .iter()
                 .position(|s| *s == mesh.inverse_bind)
@@ -2183,7 +2561,8 @@ pub fn write_scene_glb(characters: &[GlbCharacter<'_>]) -> Result<Vec<u8>, Motio
             }));
         }
 
-        for (mesh, skin) in ch.meshes.iter().zip(mesh_skin) {
+        let material_base = library.add(&mut bin, ch.materials);
+        for (mesh, skin) in ch.all_meshes().zip(mesh_skin) {
             let what = format!("character \"{}\" mesh \"{}\"", ch.name, mesh.name);
             let positions: Vec<f32> = mesh.positions.iter().flatten().copied().collect();
             let normals: Vec<[f32; 3]> = if mesh.normals.is_empty() {
@@ -2207,30 +2586,73 @@ pub fn write_scene_glb(characters: &[GlbCharacter<'_>]) -> Result<Vec<u8>, Motio
             let normal = bin.floats(&normals, "VEC3", Some(ARRAY_BUFFER), false);
             let joint = bin.u16s(&joints, "VEC4", Some(ARRAY_BUFFER));
             let weight = bin.floats(&weights, "VEC4", Some(ARRAY_BUFFER), false);
+            let mut attributes = json!({
+                "POSITION": position,
+                "NORMAL": normal,
+                "JOINTS_0": joint,
+                "WEIGHTS_0": weight,
+            });
+            for (set, uv) in mesh.tex_coords.iter().enumerate() {
+                let values: Vec<f32> = uv.iter().flatten().copied().collect();
+                attributes[format!("TEXCOORD_{set}")] =
+                    json!(bin.floats(&values, "VEC2", Some(ARRAY_BUFFER), false));
+            }
             let indices = bin.u32s(&mesh.indices, "SCALAR", Some(ELEMENT_ARRAY_BUFFER));
             mesh_nodes.push(json!({
                 "name": format!("{} {}", ch.name, mesh.name),
                 "mesh": meshes.len(),
                 "skin": skin,
             }));
-            meshes.push(json!({
-                "name": mesh.name,
-                "primitives": [{
-                    "attributes": {
-                        "POSITION": position,
-                        "NORMAL": normal,
-                        "JOINTS_0": joint,
-                        "WEIGHTS_0": weight,
-                    },
-                    "indices": indices,
-                    "mode": 4,
-                }],
-            }));
+            let mut primitive = json!({
+                "attributes": attributes,
+                "indices": indices,
+                "mode": 4,
+            });
+            if let (Some(k), Some(base)) = (mesh.material, material_base) {
+                primitive["material"] = json!(base + k);
+            }
+            meshes.push(json!({ "name": mesh.name, "primitives": [primitive] }));
         }
     }
     for node in mesh_nodes {
         scene_roots.push(nodes.len());
         nodes.push(node);
+    }
+    let mut prop_nodes = Vec::with_capacity(props.len());
+    for prop in props {
+        let (positions, normals, indices) = boxes_geometry(prop.parts);
+        let position = bin.floats(&positions, "VEC3", Some(ARRAY_BUFFER), true);
+        let normal = bin.floats(&normals, "VEC3", Some(ARRAY_BUFFER), false);
+        let indices = bin.u32s(&indices, "SCALAR", Some(ELEMENT_ARRAY_BUFFER));
+        let material = library.materials.len();
+        let [r, g, b] = prop.color;
+        library.materials.push(json!({
+            "name": prop.name,
+            "pbrMetallicRoughness": {
+                "baseColorFactor": [r, g, b, 1.0],
+                "metallicFactor": 0.0,
+                "roughnessFactor": 0.8,
+            },
+        }));
+        let first = prop.poses[0];
+        let (_, q, t) = DMat4::from(first).to_scale_rotation_translation();
+        prop_nodes.push(nodes.len());
+        scene_roots.push(nodes.len());
+        nodes.push(json!({
+            "name": prop.name,
+            "mesh": meshes.len(),
+            "translation": [t.x, t.y, t.z],
+            "rotation": [q.x, q.y, q.z, q.w],
+        }));
+        meshes.push(json!({
+            "name": prop.name,
+            "primitives": [{
+                "attributes": { "POSITION": position, "NORMAL": normal },
+                "indices": indices,
+                "material": material,
+                "mode": 4,
+            }],
+        }));
     }
 
     // Animations, merged by clip name in order of first appearance.
@@ -2240,6 +2662,11 @@ pub fn write_scene_glb(characters: &[GlbCharacter<'_>]) -> Result<Vec<u8>, Motio
             if !clip_names.contains(&name.as_str()) {
                 clip_names.push(name);
             }
+        }
+    }
+    for prop in props {
+        if !clip_names.contains(&prop.animation) {
+            clip_names.push(prop.animation);
         }
     }
     let mut animations: Vec<Value> = Vec::new();
@@ -2261,6 +2688,11 @@ pub fn write_scene_glb(characters: &[GlbCharacter<'_>]) -> Result<Vec<u8>, Motio
                 &mut channels,
             )?;
         }
+        for (prop, &node) in props.iter().zip(&prop_nodes) {
+            if prop.animation == name {
+                write_prop_track(&mut bin, prop, node, &mut samplers, &mut channels)?;
+            }
+        }
         animations.push(json!({ "name": name, "samplers": samplers, "channels": channels }));
     }
 
@@ -2274,6 +2706,7 @@ pub fn write_scene_glb(characters: &[GlbCharacter<'_>]) -> Result<Vec<u8>, Motio
     if !meshes.is_empty() {
         root["meshes"] = json!(meshes);
     }
+    library.finish(&mut root);
     if !animations.is_empty() {
         root["animations"] = json!(animations);
     }
@@ -2383,6 +2816,44 @@ fn write_clip(
     Ok(())
 }
 
+/// Translation and rotation channels of a prop's node.
+fn write_prop_track(
+    bin: &mut Bin,
+    prop: &GlbProp<'_>,
+    node: usize,
+    samplers: &mut Vec<Value>,
+    channels: &mut Vec<Value>,
+) -> Result<(), MotionError> {
+    let what = format!("prop \"{}\"", prop.name);
+    let frames = prop.poses.len();
+    let times = to_f32((0..frames).map(|f| f as f64 * prop.frame_time), &what)?;
+    if times.windows(2).any(|w| w[1] <= w[0]) {
+        return Err(MotionError::invalid(format!(
+            "{what}: {frames} frames are too many for 32-bit key times"
+        )));
+    }
+    let input = bin.floats(&times, "SCALAR", None, true);
+    let mut translations = Vec::with_capacity(frames * 3);
+    let mut rotations = Vec::with_capacity(frames * 4);
+    let mut previous = DQuat::IDENTITY;
+    for pose in prop.poses {
+        let (_, q, t) = DMat4::from(*pose).to_scale_rotation_translation();
+        let q = if q.dot(previous) < 0.0 { -q } else { q };
+        previous = q;
+        translations.extend(t.to_array());
+        rotations.extend(q.to_array());
+    }
+    for (values, ty, path) in [
+        (translations, "VEC3", "translation"),
+        (rotations, "VEC4", "rotation"),
+    ] {
+        let output = bin.floats(&to_f32(values, &what)?, ty, None, false);
+        channels.push(json!({ "sampler": samplers.len(), "target": { "node": node, "path": path } }));
+        samplers.push(json!({ "input": input, "output": output, "interpolation": "LINEAR" }));
+    }
+    Ok(())
+}
+
 /// Packs JSON and binary chunks into GLB bytes (both padded to 4 bytes: JSON with spaces, BIN with zeros).
 fn assemble_glb(json: &Value, bin: &[u8]) -> Result<Vec<u8>, MotionError> {
     let mut text = serde_json::to_vec(json)
@@ -2410,6 +2881,146 @@ fn assemble_glb(json: &Value, bin: &[u8]) -> Result<Vec<u8>, MotionError> {
         out.extend_from_slice(&bin);
     }
     Ok(out)
+}
+
+/// The meshes of `import`, skinned and rigid, fitted to `skeleton`: the same joints as the import's
+/// (by name), possibly rescaled by a scene (units detected from the figure's height). Meshes whose
+/// inverse binds do not agree with the imported skeleton are left out (see below); an empty list when
+/// the joints differ.
+///
+/// With joints `W' = S W S⁻¹` (`S` a uniform scale, the ratio of the skeletons' total bone lengths),
+/// vertices `S v` and inverse binds `S B S⁻¹` skin to `S (W B v)`. A mesh is kept when at the rest pose
+/// every vertex lies within the joints' bounding box grown by half its diagonal and 30 cm: a file whose
+/// inverse binds do not agree with its skeleton puts its vertices metres away, scattered pieces.
+#[must_use]
+pub fn meshes_for(import: &GltfImport, skeleton: &Skeleton) -> Vec<SkinnedMesh> {
+    let joints = skeleton.joint_count();
+    if import.skeleton.names() != skeleton.names() {
+        return Vec::new();
+    }
+    let mut rest = Vec::new();
+    import
+        .rest_pose
+        .world_transforms(&import.skeleton, 0, &mut rest);
+    let length = |sk: &Skeleton| sk.offsets().iter().map(|o| o.length()).sum::<f64>();
+    let file_length = length(&import.skeleton);
+    let scale = if file_length > 1e-9 {
+        length(skeleton) / file_length
+    } else {
+        1.0
+    };
+    let s = DMat4::from_scale(DVec3::splat(scale));
+    let s_inv = DMat4::from_scale(DVec3::splat(1.0 / scale));
+    import
+        .meshes
+        .iter()
+        .chain(&import.rigid_meshes)
+        .filter(|m| m.inverse_bind.len() == joints && bound_at_rest(m, &rest))
+        .map(|m| {
+            let mut m = m.clone();
+            if (scale - 1.0).abs() > 1e-9 {
+                for p in &mut m.positions {
+                    *p = p.map(|x| (f64::from(x) * scale) as f32);
+                }
+                for b in &mut m.inverse_bind {
+                    *b = s * *b * s_inv;
+                }
+            }
+            m
+        })
+        .collect()
+}
+
+/// Whether `mesh` skins onto the skeleton at the rest pose `rest` (see [`meshes_for`]).
+fn bound_at_rest(mesh: &SkinnedMesh, rest: &[DAffine3]) -> bool {
+    if rest.is_empty() || mesh.positions.is_empty() {
+        return false;
+    }
+    let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
+    for w in rest {
+        lo = lo.min(w.translation);
+        hi = hi.max(w.translation);
+    }
+    let margin = 0.5 * (hi - lo).length() + 0.3;
+    let (lo, hi) = (lo - DVec3::splat(margin), hi + DVec3::splat(margin));
+    mesh.skinned_positions(rest)
+        .iter()
+        .all(|p| p.is_finite() && p.cmpge(lo).all() && p.cmple(hi).all())
+}
+
+/// A prop for [`write_scene_glb_with_props`]: boxes moved rigidly by one animated node.
+#[derive(Clone, Copy, Debug)]
+pub struct GlbProp<'a> {
+    /// Name of its node and mesh.
+    pub name: &'a str,
+    /// Its boxes as `(centre, size)` in its own frame ([`crate::props::prop_parts`]).
+    pub parts: &'a [(DVec3, DVec3)],
+    /// Base colour (linear RGB) of its material.
+    pub color: [f64; 3],
+    /// The animation it plays in: the name of the characters' clip it moves with.
+    pub animation: &'a str,
+    /// Seconds per pose.
+    pub frame_time: f64,
+    /// Its world pose at every frame of that animation (frame `f` at `f · frame_time`).
+    pub poses: &'a [DAffine3],
+}
+
+/// Triangles of boxes `(centre, size)`: positions, unit normals and indices.
+fn boxes_geometry(parts: &[(DVec3, DVec3)]) -> (Vec<f32>, Vec<f32>, Vec<u32>) {
+    let unit = box_mesh();
+    let (mut positions, mut normals, mut indices) = (Vec::new(), Vec::new(), Vec::new());
+    for (centre, size) in parts {
+        let base = (positions.len() / 3) as u32;
+        for (p, n) in unit.positions.iter().zip(&unit.normals) {
+            let p = *centre + DVec3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2])) * *size;
+            positions.extend([p.x as f32, p.y as f32, p.z as f32]);
+            normals.extend_from_slice(n);
+        }
+        indices.extend(unit.indices.iter().map(|i| base + i));
+    }
+    (positions, normals, indices)
+}
+
+/// A unit box (−0.5 … 0.5 on every axis) as a one-joint skinned mesh: joint 0's matrix places it.
+#[must_use]
+pub fn box_mesh() -> SkinnedMesh {
+    let mut positions = Vec::new();
+    let mut normals = Vec::new();
+    let mut indices = Vec::new();
+    for axis in 0..3 {
+        for sign in [-1.0f32, 1.0] {
+            let mut n = [0.0f32; 3];
+            n[axis] = sign;
+            let (u, v) = ((axis + 1) % 3, (axis + 2) % 3);
+            let base = positions.len() as u32;
+            for (a, b) in [(-0.5f32, -0.5f32), (0.5, -0.5), (0.5, 0.5), (-0.5, 0.5)] {
+                let mut p = [0.0f32; 3];
+                p[axis] = 0.5 * sign;
+                p[u] = a;
+                p[v] = b;
+                positions.push(p);
+                normals.push(n);
+            }
+            if sign > 0.0 {
+                indices.extend([base, base + 1, base + 2, base, base + 2, base + 3]);
+            } else {
+                indices.extend([base, base + 2, base + 1, base, base + 3, base + 2]);
+            }
+        }
+    }
+    let count = positions.len();
+    SkinnedMesh {
+        name: "box".into(),
+        positions,
+        normals,
+        joints: vec![[0; 4]; count],
+        weights: vec![[1.0, 0.0, 0.0, 0.0]; count],
+        indices,
+        inverse_bind: vec![DMat4::IDENTITY],
+        world_from_node: DMat4::IDENTITY,
+        tex_coords: Vec::new(),
+        material: None,
+    }
 }
 
 // ---------------------------------------------------------------------------------------------------
@@ -2449,6 +3060,8 @@ pub fn mannequin_mesh(skeleton: &Skeleton, radius: f64) -> SkinnedMesh {
         indices: Vec::new(),
         inverse_bind: world.iter().map(|p| DMat4::from_translation(-*p)).collect(),
         world_from_node: DMat4::IDENTITY,
+        tex_coords: Vec::new(),
+        material: None,
     };
     for (j, parent) in skeleton.parents().iter().enumerate() {
         if let (Some(p), Some(b)) = (*parent, world.get(j))

@@ -12,15 +12,23 @@ use crate::error::MotionError;
 
 /// Writes `bytes` to `path` atomically: a temporary file in the same directory, flushed, then renamed.
 ///
-/// A crash or an error midway leaves the previous file (or no file) in place, never a partial one.
+/// A crash or an error midway leaves the previous file (or no file) in place, never a partial one. The
+/// file gets the permissions any newly created file would (`0666` less the umask: `0644` under the usual
+/// umask `022`), not the owner-only mode of a temporary file.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), MotionError> {
     let dir = match path.parent() {
         Some(p) if !p.as_os_str().is_empty() => p,
         _ => Path::new("."),
     };
-    let mut tmp = tempfile::Builder::new()
-        .prefix(".troupe-")
-        .suffix(".tmp")
+    let mut builder = tempfile::Builder::new();
+    builder.prefix(".troupe-").suffix(".tmp");
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt as _;
+        // open(2) applies the umask to this mode, as it does for any new file.
+        builder.permissions(std::fs::Permissions::from_mode(0o666));
+    }
+    let mut tmp = builder
         .tempfile_in(dir)
         .map_err(|e| MotionError::io(path, e))?;
     tmp.write_all(bytes).map_err(|e| MotionError::io(path, e))?;
