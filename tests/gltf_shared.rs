@@ -307,7 +307,8 @@ fn glb_round_trips_within_a_tenth_of_a_millimetre() {
 
     let r2 = read_back(get("robot.glb"), "robot.glb", 30.0, 0);
     assert_round_trip("RobotExpressive", (&robot.skeleton, &robot.clips), &r2);
-    assert_eq!(r2.meshes.len(), 4);
+    // The rigid body parts are written as meshes skinned to their joint.
+    assert_eq!(r2.meshes.len(), robot.meshes.len() + robot.rigid_meshes.len());
     assert_eq!(r2.rest_pose.rotations(0).len(), 43);
     let mut a = Vec::new();
     let mut b = Vec::new();
@@ -341,11 +342,53 @@ fn glb_round_trips_within_a_tenth_of_a_millimetre() {
         (&robot.skeleton, &robot.clips),
         &s1,
     );
-    assert_eq!(s1.meshes.len(), 4);
+    assert_eq!(s1.meshes.len(), robot.meshes.len() + robot.rigid_meshes.len());
     let s2 = read_back(scene, "scene.glb", bvh_fps, 2);
     assert_eq!(s2.name, "walker");
     // Only the walk moves the walker: the other animations are the other characters'.
     assert_round_trip("scene: walker", (&skel, &bvh_clips), &s2);
+}
+
+/// GLB → GLB keeps what the character looks like: every mesh with its UVs and material, and the
+/// materials, textures, samplers and images byte for byte (CesiumMan's textured skin, RobotExpressive's
+/// skinned and rigid parts with their colours).
+#[test]
+fn glb_to_glb_keeps_meshes_materials_textures_and_uvs() {
+    for name in ["CesiumMan.glb", "RobotExpressive.glb"] {
+        let Some(source) = load(name) else { return };
+        let bytes = gltf::write_scene_glb(&[GlbCharacter::from_import(&source)]).unwrap();
+        let back = read_back(&bytes, name, 30.0, 0);
+        let before: Vec<&SkinnedMesh> = source.meshes.iter().chain(&source.rigid_meshes).collect();
+        assert_eq!(back.meshes.len(), before.len(), "{name}: meshes");
+        for (a, b) in before.iter().zip(&back.meshes) {
+            assert_eq!(a.vertex_count(), b.vertex_count(), "{name} {}", a.name);
+            assert_eq!(a.indices, b.indices, "{name} {}", a.name);
+            assert_eq!(a.tex_coords, b.tex_coords, "{name} {}: UVs", a.name);
+            assert_eq!(a.material, b.material, "{name} {}: material", a.name);
+            assert!(a.material.is_some(), "{name} {}: has a material", a.name);
+        }
+        let (m0, m1) = (&source.materials, &back.materials);
+        assert!(!m0.materials.is_empty(), "{name}: materials read");
+        assert_eq!(m0.materials, m1.materials, "{name}: materials");
+        assert_eq!(m0.textures, m1.textures, "{name}: textures");
+        assert_eq!(m0.samplers, m1.samplers, "{name}: samplers");
+        assert_eq!(m0.images, m1.images, "{name}: images");
+        let original = std::fs::metadata(characters_dir().unwrap().join(name))
+            .unwrap()
+            .len();
+        println!(
+            "{name}: {original} bytes in, {} out; {} meshes, {} materials, {} textures, {} images",
+            bytes.len(),
+            back.meshes.len(),
+            m1.materials.len(),
+            m1.textures.len(),
+            m1.images.len()
+        );
+    }
+    let cesium = load("CesiumMan.glb").unwrap();
+    assert_eq!(cesium.meshes[0].vertex_count(), 3273);
+    assert_eq!(cesium.materials.images.len(), 1, "CesiumMan's texture");
+    assert_eq!(cesium.meshes[0].tex_coords.len(), 1, "CesiumMan's UVs");
 }
 
 fn validator_script() -> Option<PathBuf> {

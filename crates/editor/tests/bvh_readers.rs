@@ -475,3 +475,225 @@ fn edited_scene_bvh_reads_the_same_everywhere() {
     }
     assert_eq!(checked, 3, "the demo scene's three characters");
 }
+
+// ---------------------------------------------------------------------------------------------------
+// What `troupe edit` writes besides the BVHs
+// ---------------------------------------------------------------------------------------------------
+
+/// The JSON chunk of a GLB.
+fn glb_json(bytes: &[u8]) -> serde_json::Value {
+    assert_eq!(&bytes[0..4], b"glTF");
+    let len = u32::from_le_bytes(bytes[12..16].try_into().unwrap()) as usize;
+    serde_json::from_slice(&bytes[20..20 + len]).unwrap()
+}
+
+/// The `Frames:` line of a BVH file.
+fn bvh_frames(path: &Path) -> usize {
+    let text = std::fs::read_to_string(path).unwrap();
+    let line = text.lines().find(|l| l.starts_with("Frames:")).unwrap();
+    line["Frames:".len()..].trim().parse().unwrap()
+}
+
+fn edit(scene: &Path, out: &Path) -> serde_json::Value {
+    let out_s = out.to_str().unwrap();
+    // Under the usual umask, as a user's shell has it.
+    let status = Command::new("sh")
+        .arg("-c")
+        .arg("umask 022 && exec \"$0\" edit \"$1\" --out \"$2\"")
+        .arg(env!("CARGO_BIN_EXE_troupe"))
+        .arg(scene)
+        .arg(out_s)
+        .output()
+        .expect("run troupe edit");
+    assert!(
+        status.status.success(),
+        "troupe edit {}: {}",
+        scene.display(),
+        String::from_utf8_lossy(&status.stderr)
+    );
+    serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap()
+}
+
+/// Every frame of the solved time span is written, a negative time offset moves the output clock
+/// instead of cutting the character, the report's frame counts are the files', and the files are
+/// 0644 under umask 022.
+#[test]
+fn edit_writes_every_frame_on_one_clock_with_normal_permissions() {
+    use std::os::unix::fs::PermissionsExt as _;
+    for name in ["chair", "relay", "demo"] {
+        let out = tempfile::tempdir().unwrap();
+        let scene = workspace_root()
+            .join("assets")
+            .join("scenes")
+            .join(format!("{name}.json"));
+        let report = edit(&scene, out.path());
+        let clock = &report["clock"];
+        let (start, frame_time, frames) = (
+            clock["start_s"].as_f64().unwrap(),
+            clock["frame_time_s"].as_f64().unwrap(),
+            clock["frames"].as_u64().unwrap() as usize,
+        );
+        let end = start + (frames - 1) as f64 * frame_time;
+        for c in report["characters"].as_array().unwrap() {
+            let who = c["name"].as_str().unwrap();
+            let span = c["time_span_s"].as_array().unwrap();
+            let (t0, t1) = (span[0].as_f64().unwrap(), span[1].as_f64().unwrap());
+            assert!(start <= t0 + 1e-9, "{name} {who}: clock starts {start}, character {t0}");
+            assert!(end >= t1 - 1e-9, "{name} {who}: clock ends {end}, character {t1}");
+            assert_eq!(c["frames"].as_u64().unwrap() as usize, frames, "{name} {who}");
+            let file = out.path().join(format!("{who}.bvh"));
+            assert_eq!(bvh_frames(&file), frames, "{name} {who}: frames in the BVH");
+        }
+        if name == "chair" {
+            assert!(start < -1.0, "the chair's carriers start at -1.17 s: clock {start}");
+        }
+        let glb = std::fs::read(out.path().join("scene.glb")).unwrap();
+        let json = glb_json(&glb);
+        for a in json["animations"].as_array().unwrap() {
+            for s in a["samplers"].as_array().unwrap() {
+                let input = s["input"].as_u64().unwrap() as usize;
+                assert_eq!(
+                    json["accessors"][input]["count"].as_u64().unwrap() as usize,
+                    frames,
+                    "{name}: keys in scene.glb"
+                );
+            }
+        }
+        for entry in std::fs::read_dir(out.path()).unwrap() {
+            let path = entry.unwrap().path();
+            let mode = std::fs::metadata(&path).unwrap().permissions().mode() & 0o777;
+            assert_eq!(mode, 0o644, "{}", path.display());
+        }
+    }
+}
+
+/// Props are nodes in `scene.glb`, animated with their carriers: the relay's box moves from hand to
+/// hand, and rests where it starts before it is picked up.
+#[test]
+fn edit_writes_props_as_animated_nodes() {
+    let out = tempfile::tempdir().unwrap();
+    let scene = workspace_root()
+        .join("assets")
+        .join("scenes")
+        .join("relay.json");
+    edit(&scene, out.path());
+    let glb = std::fs::read(out.path().join("scene.glb")).unwrap();
+    let json = glb_json(&glb);
+    let scene_json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&scene).unwrap()).unwrap();
+    let props = scene_json["props"].as_array().unwrap();
+    assert!(!props.is_empty());
+    let nodes = json["nodes"].as_array().unwrap();
+    for prop in props {
+        let name = prop["name"].as_str().unwrap();
+        let node = nodes
+            .iter()
+            .position(|n| n["name"] == name && n.get("mesh").is_some())
+            .unwrap_or_else(|| panic!("no node for prop {name}"));
+        let channels: Vec<&serde_json::Value> = json["animations"][0]["channels"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|c| c["target"]["node"] == node)
+            .collect();
+        assert_eq!(channels.len(), 2, "{name}: translation and rotation");
+        // The translation track moves by metres (carried), and starts where the scene places it.
+        let sampler = &json["animations"][0]["samplers"][channels
+            .iter()
+            .find(|c| c["target"]["path"] == "translation")
+            .unwrap()["sampler"]
+            .as_u64()
+            .unwrap() as usize];
+        let acc = &json["accessors"][sampler["output"].as_u64().unwrap() as usize];
+        let view = &json["bufferViews"][acc["bufferView"].as_u64().unwrap() as usize];
+        let bin_start = 20 + u32::from_le_bytes(glb[12..16].try_into().unwrap()) as usize + 8;
+        let offset = bin_start + view["byteOffset"].as_u64().unwrap_or(0) as usize;
+        let count = acc["count"].as_u64().unwrap() as usize;
+        let values: Vec<f32> = (0..count * 3)
+            .map(|i| f32::from_le_bytes(glb[offset + 4 * i..offset + 4 * i + 4].try_into().unwrap()))
+            .collect();
+        let first = DVec3::new(values[0].into(), values[1].into(), values[2].into());
+        let place = &prop["placement"]["position"];
+        let placed = DVec3::new(
+            place[0].as_f64().unwrap(),
+            prop["height"].as_f64().unwrap_or(0.0),
+            place[1].as_f64().unwrap(),
+        );
+        assert!(
+            (first - placed).length() < 1e-3,
+            "{name}: first pose {first} vs placement {placed}"
+        );
+        let travel = values
+            .chunks(3)
+            .map(|p| (DVec3::new(p[0].into(), p[1].into(), p[2].into()) - first).length())
+            .fold(0.0, f64::max);
+        println!("{name}: carried up to {travel:.2} m from where it rests");
+        assert!(travel > 2.0, "{name} moves with its carriers ({travel} m)");
+    }
+}
+
+/// A scene playing CesiumMan's own animation: `troupe edit` writes the edited motion onto CesiumMan's
+/// own 3 273-vertex skin with its textured material, not a mannequin, and the validator passes it.
+#[test]
+fn edit_writes_a_gltf_character_onto_its_own_skin() {
+    let Some(shared) = shared() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let cesium = shared.join("characters").join("CesiumMan.glb");
+    let robot = shared.join("characters").join("RobotExpressive.glb");
+    let scene = serde_json::json!({
+        "version": 1,
+        "name": "glTF characters",
+        "frame_rate": 30,
+        "characters": [
+            { "name": "cesium", "segments": [{ "clip": cesium }],
+              "placement": { "position": [0.0, 0.0], "heading_deg": 0 } },
+            { "name": "robot", "segments": [{ "clip": robot, "animation": "Walking" }],
+              "placement": { "position": [2.0, 0.0], "heading_deg": 0 } },
+        ],
+        "constraints": [
+            { "type": "pin_position", "character": "cesium", "frame": 0, "target": [0.0, 0.5] }
+        ]
+    });
+    let path = dir.path().join("scene.json");
+    std::fs::write(&path, serde_json::to_string_pretty(&scene).unwrap()).unwrap();
+    let out = dir.path().join("out");
+    edit(&path, &out);
+    let glb = std::fs::read(out.join("scene.glb")).unwrap();
+    let json = glb_json(&glb);
+    let meshes = json["meshes"].as_array().unwrap();
+    let accessors = json["accessors"].as_array().unwrap();
+    let vertices = |m: &serde_json::Value| {
+        accessors[m["primitives"][0]["attributes"]["POSITION"].as_u64().unwrap() as usize]["count"]
+            .as_u64()
+            .unwrap()
+    };
+    let cesium_mesh = meshes
+        .iter()
+        .find(|m| vertices(m) == 3273)
+        .expect("CesiumMan's own mesh");
+    assert!(cesium_mesh["primitives"][0]["attributes"]["TEXCOORD_0"].is_u64());
+    let material = cesium_mesh["primitives"][0]["material"].as_u64().unwrap() as usize;
+    let texture = json["materials"][material]["pbrMetallicRoughness"]["baseColorTexture"]["index"]
+        .as_u64()
+        .expect("a base colour texture") as usize;
+    let image = json["textures"][texture]["source"].as_u64().unwrap() as usize;
+    assert!(json["images"][image]["bufferView"].is_u64());
+    // The robot wears its own parts (19 meshes), not a mannequin.
+    assert!(meshes.iter().all(|m| m["name"] != "mannequin"), "no mannequin");
+    assert!(meshes.len() >= 20, "{} meshes", meshes.len());
+    // The Khronos validator, when installed (required under CI).
+    let tools = workspace_root().join("tools");
+    if tools.join("node_modules").join("gltf-validator").is_dir() {
+        let v = Command::new("node")
+            .arg(tools.join("validate-gltf.mjs"))
+            .arg(out.join("scene.glb"))
+            .output()
+            .expect("node");
+        let summary: serde_json::Value = serde_json::from_slice(&v.stdout).unwrap();
+        let s = &summary[0];
+        assert_eq!(s["numErrors"], 0, "{}", String::from_utf8_lossy(&v.stdout));
+        assert_eq!(s["numWarnings"], 0, "{}", String::from_utf8_lossy(&v.stdout));
+    } else {
+        assert!(std::env::var("CI").map_or(true, |v| v != "true"), "CI needs the validator");
+    }
+}
