@@ -308,7 +308,10 @@ fn glb_round_trips_within_a_tenth_of_a_millimetre() {
     let r2 = read_back(get("robot.glb"), "robot.glb", 30.0, 0);
     assert_round_trip("RobotExpressive", (&robot.skeleton, &robot.clips), &r2);
     // The rigid body parts are written as meshes skinned to their joint.
-    assert_eq!(r2.meshes.len(), robot.meshes.len() + robot.rigid_meshes.len());
+    assert_eq!(
+        r2.meshes.len(),
+        robot.meshes.len() + robot.rigid_meshes.len()
+    );
     assert_eq!(r2.rest_pose.rotations(0).len(), 43);
     let mut a = Vec::new();
     let mut b = Vec::new();
@@ -342,7 +345,10 @@ fn glb_round_trips_within_a_tenth_of_a_millimetre() {
         (&robot.skeleton, &robot.clips),
         &s1,
     );
-    assert_eq!(s1.meshes.len(), robot.meshes.len() + robot.rigid_meshes.len());
+    assert_eq!(
+        s1.meshes.len(),
+        robot.meshes.len() + robot.rigid_meshes.len()
+    );
     let s2 = read_back(scene, "scene.glb", bvh_fps, 2);
     assert_eq!(s2.name, "walker");
     // Only the walk moves the walker: the other animations are the other characters'.
@@ -360,8 +366,26 @@ fn glb_to_glb_keeps_meshes_materials_textures_and_uvs() {
         let back = read_back(&bytes, name, 30.0, 0);
         let before: Vec<&SkinnedMesh> = source.meshes.iter().chain(&source.rigid_meshes).collect();
         assert_eq!(back.meshes.len(), before.len(), "{name}: meshes");
+        let (mut rest_a, mut rest_b) = (Vec::new(), Vec::new());
+        source
+            .rest_pose
+            .world_transforms(&source.skeleton, 0, &mut rest_a);
+        back.rest_pose
+            .world_transforms(&back.skeleton, 0, &mut rest_b);
         for (a, b) in before.iter().zip(&back.meshes) {
             assert_eq!(a.vertex_count(), b.vertex_count(), "{name} {}", a.name);
+            // Where the vertices are at rest (rigid parts are rebound to the character's skin).
+            let worst = a
+                .skinned_positions(&rest_a)
+                .iter()
+                .zip(b.skinned_positions(&rest_b))
+                .map(|(p, q)| (*p - q).length())
+                .fold(0.0, f64::max);
+            assert!(
+                worst < 1e-4,
+                "{name} {}: vertices {worst} m away at rest",
+                a.name
+            );
             assert_eq!(a.indices, b.indices, "{name} {}", a.name);
             assert_eq!(a.tex_coords, b.tex_coords, "{name} {}: UVs", a.name);
             assert_eq!(a.material, b.material, "{name} {}: material", a.name);

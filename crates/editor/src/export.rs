@@ -92,7 +92,9 @@ pub fn scene_glb(
             g.clips = &named[k];
             g.meshes = &mesh_lists[k];
             if let Some(imp) = &sources[k]
-                && mesh_lists[k].iter().any(|m| m.material.is_some() || !m.tex_coords.is_empty())
+                && mesh_lists[k]
+                    .iter()
+                    .any(|m| m.material.is_some() || !m.tex_coords.is_empty())
             {
                 g.materials = Some(&imp.materials);
             }

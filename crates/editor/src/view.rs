@@ -389,7 +389,6 @@ pub fn ground_under(view_proj: &Mat4, px: [f32; 2], size: [f32; 2]) -> Option<DV
     Some(DVec2::new(f64::from(g.x), f64::from(g.z)))
 }
 
-
 #[cfg(test)]
 mod tests {
     use super::*;

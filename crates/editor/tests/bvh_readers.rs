@@ -21,10 +21,8 @@ fn workspace_root() -> PathBuf {
 
 /// `../shared`, or `None` outside CI; under `CI=true` a missing `../shared` fails the test.
 fn shared() -> Option<PathBuf> {
-    let dir = std::env::var_os("TROUPE_SHARED").map_or_else(
-        || workspace_root().join("..").join("shared"),
-        PathBuf::from,
-    );
+    let dir = std::env::var_os("TROUPE_SHARED")
+        .map_or_else(|| workspace_root().join("..").join("shared"), PathBuf::from);
     if dir.join("mocap").is_dir() {
         return Some(dir);
     }
@@ -138,7 +136,11 @@ fn parse_spec(text: &str) -> SpecBvh {
     let _frame_time = number(&mut tokens);
     let width: usize = joints.iter().map(|j| j.channels.len()).sum();
     let values: Vec<f64> = tokens.map(|t| t.parse::<f64>().unwrap()).collect();
-    assert_eq!(values.len(), frames * width, "numbers in the MOTION section");
+    assert_eq!(
+        values.len(),
+        frames * width,
+        "numbers in the MOTION section"
+    );
     let rows = values.chunks(width.max(1)).map(<[f64]>::to_vec).collect();
     SpecBvh { joints, rows }
 }
@@ -263,7 +265,10 @@ fn three_js(file: &Path, step: usize) -> Option<Reading> {
         file.display(),
         String::from_utf8_lossy(&out.stderr)
     );
-    Some(parse_reading(&String::from_utf8_lossy(&out.stdout), "three.js"))
+    Some(parse_reading(
+        &String::from_utf8_lossy(&out.stdout),
+        "three.js",
+    ))
 }
 
 /// The Python readers named in `TROUPE_BVH_READERS` (`bvhio`, `blender`).
@@ -360,7 +365,10 @@ fn compare(
             }
         }
         assert!(compared > 0, "{label}: {name} compared nothing");
-        println!("{label}: {name}: worst joint {:.3e} m over {compared} joint positions", max);
+        println!(
+            "{label}: {name}: worst joint {:.3e} m over {compared} joint positions",
+            max
+        );
         assert!(
             max <= tol,
             "{label}: {name} reads joints {max} m from the reference"
@@ -376,7 +384,12 @@ fn fk(skeleton: &motion_core::Skeleton, clip: &motion_core::Clip) -> Vec<HashMap
     (0..clip.frame_count())
         .map(|f| {
             clip.world_positions(skeleton, f, &mut world);
-            skeleton.names().iter().cloned().zip(world.iter().copied()).collect()
+            skeleton
+                .names()
+                .iter()
+                .cloned()
+                .zip(world.iter().copied())
+                .collect()
         })
         .collect()
 }
@@ -387,13 +400,13 @@ fn converted_shared_bvh_reads_the_same_everywhere() {
     let Some(shared) = shared() else { return };
     let out = tempfile::tempdir().unwrap();
     let files = [
-        "cmu_02_01_walk.bvh",                        // cgspeed MotionBuilder, T-pose frame
-        "cmu_141_16_wave_hello.bvh",                 // cgspeed re-saved, CRLF
-        "cmu_16_11_walk_veer_left.bvh",              // cgspeed
-        "cmu_iclone_07_01_walk.bvh",                 // iClone: root offset, cm
-        "cmu_salsa_t10_dancer1.bvh",                 // Daz
-        "bandai1_walk_normal_001.bvh",               // six channels on every joint
-        "bandai2_walk-turn-left_normal_001.bvh",     // travel on another joint
+        "cmu_02_01_walk.bvh",                    // cgspeed MotionBuilder, T-pose frame
+        "cmu_141_16_wave_hello.bvh",             // cgspeed re-saved, CRLF
+        "cmu_16_11_walk_veer_left.bvh",          // cgspeed
+        "cmu_iclone_07_01_walk.bvh",             // iClone: root offset, cm
+        "cmu_salsa_t10_dancer1.bvh",             // Daz
+        "bandai1_walk_normal_001.bvh",           // six channels on every joint
+        "bandai2_walk-turn-left_normal_001.bvh", // travel on another joint
     ];
     for name in files {
         let src = shared.join("mocap").join(name);
@@ -435,7 +448,10 @@ fn converted_gltf_reads_the_same_everywhere() {
 #[test]
 fn edited_scene_bvh_reads_the_same_everywhere() {
     let out = tempfile::tempdir().unwrap();
-    let scene = workspace_root().join("assets").join("scenes").join("demo.json");
+    let scene = workspace_root()
+        .join("assets")
+        .join("scenes")
+        .join("demo.json");
     troupe(&[
         "edit",
         scene.to_str().unwrap(),
@@ -538,14 +554,27 @@ fn edit_writes_every_frame_on_one_clock_with_normal_permissions() {
             let who = c["name"].as_str().unwrap();
             let span = c["time_span_s"].as_array().unwrap();
             let (t0, t1) = (span[0].as_f64().unwrap(), span[1].as_f64().unwrap());
-            assert!(start <= t0 + 1e-9, "{name} {who}: clock starts {start}, character {t0}");
-            assert!(end >= t1 - 1e-9, "{name} {who}: clock ends {end}, character {t1}");
-            assert_eq!(c["frames"].as_u64().unwrap() as usize, frames, "{name} {who}");
+            assert!(
+                start <= t0 + 1e-9,
+                "{name} {who}: clock starts {start}, character {t0}"
+            );
+            assert!(
+                end >= t1 - 1e-9,
+                "{name} {who}: clock ends {end}, character {t1}"
+            );
+            assert_eq!(
+                c["frames"].as_u64().unwrap() as usize,
+                frames,
+                "{name} {who}"
+            );
             let file = out.path().join(format!("{who}.bvh"));
             assert_eq!(bvh_frames(&file), frames, "{name} {who}: frames in the BVH");
         }
         if name == "chair" {
-            assert!(start < -1.0, "the chair's carriers start at -1.17 s: clock {start}");
+            assert!(
+                start < -1.0,
+                "the chair's carriers start at -1.17 s: clock {start}"
+            );
         }
         let glb = std::fs::read(out.path().join("scene.glb")).unwrap();
         let json = glb_json(&glb);
@@ -610,7 +639,9 @@ fn edit_writes_props_as_animated_nodes() {
         let offset = bin_start + view["byteOffset"].as_u64().unwrap_or(0) as usize;
         let count = acc["count"].as_u64().unwrap() as usize;
         let values: Vec<f32> = (0..count * 3)
-            .map(|i| f32::from_le_bytes(glb[offset + 4 * i..offset + 4 * i + 4].try_into().unwrap()))
+            .map(|i| {
+                f32::from_le_bytes(glb[offset + 4 * i..offset + 4 * i + 4].try_into().unwrap())
+            })
             .collect();
         let first = DVec3::new(values[0].into(), values[1].into(), values[2].into());
         let place = &prop["placement"]["position"];
@@ -630,6 +661,7 @@ fn edit_writes_props_as_animated_nodes() {
         println!("{name}: carried up to {travel:.2} m from where it rests");
         assert!(travel > 2.0, "{name} moves with its carriers ({travel} m)");
     }
+    validate(&out.path().join("scene.glb"));
 }
 
 /// A scene playing CesiumMan's own animation: `troupe edit` writes the edited motion onto CesiumMan's
@@ -663,7 +695,9 @@ fn edit_writes_a_gltf_character_onto_its_own_skin() {
     let meshes = json["meshes"].as_array().unwrap();
     let accessors = json["accessors"].as_array().unwrap();
     let vertices = |m: &serde_json::Value| {
-        accessors[m["primitives"][0]["attributes"]["POSITION"].as_u64().unwrap() as usize]["count"]
+        accessors[m["primitives"][0]["attributes"]["POSITION"]
+            .as_u64()
+            .unwrap() as usize]["count"]
             .as_u64()
             .unwrap()
     };
@@ -679,21 +713,36 @@ fn edit_writes_a_gltf_character_onto_its_own_skin() {
     let image = json["textures"][texture]["source"].as_u64().unwrap() as usize;
     assert!(json["images"][image]["bufferView"].is_u64());
     // The robot wears its own parts (19 meshes), not a mannequin.
-    assert!(meshes.iter().all(|m| m["name"] != "mannequin"), "no mannequin");
+    assert!(
+        meshes.iter().all(|m| m["name"] != "mannequin"),
+        "no mannequin"
+    );
     assert!(meshes.len() >= 20, "{} meshes", meshes.len());
-    // The Khronos validator, when installed (required under CI).
+    validate(&out.join("scene.glb"));
+}
+
+/// The Khronos validator finds no error and no warning in `glb`, when installed (required under CI).
+fn validate(glb: &Path) {
     let tools = workspace_root().join("tools");
     if tools.join("node_modules").join("gltf-validator").is_dir() {
         let v = Command::new("node")
             .arg(tools.join("validate-gltf.mjs"))
-            .arg(out.join("scene.glb"))
+            .arg(glb)
             .output()
             .expect("node");
         let summary: serde_json::Value = serde_json::from_slice(&v.stdout).unwrap();
         let s = &summary[0];
         assert_eq!(s["numErrors"], 0, "{}", String::from_utf8_lossy(&v.stdout));
-        assert_eq!(s["numWarnings"], 0, "{}", String::from_utf8_lossy(&v.stdout));
+        assert_eq!(
+            s["numWarnings"],
+            0,
+            "{}",
+            String::from_utf8_lossy(&v.stdout)
+        );
     } else {
-        assert!(std::env::var("CI").map_or(true, |v| v != "true"), "CI needs the validator");
+        assert!(
+            std::env::var("CI").map_or(true, |v| v != "true"),
+            "CI needs the validator"
+        );
     }
 }

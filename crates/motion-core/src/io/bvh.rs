@@ -1204,6 +1204,58 @@ mod tests {
         }
     }
 
+    /// The written layout: root `OFFSET 0 0 0` with its absolute position in the channels; a joint with a
+    /// constant translation gets it as its `OFFSET` and three channels; one whose translation changes
+    /// gets `OFFSET 0 0 0` and six channels. Reading the text back gives the same joints.
+    #[test]
+    fn writes_position_channels_only_where_the_offset_is_zero() {
+        let imp = read_str(
+            SMALL,
+            "small.bvh",
+            &BvhOptions {
+                scale: Some(1.0),
+                tpose: TPoseMode::Keep,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        let mut clip = imp.clip.clone();
+        // Chest keeps one translation, different from its rest offset.
+        for f in 0..clip.frame_count() {
+            clip.translations_mut(f)[1] = DVec3::new(0.0, 12.0, 0.5);
+        }
+        let text = write(&imp.skeleton, &clip, &BvhWriteOptions::default()).unwrap();
+        let lines: Vec<&str> = text.lines().map(str::trim).collect();
+        assert_eq!(lines[3], "OFFSET 0.000000 0.000000 0.000000", "{text}");
+        assert!(lines[4].starts_with("CHANNELS 6"), "{text}");
+        assert_eq!(lines[7], "OFFSET 0.000000 12.000000 0.500000", "{text}");
+        assert!(lines[8].starts_with("CHANNELS 3"), "{text}");
+        // Now it moves: zero OFFSET, six channels.
+        clip.translations_mut(1)[1] = DVec3::new(0.0, 12.5, 0.5);
+        let text = write(&imp.skeleton, &clip, &BvhWriteOptions::default()).unwrap();
+        let lines: Vec<&str> = text.lines().map(str::trim).collect();
+        assert_eq!(lines[7], "OFFSET 0.000000 0.000000 0.000000", "{text}");
+        assert!(lines[8].starts_with("CHANNELS 6"), "{text}");
+        let back = read_str(
+            &text,
+            "written.bvh",
+            &BvhOptions {
+                scale: Some(1.0),
+                tpose: TPoseMode::Keep,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        let (mut a, mut b) = (Vec::new(), Vec::new());
+        for f in 0..clip.frame_count() {
+            clip.world_positions(&imp.skeleton, f, &mut a);
+            back.clip.world_positions(&back.skeleton, f, &mut b);
+            for (p, q) in a.iter().zip(&b) {
+                assert!((*p - *q).length() < 1e-5, "frame {f}: {p} vs {q}");
+            }
+        }
+    }
+
     #[test]
     fn errors_name_the_line() {
         let bad = SMALL.replace("1 2 4 0 0 0 10 .5 -179", "1 2 4 0 0 0 10 .5");

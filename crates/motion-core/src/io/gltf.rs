@@ -411,7 +411,12 @@ fn read_materials(
         extensions_used: Vec::new(),
         extensions_required: Vec::new(),
     };
-    for v in out.materials.iter().chain(&out.textures).chain(&out.samplers) {
+    for v in out
+        .materials
+        .iter()
+        .chain(&out.textures)
+        .chain(&out.samplers)
+    {
         collect_extensions(v, &mut out.extensions_used);
     }
     out.extensions_required = list("extensionsRequired")
@@ -1846,9 +1851,9 @@ impl<'d, 'a> Importer<'d, 'a> {
             };
             let what = format!("TEXCOORD_{set}");
             counted(&acc, &what)?;
-            let (raw, _) = self
-                .data
-                .read(&acc, &format!("{what} of {here}"), &[Dimensions::Vec2])?;
+            let (raw, _) =
+                self.data
+                    .read(&acc, &format!("{what} of {here}"), &[Dimensions::Vec2])?;
             if !raw.iter().all(|v| v.is_finite() && v.abs() < 1e30) {
                 return Err(self.data.err(format!(
                     "accessor {} ({what} of {here}): a value is not finite",
@@ -2040,7 +2045,8 @@ pub struct GlbCharacter<'a> {
     pub rest_pose: Option<&'a Clip>,
     /// Clips as (name, clip); clips of the same name in several characters become one glTF animation.
     pub clips: &'a [(String, Clip)],
-    /// Meshes skinned to the skeleton (each with its inverse bind matrices).
+    /// Meshes skinned to the skeleton (each with its inverse bind matrices; a `material` index refers to
+    /// [`GlbCharacter::materials`] and is dropped without them).
     pub meshes: &'a [SkinnedMesh],
     /// More meshes, bound rigidly to one joint each ([`GltfImport::rigid_meshes`]); written like
     /// [`GlbCharacter::meshes`].
@@ -2276,15 +2282,18 @@ fn check_character(ch: &GlbCharacter<'_>) -> Result<(), MotionError> {
     for mesh in ch.all_meshes() {
         let m = &mesh.name;
         let v = mesh.vertex_count();
-        if let Some(set) = mesh.tex_coords.iter().position(|uv| {
-            uv.len() != v || !uv.iter().flatten().all(|x| x.is_finite())
-        }) {
+        if let Some(set) = mesh
+            .tex_coords
+            .iter()
+            .position(|uv| uv.len() != v || !uv.iter().flatten().all(|x| x.is_finite()))
+        {
             return Err(who(format!(
                 "mesh \"{m}\": TEXCOORD_{set} needs {v} finite values"
             )));
         }
-        if let Some(k) = mesh.material {
-            let count = ch.materials.map_or(0, |l| l.materials.len());
+        // A material index without a library is dropped (the mesh written with the default material).
+        if let (Some(k), Some(library)) = (mesh.material, ch.materials.filter(|l| !l.is_empty())) {
+            let count = library.materials.len();
             if k >= count {
                 return Err(who(format!(
                     "mesh \"{m}\" uses material {k}, but there are {count}"
@@ -2536,16 +2545,24 @@ pub fn write_scene_glb_with_props(
                     .collect(),
             );
         }
+        // Each mesh takes the first set it can be expressed in (re-expressed meshes are rebound
+        // copies), else a new set of its own.
         let mut mesh_skin = Vec::new();
+        let mut rebound: Vec<Cow<'_, SkinnedMesh>> = Vec::new();
         for mesh in ch.all_meshes() {
-            let set = ibm_sets
-                .iter()
-                .position(|s| *s == mesh.inverse_bind)
-                .unwrap_or_else(|| {
-                    ibm_sets.push(mesh.inverse_bind.clone());
-                    ibm_sets.len() - 1
-                });
+            let found = ibm_sets.iter().enumerate().find_map(|(k, set)| {
+                if *set == mesh.inverse_bind {
+                    Some((k, Cow::Borrowed(mesh)))
+                } else {
+                    rebind(mesh, set).map(|m| (k, Cow::Owned(m)))
+                }
+            });
+            let (set, mesh) = found.unwrap_or_else(|| {
+                ibm_sets.push(mesh.inverse_bind.clone());
+                (ibm_sets.len() - 1, Cow::Borrowed(mesh))
+            });
             mesh_skin.push(skins.len() + set);
+            rebound.push(mesh);
         }
         for set in &ibm_sets {
             let values = to_f32(
@@ -2562,7 +2579,7 @@ pub fn write_scene_glb_with_props(
         }
 
         let material_base = library.add(&mut bin, ch.materials);
-        for (mesh, skin) in ch.all_meshes().zip(mesh_skin) {
+        for (mesh, skin) in rebound.iter().map(AsRef::as_ref).zip(mesh_skin) {
             let what = format!("character \"{}\" mesh \"{}\"", ch.name, mesh.name);
             let positions: Vec<f32> = mesh.positions.iter().flatten().copied().collect();
             let normals: Vec<[f32; 3]> = if mesh.normals.is_empty() {
@@ -2719,6 +2736,54 @@ pub fn write_scene_glb_with_props(
     assemble_glb(&root, &bin.bytes)
 }
 
+/// `mesh` re-expressed against the inverse binds `set`, when every vertex allows it: a vertex skins to
+/// `Σ wᵢ Wᵢ Bᵢ p`, which equals `Σ wᵢ Wᵢ Cᵢ (Cᵢ⁻¹ Bᵢ) p`, so with one matrix `M = Cᵢ⁻¹ Bᵢ` shared by all
+/// its joints it is `M p` under the binds `C`. Rigidly bound meshes (one joint per vertex, such as
+/// RobotExpressive's body parts) always can, so they share their character's skin.
+fn rebind(mesh: &SkinnedMesh, set: &[DMat4]) -> Option<SkinnedMesh> {
+    if set.len() != mesh.inverse_bind.len() {
+        return None;
+    }
+    let change = |j: u16| -> Option<DMat4> {
+        let (c, b) = (
+            set.get(usize::from(j))?,
+            mesh.inverse_bind.get(usize::from(j))?,
+        );
+        let m = c.inverse() * *b;
+        m.is_finite().then_some(m)
+    };
+    let mut out = mesh.clone();
+    for (v, (js, ws)) in mesh.joints.iter().zip(&mesh.weights).enumerate() {
+        let mut m: Option<DMat4> = None;
+        for (j, w) in js.iter().zip(ws) {
+            if *w == 0.0 {
+                continue;
+            }
+            let here = change(*j)?;
+            match m {
+                None => m = Some(here),
+                Some(first) if first.abs_diff_eq(here, 1e-9) => {}
+                Some(_) => return None,
+            }
+        }
+        let m = m.unwrap_or(DMat4::IDENTITY);
+        let p = mesh.positions.get(v)?;
+        let q = m.transform_point3(DVec3::new(
+            f64::from(p[0]),
+            f64::from(p[1]),
+            f64::from(p[2]),
+        ));
+        out.positions[v] = [q.x as f32, q.y as f32, q.z as f32];
+        if let Some(n) = mesh.normals.get(v) {
+            let normal_matrix = glam::DMat3::from_mat4(m).inverse().transpose();
+            let n = normal_matrix * DVec3::new(f64::from(n[0]), f64::from(n[1]), f64::from(n[2]));
+            out.normals[v] = unit_or_up(n);
+        }
+    }
+    out.inverse_bind = set.to_vec();
+    Some(out)
+}
+
 /// `JOINTS_0` and normalised `WEIGHTS_0` of a mesh, flattened.
 fn skin_attributes(mesh: &SkinnedMesh) -> (Vec<u16>, Vec<f64>) {
     let mut joints = Vec::with_capacity(mesh.joints.len() * 4);
@@ -2848,7 +2913,8 @@ fn write_prop_track(
         (rotations, "VEC4", "rotation"),
     ] {
         let output = bin.floats(&to_f32(values, &what)?, ty, None, false);
-        channels.push(json!({ "sampler": samplers.len(), "target": { "node": node, "path": path } }));
+        channels
+            .push(json!({ "sampler": samplers.len(), "target": { "node": node, "path": path } }));
         samplers.push(json!({ "input": input, "output": output, "interpolation": "LINEAR" }));
     }
     Ok(())
