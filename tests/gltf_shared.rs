@@ -356,7 +356,7 @@ fn glb_round_trips_within_a_tenth_of_a_millimetre() {
 }
 
 /// GLB → GLB keeps what the character looks like: every mesh with its UVs and material, and the
-/// materials, textures, samplers and images byte for byte (CesiumMan's textured skin, RobotExpressive's
+/// materials, textures, samplers and images byte for byte (`CesiumMan`'s textured skin, `RobotExpressive`'s
 /// skinned and rigid parts with their colours).
 #[test]
 fn glb_to_glb_keeps_meshes_materials_textures_and_uvs() {

@@ -126,7 +126,7 @@ pub fn scene_glb(
         clip.world_positions(skeleton, f1, &mut world);
         Some([a[0].lerp(world[l.end], s), a[1].lerp(world[r.end], s)])
     };
-    let prop_data: Vec<(Vec<(DVec3, DVec3)>, Vec<DAffine3>)> = loaded
+    let prop_data: Vec<PropTrack> = loaded
         .scene
         .props
         .iter()
@@ -157,6 +157,9 @@ pub fn scene_glb(
         .collect();
     gltf::write_scene_glb_with_props(&characters, &props)
 }
+
+/// A prop's boxes `(centre, size)` and its pose at every frame of the output clock.
+type PropTrack = (Vec<(DVec3, DVec3)>, Vec<DAffine3>);
 
 /// Name of the animation `scene.glb` holds.
 pub const ANIMATION: &str = "edited";

@@ -6,7 +6,12 @@
 //! The reference is the motion before it was written: Troupe's reading of the source file (a shared BVH
 //! of every family, a glTF character) or the solved clip of `troupe edit`, by forward kinematics.
 
-#![allow(clippy::unwrap_used, clippy::expect_used, clippy::indexing_slicing)] // a panic is a failing test
+#![allow(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    clippy::indexing_slicing,
+    clippy::print_stdout
+)] // a panic is a failing test; the figures are printed
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -240,7 +245,7 @@ fn parse_reading(json: &str, who: &str) -> Reading {
     Reading { frames, positions }
 }
 
-/// three.js's BVHLoader, when Node.js and `tools/node_modules/three` are there (required under CI).
+/// three.js's `BVHLoader`, when Node.js and `tools/node_modules/three` are there (required under CI).
 fn three_js(file: &Path, step: usize) -> Option<Reading> {
     let tools = workspace_root().join("tools");
     let available = tools.join("node_modules").join("three").is_dir()
@@ -365,10 +370,7 @@ fn compare(
             }
         }
         assert!(compared > 0, "{label}: {name} compared nothing");
-        println!(
-            "{label}: {name}: worst joint {:.3e} m over {compared} joint positions",
-            max
-        );
+        println!("{label}: {name}: worst joint {max:.3e} m over {compared} joint positions");
         assert!(
             max <= tol,
             "{label}: {name} reads joints {max} m from the reference"
@@ -664,7 +666,7 @@ fn edit_writes_props_as_animated_nodes() {
     validate(&out.path().join("scene.glb"));
 }
 
-/// A scene playing CesiumMan's own animation: `troupe edit` writes the edited motion onto CesiumMan's
+/// A scene playing `CesiumMan`'s own animation: `troupe edit` writes the edited motion onto `CesiumMan`'s
 /// own 3 273-vertex skin with its textured material, not a mannequin, and the validator passes it.
 #[test]
 fn edit_writes_a_gltf_character_onto_its_own_skin() {

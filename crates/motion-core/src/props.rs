@@ -208,24 +208,6 @@ impl PropMotion {
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn ground_frame_keeps_heading_and_drops_tilt() {
-        let t = DAffine3::from_rotation_translation(
-            DQuat::from_rotation_y(0.7) * DQuat::from_rotation_x(0.2),
-            DVec3::new(1.0, 0.9, -2.0),
-        );
-        let g = ground_frame(&t);
-        let f = g.transform_vector3(DVec3::Z);
-        assert!(f.y.abs() < 1e-12);
-        assert!((f.x.atan2(f.z) - 0.7).abs() < 1e-12);
-        assert_eq!(g.translation, t.translation);
-    }
-}
-
 /// The boxes a prop is drawn with, as `(centre, size)` in its frame (origin at the centre of its base):
 /// a box is one; a chair is a seat at half its height, four legs under it and a backrest behind (−Z,
 /// the sitter facing +Z).
@@ -253,5 +235,23 @@ pub fn prop_parts(spec: &crate::scene::PropSpec) -> Vec<(DVec3, DVec3)> {
             }
             parts
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ground_frame_keeps_heading_and_drops_tilt() {
+        let t = DAffine3::from_rotation_translation(
+            DQuat::from_rotation_y(0.7) * DQuat::from_rotation_x(0.2),
+            DVec3::new(1.0, 0.9, -2.0),
+        );
+        let g = ground_frame(&t);
+        let f = g.transform_vector3(DVec3::Z);
+        assert!(f.y.abs() < 1e-12);
+        assert!((f.x.atan2(f.z) - 0.7).abs() < 1e-12);
+        assert_eq!(g.translation, t.translation);
     }
 }

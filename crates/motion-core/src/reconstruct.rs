@@ -642,9 +642,9 @@ impl SceneEdit {
     /// that every instant of every solved time span is covered.
     #[must_use]
     pub fn output_clock(&self, scene: &LoadedScene) -> OutputClock {
-        let frame_time = 1.0 / scene.scene.frame_rate;
         // A warped time within a millionth of a frame of a frame instant is on it.
         const SLACK: f64 = 1e-6;
+        let frame_time = 1.0 / scene.scene.frame_rate;
         let earliest = self
             .editor
             .result()

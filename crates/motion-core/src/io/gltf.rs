@@ -2739,7 +2739,7 @@ pub fn write_scene_glb_with_props(
 /// `mesh` re-expressed against the inverse binds `set`, when every vertex allows it: a vertex skins to
 /// `Σ wᵢ Wᵢ Bᵢ p`, which equals `Σ wᵢ Wᵢ Cᵢ (Cᵢ⁻¹ Bᵢ) p`, so with one matrix `M = Cᵢ⁻¹ Bᵢ` shared by all
 /// its joints it is `M p` under the binds `C`. Rigidly bound meshes (one joint per vertex, such as
-/// RobotExpressive's body parts) always can, so they share their character's skin.
+/// `RobotExpressive`'s body parts) always can, so they share their character's skin.
 fn rebind(mesh: &SkinnedMesh, set: &[DMat4]) -> Option<SkinnedMesh> {
     if set.len() != mesh.inverse_bind.len() {
         return None;
