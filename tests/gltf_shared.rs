@@ -267,6 +267,7 @@ fn read_back(bytes: &[u8], name: &str, fps: f64, skin: usize) -> GltfImport {
     let options = GltfOptions {
         fps,
         skin: Some(skin),
+        ..Default::default()
     };
     gltf::read_slice(bytes, name, None, &options).unwrap_or_else(|e| panic!("{e}"))
 }

@@ -20,7 +20,7 @@ use serde::Serialize;
 macro_rules! say {
     ($($t:tt)*) => {{
         use std::io::Write as _;
-        let _ = writeln!(std::io::stdout().lock(), $($t)*);
+        let _ = writeln!(std::io::stdout().lock(), "{}", printable(&format!($($t)*)));
     }};
 }
 
@@ -283,7 +283,21 @@ fn one_line(e: &anyhow::Error) -> String {
             line.push_str(&cause);
         }
     }
-    line.replace(['\r', '\n'], " ")
+    motion_core::error::escape_control(&line.replace(['\r', '\n'], " "))
+}
+
+/// A line for the terminal: control characters (terminal escape sequences in a joint or file name)
+/// escaped, line breaks and tabs kept.
+fn printable(text: &str) -> String {
+    text.split('\n')
+        .map(|l| {
+            l.split('\t')
+                .map(motion_core::error::escape_control)
+                .collect::<Vec<_>>()
+                .join("\t")
+        })
+        .collect::<Vec<_>>()
+        .join("\n")
 }
 
 /// Runs a parsed command line.
@@ -964,7 +978,7 @@ fn edit(args: &EditArgs) -> anyhow::Result<()> {
         report.solution.timing_ms.total_ms
     );
     for w in &report.warnings {
-        eprintln!("troupe: warning: {file}: {w}");
+        eprintln!("troupe: warning: {}", printable(&format!("{file}: {w}")));
     }
     for c in &report.characters {
         for e in &c.effectors {

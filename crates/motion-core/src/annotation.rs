@@ -105,7 +105,11 @@ impl ClipAnnotations {
 
     /// Reads an annotation file; errors name the file and the JSON path.
     pub fn load(path: &Path) -> Result<Self, MotionError> {
-        let text = std::fs::read_to_string(path).map_err(|e| MotionError::io(path, e))?;
+        let bytes = crate::io::read_file(path)?;
+        let text = String::from_utf8(bytes).map_err(|_| MotionError::Format {
+            file: path.display().to_string(),
+            message: "not UTF-8 text".into(),
+        })?;
         let file = path.display().to_string();
         let de = &mut serde_json::Deserializer::from_str(&text);
         let a: Self = serde_path_to_error::deserialize(de).map_err(|e| MotionError::Json {

@@ -196,6 +196,17 @@ impl PathEditor {
             kind: old.kind(),
             message: "this target kind does not fit the constraint".into(),
         })?;
+        // The new target is checked as the constraint would be in a fresh problem.
+        crate::laplacian::validate(&self.paths, std::slice::from_ref(&updated)).map_err(
+            |e| match e {
+                EditError::Invalid { kind, message, .. } => EditError::Invalid {
+                    index,
+                    kind,
+                    message,
+                },
+                other => other,
+            },
+        )?;
         self.constraints[index] = updated.clone();
         let temporal = updated.is_temporal();
         let result = if temporal {
@@ -298,6 +309,7 @@ impl PathEditor {
         } else {
             None
         };
+        check_solution(spatial_out.as_ref(), time_out.as_ref())?;
         let mut changed = vec![false; self.paths.len()];
         if let Some((paths, stats)) = spatial_out {
             for ((out, sp), ch) in self
@@ -373,4 +385,54 @@ pub fn retargeted(c: &Constraint, target: Target) -> Option<Constraint> {
         _ => return None,
     }
     Some(c)
+}
+
+/// Refuses an answer the solver knows is wrong ([`EditError::Unsolved`]): hard residuals above
+/// [`crate::laplacian::HARD_TOLERANCE`], non-finite points or energies, times that are not finite or do
+/// not increase.
+fn check_solution(
+    spatial: Option<&(Vec<crate::laplacian::SpatialPath>, SpatialStats)>,
+    time: Option<&TimeResult>,
+) -> Result<(), EditError> {
+    use crate::laplacian::HARD_TOLERANCE;
+    let unsolved = |detail: String| Err(EditError::Unsolved { detail });
+    if let Some((paths, stats)) = spatial {
+        if !(stats.hard_max.is_finite() && stats.hard_max <= HARD_TOLERANCE) {
+            return unsolved(format!(
+                "the hard path constraints are missed by {:.3e} m (tolerance {HARD_TOLERANCE:e} m)",
+                stats.hard_max
+            ));
+        }
+        if !(stats.shape.is_finite() && stats.scale.is_finite() && stats.soft_rms.is_finite()) {
+            return unsolved("a path energy is not finite".into());
+        }
+        if let Some(k) = paths
+            .iter()
+            .position(|p| !p.points.iter().all(|q| q.is_finite()))
+        {
+            return unsolved(format!("path {k} has a point that is not finite"));
+        }
+    }
+    if let Some(t) = time {
+        if !(t.hard_max.is_finite() && t.hard_max <= HARD_TOLERANCE) {
+            return unsolved(format!(
+                "the hard time constraints are missed by {:.3e} s (tolerance {HARD_TOLERANCE:e} s)",
+                t.hard_max
+            ));
+        }
+        if !(t.energy.is_finite() && t.soft_rms.is_finite()) {
+            return unsolved("the time-warp energy is not finite".into());
+        }
+        if let Some(k) = t.times.iter().position(|times| {
+            !times.iter().all(|x| x.is_finite())
+                || times
+                    .windows(2)
+                    .any(|w| w[1].partial_cmp(&w[0]) != Some(std::cmp::Ordering::Greater))
+        }) {
+            return unsolved(format!(
+                "the times of path {k} are not finite or do not increase"
+            ));
+        }
+    }
+    Ok(())
 }

@@ -64,3 +64,22 @@ impl MotionError {
         }
     }
 }
+
+/// `text` with control characters (terminal escape sequences among them, and newlines) written as
+/// `\u{..}` escapes, so that a joint, file or character name taken from a file cannot drive the terminal
+/// it is printed on nor split an error across lines.
+#[must_use]
+pub fn escape_control(text: &str) -> String {
+    if !text.chars().any(char::is_control) {
+        return text.to_owned();
+    }
+    text.chars()
+        .map(|c| {
+            if c.is_control() {
+                format!("\\u{{{:x}}}", u32::from(c))
+            } else {
+                c.to_string()
+            }
+        })
+        .collect()
+}

@@ -188,6 +188,13 @@ pub enum EditError {
         /// Detail (condition estimate, phase).
         detail: String,
     },
+    /// The solver finished but its answer is not usable: a hard constraint missed by more than
+    /// [`HARD_TOLERANCE`], a non-finite energy or point, times that do not increase.
+    #[error("the solution is not usable: {detail}")]
+    Unsolved {
+        /// What is wrong with it.
+        detail: String,
+    },
     /// The time-warp bounds cannot be met together with these hard temporal constraints.
     #[error(
         "time constraints {constraints:?} cannot be met with steps in [h_min, h_max] ({detail})"
@@ -729,6 +736,206 @@ fn stencil(points: &[DVec2], rigid: &RigidRuns, frame: usize, sep: f64) -> Stenc
     Stencil::Frames { lo, hi }
 }
 
+/// Largest residual (metres for paths, seconds for times) a hard constraint may keep in an accepted
+/// solution: a tenth of a millimetre, far above rounding at [`MAX_COORDINATE`] (1e-10 m) and far below
+/// anything visible.
+pub const HARD_TOLERANCE: f64 = 1e-4;
+
+/// Largest coordinate magnitude (metres) of a path point or a constraint target: a thousand kilometres.
+/// Beyond it squared distances lose every digit a centimetre needs, so such input is taken as corrupt.
+pub const MAX_COORDINATE: f64 = 1e6;
+
+/// Largest time magnitude (seconds) of a path's start `t0` or a temporal constraint: about four months.
+/// Frame instants `t0 + i·h` stay distinct at 1 ms steps up to about 1e12 s; 1e7 leaves room for warps.
+pub const MAX_TIME: f64 = 1e7;
+
+/// Largest weight of a soft constraint: beyond it a soft row outweighs a frame's shape row by more than
+/// double precision can resolve (make the constraint hard instead).
+pub const MAX_WEIGHT: f64 = 1e12;
+
+/// Most constraint samples (frames of instant constraints plus samples of variational ones) in one
+/// problem: each costs a few rows, and ten million rows would take gigabytes.
+pub const MAX_CONSTRAINT_SAMPLES: usize = 1_000_000;
+
+/// Checks every input before anything is indexed or allocated: paths (at least 3 finite points within
+/// [`MAX_COORDINATE`], a positive frame time, `t0` within [`MAX_TIME`]) and constraints (paths and frames
+/// that exist, a partner other than the path itself, weights in `(0, MAX_WEIGHT]`, finite targets within
+/// the limits, at most [`MAX_CONSTRAINT_SAMPLES`] samples). `troupe solve`, scenes and the library all
+/// come through here, so the formats cannot disagree.
+pub fn validate(paths: &[PathSpec], constraints: &[Constraint]) -> Result<(), EditError> {
+    for (k, p) in paths.iter().enumerate() {
+        let bad = |message: String| EditError::Path { path: k, message };
+        if p.points.len() < 3 {
+            return Err(bad(format!(
+                "needs at least 3 points, has {}",
+                p.points.len()
+            )));
+        }
+        if let Some(i) = p
+            .points
+            .iter()
+            .position(|q| !(q.is_finite() && q.abs().max_element() <= MAX_COORDINATE))
+        {
+            return Err(bad(format!(
+                "point {i} is not a finite coordinate within {MAX_COORDINATE:e} m"
+            )));
+        }
+        if !(p.frame_time.is_finite() && p.frame_time > 1e-6 && p.frame_time <= 1e3) {
+            return Err(bad(format!(
+                "frame time {} s is not between 1e-6 and 1e3",
+                p.frame_time
+            )));
+        }
+        if !(p.t0.is_finite() && p.t0.abs() <= MAX_TIME) {
+            return Err(bad(format!("t0 {} s is not within ±{MAX_TIME:e} s", p.t0)));
+        }
+    }
+    let n = |k: usize| paths.get(k).map(|p| p.points.len());
+    let mut samples = 0usize;
+    for (index, c) in constraints.iter().enumerate() {
+        let fail = |message: String| invalid(index, c, message);
+        let len = n(c.path()).ok_or_else(|| {
+            fail(format!(
+                "path {} does not exist ({} paths)",
+                c.path(),
+                paths.len()
+            ))
+        })?;
+        let frame_ok = |f: usize, len: usize, what: &str| -> Result<(), EditError> {
+            if f < len {
+                Ok(())
+            } else {
+                Err(fail(format!("{what} {f} out of range 0..{len}")))
+            }
+        };
+        if let Some(o) = c.other() {
+            let other_len = n(o)
+                .ok_or_else(|| fail(format!("path {o} does not exist ({} paths)", paths.len())))?;
+            if o == c.path() {
+                return Err(fail(
+                    "a relative constraint needs two different paths".into(),
+                ));
+            }
+            let (first, last) = match c {
+                Constraint::RelativePosition { frames, .. }
+                | Constraint::RelativeDirection { frames, .. } => frames.bounds(),
+                Constraint::Sync { frame, .. } => (*frame, *frame),
+                _ => (0, 0),
+            };
+            let other_frame = match c {
+                Constraint::RelativePosition { other_frame, .. }
+                | Constraint::RelativeDirection { other_frame, .. }
+                | Constraint::Sync { other_frame, .. } => *other_frame,
+                _ => 0,
+            };
+            frame_ok(
+                other_frame.saturating_add(last.saturating_sub(first)),
+                other_len,
+                "partner frame",
+            )?;
+        }
+        let w = c.strength().weight;
+        if !(w.is_finite() && w > 0.0 && w <= MAX_WEIGHT) {
+            return Err(fail(format!(
+                "weight {w} is not a positive number up to {MAX_WEIGHT:e}"
+            )));
+        }
+        let point = |v: DVec2, what: &str| -> Result<(), EditError> {
+            if v.is_finite() && v.abs().max_element() <= MAX_COORDINATE {
+                Ok(())
+            } else {
+                Err(fail(format!(
+                    "{what} {v} is not finite within {MAX_COORDINATE:e} m"
+                )))
+            }
+        };
+        let time = |t: f64, what: &str| -> Result<(), EditError> {
+            if t.is_finite() && t.abs() <= MAX_TIME {
+                Ok(())
+            } else {
+                Err(fail(format!("{what} {t} s is not within ±{MAX_TIME:e} s")))
+            }
+        };
+        let frames = match c {
+            Constraint::PinPosition { frames, target, .. } => {
+                point(*target, "target")?;
+                Some(frames)
+            }
+            Constraint::PinDirection {
+                frames, direction, ..
+            } => {
+                point(*direction, "direction")?;
+                if direction.length() < 1e-12 {
+                    return Err(fail("direction is zero".into()));
+                }
+                Some(frames)
+            }
+            Constraint::RelativePosition { frames, offset, .. } => {
+                if let Some(o) = offset {
+                    point(*o, "offset")?;
+                }
+                Some(frames)
+            }
+            Constraint::RelativeDirection { frames, angle, .. } => {
+                if let Some(a) = angle
+                    && !a.is_finite()
+                {
+                    return Err(fail(format!("angle {a} is not finite")));
+                }
+                Some(frames)
+            }
+            Constraint::AbsoluteTime { frame, time: t, .. } => {
+                frame_ok(*frame, len, "frame")?;
+                time(*t, "time")?;
+                samples += 1;
+                None
+            }
+            Constraint::Duration {
+                from, to, duration, ..
+            } => {
+                frame_ok(*from, len, "frame")?;
+                frame_ok(*to, len, "frame")?;
+                time(*duration, "duration")?;
+                samples += 1;
+                None
+            }
+            Constraint::Sync { frame, offset, .. } => {
+                frame_ok(*frame, len, "frame")?;
+                time(*offset, "offset")?;
+                samples += 1;
+                None
+            }
+        };
+        if let Some(frames) = frames {
+            if let Frames::Range {
+                frames: [a, b],
+                sample_every,
+            } = frames
+                && (a >= b || *sample_every == 0)
+            {
+                return Err(fail(format!(
+                    "frame range [{a}, {b}] every {sample_every} is empty"
+                )));
+            }
+            let (_, b) = frames.bounds();
+            frame_ok(b, len, "frame")?;
+            samples = samples.saturating_add(match frames {
+                Frames::Instant { .. } => 1,
+                Frames::Range {
+                    frames: [a, b],
+                    sample_every,
+                } => (b - a) / (*sample_every).max(1) + 2,
+            });
+        }
+        if samples > MAX_CONSTRAINT_SAMPLES {
+            return Err(fail(format!(
+                "the constraints reach {samples} samples, more than the limit of {MAX_CONSTRAINT_SAMPLES}"
+            )));
+        }
+    }
+    Ok(())
+}
+
 impl SpatialSystem {
     /// Builds the structure (components, rows, factorisations) for `paths` under `constraints`.
     #[allow(clippy::too_many_lines)]
@@ -737,6 +944,7 @@ impl SpatialSystem {
         constraints: &[Constraint],
         options: &Options,
     ) -> Result<Self, EditError> {
+        validate(paths, constraints)?;
         let np = paths.len();
         for (k, p) in paths.iter().enumerate() {
             if p.points.len() < 3 {

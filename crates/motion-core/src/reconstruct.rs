@@ -390,12 +390,17 @@ impl SceneEdit {
         let editor =
             crate::edit::PathEditor::new(paths.specs.clone(), paths.constraints.clone(), options)
                 .map_err(|e| {
-                crate::solve_format::edit_error(&e, file, |i| {
-                    format!(
-                        "constraints[{}]",
-                        paths.scene_index.get(i).copied().unwrap_or(i)
-                    )
-                })
+                crate::solve_format::edit_error(
+                    &e,
+                    file,
+                    |i| {
+                        format!(
+                            "constraints[{}]",
+                            paths.scene_index.get(i).copied().unwrap_or(i)
+                        )
+                    },
+                    |k| format!("characters[{k}]"),
+                )
             })?;
         Ok(Self { paths, editor })
     }

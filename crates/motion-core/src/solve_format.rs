@@ -217,7 +217,14 @@ impl Problem {
             }
         }
         let editor = PathEditor::new(self.specs(), self.constraints.clone(), self.options.clone())
-            .map_err(|e| edit_error(&e, file, |i| format!("constraints[{i}]")))?;
+            .map_err(|e| {
+                edit_error(
+                    &e,
+                    file,
+                    |i| format!("constraints[{i}]"),
+                    |k| format!("paths[{k}]"),
+                )
+            })?;
         Ok(Solution::from_result(editor.result()))
     }
 }
@@ -262,8 +269,14 @@ impl Solution {
     }
 }
 
-/// Turns an [`EditError`] into a file error; `path_of` maps a constraint index to its JSON path.
-pub fn edit_error(e: &EditError, file: &str, path_of: impl Fn(usize) -> String) -> MotionError {
+/// Turns an [`EditError`] into a file error; `path_of` maps a constraint index to its JSON path, and
+/// `path_name` a path index (`paths[k]` in a problem, `characters[k]` in a scene).
+pub fn edit_error(
+    e: &EditError,
+    file: &str,
+    path_of: impl Fn(usize) -> String,
+    path_name: impl Fn(usize) -> String,
+) -> MotionError {
     let (path, message) = match e {
         EditError::Invalid {
             index,
@@ -271,7 +284,11 @@ pub fn edit_error(e: &EditError, file: &str, path_of: impl Fn(usize) -> String) 
             message,
         } if *index != usize::MAX => (path_of(*index), format!("{kind}: {message}")),
         EditError::Invalid { message, .. } => ("options".to_owned(), message.clone()),
-        EditError::Path { path, message } => (format!("paths[{path}]"), message.clone()),
+        EditError::Path { path, message } => (path_name(*path), message.clone()),
+        EditError::Unsolved { detail } => (
+            "(solution)".to_owned(),
+            format!("the solution is not usable: {detail}"),
+        ),
         EditError::Conflict {
             constraints,
             detail,
@@ -291,7 +308,9 @@ pub fn edit_error(e: &EditError, file: &str, path_of: impl Fn(usize) -> String) 
                 format!(
                     "{what}: {} ({detail})",
                     if names.is_empty() {
-                        "rigid segments".to_owned()
+                        "no single constraint could be named (the stationary stretches' rigid rows \
+                         together with them)"
+                            .to_owned()
                     } else {
                         names.join(", ")
                     }

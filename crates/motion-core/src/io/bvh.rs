@@ -295,12 +295,18 @@ pub fn parse_raw(text: &str, file: &str) -> Result<RawBvh, MotionError> {
     let Some((line, tokens)) = lines.next_tokens() else {
         return Err(err(1, "empty file: expected HIERARCHY".into()));
     };
+    // The file's own text is not quoted here: a file that is no BVH at all may be anything.
     if !tokens[0].eq_ignore_ascii_case("HIERARCHY") {
         return Err(err(
             line,
-            format!("expected HIERARCHY, found \"{}\"", truncate(tokens[0])),
+            "not a BVH file: it does not start with HIERARCHY".into(),
         ));
     }
+    if tokens.len() > 1 {
+        return Err(err(line, "unexpected text after HIERARCHY".into()));
+    }
+    let mut names = std::collections::HashSet::new();
+    let mut offset_seen: Vec<bool> = Vec::new();
 
     let mut joints: Vec<RawJoint> = Vec::new();
     let mut stack: Vec<Open> = Vec::new();
@@ -363,8 +369,16 @@ pub fn parse_raw(text: &str, file: &str) -> Result<RawBvh, MotionError> {
                     ));
                 }
                 saw_root = true;
+                let name = name_tokens.join(" ");
+                if !names.insert(name.clone()) {
+                    return Err(err(
+                        line,
+                        format!("a second joint called \"{}\"", truncate(&name)),
+                    ));
+                }
+                offset_seen.push(false);
                 joints.push(RawJoint {
-                    name: name_tokens.join(" "),
+                    name,
                     parent,
                     offset: DVec3::ZERO,
                     channels: Vec::new(),
@@ -389,12 +403,27 @@ pub fn parse_raw(text: &str, file: &str) -> Result<RawBvh, MotionError> {
                         format!("joint \"{}\" has a second End Site", joints[j].name),
                     ));
                 }
+                let rest = &tokens[1..];
+                if !(rest.first().is_some_and(|t| t.eq_ignore_ascii_case("Site"))
+                    && (rest.len() == 1 || (rest.len() == 2 && rest[1] == "{")))
+                {
+                    return Err(err(line, "expected \"End Site\"".into()));
+                }
                 let open = Open::EndSite(j);
                 if tokens.last() == Some(&"{") {
                     stack.push(open);
                 } else {
                     pending = Some(open);
                 }
+            }
+            "{" | "}" if tokens.len() > 1 => {
+                return Err(err(
+                    line,
+                    format!(
+                        "unexpected \"{}\" after \"{keyword}\" (one keyword per line)",
+                        truncate(tokens[1])
+                    ),
+                ));
             }
             "{" => match pending.take() {
                 Some(open) => stack.push(open),
@@ -417,7 +446,18 @@ pub fn parse_raw(text: &str, file: &str) -> Result<RawBvh, MotionError> {
             "OFFSET" => {
                 let v = parse_vec3(&tokens, file, line)?;
                 match stack.last() {
-                    Some(Open::Joint(j)) => joints[*j].offset = v,
+                    Some(Open::Joint(j)) => {
+                        if std::mem::replace(&mut offset_seen[*j], true) {
+                            return Err(err(
+                                line,
+                                format!("joint \"{}\" has a second OFFSET", joints[*j].name),
+                            ));
+                        }
+                        joints[*j].offset = v;
+                    }
+                    Some(Open::EndSite(j)) if joints[*j].end_site.is_some() => {
+                        return Err(err(line, "End Site with a second OFFSET".into()));
+                    }
                     Some(Open::EndSite(j)) => joints[*j].end_site = Some(v),
                     None => return Err(err(line, "OFFSET outside a joint".into())),
                 }
@@ -492,6 +532,9 @@ pub fn parse_raw(text: &str, file: &str) -> Result<RawBvh, MotionError> {
             _ => format!("expected MOTION, found \"{}\"", truncate(tokens[0])),
         };
         return Err(err(line, message));
+    }
+    if tokens.len() > 1 {
+        return Err(err(line, "unexpected text after MOTION".into()));
     }
     let Some((line, tokens)) = lines.next_tokens() else {
         return Err(err(line, "no \"Frames:\" line (truncated file?)".into()));

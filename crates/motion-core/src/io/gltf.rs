@@ -99,6 +99,9 @@ pub struct GltfOptions {
     pub fps: f64,
     /// Index of the skin whose joints make the skeleton; `None` takes the first skin.
     pub skin: Option<usize>,
+    /// Read buffer and image URIs that lead outside the model's folder (`../`, an absolute path, a
+    /// symbolic link out of it). Off by default: a model from elsewhere reads only files beside it.
+    pub allow_outside_uris: bool,
 }
 
 impl Default for GltfOptions {
@@ -106,6 +109,7 @@ impl Default for GltfOptions {
         Self {
             fps: DEFAULT_FPS,
             skin: None,
+            allow_outside_uris: false,
         }
     }
 }
@@ -284,8 +288,19 @@ pub fn read_slice(
             options.fps
         )));
     }
+    // The gltf crate trusts some indices it does not validate (an animation channel's node, a
+    // primitive's attributes): every reference is checked here first.
+    if let Some(root) = raw_json(bytes) {
+        check_references(&root).map_err(|m| format_error(file, m))?;
+    }
     let gltf = gltf::Gltf::from_slice(bytes).map_err(|e| format_error(file, e.to_string()))?;
-    let buffers = load_buffers(&gltf.document, gltf.blob.as_deref(), file, base_dir)?;
+    let buffers = load_buffers(
+        &gltf.document,
+        gltf.blob.as_deref(),
+        file,
+        base_dir,
+        options.allow_outside_uris,
+    )?;
     let data = Data {
         file,
         doc: &gltf.document,
@@ -293,7 +308,7 @@ pub fn read_slice(
     };
     data.check_layout()?;
     let mut import = Importer::new(&data, options)?.run()?;
-    match read_materials(bytes, &data, base_dir) {
+    match read_materials(bytes, &data, base_dir, options.allow_outside_uris) {
         Ok(materials) => import.materials = materials,
         Err(why) => {
             import
@@ -305,6 +320,256 @@ pub fn read_slice(
         }
     }
     Ok(import)
+}
+
+/// Checks that every index in a glTF document refers to an element that exists; the error names the
+/// JSON path (`animations[0].channels[2].target.node: 9999 is not below 58 (nodes)`).
+fn check_references(root: &Value) -> Result<(), String> {
+    let count = |key: &str| root.get(key).and_then(Value::as_array).map_or(0, Vec::len);
+    let check =
+        |value: Option<&Value>, path: &str, target: &str, len: usize| -> Result<(), String> {
+            match value {
+                None | Some(Value::Null) => Ok(()),
+                Some(v) => match v.as_u64() {
+                    Some(i) if (i as usize) < len && i <= usize::MAX as u64 => Ok(()),
+                    _ => Err(format!(
+                        "{path}: {} is not below {len} ({target})",
+                        short(&v.to_string())
+                    )),
+                },
+            }
+        };
+    let items = |key: &str| -> Vec<&Value> {
+        root.get(key)
+            .and_then(Value::as_array)
+            .map(|a| a.iter().collect())
+            .unwrap_or_default()
+    };
+    let (nodes, meshes, skins, accessors) = (
+        count("nodes"),
+        count("meshes"),
+        count("skins"),
+        count("accessors"),
+    );
+    let (views, buffers, materials, textures) = (
+        count("bufferViews"),
+        count("buffers"),
+        count("materials"),
+        count("textures"),
+    );
+    let (images, samplers, cameras, scenes) = (
+        count("images"),
+        count("samplers"),
+        count("cameras"),
+        count("scenes"),
+    );
+    check(root.get("scene"), "scene", "scenes", scenes)?;
+    for (i, scene) in items("scenes").iter().enumerate() {
+        for (k, n) in scene
+            .get("nodes")
+            .and_then(Value::as_array)
+            .into_iter()
+            .flatten()
+            .enumerate()
+        {
+            check(Some(n), &format!("scenes[{i}].nodes[{k}]"), "nodes", nodes)?;
+        }
+    }
+    for (i, node) in items("nodes").iter().enumerate() {
+        let at = |f: &str| format!("nodes[{i}].{f}");
+        check(node.get("mesh"), &at("mesh"), "meshes", meshes)?;
+        check(node.get("skin"), &at("skin"), "skins", skins)?;
+        check(node.get("camera"), &at("camera"), "cameras", cameras)?;
+        for (k, c) in node
+            .get("children")
+            .and_then(Value::as_array)
+            .into_iter()
+            .flatten()
+            .enumerate()
+        {
+            check(Some(c), &at(&format!("children[{k}]")), "nodes", nodes)?;
+        }
+    }
+    for (i, mesh) in items("meshes").iter().enumerate() {
+        for (p, prim) in mesh
+            .get("primitives")
+            .and_then(Value::as_array)
+            .into_iter()
+            .flatten()
+            .enumerate()
+        {
+            let at = |f: &str| format!("meshes[{i}].primitives[{p}].{f}");
+            if let Some(Value::Object(attributes)) = prim.get("attributes") {
+                for (name, a) in attributes {
+                    check(
+                        Some(a),
+                        &at(&format!("attributes.{name}")),
+                        "accessors",
+                        accessors,
+                    )?;
+                }
+            }
+            check(prim.get("indices"), &at("indices"), "accessors", accessors)?;
+            check(
+                prim.get("material"),
+                &at("material"),
+                "materials",
+                materials,
+            )?;
+            for (t, target) in prim
+                .get("targets")
+                .and_then(Value::as_array)
+                .into_iter()
+                .flatten()
+                .enumerate()
+            {
+                if let Value::Object(attributes) = target {
+                    for (name, a) in attributes {
+                        check(
+                            Some(a),
+                            &at(&format!("targets[{t}].{name}")),
+                            "accessors",
+                            accessors,
+                        )?;
+                    }
+                }
+            }
+        }
+    }
+    for (i, skin) in items("skins").iter().enumerate() {
+        let at = |f: &str| format!("skins[{i}].{f}");
+        check(
+            skin.get("inverseBindMatrices"),
+            &at("inverseBindMatrices"),
+            "accessors",
+            accessors,
+        )?;
+        check(skin.get("skeleton"), &at("skeleton"), "nodes", nodes)?;
+        for (k, j) in skin
+            .get("joints")
+            .and_then(Value::as_array)
+            .into_iter()
+            .flatten()
+            .enumerate()
+        {
+            check(Some(j), &at(&format!("joints[{k}]")), "nodes", nodes)?;
+        }
+    }
+    for (i, animation) in items("animations").iter().enumerate() {
+        let local = animation
+            .get("samplers")
+            .and_then(Value::as_array)
+            .map_or(0, Vec::len);
+        for (k, sampler) in animation
+            .get("samplers")
+            .and_then(Value::as_array)
+            .into_iter()
+            .flatten()
+            .enumerate()
+        {
+            let at = |f: &str| format!("animations[{i}].samplers[{k}].{f}");
+            check(sampler.get("input"), &at("input"), "accessors", accessors)?;
+            check(sampler.get("output"), &at("output"), "accessors", accessors)?;
+        }
+        for (k, channel) in animation
+            .get("channels")
+            .and_then(Value::as_array)
+            .into_iter()
+            .flatten()
+            .enumerate()
+        {
+            let at = |f: &str| format!("animations[{i}].channels[{k}].{f}");
+            check(
+                channel.get("sampler"),
+                &at("sampler"),
+                "samplers of the animation",
+                local,
+            )?;
+            check(
+                channel.get("target").and_then(|t| t.get("node")),
+                &at("target.node"),
+                "nodes",
+                nodes,
+            )?;
+        }
+    }
+    for (i, accessor) in items("accessors").iter().enumerate() {
+        let at = |f: &str| format!("accessors[{i}].{f}");
+        check(
+            accessor.get("bufferView"),
+            &at("bufferView"),
+            "bufferViews",
+            views,
+        )?;
+        if let Some(sparse) = accessor.get("sparse") {
+            check(
+                sparse.get("indices").and_then(|x| x.get("bufferView")),
+                &at("sparse.indices.bufferView"),
+                "bufferViews",
+                views,
+            )?;
+            check(
+                sparse.get("values").and_then(|x| x.get("bufferView")),
+                &at("sparse.values.bufferView"),
+                "bufferViews",
+                views,
+            )?;
+        }
+    }
+    for (i, view) in items("bufferViews").iter().enumerate() {
+        check(
+            view.get("buffer"),
+            &format!("bufferViews[{i}].buffer"),
+            "buffers",
+            buffers,
+        )?;
+    }
+    for (i, image) in items("images").iter().enumerate() {
+        check(
+            image.get("bufferView"),
+            &format!("images[{i}].bufferView"),
+            "bufferViews",
+            views,
+        )?;
+    }
+    for (i, texture) in items("textures").iter().enumerate() {
+        check(
+            texture.get("source"),
+            &format!("textures[{i}].source"),
+            "images",
+            images,
+        )?;
+        check(
+            texture.get("sampler"),
+            &format!("textures[{i}].sampler"),
+            "samplers",
+            samplers,
+        )?;
+    }
+    for (i, material) in items("materials").iter().enumerate() {
+        check_texture_refs(material, &format!("materials[{i}]"), textures)?;
+    }
+    Ok(())
+}
+
+/// Texture references (`…Texture.index`) anywhere inside a material must name a texture.
+fn check_texture_refs(value: &Value, path: &str, textures: usize) -> Result<(), String> {
+    if let Value::Object(map) = value {
+        for (key, v) in map {
+            let here = format!("{path}.{key}");
+            if key.ends_with("Texture")
+                && let Some(i) = v.get("index")
+                && !i.as_u64().is_some_and(|i| (i as usize) < textures)
+            {
+                return Err(format!(
+                    "{here}.index: {} is not below {textures} (textures)",
+                    short(&i.to_string())
+                ));
+            }
+            check_texture_refs(v, &here, textures)?;
+        }
+    }
+    Ok(())
 }
 
 /// The JSON of glTF or GLB bytes (the GLB's JSON chunk), as a generic value.
@@ -364,6 +629,7 @@ fn read_materials(
     bytes: &[u8],
     data: &Data<'_>,
     base_dir: Option<&Path>,
+    allow_outside: bool,
 ) -> Result<GltfMaterials, String> {
     let root = raw_json(bytes).ok_or("the JSON could not be read again")?;
     let list = |key: &str| -> Vec<Value> {
@@ -389,7 +655,8 @@ fn read_materials(
                 (bytes, Some(mime_type))
             }
             gltf::image::Source::Uri { uri, mime_type } => (
-                load_uri(uri, data.file, base_dir).map_err(|m| format!("image {i}: {m}"))?,
+                load_uri(uri, data.file, base_dir, allow_outside)
+                    .map_err(|m| format!("image {i}: {m}"))?,
                 mime_type,
             ),
         };
@@ -444,6 +711,7 @@ fn load_buffers<'a>(
     blob: Option<&'a [u8]>,
     file: &str,
     base_dir: Option<&Path>,
+    allow_outside: bool,
 ) -> Result<Vec<Cow<'a, [u8]>>, MotionError> {
     let mut out = Vec::new();
     for buffer in doc.buffers() {
@@ -456,7 +724,7 @@ fn load_buffers<'a>(
                 )
             })?),
             gltf::buffer::Source::Uri(uri) => Cow::Owned(
-                load_uri(uri, file, base_dir)
+                load_uri(uri, file, base_dir, allow_outside)
                     .map_err(|m| format_error(file, format!("buffer {i}: {m}")))?,
             ),
         };
@@ -475,7 +743,12 @@ fn load_buffers<'a>(
     Ok(out)
 }
 
-fn load_uri(uri: &str, file: &str, base_dir: Option<&Path>) -> Result<Vec<u8>, String> {
+fn load_uri(
+    uri: &str,
+    file: &str,
+    base_dir: Option<&Path>,
+    allow_outside: bool,
+) -> Result<Vec<u8>, String> {
     if let Some(rest) = uri.strip_prefix("data:") {
         let Some((header, payload)) = rest.split_once(',') else {
             return Err("malformed data: URI (no comma)".into());
@@ -502,8 +775,43 @@ fn load_uri(uri: &str, file: &str, base_dir: Option<&Path>) -> Result<Vec<u8>, S
         percent_decode(uri).ok_or_else(|| format!("URI \"{}\" has a bad %-escape", short(uri)))?;
     let decoded =
         String::from_utf8(decoded).map_err(|_| format!("URI \"{}\" is not UTF-8", short(uri)))?;
-    let path = dir.join(decoded);
-    std::fs::read(&path).map_err(|e| format!("cannot read {}: {e}", path.display()))
+    let relative = Path::new(&decoded);
+    let confined = !decoded.contains(['\\', '\0', ':'])
+        && relative.components().all(|c| {
+            matches!(
+                c,
+                std::path::Component::Normal(_) | std::path::Component::CurDir
+            )
+        });
+    if !confined && !allow_outside {
+        return Err(format!(
+            "URI \"{}\" leaves the model's folder (only files inside it are read; \
+             GltfOptions::allow_outside_uris allows more)",
+            short(&escape_control(&decoded))
+        ));
+    }
+    let path = dir.join(relative);
+    if !allow_outside {
+        // A symbolic link inside the folder must not lead out of it either.
+        let inside = match (dir.canonicalize(), path.canonicalize()) {
+            (Ok(d), Ok(p)) => p.starts_with(d),
+            _ => true, // a missing file is reported by the read below
+        };
+        if !inside {
+            return Err(format!(
+                "URI \"{}\" resolves outside the model's folder (a symbolic link)",
+                short(&escape_control(&decoded))
+            ));
+        }
+    }
+    crate::io::read_file(&path).map_err(|e| e.to_string())
+}
+
+/// `text` with control characters (terminal escapes among them) shown as `\u{..}` escapes, so that a
+/// name taken from a file cannot drive the terminal it is printed on.
+#[must_use]
+pub fn escape_control(text: &str) -> String {
+    crate::error::escape_control(text)
 }
 
 fn short(s: &str) -> String {
@@ -3231,7 +3539,15 @@ mod tests {
     }
 
     fn read(bytes: &[u8], fps: f64) -> Result<GltfImport, MotionError> {
-        read_slice(bytes, FILE, None, &GltfOptions { fps, skin: None })
+        read_slice(
+            bytes,
+            FILE,
+            None,
+            &GltfOptions {
+                fps,
+                ..Default::default()
+            },
+        )
     }
 
     fn quat(q: DQuat) -> Vec<f32> {
@@ -3825,6 +4141,7 @@ mod tests {
             &GltfOptions {
                 fps: 30.0,
                 skin: Some(3),
+                ..Default::default()
             },
         )
         .unwrap_err();

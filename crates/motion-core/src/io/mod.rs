@@ -40,9 +40,59 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), MotionError> {
     Ok(())
 }
 
+/// Largest file [`read_file`] reads by default: 512 MiB, well above any motion file we have met (the
+/// largest shared BVH is 2.6 MB). The environment variable `TROUPE_MAX_INPUT_BYTES` raises (or lowers) it.
+pub const MAX_INPUT_BYTES: u64 = 512 << 20;
+
+/// The input size limit in force: `TROUPE_MAX_INPUT_BYTES` when it is set to a number, else
+/// [`MAX_INPUT_BYTES`].
+#[must_use]
+pub fn max_input_bytes() -> u64 {
+    std::env::var("TROUPE_MAX_INPUT_BYTES")
+        .ok()
+        .and_then(|v| v.trim().parse().ok())
+        .unwrap_or(MAX_INPUT_BYTES)
+}
+
 /// Reads a whole file, naming it in the error.
+///
+/// Only a regular file is read (a symbolic link is followed to one): a FIFO, a device or a directory is
+/// an error before it is opened, so that nothing blocks on a pipe or reads `/dev/zero` forever, and a
+/// file larger than [`max_input_bytes`] is an error naming the limit, even if it grows while being read.
 pub fn read_file(path: &Path) -> Result<Vec<u8>, MotionError> {
-    std::fs::read(path).map_err(|e| MotionError::io(path, e))
+    use std::io::Read as _;
+    let io = |e: std::io::Error| MotionError::io(path, e);
+    let meta = std::fs::metadata(path).map_err(io)?;
+    if !meta.is_file() {
+        let what = if meta.is_dir() {
+            "a directory"
+        } else {
+            "not a regular file (a pipe, socket or device)"
+        };
+        return Err(MotionError::Format {
+            file: path.display().to_string(),
+            message: format!("{what}: only regular files are read"),
+        });
+    }
+    let limit = max_input_bytes();
+    let too_large = || MotionError::Format {
+        file: path.display().to_string(),
+        message: format!(
+            "larger than the input limit of {limit} bytes (set TROUPE_MAX_INPUT_BYTES to raise it)"
+        ),
+    };
+    if meta.len() > limit {
+        return Err(too_large());
+    }
+    let file = std::fs::File::open(path).map_err(io)?;
+    let mut bytes = Vec::with_capacity(usize::try_from(meta.len()).unwrap_or(0));
+    file.take(limit.saturating_add(1))
+        .read_to_end(&mut bytes)
+        .map_err(io)?;
+    if bytes.len() as u64 > limit {
+        return Err(too_large());
+    }
+    Ok(bytes)
 }
 
 /// Loads one animation of a glTF/GLB file as a skeleton and clip, sampled at `fps` (30 when absent).
