@@ -31,6 +31,22 @@ pub struct Cli {
     /// What to do (without a subcommand: open the editor on the shipped demo scene).
     #[command(subcommand)]
     pub command: Option<Command>,
+    /// Write into an output that is a symbolic link or a device (`-o /dev/stdout`) instead of refusing
+    /// it; a regular output file is always replaced atomically.
+    #[arg(long, global = true)]
+    pub write_through: bool,
+}
+
+/// `--write-through`, for the writers of this run.
+static WRITE_THROUGH: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// Writes an output file the user named (see [`Cli::write_through`]).
+fn write_output(path: &Path, bytes: &[u8]) -> Result<(), MotionError> {
+    motion_core::io::write_output(
+        path,
+        bytes,
+        WRITE_THROUGH.load(std::sync::atomic::Ordering::Relaxed),
+    )
 }
 
 /// Subcommands.
@@ -302,6 +318,7 @@ fn printable(text: &str) -> String {
 
 /// Runs a parsed command line.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
+    WRITE_THROUGH.store(cli.write_through, std::sync::atomic::Ordering::Relaxed);
     let Some(command) = cli.command else {
         return editor(&EditorArgs {
             scene: None,
@@ -674,7 +691,8 @@ fn convert(args: &ConvertArgs) -> anyhow::Result<()> {
                 units_per_metre: args.units_per_metre,
                 crlf: false,
             };
-            bvh::write_file(&args.output, &first.skeleton, &first.clip, &opts)?;
+            let text = bvh::write(&first.skeleton, &first.clip, &opts)?;
+            write_output(&args.output, text.as_bytes())?;
             say!(
                 "wrote {} ({} joints, {} frames at {:.3} fps)",
                 args.output.display(),
@@ -714,7 +732,7 @@ fn convert(args: &ConvertArgs) -> anyhow::Result<()> {
                 }
                 None => gltf::write_glb(&skeleton, &named, mesh.as_ref())?,
             };
-            motion_core::io::write_atomic(&args.output, &bytes)?;
+            write_output(&args.output, &bytes)?;
             say!(
                 "wrote {} ({} joints, {} animation(s), {} bytes)",
                 args.output.display(),
@@ -802,7 +820,7 @@ fn solve(args: &SolveArgs) -> anyhow::Result<()> {
     let mut json = serde_json::to_string_pretty(&solution)?;
     json.push('\n');
     if let Some(path) = &args.output {
-        motion_core::io::write_atomic(path, json.as_bytes())?;
+        write_output(path, json.as_bytes())?;
     } else {
         say!("{}", json.trim_end());
     }
@@ -886,17 +904,21 @@ fn discrete_stage(
 fn edit(args: &EditArgs) -> anyhow::Result<()> {
     let file = args.scene.display().to_string();
     let mut loaded = motion_core::scene::Scene::load(&args.scene)?;
-    std::fs::create_dir_all(&args.out).map_err(|e| MotionError::io(&args.out, e))?;
+    // Everything is written into a staging directory beside `--out` and renamed into place at the end.
+    let out = motion_core::io::OutputDir::prepare(&args.out)?;
+    let stage = out.staging().to_path_buf();
     let mut discrete = None;
     if loaded.scene.discrete.enabled {
-        let (scene, section) = discrete_stage(&loaded, &file, &args.out)?;
+        // Clip paths relative to the staging directory are relative to `--out` too: both are children
+        // of the same directory.
+        let (scene, section) = discrete_stage(&loaded, &file, &stage)?;
         let mut text = serde_json::to_string_pretty(&scene)?;
         text.push('\n');
         // The edited scene is loaded back from its own text, as a user would open it.
         let edited_path = args.out.join("scene.json");
         let reloaded =
             motion_core::scene::Scene::from_json(&text, &edited_path.display().to_string())?
-                .resolve(&args.out, &edited_path.display().to_string())?;
+                .resolve(&stage, &edited_path.display().to_string())?;
         loaded = reloaded;
         discrete = Some((text, section, edited_path));
     }
@@ -905,7 +927,6 @@ fn edit(args: &EditArgs) -> anyhow::Result<()> {
         motion_core::laplacian::Options::default(),
         &file,
     )?;
-    std::fs::create_dir_all(&args.out).map_err(|e| MotionError::io(&args.out, e))?;
     // Everything is computed before anything is written.
     let (clips, report) = edit.outputs(&loaded)?;
     let glb = crate::export::scene_glb(&loaded, &clips, &report.clock, !args.no_mesh)?;
@@ -913,15 +934,28 @@ fn edit(args: &EditArgs) -> anyhow::Result<()> {
     if let (Some((_, section, _)), Some(obj)) = (&discrete, report_value.as_object_mut()) {
         obj.insert("discrete".into(), section.clone());
     }
+    // The file each character is written to (names that sanitise alike get -2, -3, …).
+    let stems = crate::export::unique_stems(loaded.characters.iter().map(|c| c.name.as_str()));
+    if let Some(list) = report_value
+        .get_mut("characters")
+        .and_then(serde_json::Value::as_array_mut)
+    {
+        for (c, stem) in list.iter_mut().zip(&stems) {
+            c["file"] = serde_json::json!(format!("{stem}.bvh"));
+        }
+    }
     let mut report_json = serde_json::to_string_pretty(&report_value)?;
     report_json.push('\n');
-    let written = crate::export::write_bvhs(&loaded, &clips, &args.out)?;
+    let written = crate::export::write_bvhs(&loaded, &clips, &stage)?;
+    motion_core::io::write_atomic(&stage.join("scene.glb"), &glb)?;
+    motion_core::io::write_atomic(&stage.join("report.json"), report_json.as_bytes())?;
+    if let Some((text, _, _)) = &discrete {
+        motion_core::io::write_atomic(&stage.join("scene.json"), text.as_bytes())?;
+    }
+    out.commit()?;
     let glb_path = args.out.join("scene.glb");
-    motion_core::io::write_atomic(&glb_path, &glb)?;
     let report_path = args.out.join("report.json");
-    motion_core::io::write_atomic(&report_path, report_json.as_bytes())?;
-    if let Some((text, section, path)) = &discrete {
-        motion_core::io::write_atomic(path, text.as_bytes())?;
+    if let Some((_, section, path)) = &discrete {
         let n = section["changes"].as_array().map_or(0, Vec::len);
         say!(
             "discrete editing: {n} changes in {} updates ({:.0} ms); edited scene written to {}",
@@ -1046,6 +1080,9 @@ fn bench(args: &BenchArgs) -> anyhow::Result<()> {
     use motion_core::edit::PathEditor;
     use std::time::Instant;
     motion_core::sparse::use_one_thread();
+    if args.runs == 0 {
+        anyhow::bail!("--runs must be at least 1 (a median of no runs is no measurement)");
+    }
     if matches!(args.kind, BenchKind::Editor) {
         return bench_editor(args);
     }

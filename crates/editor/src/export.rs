@@ -167,15 +167,40 @@ pub const ANIMATION: &str = "edited";
 /// Colour of props in `scene.glb` (linear RGB; the editor draws them in the same brown).
 pub const PROP_COLOR: [f64; 3] = [0.62, 0.47, 0.30];
 
-/// Writes `clips[k]` of every character `k` to `dir/NAME.bvh` (each file atomically); returns the paths.
+/// File stems for the characters' BVHs: [`file_stem`] of each name, made unique (compared without
+/// case, for case-insensitive file systems) by `-2`, `-3`, … in scene order, so that two names never map
+/// to one file (`x/y` and `x_y`).
+#[must_use]
+pub fn unique_stems<'a>(names: impl IntoIterator<Item = &'a str>) -> Vec<String> {
+    let mut taken = std::collections::HashSet::new();
+    let mut out = Vec::new();
+    for name in names {
+        let mut stem = file_stem(name);
+        if stem.is_empty() {
+            stem = "character".to_owned();
+        }
+        let mut candidate = stem.clone();
+        let mut k = 2;
+        while !taken.insert(candidate.to_ascii_lowercase()) {
+            candidate = format!("{stem}-{k}");
+            k += 1;
+        }
+        out.push(candidate);
+    }
+    out
+}
+
+/// Writes `clips[k]` of every character `k` to `dir/STEM.bvh` (stems from [`unique_stems`], each file
+/// atomically); returns the paths.
 pub fn write_bvhs(
     loaded: &LoadedScene,
     clips: &[Clip],
     dir: &Path,
 ) -> Result<Vec<PathBuf>, MotionError> {
+    let stems = unique_stems(loaded.characters.iter().map(|c| c.name.as_str()));
     let mut written = Vec::new();
-    for (c, clip) in loaded.characters.iter().zip(clips) {
-        let path = dir.join(format!("{}.bvh", file_stem(&c.name)));
+    for ((c, clip), stem) in loaded.characters.iter().zip(clips).zip(stems) {
+        let path = dir.join(format!("{stem}.bvh"));
         bvh::write_file(&path, &c.skeleton, clip, &bvh::BvhWriteOptions::default())?;
         written.push(path);
     }

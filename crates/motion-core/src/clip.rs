@@ -10,10 +10,22 @@ use glam::{DAffine3, DQuat, DVec3};
 use crate::error::MotionError;
 use crate::skeleton::Skeleton;
 
-/// Largest number of joint transforms (`frames × joints`) that readers and [`Clip::resampled`] will
-/// produce: 2^26, about 3.8 GB of translations and rotations (an hour at 120 fps of a 150-joint body
-/// is 65 million). Beyond it the input is taken as corrupt rather than exhausting memory.
-pub const MAX_TRANSFORMS: usize = 1 << 26;
+/// Default largest number of joint transforms (`frames × joints`) that readers and
+/// [`Clip::resampled`] will produce: 2^23, about 470 MB of translations and rotations (twelve minutes at
+/// 120 fps of a 100-joint body; the longest shared capture is 85 000). Beyond it the input is taken as
+/// corrupt rather than exhausting memory: a small BVH of many channel-less joints would otherwise ask for
+/// gigabytes. The environment variable `TROUPE_MAX_TRANSFORMS` raises it ([`max_transforms`]).
+pub const MAX_TRANSFORMS: usize = 1 << 23;
+
+/// The joint-transform limit in force: `TROUPE_MAX_TRANSFORMS` when set to a number, else
+/// [`MAX_TRANSFORMS`].
+#[must_use]
+pub fn max_transforms() -> usize {
+    std::env::var("TROUPE_MAX_TRANSFORMS")
+        .ok()
+        .and_then(|v| v.trim().parse().ok())
+        .unwrap_or(MAX_TRANSFORMS)
+}
 
 /// Local transforms of every joint over time. Lengths in metres, time in seconds.
 #[derive(Clone, Debug, PartialEq)]
@@ -332,10 +344,11 @@ impl Clip {
         let n_new = ((duration / frame_time) + 1e-6).floor() as usize;
         let n_new = n_new.saturating_add(1);
         let j = self.joint_count;
-        if n_new.saturating_mul(j) > MAX_TRANSFORMS {
+        let limit = max_transforms();
+        if n_new.saturating_mul(j) > limit {
             return Err(MotionError::invalid(format!(
                 "resampling {:.3} s at {:.3} fps gives {n_new} frames of {j} joints, more than the \
-                 {MAX_TRANSFORMS} joint transforms a clip may hold",
+                 {limit} joint transforms a clip may hold (TROUPE_MAX_TRANSFORMS raises the limit)",
                 duration,
                 1.0 / frame_time
             )));

@@ -676,6 +676,17 @@ impl SceneEdit {
     /// ([`SceneEdit::output_clock`]).
     fn on_clock(&self, scene: &LoadedScene, k: usize, edited: &Clip) -> Result<Clip, MotionError> {
         let clock = self.output_clock(scene);
+        // Every character is written over the whole clock: its memory is bounded like a clip's.
+        let joints: usize = scene.characters.iter().map(|c| c.skeleton.joint_count()).sum();
+        let limit = crate::clip::max_transforms();
+        if clock.frames.saturating_mul(joints) > limit {
+            return Err(MotionError::invalid(format!(
+                "the output clock of {:.1} s holds {} frames of {joints} joints (all characters), more \
+                 than the {limit} joint transforms allowed (TROUPE_MAX_TRANSFORMS raises the limit)",
+                clock.frames as f64 * clock.frame_time_s,
+                clock.frames
+            )));
+        }
         sample_frames(
             edited,
             &self.editor.result().paths[k].times,

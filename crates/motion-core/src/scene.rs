@@ -22,6 +22,13 @@ use crate::io::bvh::{self, BvhOptions, TPoseMode};
 use crate::path::{PathOptions, RootPath};
 use crate::skeleton::Skeleton;
 
+/// Largest distance (metres) of a character's or prop's placement from the origin: 100 km.
+pub const MAX_PLACEMENT: f64 = 1e5;
+
+/// Largest time offset (seconds) of a character: an hour. The output clock spans every character, so
+/// memory grows with it.
+pub const MAX_TIME_OFFSET: f64 = 3600.0;
+
 /// The scene format version this library writes and reads.
 pub const SCENE_VERSION: u32 = 1;
 
@@ -632,8 +639,8 @@ impl Scene {
         if let Ok(value) = serde_json::from_str::<serde_json::Value>(text) {
             check_constraint_keys(&value, file)?;
         }
-        let de = &mut serde_json::Deserializer::from_str(text);
-        let scene: Self = serde_path_to_error::deserialize(de).map_err(|e| {
+        let mut de = serde_json::Deserializer::from_str(text);
+        let scene: Self = serde_path_to_error::deserialize(&mut de).map_err(|e| {
             let path = e.path().to_string();
             let inner = e.into_inner();
             // A syntax error inside an object before its key is known ends the path in `?`: drop it.
@@ -644,6 +651,14 @@ impl Scene {
                 path.to_owned()
             };
             json_err(file, path, format!("{inner}"))
+        })?;
+        // Nothing but white space may follow the document.
+        de.end().map_err(|e| {
+            json_err(
+                file,
+                "(document)",
+                format!("text after the end of the JSON document ({e})"),
+            )
         })?;
         scene.check_structure(file)?;
         Ok(scene)
@@ -715,12 +730,12 @@ impl Scene {
                     ));
                 }
                 if let Some(sc) = s.import.scale
-                    && !(sc.is_finite() && sc > 0.0)
+                    && !(sc.is_finite() && (1e-6..=1e6).contains(&sc))
                 {
                     return Err(json_err(
                         file,
                         format!("characters[{i}].segments[{k}].import.scale"),
-                        "scale must be a positive number",
+                        "scale must be a positive number between 1e-6 and 1e6",
                     ));
                 }
                 if let Some(fps) = s.import.fps
@@ -734,15 +749,21 @@ impl Scene {
                 }
             }
             if let Some(p) = &c.placement
-                && !(p.position.iter().all(|v| v.is_finite()) && p.heading_deg.is_finite())
+                && !(p.position.iter().all(|v| v.is_finite() && v.abs() <= MAX_PLACEMENT)
+                    && p.heading_deg.is_finite()
+                    && p.heading_deg.abs() <= 1e6)
             {
-                return Err(json_err(file, at("placement"), "placement must be finite"));
+                return Err(json_err(
+                    file,
+                    at("placement"),
+                    format!("placement must be finite, within {MAX_PLACEMENT:e} m of the origin"),
+                ));
             }
-            if !c.time_offset.is_finite() {
+            if !(c.time_offset.is_finite() && c.time_offset.abs() <= MAX_TIME_OFFSET) {
                 return Err(json_err(
                     file,
                     at("time_offset"),
-                    "time offset must be finite",
+                    format!("time offset must be finite, within ±{MAX_TIME_OFFSET} s"),
                 ));
             }
         }
@@ -755,16 +776,17 @@ impl Scene {
                     format!("prop name \"{}\" is already used by props[{first}]", p.name),
                 ));
             }
-            if !p.size.iter().all(|s| s.is_finite() && *s > 0.0) {
+            if !p.size.iter().all(|s| s.is_finite() && *s > 0.0 && *s <= 1e3) {
                 return Err(json_err(
                     file,
                     format!("props[{i}].size"),
-                    "sizes must be positive numbers",
+                    "sizes must be positive numbers up to 1000 m",
                 ));
             }
-            if !(p.placement.position.iter().all(|v| v.is_finite())
+            if !(p.placement.position.iter().all(|v| v.is_finite() && v.abs() <= MAX_PLACEMENT)
                 && p.placement.heading_deg.is_finite()
-                && p.height.is_finite())
+                && p.height.is_finite()
+                && p.height.abs() <= MAX_PLACEMENT)
             {
                 return Err(json_err(
                     file,

@@ -8,6 +8,11 @@ use glam::DVec3;
 
 use crate::error::MotionError;
 
+/// Most joints a skeleton may have: 100 000 (bodies have 20–150; a 100 000-joint chain still loads,
+/// writes and reads back). Past it a file is taken as corrupt: every joint costs a node in a GLB and a
+/// transform per frame.
+pub const MAX_JOINTS: usize = 100_000;
+
 /// A joint hierarchy in its rest pose. Lengths are in metres.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Skeleton {
@@ -31,6 +36,11 @@ impl Skeleton {
         let n = names.len();
         if n == 0 {
             return Err(MotionError::invalid("a skeleton needs at least one joint"));
+        }
+        if n > MAX_JOINTS {
+            return Err(MotionError::invalid(format!(
+                "{n} joints is more than the {MAX_JOINTS} a skeleton may have"
+            )));
         }
         if parents.len() != n || offsets.len() != n || end_sites.len() != n {
             return Err(MotionError::invalid(format!(

@@ -154,8 +154,8 @@ impl Problem {
                 }
             }
         }
-        let de = &mut serde_json::Deserializer::from_str(text);
-        serde_path_to_error::deserialize(de).map_err(|e| {
+        let mut de = serde_json::Deserializer::from_str(text);
+        let problem = serde_path_to_error::deserialize(&mut de).map_err(|e| {
             let path = e.path().to_string();
             let path = path.trim_end_matches('?').trim_end_matches('.');
             let path = if path.is_empty() {
@@ -164,7 +164,15 @@ impl Problem {
                 path.to_owned()
             };
             err(path, e.into_inner().to_string())
-        })
+        })?;
+        // Nothing but white space may follow the document.
+        de.end().map_err(|e| {
+            err(
+                "(document)".to_owned(),
+                format!("text after the end of the JSON document ({e})"),
+            )
+        })?;
+        Ok(problem)
     }
 
     /// Solver inputs.

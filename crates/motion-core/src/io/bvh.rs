@@ -34,8 +34,9 @@ use crate::skeleton::Skeleton;
 /// Largest magnitude accepted for any number in a BVH file; beyond it a file is taken as corrupt.
 pub const MAX_ABS_VALUE: f64 = 1e9;
 
-/// Largest `frames × joints` a BVH file may hold (see [`crate::clip::MAX_TRANSFORMS`]): joints without
-/// channels cost no text per frame, so without this cap a small file could demand terabytes.
+/// Default largest `frames × joints` a BVH file may hold (see [`crate::clip::max_transforms`], which is
+/// the limit in force): joints without channels cost no text per frame, so without this cap a small
+/// file could demand terabytes.
 pub const MAX_CLIP_TRANSFORMS: usize = crate::clip::MAX_TRANSFORMS;
 
 /// One channel of a BVH joint.
@@ -376,6 +377,15 @@ pub fn parse_raw(text: &str, file: &str) -> Result<RawBvh, MotionError> {
                         format!("a second joint called \"{}\"", truncate(&name)),
                     ));
                 }
+                if joints.len() >= crate::skeleton::MAX_JOINTS {
+                    return Err(err(
+                        line,
+                        format!(
+                            "more than the {} joints a skeleton may have",
+                            crate::skeleton::MAX_JOINTS
+                        ),
+                    ));
+                }
                 offset_seen.push(false);
                 joints.push(RawJoint {
                     name,
@@ -623,11 +633,12 @@ pub fn parse_raw(text: &str, file: &str) -> Result<RawBvh, MotionError> {
         ));
     }
     // Checked once the frames are there (a header may lie), before `import` allocates for every joint.
-    if frames.saturating_mul(joints.len()) > MAX_CLIP_TRANSFORMS {
+    let limit = crate::clip::max_transforms();
+    if frames.saturating_mul(joints.len()) > limit {
         return Err(err(
             frames_line,
             format!(
-                "{frames} frames of {} joints is more than the {MAX_CLIP_TRANSFORMS} joint transforms a clip may hold",
+                "{frames} frames of {} joints is more than the {limit} joint transforms a clip may hold (TROUPE_MAX_TRANSFORMS raises the limit)",
                 joints.len()
             ),
         ));
@@ -664,7 +675,7 @@ pub fn import(raw: &RawBvh, file: &str, options: &BvhOptions) -> Result<BvhImpor
     let channel_count = raw.channel_count();
     // `RawBvh` has public fields: check what the loops below index by before trusting it.
     if raw.frames.checked_mul(channel_count) != Some(raw.values.len())
-        || raw.frames.saturating_mul(n) > MAX_CLIP_TRANSFORMS
+        || raw.frames.saturating_mul(n) > crate::clip::max_transforms()
     {
         return Err(MotionError::invalid(format!(
             "{file}: raw BVH holds {} values for {} frames of {channel_count} channels ({n} joints)",
@@ -1055,6 +1066,18 @@ pub fn write(
             constant.then_some(first)
         })
         .collect();
+    // Nothing is written that the reader would refuse (it takes magnitudes beyond MAX_ABS_VALUE as
+    // corrupt).
+    let largest = (0..frames)
+        .flat_map(|f| clip.translations(f).iter().map(|t| t.abs().max_element() * s))
+        .chain(skeleton.offsets().iter().map(|o| o.abs().max_element() * s))
+        .chain(skeleton.end_sites().iter().flatten().map(|e| e.abs().max_element() * s))
+        .fold(0.0, f64::max);
+    if !(largest.is_finite() && largest <= MAX_ABS_VALUE) {
+        return Err(MotionError::invalid(format!(
+            "a translation of {largest:e} file units is beyond what a BVH reader accepts ({MAX_ABS_VALUE:e})"
+        )));
+    }
     let mut out = String::with_capacity(64 * n + frames * n * 30);
     out.push_str("HIERARCHY");
     out.push_str(nl);

@@ -1913,9 +1913,9 @@ impl<'d, 'a> Importer<'d, 'a> {
             )));
         }
         let frames = steps as usize + 1;
-        if frames.saturating_mul(joints) > MAX_SAMPLES {
+        if frames.saturating_mul(joints) > MAX_SAMPLES.min(crate::clip::max_transforms()) {
             return Err(self.data.err(format!(
-                "animation {a} (\"{name}\"): {frames} frames of {joints} joints are too many to sample"
+                "animation {a} (\"{name}\"): {frames} frames of {joints} joints are too many to sample (TROUPE_MAX_TRANSFORMS raises the limit)"
             )));
         }
         let (mut t, mut r, mut s) = (
@@ -2586,6 +2586,11 @@ fn check_character(ch: &GlbCharacter<'_>) -> Result<(), MotionError> {
         if ch.clips.iter().take(i).any(|(other, _)| other == name) {
             return Err(who(format!("two clips are called \"{name}\"")));
         }
+    }
+    if n > usize::from(u16::MAX) + 1 && ch.all_meshes().next().is_some() {
+        return Err(who(format!(
+            "{n} joints cannot skin a mesh: glTF joint indices are 16-bit here (at most 65 536 joints)"
+        )));
     }
     for mesh in ch.all_meshes() {
         let m = &mesh.name;

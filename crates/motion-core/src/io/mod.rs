@@ -15,7 +15,29 @@ use crate::error::MotionError;
 /// A crash or an error midway leaves the previous file (or no file) in place, never a partial one. The
 /// file gets the permissions any newly created file would (`0666` less the umask: `0644` under the usual
 /// umask `022`), not the owner-only mode of a temporary file.
+///
+/// An existing `path` that is not a regular file — a symbolic link, a device, a pipe, a directory — is
+/// an error, not replaced: writing to a link or `/dev/…` by accident must not swap it for a file. Use
+/// [`write_output`] with `through` set to write into such a target on purpose.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), MotionError> {
+    if let Ok(meta) = std::fs::symlink_metadata(path)
+        && !meta.file_type().is_file()
+    {
+        let what = if meta.file_type().is_symlink() {
+            "a symbolic link"
+        } else if meta.is_dir() {
+            "a directory"
+        } else {
+            "a device, pipe or socket"
+        };
+        return Err(MotionError::Format {
+            file: path.display().to_string(),
+            message: format!(
+                "the output exists and is {what}: it is not replaced (write through it on purpose \
+                 with --write-through)"
+            ),
+        });
+    }
     let dir = match path.parent() {
         Some(p) if !p.as_os_str().is_empty() => p,
         _ => Path::new("."),
@@ -52,6 +74,23 @@ pub fn max_input_bytes() -> u64 {
         .ok()
         .and_then(|v| v.trim().parse().ok())
         .unwrap_or(MAX_INPUT_BYTES)
+}
+
+/// Writes an output the user named: atomically ([`write_atomic`]), or with `through` by opening the
+/// existing path for writing and writing into it, as a shell redirection does — following a symbolic
+/// link to its target, writing to a device such as `/dev/stdout`.
+pub fn write_output(path: &Path, bytes: &[u8], through: bool) -> Result<(), MotionError> {
+    let special = std::fs::symlink_metadata(path).is_ok_and(|m| !m.file_type().is_file());
+    if through && special {
+        let mut file = std::fs::OpenOptions::new()
+            .write(true)
+            .truncate(true)
+            .open(path)
+            .map_err(|e| MotionError::io(path, e))?;
+        file.write_all(bytes).map_err(|e| MotionError::io(path, e))?;
+        return file.flush().map_err(|e| MotionError::io(path, e));
+    }
+    write_atomic(path, bytes)
 }
 
 /// Reads a whole file, naming it in the error.
@@ -156,5 +195,146 @@ pub fn load_clip_file(
             file: path.display().to_string(),
             message: "unknown clip format (expected .bvh, .glb or .gltf)".into(),
         }),
+    }
+}
+
+/// Name of the marker file that says a directory holds one run's outputs (and may be replaced whole).
+pub const OUTPUT_MARKER: &str = ".troupe-output";
+
+/// A directory of outputs written as a whole: everything goes into a fresh staging directory beside it,
+/// which [`OutputDir::commit`] renames into place, so the directory holds one run's complete set or the
+/// previous one — never a mix, never a half-written file. Staging directories left by a killed run are
+/// removed by the next one.
+///
+/// An existing directory is replaced only if it looks like a previous output: empty, marked with
+/// [`OUTPUT_MARKER`], or holding nothing but the files an edit writes (`*.bvh`, `*.glb`, `*.json`).
+/// Anything else (`--out .` in a project folder, say) is an error, so that no user file is removed.
+#[derive(Debug)]
+pub struct OutputDir {
+    target: std::path::PathBuf,
+    staging: Option<tempfile::TempDir>,
+}
+
+impl OutputDir {
+    /// Prepares to write `target`.
+    pub fn prepare(target: &Path) -> Result<Self, MotionError> {
+        let io = |e: std::io::Error| MotionError::io(target, e);
+        let refuse = |message: String| MotionError::Format {
+            file: target.display().to_string(),
+            message,
+        };
+        match std::fs::symlink_metadata(target) {
+            Ok(meta) if meta.is_dir() => {
+                let marked = target.join(OUTPUT_MARKER).is_file();
+                let ours = |name: &str| {
+                    let lower = name.to_ascii_lowercase();
+                    name == OUTPUT_MARKER
+                        || [".bvh", ".glb", ".json"].iter().any(|e| lower.ends_with(e))
+                };
+                if !marked {
+                    for entry in std::fs::read_dir(target).map_err(io)? {
+                        let entry = entry.map_err(io)?;
+                        let name = entry.file_name().to_string_lossy().into_owned();
+                        let is_file = entry.file_type().map_err(io)?.is_file();
+                        if !(is_file && ours(&name)) {
+                            return Err(refuse(format!(
+                                "the output directory holds \"{}\", which no edit wrote: choose a new \
+                                 directory (it is replaced as a whole)",
+                                crate::error::escape_control(&name)
+                            )));
+                        }
+                    }
+                }
+            }
+            Ok(_) => {
+                return Err(refuse(
+                    "the output exists and is not a directory".to_owned(),
+                ));
+            }
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+            Err(e) => return Err(io(e)),
+        }
+        let parent = match target.parent() {
+            Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+            _ => std::path::PathBuf::from("."),
+        };
+        std::fs::create_dir_all(&parent).map_err(|e| MotionError::io(&parent, e))?;
+        let name = target
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .ok_or_else(|| refuse("the output directory needs a name".to_owned()))?;
+        let (staging_prefix, old_prefix) = (
+            format!(".troupe-staging-{name}-"),
+            format!(".troupe-old-{name}-"),
+        );
+        // What a killed run left behind.
+        if let Ok(entries) = std::fs::read_dir(&parent) {
+            for entry in entries.flatten() {
+                let n = entry.file_name().to_string_lossy().into_owned();
+                if (n.starts_with(&staging_prefix) || n.starts_with(&old_prefix))
+                    && entry.file_type().is_ok_and(|t| t.is_dir())
+                {
+                    let _ = std::fs::remove_dir_all(entry.path());
+                }
+            }
+        }
+        let mut builder = tempfile::Builder::new();
+        builder.prefix(&staging_prefix);
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt as _;
+            // mkdir(2) applies the umask, as for any new directory.
+            builder.permissions(std::fs::Permissions::from_mode(0o777));
+        }
+        let staging = builder
+            .tempdir_in(&parent)
+            .map_err(|e| MotionError::io(&parent, e))?;
+        Ok(Self {
+            target: target.to_path_buf(),
+            staging: Some(staging),
+        })
+    }
+
+    /// The staging directory to write into (a sibling of the target, so that relative paths from
+    /// either resolve alike).
+    #[must_use]
+    pub fn staging(&self) -> &Path {
+        self.staging.as_ref().map_or(&self.target, tempfile::TempDir::path)
+    }
+
+    /// The directory the outputs end up in.
+    #[must_use]
+    pub fn target(&self) -> &Path {
+        &self.target
+    }
+
+    /// Puts the staged outputs in place of the target (and its previous contents).
+    pub fn commit(mut self) -> Result<(), MotionError> {
+        let Some(staging) = self.staging.take() else {
+            return Ok(());
+        };
+        let io = |e: std::io::Error| MotionError::io(&self.target, e);
+        std::fs::write(staging.path().join(OUTPUT_MARKER), b"troupe edit output\n").map_err(io)?;
+        let staged = staging.keep();
+        if std::fs::symlink_metadata(&self.target).is_ok() {
+            let parent = staged.parent().unwrap_or(Path::new("."));
+            let name = self
+                .target
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            let old = tempfile::Builder::new()
+                .prefix(&format!(".troupe-old-{name}-"))
+                .tempdir_in(parent)
+                .map_err(io)?
+                .keep();
+            // rename(2) onto an empty directory replaces it.
+            std::fs::rename(&self.target, &old).map_err(io)?;
+            std::fs::rename(&staged, &self.target).map_err(io)?;
+            let _ = std::fs::remove_dir_all(&old);
+        } else {
+            std::fs::rename(&staged, &self.target).map_err(io)?;
+        }
+        Ok(())
     }
 }
