@@ -132,6 +132,34 @@ const BVH_CASES: &[(&str, usize, &str)] = &[
         16,
         "a second ROOT: only one skeleton per file is supported",
     ),
+    // Tokens that used to be dropped silently.
+    (
+        "brace_with_offset.bvh",
+        7,
+        "unexpected \"OFFSET\" after \"{\" (one keyword per line)",
+    ),
+    (
+        "brace_then_joint.bvh",
+        19,
+        "unexpected \"JOINT\" after \"}\" (one keyword per line)",
+    ),
+    (
+        "text_after_hierarchy.bvh",
+        1,
+        "unexpected text after HIERARCHY",
+    ),
+    ("text_after_motion.bvh", 49, "unexpected text after MOTION"),
+    (
+        "second_offset.bvh",
+        9,
+        "joint \"Spine\" has a second OFFSET",
+    ),
+    (
+        "duplicate_joint_name.bvh",
+        20,
+        "a second joint called \"LeftUpLeg\"",
+    ),
+    ("end_site_misspelt.bvh", 14, "expected \"End Site\""),
     (
         "huge_frame_count.bvh",
         21,
@@ -207,9 +235,11 @@ fn every_corpus_file_has_a_case() {
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
         .filter(|n| {
-            Path::new(n)
-                .extension()
-                .is_some_and(|e| e.eq_ignore_ascii_case("bvh") || e.eq_ignore_ascii_case("json"))
+            Path::new(n).extension().is_some_and(|e| {
+                ["bvh", "json", "gltf", "glb"]
+                    .iter()
+                    .any(|x| e.eq_ignore_ascii_case(x))
+            })
         })
         .collect();
     names.sort();
@@ -218,6 +248,12 @@ fn every_corpus_file_has_a_case() {
         .map(|c| c.0)
         .chain(BVH_GOOD.iter().copied())
         .chain(SCENE_CASES.iter().map(|c| c.0))
+        .chain(SOLVE_CASES.iter().map(|c| c.0))
+        .chain(GLTF_CASES.iter().map(|c| c.0))
+        .chain([
+            "accessor_beyond_buffer_view.gltf",
+            "buffer_view_beyond_buffer.glb",
+        ])
         .collect();
     let missing: Vec<&String> = names
         .iter()
@@ -313,13 +349,14 @@ fn binary_garbage_is_not_utf8_at_its_line() {
         format!("{}:1: not UTF-8 text (binary data?)", path.display())
     );
 
-    // Valid UTF-8 but control characters: they are escaped, so the message stays one printable line.
+    // Valid UTF-8 but control characters: nothing of the file is quoted, so no escape sequence reaches
+    // the terminal (and no content of a file that is not BVH at all, such as a system file).
     let path = dir.path().join("control.bvh");
     std::fs::write(&path, b"\x00\x1b[2J\x07\nHIERARCHY\n").unwrap();
     assert_eq!(
         bvh_error(&path),
         format!(
-            "{}:1: expected HIERARCHY, found \"\\0\\u{{1b}}[2J\\u{{7}}\"",
+            "{}:1: not a BVH file: it does not start with HIERARCHY",
             path.display()
         )
     );
@@ -403,7 +440,8 @@ fn a_100_000_joint_chain_loads_without_overflowing_the_stack() {
 #[test]
 fn joints_times_frames_is_capped_before_allocating() {
     // 5000 joints without channels below a one-channel root, and 20 000 one-number frame lines: a
-    // 150 kB file that would need 100 million joint transforms (over 5 GB).
+    // 150 kB file that would need 100 million joint transforms (over 5 GB). The issue's 3 355 joints ×
+    // 20 000 frames (67 million, 3.7 GB) is over the limit too.
     let mut s = String::from("HIERARCHY\nROOT r\n{\nCHANNELS 1 Yrotation\n");
     for j in 1..5000 {
         let _ = write!(s, "JOINT j{j} {{\n}}\n");
@@ -422,7 +460,7 @@ fn joints_times_frames_is_capped_before_allocating() {
         e.as_deref(),
         Some(
             format!(
-                "wide.bvh:{frames_line}: 20000 frames of 5000 joints is more than the {} joint transforms a clip may hold",
+                "wide.bvh:{frames_line}: 20000 frames of 5000 joints is more than the {} joint transforms a clip may hold (TROUPE_MAX_TRANSFORMS raises the limit)",
                 motion_core::clip::MAX_TRANSFORMS
             )
             .as_str()
@@ -442,7 +480,7 @@ fn resampling_a_huge_duration_is_an_error_not_an_allocation() {
         .map(|e| e.to_string())
         .unwrap_or_default();
     assert!(
-        e.contains("more than the 67108864 joint transforms a clip may hold"),
+        e.contains("more than the 8388608 joint transforms a clip may hold"),
         "{e}"
     );
 }
@@ -508,7 +546,191 @@ const SCENE_CASES: &[(&str, &str, &str)] = &[
         "characters[0].segments[0].clip",
         "…nan.bvh:21: \"NaN\" is not a finite number",
     ),
+    // Sizes that used to panic or take gigabytes (a time offset of 1e15 s, coordinates of 1e300).
+    (
+        "scene_huge_time_offset.json",
+        "characters[0].time_offset",
+        "time offset must be finite, within ±3600 s",
+    ),
+    (
+        "scene_huge_placement.json",
+        "characters[0].placement",
+        "placement must be finite, within 1e5 m of the origin",
+    ),
+    (
+        "scene_huge_scale.json",
+        "characters[0].segments[0].import.scale",
+        "scale must be a positive number between 1e-6 and 1e6",
+    ),
+    (
+        "scene_trailing_text.json",
+        "(document)",
+        "text after the end of the JSON document (trailing characters at line 25 column 1)",
+    ),
 ];
+
+/// `(file, message)`: `gltf::read_file` of `tests/bad-inputs/<file>` fails with exactly
+/// `<path>: <message>`.
+const GLTF_CASES: &[(&str, &str)] = &[
+    (
+        "gltf_channel_node.gltf",
+        "animations[0].channels[0].target.node: 9999 is not below 1 (nodes)",
+    ),
+    (
+        "gltf_position_accessor.gltf",
+        "meshes[0].primitives[0].attributes.POSITION: 99 is not below 3 (accessors)",
+    ),
+    (
+        "gltf_uri_parent.gltf",
+        "buffer 0: URI \"../data/small.bvh\" leaves the model's folder (only files inside it are read; GltfOptions::allow_outside_uris allows more)",
+    ),
+    (
+        "gltf_uri_percent.gltf",
+        "buffer 0: URI \"/etc/passwd\" leaves the model's folder (only files inside it are read; GltfOptions::allow_outside_uris allows more)",
+    ),
+    (
+        "gltf_uri_scheme.gltf",
+        "buffer 0: URI \"file:///etc/passwd\" is not a relative path or data: URI (not supported)",
+    ),
+];
+
+/// `(file, message)`: `troupe solve`'s reading and solving of `tests/bad-inputs/<file>` fails with
+/// exactly `<file>: <message>`.
+const SOLVE_CASES: &[(&str, &str)] = &[
+    (
+        "solve_path_out_of_range.json",
+        "constraints[0]: pin_position: path 5 does not exist (1 paths)",
+    ),
+    (
+        "solve_other_out_of_range.json",
+        "constraints[0]: relative_position: path 3 does not exist (1 paths)",
+    ),
+    (
+        "solve_weight_zero.json",
+        "constraints[0]: pin_position: weight 0 is not a positive number up to 1e12",
+    ),
+    (
+        "solve_weight_negative.json",
+        "constraints[0]: pin_position: weight -1 is not a positive number up to 1e12",
+    ),
+    (
+        "solve_huge_time.json",
+        "constraints[1]: absolute_time: time 1e300 s is not within ±1e7 s",
+    ),
+    (
+        "solve_huge_t0.json",
+        "paths[0]: t0 1e17 s is not within ±1e7 s",
+    ),
+    (
+        "solve_nan_target.json",
+        "constraints[0].target[0]: expected value at line 1 column 323",
+    ),
+    (
+        "solve_trailing_text.json",
+        "(document): text after the end of the JSON document (trailing characters at line 1 column 348)",
+    ),
+];
+
+#[test]
+fn every_bad_gltf_gives_its_error() {
+    let mut failures = Vec::new();
+    for &(name, message) in GLTF_CASES {
+        let path = corpus(name);
+        let got = no_panic(name, || {
+            motion_core::io::gltf::read_file(&path, &motion_core::io::gltf::GltfOptions::default())
+        })
+        .err()
+        .map(|e| e.to_string());
+        let expected = format!("{}: {message}", path.display());
+        if got.as_deref() != Some(expected.as_str()) {
+            failures.push(format!("{name}:\n   got: {got:?}\n  want: {expected}"));
+        }
+    }
+    assert!(failures.is_empty(), "\n{}", failures.join("\n"));
+}
+
+#[test]
+fn every_bad_solve_problem_gives_its_error() {
+    use motion_core::solve_format::Problem;
+    let mut failures = Vec::new();
+    for &(name, message) in SOLVE_CASES {
+        let text = std::fs::read_to_string(corpus(name)).unwrap();
+        let got = no_panic(name, || {
+            Problem::from_json(&text, name).and_then(|p| p.solve(name))
+        })
+        .err()
+        .map(|e| e.to_string());
+        let expected = format!("{name}: {message}");
+        if got.as_deref() != Some(expected.as_str()) {
+            failures.push(format!("{name}:\n   got: {got:?}\n  want: {expected}"));
+        }
+    }
+    assert!(failures.is_empty(), "\n{}", failures.join("\n"));
+}
+
+/// Pipes, devices and directories are refused before they are opened (nothing blocks on a FIFO or
+/// reads `/dev/zero` forever), and a symbolic link out of a glTF model's folder is not followed.
+#[cfg(unix)]
+#[test]
+fn special_files_are_refused_and_links_do_not_escape() {
+    let dir = tempfile::tempdir().unwrap();
+    let fifo = dir.path().join("clip.bvh");
+    let made = std::process::Command::new("mkfifo")
+        .arg(&fifo)
+        .status()
+        .expect("mkfifo");
+    assert!(made.success());
+    let start = Instant::now();
+    let err = no_panic("fifo", || bvh::read_file(&fifo, &BvhOptions::default()))
+        .unwrap_err()
+        .to_string();
+    assert_eq!(
+        err,
+        format!(
+            "{}: not a regular file (a pipe, socket or device): only regular files are read",
+            fifo.display()
+        )
+    );
+    let err = motion_core::io::read_file(Path::new("/dev/zero"))
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("not a regular file"), "{err}");
+    let err = motion_core::io::read_file(dir.path())
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("a directory"), "{err}");
+    // A scene whose clip is the FIFO.
+    let scene = dir.path().join("scene.json");
+    std::fs::write(
+        &scene,
+        r#"{"version": 1, "characters": [{"name": "A", "segments": [{"clip": "clip.bvh"}]}]}"#,
+    )
+    .unwrap();
+    let err = scene_error(&scene);
+    assert!(err.contains("not a regular file"), "{err}");
+    assert!(start.elapsed() < Duration::from_secs(10), "a FIFO blocked");
+    // A glTF whose buffer is a link inside its folder that leads out of it.
+    let models = dir.path().join("models");
+    std::fs::create_dir(&models).unwrap();
+    std::fs::write(dir.path().join("secret.bin"), [0u8; 96]).unwrap();
+    std::os::unix::fs::symlink(dir.path().join("secret.bin"), models.join("buffer.bin")).unwrap();
+    let text = std::fs::read_to_string(corpus("gltf_uri_parent.gltf"))
+        .unwrap()
+        .replace("../data/small.bvh", "buffer.bin");
+    let model = models.join("model.gltf");
+    std::fs::write(&model, text).unwrap();
+    let err =
+        motion_core::io::gltf::read_file(&model, &motion_core::io::gltf::GltfOptions::default())
+            .unwrap_err()
+            .to_string();
+    assert!(err.contains("resolves outside the model's folder"), "{err}");
+    // Allowed on purpose, it is read.
+    let options = motion_core::io::gltf::GltfOptions {
+        allow_outside_uris: true,
+        ..Default::default()
+    };
+    assert!(motion_core::io::gltf::read_file(&model, &options).is_ok());
+}
 
 /// The error of `Scene::load` (fails the test if it loads or panics).
 fn scene_error(path: &Path) -> String {

@@ -757,6 +757,16 @@ pub const MAX_WEIGHT: f64 = 1e12;
 /// problem: each costs a few rows, and ten million rows would take gigabytes.
 pub const MAX_CONSTRAINT_SAMPLES: usize = 1_000_000;
 
+/// A number as an error message shows it: plainly when it is of ordinary size, in exponent form when
+/// it is huge or tiny (never three hundred digits).
+fn short_number(v: f64) -> String {
+    if v == 0.0 || (1e-4..1e6).contains(&v.abs()) {
+        format!("{v}")
+    } else {
+        format!("{v:e}")
+    }
+}
+
 /// Checks every input before anything is indexed or allocated: paths (at least 3 finite points within
 /// [`MAX_COORDINATE`], a positive frame time, `t0` within [`MAX_TIME`]) and constraints (paths and frames
 /// that exist, a partner other than the path itself, weights in `(0, MAX_WEIGHT]`, finite targets within
@@ -782,12 +792,15 @@ pub fn validate(paths: &[PathSpec], constraints: &[Constraint]) -> Result<(), Ed
         }
         if !(p.frame_time.is_finite() && p.frame_time > 1e-6 && p.frame_time <= 1e3) {
             return Err(bad(format!(
-                "frame time {} s is not between 1e-6 and 1e3",
+                "frame time {:e} s is not between 1e-6 and 1e3",
                 p.frame_time
             )));
         }
         if !(p.t0.is_finite() && p.t0.abs() <= MAX_TIME) {
-            return Err(bad(format!("t0 {} s is not within ±{MAX_TIME:e} s", p.t0)));
+            return Err(bad(format!(
+                "t0 {} s is not within ±{MAX_TIME:e} s",
+                short_number(p.t0)
+            )));
         }
     }
     let n = |k: usize| paths.get(k).map(|p| p.points.len());
@@ -837,7 +850,8 @@ pub fn validate(paths: &[PathSpec], constraints: &[Constraint]) -> Result<(), Ed
         let w = c.strength().weight;
         if !(w.is_finite() && w > 0.0 && w <= MAX_WEIGHT) {
             return Err(fail(format!(
-                "weight {w} is not a positive number up to {MAX_WEIGHT:e}"
+                "weight {} is not a positive number up to {MAX_WEIGHT:e}",
+                short_number(w)
             )));
         }
         let point = |v: DVec2, what: &str| -> Result<(), EditError> {
@@ -845,7 +859,9 @@ pub fn validate(paths: &[PathSpec], constraints: &[Constraint]) -> Result<(), Ed
                 Ok(())
             } else {
                 Err(fail(format!(
-                    "{what} {v} is not finite within {MAX_COORDINATE:e} m"
+                    "{what} [{}, {}] is not finite within {MAX_COORDINATE:e} m",
+                    short_number(v.x),
+                    short_number(v.y)
                 )))
             }
         };
@@ -853,7 +869,10 @@ pub fn validate(paths: &[PathSpec], constraints: &[Constraint]) -> Result<(), Ed
             if t.is_finite() && t.abs() <= MAX_TIME {
                 Ok(())
             } else {
-                Err(fail(format!("{what} {t} s is not within ±{MAX_TIME:e} s")))
+                Err(fail(format!(
+                    "{what} {} s is not within ±{MAX_TIME:e} s",
+                    short_number(t)
+                )))
             }
         };
         let frames = match c {

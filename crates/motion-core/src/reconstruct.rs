@@ -677,7 +677,11 @@ impl SceneEdit {
     fn on_clock(&self, scene: &LoadedScene, k: usize, edited: &Clip) -> Result<Clip, MotionError> {
         let clock = self.output_clock(scene);
         // Every character is written over the whole clock: its memory is bounded like a clip's.
-        let joints: usize = scene.characters.iter().map(|c| c.skeleton.joint_count()).sum();
+        let joints: usize = scene
+            .characters
+            .iter()
+            .map(|c| c.skeleton.joint_count())
+            .sum();
         let limit = crate::clip::max_transforms();
         if clock.frames.saturating_mul(joints) > limit {
             return Err(MotionError::invalid(format!(

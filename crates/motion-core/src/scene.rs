@@ -749,7 +749,10 @@ impl Scene {
                 }
             }
             if let Some(p) = &c.placement
-                && !(p.position.iter().all(|v| v.is_finite() && v.abs() <= MAX_PLACEMENT)
+                && !(p
+                    .position
+                    .iter()
+                    .all(|v| v.is_finite() && v.abs() <= MAX_PLACEMENT)
                     && p.heading_deg.is_finite()
                     && p.heading_deg.abs() <= 1e6)
             {
@@ -776,14 +779,22 @@ impl Scene {
                     format!("prop name \"{}\" is already used by props[{first}]", p.name),
                 ));
             }
-            if !p.size.iter().all(|s| s.is_finite() && *s > 0.0 && *s <= 1e3) {
+            if !p
+                .size
+                .iter()
+                .all(|s| s.is_finite() && *s > 0.0 && *s <= 1e3)
+            {
                 return Err(json_err(
                     file,
                     format!("props[{i}].size"),
                     "sizes must be positive numbers up to 1000 m",
                 ));
             }
-            if !(p.placement.position.iter().all(|v| v.is_finite() && v.abs() <= MAX_PLACEMENT)
+            if !(p
+                .placement
+                .position
+                .iter()
+                .all(|v| v.is_finite() && v.abs() <= MAX_PLACEMENT)
                 && p.placement.heading_deg.is_finite()
                 && p.height.is_finite()
                 && p.height.abs() <= MAX_PLACEMENT)

@@ -1069,9 +1069,19 @@ pub fn write(
     // Nothing is written that the reader would refuse (it takes magnitudes beyond MAX_ABS_VALUE as
     // corrupt).
     let largest = (0..frames)
-        .flat_map(|f| clip.translations(f).iter().map(|t| t.abs().max_element() * s))
+        .flat_map(|f| {
+            clip.translations(f)
+                .iter()
+                .map(|t| t.abs().max_element() * s)
+        })
         .chain(skeleton.offsets().iter().map(|o| o.abs().max_element() * s))
-        .chain(skeleton.end_sites().iter().flatten().map(|e| e.abs().max_element() * s))
+        .chain(
+            skeleton
+                .end_sites()
+                .iter()
+                .flatten()
+                .map(|e| e.abs().max_element() * s),
+        )
         .fold(0.0, f64::max);
     if !(largest.is_finite() && largest <= MAX_ABS_VALUE) {
         return Err(MotionError::invalid(format!(

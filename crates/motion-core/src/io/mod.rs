@@ -87,7 +87,8 @@ pub fn write_output(path: &Path, bytes: &[u8], through: bool) -> Result<(), Moti
             .truncate(true)
             .open(path)
             .map_err(|e| MotionError::io(path, e))?;
-        file.write_all(bytes).map_err(|e| MotionError::io(path, e))?;
+        file.write_all(bytes)
+            .map_err(|e| MotionError::io(path, e))?;
         return file.flush().map_err(|e| MotionError::io(path, e));
     }
     write_atomic(path, bytes)
@@ -299,7 +300,9 @@ impl OutputDir {
     /// either resolve alike).
     #[must_use]
     pub fn staging(&self) -> &Path {
-        self.staging.as_ref().map_or(&self.target, tempfile::TempDir::path)
+        self.staging
+            .as_ref()
+            .map_or(&self.target, tempfile::TempDir::path)
     }
 
     /// The directory the outputs end up in.
