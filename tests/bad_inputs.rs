@@ -588,6 +588,11 @@ const GLTF_CASES: &[(&str, &str)] = &[
         "gltf_uri_percent.gltf",
         "buffer 0: URI \"/etc/passwd\" leaves the model's folder (only files inside it are read; GltfOptions::allow_outside_uris allows more)",
     ),
+    // Found by `fuzz/` (gltf target): the gltf crate unwrapped an unknown channel path and panicked.
+    (
+        "fuzz_gltf_channel_path.gltf",
+        "animations[0].channels[0].target.path: \"transoatiln\" is not one of translation, rotation, scale, weights",
+    ),
     (
         "gltf_uri_scheme.gltf",
         "buffer 0: URI \"file:///etc/passwd\" is not a relative path or data: URI (not supported)",

@@ -358,3 +358,218 @@ fn scenes_writes_the_demo_scenes_that_the_repository_ships() {
     one_line_error(&out);
     assert!(!empty.exists());
 }
+
+/// A scene of two walkers on the shipped clip, with names given, at `dir/scene.json`.
+fn two_walkers(dir: &Path, a: &str, b: &str, extra_constraint: &str) -> PathBuf {
+    let clip = workspace_root().join("assets/clips/walk.bvh");
+    let scene = serde_json::json!({
+        "version": 1,
+        "characters": [
+            { "name": a, "segments": [{ "clip": clip }] },
+            { "name": b, "segments": [{ "clip": clip }],
+              "placement": { "position": [2.0, 0.0], "heading_deg": 0 } }
+        ],
+        "constraints": [
+            { "type": "pin_position", "character": a, "frame": 0, "target": [0.0, 0.0], "hard": true }
+        ]
+    });
+    let mut text = serde_json::to_string_pretty(&scene).unwrap();
+    if !extra_constraint.is_empty() {
+        text = text.replacen(
+            "\"constraints\": [",
+            &format!("\"constraints\": [{extra_constraint},"),
+            1,
+        );
+    }
+    let path = dir.join("scene.json");
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+/// `--out` holds one run's complete set: a second run replaces the first's files as a whole (no mix),
+/// a staging directory a killed run left is removed, and a directory holding anything else is refused.
+#[test]
+fn edit_replaces_its_output_directory_as_a_whole() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let first = two_walkers(dir.path(), "A", "B", "");
+    let run = |scene: &Path| {
+        troupe(&[
+            "edit".as_ref(),
+            scene.as_os_str(),
+            "--out".as_ref(),
+            out.as_os_str(),
+        ])
+    };
+    assert!(run(&first).status.success());
+    assert_eq!(
+        files_in(&out),
+        [
+            ".troupe-output",
+            "A.bvh",
+            "B.bvh",
+            "report.json",
+            "scene.glb"
+        ]
+    );
+    // What a killed run leaves: a staging directory beside the output, a temporary file in it.
+    std::fs::create_dir(dir.path().join(".troupe-staging-out-killed")).unwrap();
+    std::fs::write(dir.path().join(".troupe-999999999-x.tmp"), b"half").unwrap();
+    let second = two_walkers(dir.path(), "C", "D", "");
+    assert!(run(&second).status.success());
+    assert_eq!(
+        files_in(&out),
+        [
+            ".troupe-output",
+            "C.bvh",
+            "D.bvh",
+            "report.json",
+            "scene.glb"
+        ]
+    );
+    let leftovers: Vec<String> = files_in(dir.path())
+        .into_iter()
+        .filter(|n| n.starts_with(".troupe-staging") || n.starts_with(".troupe-old"))
+        .collect();
+    assert!(leftovers.is_empty(), "{leftovers:?}");
+    // A directory with a user's own file is not replaced.
+    let mine = dir.path().join("mine");
+    std::fs::create_dir(&mine).unwrap();
+    std::fs::write(mine.join("notes.txt"), b"keep me").unwrap();
+    let refused = troupe(&[
+        "edit".as_ref(),
+        second.as_os_str(),
+        "--out".as_ref(),
+        mine.as_os_str(),
+    ]);
+    let line = one_line_error(&refused);
+    assert!(
+        line.contains("\"notes.txt\", which no edit wrote"),
+        "{line}"
+    );
+    assert_eq!(std::fs::read(mine.join("notes.txt")).unwrap(), b"keep me");
+}
+
+/// Two names that sanitise to one file name get two files, named in report.json.
+#[test]
+fn edit_gives_every_character_its_own_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = two_walkers(dir.path(), "x/y", "x_y", "");
+    let out = dir.path().join("out");
+    let run = troupe(&[
+        "edit".as_ref(),
+        scene.as_os_str(),
+        "--out".as_ref(),
+        out.as_os_str(),
+    ]);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    assert_eq!(
+        files_in(&out),
+        [
+            ".troupe-output",
+            "report.json",
+            "scene.glb",
+            "x_y-2.bvh",
+            "x_y.bvh"
+        ]
+    );
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    assert_eq!(report["characters"][0]["file"], "x_y.bvh");
+    assert_eq!(report["characters"][1]["file"], "x_y-2.bvh");
+}
+
+/// A pin target of 1e300 is an error naming the constraint (it once reached `f64::clamp` with NaN in
+/// the IK and panicked), and nothing is written.
+#[test]
+fn edit_with_huge_coordinates_is_an_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = two_walkers(
+        dir.path(),
+        "A",
+        "B",
+        r#"{"type": "pin_position", "character": "B", "frame": 5, "target": [1e300, 0.0], "hard": true}"#,
+    );
+    let out = dir.path().join("out");
+    let run = troupe(&[
+        "edit".as_ref(),
+        scene.as_os_str(),
+        "--out".as_ref(),
+        out.as_os_str(),
+    ]);
+    let line = one_line_error(&run);
+    assert!(
+        line.ends_with(
+            "constraints[0]: pin_position: target [1e300, 0] is not finite within 1e6 m"
+        ),
+        "{line}"
+    );
+    assert!(!out.exists());
+}
+
+/// An output that is a symbolic link or a device is refused, not replaced by a file; with
+/// `--write-through` it is written through.
+#[cfg(unix)]
+#[test]
+fn outputs_onto_links_and_devices_are_refused_unless_written_through() {
+    let dir = tempfile::tempdir().unwrap();
+    let target = dir.path().join("target.bvh");
+    std::fs::write(&target, b"old").unwrap();
+    let link = dir.path().join("link.bvh");
+    std::os::unix::fs::symlink(&target, &link).unwrap();
+    let out = troupe(&["convert".as_ref(), good_bvh().as_os_str(), link.as_os_str()]);
+    let line = one_line_error(&out);
+    assert!(
+        line.contains("is a symbolic link: it is not replaced"),
+        "{line}"
+    );
+    assert!(
+        std::fs::symlink_metadata(&link)
+            .unwrap()
+            .file_type()
+            .is_symlink()
+    );
+    assert_eq!(std::fs::read(&target).unwrap(), b"old");
+    let out = troupe(&[
+        "convert".as_ref(),
+        good_bvh().as_os_str(),
+        link.as_os_str(),
+        "--write-through".as_ref(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        std::fs::symlink_metadata(&link)
+            .unwrap()
+            .file_type()
+            .is_symlink()
+    );
+    assert!(
+        std::fs::read_to_string(&target)
+            .unwrap()
+            .starts_with("HIERARCHY")
+    );
+    // A pipe named like an output file.
+    let fifo = dir.path().join("pipe.bvh");
+    assert!(
+        std::process::Command::new("mkfifo")
+            .arg(&fifo)
+            .status()
+            .unwrap()
+            .success()
+    );
+    let out = troupe(&["convert".as_ref(), good_bvh().as_os_str(), fifo.as_os_str()]);
+    let line = one_line_error(&out);
+    assert!(line.contains("a device, pipe or socket"), "{line}");
+    // --runs 0 is no measurement.
+    let out = troupe_str(&["bench", "laplacian", "--runs", "0"]);
+    let line = one_line_error(&out);
+    assert!(line.contains("--runs must be at least 1"), "{line}");
+}

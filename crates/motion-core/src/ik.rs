@@ -122,6 +122,13 @@ pub fn solve_two_bone_in(
     let to_target = target - a;
     let d_raw = to_target.length();
     let (lo, hi) = ((l1 - l2).abs() + 1e-9, l1 + l2 - 1e-9);
+    // Degenerate or non-finite limbs (coordinates so large that lengths overflow): nothing to solve.
+    if !(lo <= hi && d_raw.is_finite() && l1.is_finite() && l2.is_finite()) {
+        return IkResult {
+            error: (c - target).length(),
+            reachable: false,
+        };
+    }
     let reachable = (lo..=hi).contains(&d_raw);
     let d = d_raw.clamp(lo, hi);
     // Pole: the side the middle joint bends to in the current pose, relative to the current upper-to-end

@@ -698,6 +698,13 @@ impl SceneEdit {
             clock.frame_time_s,
             0..clock.frames as i64,
         )
+        .map_err(|e| {
+            let name = scene.characters.get(k).map_or("?", |c| c.name.as_str());
+            MotionError::invalid(format!(
+                "character \"{}\" on the output clock: {e}",
+                crate::error::escape_control(name)
+            ))
+        })
     }
 
     /// The figures of this edit.

@@ -493,6 +493,96 @@ fn check_references(root: &Value) -> Result<(), String> {
             )?;
         }
     }
+    // Enumerations the gltf crate unwraps without validating (an unknown channel path panics in it).
+    let one_of = |value: Option<&Value>, path: &str, allowed: &[&str]| -> Result<(), String> {
+        match value {
+            None => Ok(()),
+            Some(v) => {
+                let text = v
+                    .as_str()
+                    .map(str::to_owned)
+                    .unwrap_or_else(|| v.to_string());
+                if allowed.contains(&text.as_str()) {
+                    Ok(())
+                } else {
+                    Err(format!(
+                        "{path}: {} is not one of {}",
+                        short(&crate::error::escape_control(&v.to_string())),
+                        allowed.join(", ")
+                    ))
+                }
+            }
+        }
+    };
+    for (i, animation) in items("animations").iter().enumerate() {
+        for (k, sampler) in animation
+            .get("samplers")
+            .and_then(Value::as_array)
+            .into_iter()
+            .flatten()
+            .enumerate()
+        {
+            one_of(
+                sampler.get("interpolation"),
+                &format!("animations[{i}].samplers[{k}].interpolation"),
+                &["LINEAR", "STEP", "CUBICSPLINE"],
+            )?;
+        }
+        for (k, channel) in animation
+            .get("channels")
+            .and_then(Value::as_array)
+            .into_iter()
+            .flatten()
+            .enumerate()
+        {
+            one_of(
+                channel.get("target").and_then(|t| t.get("path")),
+                &format!("animations[{i}].channels[{k}].target.path"),
+                &["translation", "rotation", "scale", "weights"],
+            )?;
+        }
+    }
+    for (i, mesh) in items("meshes").iter().enumerate() {
+        for (p, prim) in mesh
+            .get("primitives")
+            .and_then(Value::as_array)
+            .into_iter()
+            .flatten()
+            .enumerate()
+        {
+            one_of(
+                prim.get("mode"),
+                &format!("meshes[{i}].primitives[{p}].mode"),
+                &["0", "1", "2", "3", "4", "5", "6"],
+            )?;
+        }
+    }
+    for (i, view) in items("bufferViews").iter().enumerate() {
+        one_of(
+            view.get("target"),
+            &format!("bufferViews[{i}].target"),
+            &["34962", "34963"],
+        )?;
+    }
+    for (i, accessor) in items("accessors").iter().enumerate() {
+        one_of(
+            accessor.get("type"),
+            &format!("accessors[{i}].type"),
+            &["SCALAR", "VEC2", "VEC3", "VEC4", "MAT2", "MAT3", "MAT4"],
+        )?;
+        one_of(
+            accessor.get("componentType"),
+            &format!("accessors[{i}].componentType"),
+            &["5120", "5121", "5122", "5123", "5125", "5126"],
+        )?;
+        if let Some(sparse) = accessor.get("sparse") {
+            one_of(
+                sparse.get("indices").and_then(|x| x.get("componentType")),
+                &format!("accessors[{i}].sparse.indices.componentType"),
+                &["5121", "5123", "5125"],
+            )?;
+        }
+    }
     for (i, accessor) in items("accessors").iter().enumerate() {
         let at = |f: &str| format!("accessors[{i}].{f}");
         check(
@@ -787,7 +877,7 @@ fn load_uri(
         return Err(format!(
             "URI \"{}\" leaves the model's folder (only files inside it are read; \
              GltfOptions::allow_outside_uris allows more)",
-            short(&escape_control(&decoded))
+            short(&crate::error::escape_control(&decoded))
         ));
     }
     let path = dir.join(relative);
@@ -800,18 +890,11 @@ fn load_uri(
         if !inside {
             return Err(format!(
                 "URI \"{}\" resolves outside the model's folder (a symbolic link)",
-                short(&escape_control(&decoded))
+                short(&crate::error::escape_control(&decoded))
             ));
         }
     }
     crate::io::read_file(&path).map_err(|e| e.to_string())
-}
-
-/// `text` with control characters (terminal escapes among them) shown as `\u{..}` escapes, so that a
-/// name taken from a file cannot drive the terminal it is printed on.
-#[must_use]
-pub fn escape_control(text: &str) -> String {
-    crate::error::escape_control(text)
 }
 
 fn short(s: &str) -> String {

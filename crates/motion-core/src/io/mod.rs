@@ -42,8 +42,10 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), MotionError> {
         Some(p) if !p.as_os_str().is_empty() => p,
         _ => Path::new("."),
     };
+    remove_stale_temporaries(dir);
+    let prefix = format!(".troupe-{}-", std::process::id());
     let mut builder = tempfile::Builder::new();
-    builder.prefix(".troupe-").suffix(".tmp");
+    builder.prefix(&prefix).suffix(".tmp");
     #[cfg(unix)]
     {
         use std::os::unix::fs::PermissionsExt as _;
@@ -74,6 +76,37 @@ pub fn max_input_bytes() -> u64 {
         .ok()
         .and_then(|v| v.trim().parse().ok())
         .unwrap_or(MAX_INPUT_BYTES)
+}
+
+/// Removes the temporary files a killed run of Troupe left in `dir`: `.troupe-PID-….tmp` whose process
+/// no longer runs (checked in `/proc`; elsewhere nothing is removed).
+fn remove_stale_temporaries(dir: &Path) {
+    let proc_dir = Path::new("/proc");
+    if !proc_dir.join("self").exists() {
+        return;
+    }
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    for entry in entries.flatten() {
+        let name = entry.file_name();
+        let Some(name) = name.to_str() else { continue };
+        let Some(rest) = name
+            .strip_prefix(".troupe-")
+            .and_then(|r| r.strip_suffix(".tmp"))
+        else {
+            continue;
+        };
+        let Some(pid) = rest.split('-').next().and_then(|p| p.parse::<u32>().ok()) else {
+            continue;
+        };
+        if pid != std::process::id()
+            && !proc_dir.join(pid.to_string()).exists()
+            && entry.file_type().is_ok_and(|t| t.is_file())
+        {
+            let _ = std::fs::remove_file(entry.path());
+        }
+    }
 }
 
 /// Writes an output the user named: atomically ([`write_atomic`]), or with `through` by opening the
