@@ -177,7 +177,7 @@ pub fn unique_stems<'a>(names: impl IntoIterator<Item = &'a str>) -> Vec<String>
     for name in names {
         let mut stem = file_stem(name);
         if stem.is_empty() {
-            stem = "character".to_owned();
+            "character".clone_into(&mut stem);
         }
         let mut candidate = stem.clone();
         let mut k = 2;

@@ -1,6 +1,8 @@
 //! The `troupe` command line on good and bad files: exit status 2 and one line on stderr for every
 //! error, nothing written when the input is bad, `--help` everywhere, `inspect --json` parseable.
 
+#![allow(clippy::unwrap_used)] // in tests a panic is a failing test, which is what we want
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 

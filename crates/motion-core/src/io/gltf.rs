@@ -331,7 +331,7 @@ fn check_references(root: &Value) -> Result<(), String> {
             match value {
                 None | Some(Value::Null) => Ok(()),
                 Some(v) => match v.as_u64() {
-                    Some(i) if (i as usize) < len && i <= usize::MAX as u64 => Ok(()),
+                    Some(i) if usize::try_from(i).is_ok_and(|i| i < len) => Ok(()),
                     _ => Err(format!(
                         "{path}: {} is not below {len} ({target})",
                         short(&v.to_string())
@@ -498,10 +498,7 @@ fn check_references(root: &Value) -> Result<(), String> {
         match value {
             None => Ok(()),
             Some(v) => {
-                let text = v
-                    .as_str()
-                    .map(str::to_owned)
-                    .unwrap_or_else(|| v.to_string());
+                let text = v.as_str().map_or_else(|| v.to_string(), str::to_owned);
                 if allowed.contains(&text.as_str()) {
                     Ok(())
                 } else {
@@ -649,7 +646,7 @@ fn check_texture_refs(value: &Value, path: &str, textures: usize) -> Result<(), 
             let here = format!("{path}.{key}");
             if key.ends_with("Texture")
                 && let Some(i) = v.get("index")
-                && !i.as_u64().is_some_and(|i| (i as usize) < textures)
+                && i.as_u64().is_none_or(|i| (i as usize) >= textures)
             {
                 return Err(format!(
                     "{here}.index: {} is not below {textures} (textures)",
