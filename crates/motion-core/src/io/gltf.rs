@@ -891,7 +891,7 @@ fn load_uri(
             ));
         }
     }
-    crate::io::read_file(&path).map_err(|e| e.to_string())
+    crate::io::read_file(&path).map_err(|e| format!("cannot read {e}"))
 }
 
 fn short(s: &str) -> String {
