@@ -13,11 +13,21 @@ pub fn workspace_root() -> PathBuf {
 
 /// The shared data directory `../shared` beside the checkout, if it is there
 /// (or where the `TROUPE_SHARED` environment variable points).
+///
+/// # Panics
+/// Under `CI=true` when it is missing: CI has it, so a test that needs it must fail there rather than
+/// skip itself.
 #[must_use]
 pub fn shared_dir() -> Option<PathBuf> {
     let dir = std::env::var_os("TROUPE_SHARED")
         .map_or_else(|| workspace_root().join("..").join("shared"), PathBuf::from);
-    dir.join("mocap").is_dir().then_some(dir)
+    let found = dir.join("mocap").is_dir();
+    assert!(
+        found || std::env::var("CI").map_or(true, |v| v != "true"),
+        "{}: the shared data is missing, and CI needs it",
+        dir.display()
+    );
+    found.then_some(dir)
 }
 
 /// Every BVH file in `../shared/mocap`, sorted by name (empty if the directory is absent).
