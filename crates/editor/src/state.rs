@@ -2056,7 +2056,13 @@ impl EditorState {
             .or_else(|| self.path.clone())
             .ok_or_else(|| MotionError::invalid("the scene has no file yet: use save as"))?;
         let text = self.scene_text()?;
-        motion_core::io::write_atomic(&target, text.as_bytes())?;
+        // A scene opened through a symbolic link is saved to the file the link names (the link stays).
+        let file = if std::fs::symlink_metadata(&target).is_ok_and(|m| m.file_type().is_symlink()) {
+            std::fs::canonicalize(&target).map_err(|e| MotionError::io(&target, e))?
+        } else {
+            target.clone()
+        };
+        motion_core::io::write_atomic(&file, text.as_bytes())?;
         if let Some(own) = &self.path {
             // Saved: the recovery file is no longer needed.
             let _ = std::fs::remove_file(Self::recovery_path(own));
