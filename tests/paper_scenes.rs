@@ -209,3 +209,22 @@ fn variants_from_captured_data_keep_their_interactions() {
     // walking arms.
     check("relay from mocap", &loaded, &edit, 0.06);
 }
+
+/// The real-capture scenes the project ships (`assets/scenes/mocap-*.json`, on the CMU clips of
+/// `assets/mocap`) replay their drags with the handshake and the hand-overs kept, without `../shared`.
+#[test]
+fn the_shipped_real_capture_scenes_replay_their_drags() {
+    for (name, characters, tolerance) in [("mocap-high-five", 4, 0.02), ("mocap-relay", 6, 0.06)] {
+        let (loaded, edit, steps) = replay(&scenes_dir().join(format!("{name}.json")));
+        assert_eq!(steps, 24, "{name}");
+        assert_eq!(loaded.characters.len(), characters, "{name}");
+        assert!(
+            loaded.characters.iter().all(|c| c.files.iter().all(|f| f
+                .parent()
+                .and_then(std::path::Path::file_name)
+                .is_some_and(|d| d == "mocap"))),
+            "{name}: plays the shipped captures"
+        );
+        check(name, &loaded, &edit, tolerance);
+    }
+}

@@ -78,7 +78,8 @@ pub enum Command {
 /// `troupe scenes`.
 #[derive(Debug, Args)]
 pub struct ScenesArgs {
-    /// Output directory; the scenes refer to the clips as `../clips/NAME.bvh`.
+    /// Output directory; the scenes refer to the clips as `../clips/NAME.bvh`, and the real-capture scenes
+    /// (built when `CLIPS/../mocap` holds the shipped CMU captures) to `../mocap/NAME.bvh`.
     #[arg(default_value = "assets/scenes")]
     pub dir: PathBuf,
     /// Directory of the clips (default: DIR/../clips).
@@ -1360,7 +1361,12 @@ fn scenes(args: &ScenesArgs) -> anyhow::Result<()> {
         .clips
         .clone()
         .unwrap_or_else(|| args.dir.join("..").join("clips"));
-    let built = motion_core::demo_scenes::build_all(&clips)?;
+    let mut built = motion_core::demo_scenes::build_all(&clips)?;
+    // The real-capture scenes, when the captures are there (`assets/mocap` beside `assets/clips`).
+    let mocap = clips.join("..").join("mocap");
+    if mocap.join("cmu_18_01_walk_shake_hands_subjA.bvh").is_file() {
+        built.extend(motion_core::demo_scenes::build_mocap(&mocap)?);
+    }
     std::fs::create_dir_all(&args.dir).map_err(|e| MotionError::io(&args.dir, e))?;
     for (name, scene) in &built {
         let path = args.dir.join(format!("{name}.json"));

@@ -296,7 +296,7 @@ pub fn plot(rows: &[Row]) -> String {
 pub fn run(dir: &Path, only: &[String], out: Option<&PathBuf>, json: bool) -> anyhow::Result<()> {
     motion_core::sparse::use_one_thread();
     let mut rows = Vec::new();
-    for name in SCENES {
+    for name in SCENES.iter().chain(&motion_core::demo_scenes::MOCAP_SCENES) {
         if !only.is_empty() && !only.iter().any(|o| o == name) {
             continue;
         }

@@ -340,15 +340,22 @@ fn scenes_writes_the_demo_scenes_that_the_repository_ships() {
             "adventure.json",
             "chair.json",
             "high-five.json",
+            "mocap-high-five.json",
+            "mocap-relay.json",
             "relay.json",
             "spiral-relay.json",
             "stacking.json"
         ]
     );
-    let committed =
-        std::fs::read_to_string(workspace_root().join("assets/scenes/high-five.json")).unwrap();
-    let fresh = std::fs::read_to_string(scenes.join("high-five.json")).unwrap();
-    assert_eq!(committed, fresh);
+    // The procedural high five and the real-capture scenes (from assets/mocap) are what the
+    // repository ships.
+    for name in ["high-five", "mocap-high-five", "mocap-relay"] {
+        let committed =
+            std::fs::read_to_string(workspace_root().join(format!("assets/scenes/{name}.json")))
+                .unwrap();
+        let fresh = std::fs::read_to_string(scenes.join(format!("{name}.json"))).unwrap();
+        assert_eq!(committed, fresh, "{name}");
+    }
     // A missing clips directory is a one-line error, and nothing is written.
     let empty = dir.path().join("nothing");
     let out = troupe(&[

@@ -13,7 +13,10 @@ use troupe_editor::state::{Command, EditorState};
 #[test]
 fn every_paper_scene_opens_plays_edits_and_undoes() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/scenes");
-    for name in motion_core::demo_scenes::SCENES {
+    for name in motion_core::demo_scenes::SCENES
+        .iter()
+        .chain(&motion_core::demo_scenes::MOCAP_SCENES)
+    {
         let mut s = EditorState::open(&dir.join(format!("{name}.json"))).unwrap();
         let original = s.scene_text().unwrap();
         // Plays.

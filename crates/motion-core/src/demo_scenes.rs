@@ -1002,7 +1002,12 @@ impl SceneBuilder {
 /// seven frames); the first pair's start is pinned and is the scripted drag's handle.
 pub fn high_five_from_mocap(mocap: &Path) -> Result<Scene, MotionError> {
     let dir = std::fs::canonicalize(mocap).map_err(|e| MotionError::io(mocap, e))?;
-    let mut b = SceneBuilder::new(&dir, &dir.to_string_lossy().replace('\\', "/"));
+    high_five_from_mocap_as(&dir, &dir.to_string_lossy().replace('\\', "/"))
+}
+
+/// [`high_five_from_mocap`] with the clips named `PREFIX/NAME.bvh` in the scene.
+fn high_five_from_mocap_as(dir: &Path, prefix: &str) -> Result<Scene, MotionError> {
+    let mut b = SceneBuilder::new(dir, prefix);
     let (sa, sb) = (
         "cmu_18_01_walk_shake_hands_subjA",
         "cmu_19_01_walk_shake_hands_subjB",
@@ -1061,7 +1066,12 @@ pub fn high_five_from_mocap(mocap: &Path) -> Result<Scene, MotionError> {
 /// (the captured arms swing: refinement puts them on the box). Two standing bystanders (CMU `141_16`).
 pub fn relay_from_mocap(mocap: &Path) -> Result<Scene, MotionError> {
     let dir = std::fs::canonicalize(mocap).map_err(|e| MotionError::io(mocap, e))?;
-    let mut b = SceneBuilder::new(&dir, &dir.to_string_lossy().replace('\\', "/"));
+    relay_from_mocap_as(&dir, &dir.to_string_lossy().replace('\\', "/"))
+}
+
+/// [`relay_from_mocap`] with the clips named `PREFIX/NAME.bvh` in the scene.
+fn relay_from_mocap_as(dir: &Path, prefix: &str) -> Result<Scene, MotionError> {
+    let mut b = SceneBuilder::new(dir, prefix);
     // The captured arms swing: the box rides with the roots, and end effectors pose the arms on it.
     b.hold_by_root = true;
     let walk = "cmu_02_01_walk";
@@ -1135,6 +1145,26 @@ pub const SCENES: [&str; 6] = [
     "relay",
     "spiral-relay",
 ];
+
+/// The scenes built from real capture that the project ships (`assets/mocap`, CMU clips): the high
+/// five and the relay of [`high_five_from_mocap`] and [`relay_from_mocap`].
+pub const MOCAP_SCENES: [&str; 2] = ["mocap-high-five", "mocap-relay"];
+
+/// The real-capture scenes of [`MOCAP_SCENES`] built from the captures in `mocap` (the scenes name them
+/// as `../mocap/NAME.bvh`).
+pub fn build_mocap(mocap: &Path) -> Result<Vec<(String, Scene)>, MotionError> {
+    type Make = fn(&Path, &str) -> Result<Scene, MotionError>;
+    let makers: [Make; 2] = [high_five_from_mocap_as, relay_from_mocap_as];
+    MOCAP_SCENES
+        .into_iter()
+        .zip(makers)
+        .map(|(n, f)| {
+            f(mocap, "../mocap")
+                .map(|s| (n.to_owned(), s))
+                .map_err(|e| err(format!("scene {n}: {e}")))
+        })
+        .collect()
+}
 
 /// Every demo scene with its file name (`NAME.json`), built from the clips in `clips` (the scenes name
 /// them as `../clips/NAME.bvh`).
