@@ -959,3 +959,26 @@ fn deeply_nested_json_is_an_error_not_a_stack_overflow() {
     assert!(e.starts_with("deep.json: constraints[0]"), "{e}");
     assert!(e.contains("recursion limit exceeded"), "{e}");
 }
+
+/// A 30 fps clip whose header rounds the frame time (`.0333333`) keeps every frame in a 30 fps scene
+/// (resampling it lost the last one to rounding: 100 frames became 99).
+#[test]
+fn a_rounded_frame_time_keeps_every_frame() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(small_bvh()).unwrap();
+    let frames_in = bvh::read_str(&text, "small.bvh", &BvhOptions::default())
+        .unwrap()
+        .clip
+        .frame_count();
+    let rounded = text.replace("Frame Time: 0.033333333", "Frame Time: .0333333");
+    assert_ne!(rounded, text, "the clip's frame time line");
+    std::fs::write(dir.path().join("clip.bvh"), rounded).unwrap();
+    let scene = dir.path().join("scene.json");
+    std::fs::write(
+        &scene,
+        r#"{"version": 1, "frame_rate": 30, "characters": [{"name": "A", "segments": [{"clip": "clip.bvh"}]}]}"#,
+    )
+    .unwrap();
+    let loaded = Scene::load(&scene).unwrap();
+    assert_eq!(loaded.characters[0].clip.frame_count(), frames_in);
+}

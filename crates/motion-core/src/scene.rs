@@ -22,6 +22,10 @@ use crate::io::bvh::{self, BvhOptions, TPoseMode};
 use crate::path::{PathOptions, RootPath};
 use crate::skeleton::Skeleton;
 
+/// Relative difference below which a clip's frame time is taken as the scene's own, rounded in its file
+/// (`.0333333` for 1/30 s differs by 1e-6): its frames are kept as they are instead of resampled.
+pub const SAME_RATE_TOLERANCE: f64 = 1e-4;
+
 /// Largest distance (metres) of a character's or prop's placement from the origin: 100 km.
 pub const MAX_PLACEMENT: f64 = 1e5;
 
@@ -1112,13 +1116,9 @@ impl Scene {
                 let path = base_dir.join(&seg.clip);
                 let (skel, raw) = load_clip(&path, seg)
                     .map_err(|e| json_err(file, format!("{at}.clip"), e.to_string()))?;
-                let resampled = if (raw.frame_time() - frame_time).abs() > 1e-9 {
-                    raw.resampled(frame_time).map_err(|e| {
-                        json_err(file, format!("{at}.clip"), format!("\"{}\": {e}", seg.clip))
-                    })?
-                } else {
-                    raw
-                };
+                let resampled = at_scene_rate(raw, frame_time).map_err(|e| {
+                    json_err(file, format!("{at}.clip"), format!("\"{}\": {e}", seg.clip))
+                })?;
                 let n = resampled.frame_count();
                 let to = seg.to.unwrap_or(n);
                 if seg.from >= n || to > n {
@@ -1303,10 +1303,21 @@ pub fn load_segment_source(
     frame_time: f64,
 ) -> Result<(Skeleton, Clip), MotionError> {
     let (skel, raw) = load_clip(&base_dir.join(&seg.clip), seg)?;
-    if (raw.frame_time() - frame_time).abs() > 1e-9 {
-        Ok((skel, raw.resampled(frame_time)?))
+    Ok((skel, at_scene_rate(raw, frame_time)?))
+}
+
+/// `clip` at the scene's frame time: as it is when its own frame time is the scene's (to
+/// [`SAME_RATE_TOLERANCE`]: the scene's rate written with few decimals, `Frame Time: .0333333` for
+/// 30 fps, keeps its frames rather than losing the last one to a resampling's rounding), else resampled.
+fn at_scene_rate(mut clip: Clip, frame_time: f64) -> Result<Clip, MotionError> {
+    let diff = (clip.frame_time() - frame_time).abs();
+    if diff <= 1e-9 {
+        Ok(clip)
+    } else if diff <= SAME_RATE_TOLERANCE * frame_time {
+        clip.set_frame_time(frame_time)?;
+        Ok(clip)
     } else {
-        Ok((skel, raw))
+        clip.resampled(frame_time)
     }
 }
 
