@@ -368,6 +368,16 @@ fn scenes_writes_the_demo_scenes_that_the_repository_ships() {
     assert!(!empty.exists());
 }
 
+/// `troupe edit SCENE --out OUT`.
+fn edit_into(scene: &Path, out: &Path) -> Output {
+    troupe(&[
+        "edit".as_ref(),
+        scene.as_os_str(),
+        "--out".as_ref(),
+        out.as_os_str(),
+    ])
+}
+
 /// A scene of two walkers on the shipped clip, with names given, at `dir/scene.json`.
 fn two_walkers(dir: &Path, a: &str, b: &str, extra_constraint: &str) -> PathBuf {
     let clip = workspace_root().join("assets/clips/walk.bvh");
@@ -402,14 +412,7 @@ fn edit_replaces_its_output_directory_as_a_whole() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("out");
     let first = two_walkers(dir.path(), "A", "B", "");
-    let run = |scene: &Path| {
-        troupe(&[
-            "edit".as_ref(),
-            scene.as_os_str(),
-            "--out".as_ref(),
-            out.as_os_str(),
-        ])
-    };
+    let run = |scene: &Path| edit_into(scene, &out);
     assert!(run(&first).status.success());
     assert_eq!(
         files_in(&out),
@@ -445,12 +448,7 @@ fn edit_replaces_its_output_directory_as_a_whole() {
     let mine = dir.path().join("mine");
     std::fs::create_dir(&mine).unwrap();
     std::fs::write(mine.join("notes.txt"), b"keep me").unwrap();
-    let refused = troupe(&[
-        "edit".as_ref(),
-        second.as_os_str(),
-        "--out".as_ref(),
-        mine.as_os_str(),
-    ]);
+    let refused = edit_into(&second, &mine);
     let line = one_line_error(&refused);
     assert!(
         line.contains("\"notes.txt\", which no edit wrote"),
@@ -465,12 +463,7 @@ fn edit_gives_every_character_its_own_file() {
     let dir = tempfile::tempdir().unwrap();
     let scene = two_walkers(dir.path(), "x/y", "x_y", "");
     let out = dir.path().join("out");
-    let run = troupe(&[
-        "edit".as_ref(),
-        scene.as_os_str(),
-        "--out".as_ref(),
-        out.as_os_str(),
-    ]);
+    let run = edit_into(&scene, &out);
     assert!(
         run.status.success(),
         "{}",
@@ -504,12 +497,7 @@ fn edit_with_huge_coordinates_is_an_error() {
         r#"{"type": "pin_position", "character": "B", "frame": 5, "target": [1e300, 0.0], "hard": true}"#,
     );
     let out = dir.path().join("out");
-    let run = troupe(&[
-        "edit".as_ref(),
-        scene.as_os_str(),
-        "--out".as_ref(),
-        out.as_os_str(),
-    ]);
+    let run = edit_into(&scene, &out);
     let line = one_line_error(&run);
     assert!(
         line.ends_with(

@@ -322,6 +322,16 @@ pub fn read_slice(
     Ok(import)
 }
 
+/// The elements of the array `value[key]`, numbered (none when it is missing or not an array).
+fn entries<'v>(value: &'v Value, key: &str) -> impl Iterator<Item = (usize, &'v Value)> {
+    value
+        .get(key)
+        .and_then(Value::as_array)
+        .into_iter()
+        .flatten()
+        .enumerate()
+}
+
 /// Checks that every index in a glTF document refers to an element that exists; the error names the
 /// JSON path (`animations[0].channels[2].target.node: 9999 is not below 58 (nodes)`).
 fn check_references(root: &Value) -> Result<(), String> {
@@ -365,13 +375,7 @@ fn check_references(root: &Value) -> Result<(), String> {
     );
     check(root.get("scene"), "scene", "scenes", scenes)?;
     for (i, scene) in items("scenes").iter().enumerate() {
-        for (k, n) in scene
-            .get("nodes")
-            .and_then(Value::as_array)
-            .into_iter()
-            .flatten()
-            .enumerate()
-        {
+        for (k, n) in entries(scene, "nodes") {
             check(Some(n), &format!("scenes[{i}].nodes[{k}]"), "nodes", nodes)?;
         }
     }
@@ -380,24 +384,12 @@ fn check_references(root: &Value) -> Result<(), String> {
         check(node.get("mesh"), &at("mesh"), "meshes", meshes)?;
         check(node.get("skin"), &at("skin"), "skins", skins)?;
         check(node.get("camera"), &at("camera"), "cameras", cameras)?;
-        for (k, c) in node
-            .get("children")
-            .and_then(Value::as_array)
-            .into_iter()
-            .flatten()
-            .enumerate()
-        {
+        for (k, c) in entries(node, "children") {
             check(Some(c), &at(&format!("children[{k}]")), "nodes", nodes)?;
         }
     }
     for (i, mesh) in items("meshes").iter().enumerate() {
-        for (p, prim) in mesh
-            .get("primitives")
-            .and_then(Value::as_array)
-            .into_iter()
-            .flatten()
-            .enumerate()
-        {
+        for (p, prim) in entries(mesh, "primitives") {
             let at = |f: &str| format!("meshes[{i}].primitives[{p}].{f}");
             if let Some(Value::Object(attributes)) = prim.get("attributes") {
                 for (name, a) in attributes {
@@ -416,13 +408,7 @@ fn check_references(root: &Value) -> Result<(), String> {
                 "materials",
                 materials,
             )?;
-            for (t, target) in prim
-                .get("targets")
-                .and_then(Value::as_array)
-                .into_iter()
-                .flatten()
-                .enumerate()
-            {
+            for (t, target) in entries(prim, "targets") {
                 if let Value::Object(attributes) = target {
                     for (name, a) in attributes {
                         check(
@@ -445,13 +431,7 @@ fn check_references(root: &Value) -> Result<(), String> {
             accessors,
         )?;
         check(skin.get("skeleton"), &at("skeleton"), "nodes", nodes)?;
-        for (k, j) in skin
-            .get("joints")
-            .and_then(Value::as_array)
-            .into_iter()
-            .flatten()
-            .enumerate()
-        {
+        for (k, j) in entries(skin, "joints") {
             check(Some(j), &at(&format!("joints[{k}]")), "nodes", nodes)?;
         }
     }
@@ -460,24 +440,12 @@ fn check_references(root: &Value) -> Result<(), String> {
             .get("samplers")
             .and_then(Value::as_array)
             .map_or(0, Vec::len);
-        for (k, sampler) in animation
-            .get("samplers")
-            .and_then(Value::as_array)
-            .into_iter()
-            .flatten()
-            .enumerate()
-        {
+        for (k, sampler) in entries(animation, "samplers") {
             let at = |f: &str| format!("animations[{i}].samplers[{k}].{f}");
             check(sampler.get("input"), &at("input"), "accessors", accessors)?;
             check(sampler.get("output"), &at("output"), "accessors", accessors)?;
         }
-        for (k, channel) in animation
-            .get("channels")
-            .and_then(Value::as_array)
-            .into_iter()
-            .flatten()
-            .enumerate()
-        {
+        for (k, channel) in entries(animation, "channels") {
             let at = |f: &str| format!("animations[{i}].channels[{k}].{f}");
             check(
                 channel.get("sampler"),
@@ -512,26 +480,14 @@ fn check_references(root: &Value) -> Result<(), String> {
         }
     };
     for (i, animation) in items("animations").iter().enumerate() {
-        for (k, sampler) in animation
-            .get("samplers")
-            .and_then(Value::as_array)
-            .into_iter()
-            .flatten()
-            .enumerate()
-        {
+        for (k, sampler) in entries(animation, "samplers") {
             one_of(
                 sampler.get("interpolation"),
                 &format!("animations[{i}].samplers[{k}].interpolation"),
                 &["LINEAR", "STEP", "CUBICSPLINE"],
             )?;
         }
-        for (k, channel) in animation
-            .get("channels")
-            .and_then(Value::as_array)
-            .into_iter()
-            .flatten()
-            .enumerate()
-        {
+        for (k, channel) in entries(animation, "channels") {
             one_of(
                 channel.get("target").and_then(|t| t.get("path")),
                 &format!("animations[{i}].channels[{k}].target.path"),
@@ -540,13 +496,7 @@ fn check_references(root: &Value) -> Result<(), String> {
         }
     }
     for (i, mesh) in items("meshes").iter().enumerate() {
-        for (p, prim) in mesh
-            .get("primitives")
-            .and_then(Value::as_array)
-            .into_iter()
-            .flatten()
-            .enumerate()
-        {
+        for (p, prim) in entries(mesh, "primitives") {
             one_of(
                 prim.get("mode"),
                 &format!("meshes[{i}].primitives[{p}].mode"),
