@@ -22,14 +22,34 @@ pub struct Gpu {
 
 /// Opens the first adapter wgpu finds (Vulkan, GL, Metal, DX12; software ones included).
 pub fn gpu() -> Result<Gpu, MotionError> {
-    let instance =
-        wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
-    let adapter = pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
+    let options = wgpu::RequestAdapterOptions {
         power_preference: wgpu::PowerPreference::default(),
         force_fallback_adapter: false,
         compatible_surface: None,
         ..wgpu::RequestAdapterOptions::default()
-    }))
+    };
+    // One backend first, so that every run draws on the same one (with both a GL and a Vulkan software
+    // adapter the choice otherwise varied from run to run): GL, whose set-up here prints nothing, where
+    // mesa's Vulkan driver prints "XDG_RUNTIME_DIR is invalid" on stderr when that variable is unset.
+    // Vulkan (lavapipe) when there is no GL adapter; `WGPU_BACKEND` still chooses when it is set.
+    let first = std::env::var_os("WGPU_BACKEND")
+        .is_none()
+        .then(|| {
+            let mut descriptor = wgpu::InstanceDescriptor::new_without_display_handle_from_env();
+            descriptor.backends = wgpu::Backends::GL;
+            let instance = wgpu::Instance::new(descriptor);
+            pollster::block_on(instance.request_adapter(&options)).ok()
+        })
+        .flatten();
+    let adapter = match first {
+        Some(adapter) => Ok(adapter),
+        None => {
+            let instance = wgpu::Instance::new(
+                wgpu::InstanceDescriptor::new_without_display_handle_from_env(),
+            );
+            pollster::block_on(instance.request_adapter(&options))
+        }
+    }
     .map_err(|e| {
         MotionError::invalid(format!(
             "no graphics adapter ({e}); install a Vulkan or GL driver (mesa-vulkan-drivers gives a software one)"

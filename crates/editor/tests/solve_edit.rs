@@ -298,6 +298,15 @@ fn render_writes_a_picture_of_the_demo_and_bad_sizes_are_errors() {
         "{}",
         String::from_utf8_lossy(&run.stderr)
     );
+    // Nothing but our own lines on stderr (mesa's Vulkan driver prints "XDG_RUNTIME_DIR is invalid"
+    // when it is set up: the GL adapter comes first). Unless a backend was chosen by hand.
+    if std::env::var_os("WGPU_BACKEND").is_none() {
+        assert!(
+            run.stderr.is_empty(),
+            "render's stderr: {}",
+            String::from_utf8_lossy(&run.stderr)
+        );
+    }
     let bytes = std::fs::read(&out).unwrap();
     assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
     // Width and height from the IHDR chunk.
