@@ -41,14 +41,12 @@ pub fn gpu() -> Result<Gpu, MotionError> {
             pollster::block_on(instance.request_adapter(&options)).ok()
         })
         .flatten();
-    let adapter = match first {
-        Some(adapter) => Ok(adapter),
-        None => {
-            let instance = wgpu::Instance::new(
-                wgpu::InstanceDescriptor::new_without_display_handle_from_env(),
-            );
-            pollster::block_on(instance.request_adapter(&options))
-        }
+    let adapter = if let Some(adapter) = first {
+        Ok(adapter)
+    } else {
+        let instance =
+            wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+        pollster::block_on(instance.request_adapter(&options))
     }
     .map_err(|e| {
         MotionError::invalid(format!(
