@@ -197,16 +197,15 @@ impl PathEditor {
             message: "this target kind does not fit the constraint".into(),
         })?;
         // The new target is checked as the constraint would be in a fresh problem.
-        crate::laplacian::validate(&self.paths, std::slice::from_ref(&updated)).map_err(
-            |e| match e {
+        crate::laplacian::validate_constraints(&self.paths, std::slice::from_ref(&updated))
+            .map_err(|e| match e {
                 EditError::Invalid { kind, message, .. } => EditError::Invalid {
                     index,
                     kind,
                     message,
                 },
                 other => other,
-            },
-        )?;
+            })?;
         self.constraints[index] = updated.clone();
         let temporal = updated.is_temporal();
         let result = if temporal {

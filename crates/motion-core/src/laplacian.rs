@@ -803,6 +803,15 @@ pub fn validate(paths: &[PathSpec], constraints: &[Constraint]) -> Result<(), Ed
             )));
         }
     }
+    validate_constraints(paths, constraints)
+}
+
+/// The constraint half of [`validate`], for constraints over paths already checked (a drag's new
+/// target): it does not scan the paths' points.
+pub fn validate_constraints(
+    paths: &[PathSpec],
+    constraints: &[Constraint],
+) -> Result<(), EditError> {
     let n = |k: usize| paths.get(k).map(|p| p.points.len());
     let mut samples = 0usize;
     for (index, c) in constraints.iter().enumerate() {
