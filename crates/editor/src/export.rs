@@ -24,15 +24,12 @@ pub fn file_stem(name: &str) -> String {
         .collect()
 }
 
-/// The glTF file a character's first segment plays, read back, when it is one.
-fn gltf_source(loaded: &LoadedScene, k: usize) -> Option<gltf::GltfImport> {
+/// The glTF file a character's first segment plays, when it is one.
+fn gltf_path(loaded: &LoadedScene, k: usize) -> Option<PathBuf> {
     let seg = loaded.scene.characters.get(k)?.segments.first()?;
     let path = loaded.base_dir.join(&seg.clip);
     let ext = path.extension()?.to_str()?.to_ascii_lowercase();
-    if ext != "glb" && ext != "gltf" {
-        return None;
-    }
-    gltf::read_file(&path, &gltf::GltfOptions::default()).ok()
+    (ext == "glb" || ext == "gltf").then_some(path)
 }
 
 /// Pose of clip `clip` (uniform frames from scene time `start` every `frame_time`) at scene time `t`:
@@ -54,8 +51,20 @@ pub fn scene_glb(
     clock: &OutputClock,
     meshes: bool,
 ) -> Result<Vec<u8>, MotionError> {
-    let sources: Vec<Option<gltf::GltfImport>> = (0..loaded.characters.len())
-        .map(|k| if meshes { gltf_source(loaded, k) } else { None })
+    // Each glTF file read once, however many characters play it (a crowd of one character).
+    let mut read: std::collections::HashMap<PathBuf, Option<std::rc::Rc<gltf::GltfImport>>> =
+        std::collections::HashMap::new();
+    let sources: Vec<Option<std::rc::Rc<gltf::GltfImport>>> = (0..loaded.characters.len())
+        .map(|k| {
+            let path = gltf_path(loaded, k).filter(|_| meshes)?;
+            read.entry(path)
+                .or_insert_with_key(|p| {
+                    gltf::read_file(p, &gltf::GltfOptions::default())
+                        .ok()
+                        .map(std::rc::Rc::new)
+                })
+                .clone()
+        })
         .collect();
     let mesh_lists: Vec<Vec<gltf::SkinnedMesh>> = loaded
         .characters

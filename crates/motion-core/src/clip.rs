@@ -21,10 +21,7 @@ pub const MAX_TRANSFORMS: usize = 1 << 23;
 /// [`MAX_TRANSFORMS`].
 #[must_use]
 pub fn max_transforms() -> usize {
-    std::env::var("TROUPE_MAX_TRANSFORMS")
-        .ok()
-        .and_then(|v| v.trim().parse().ok())
-        .unwrap_or(MAX_TRANSFORMS)
+    crate::io::env_limit("TROUPE_MAX_TRANSFORMS", MAX_TRANSFORMS)
 }
 
 /// Local transforms of every joint over time. Lengths in metres, time in seconds.

@@ -72,10 +72,15 @@ pub const MAX_INPUT_BYTES: u64 = 512 << 20;
 /// [`MAX_INPUT_BYTES`].
 #[must_use]
 pub fn max_input_bytes() -> u64 {
-    std::env::var("TROUPE_MAX_INPUT_BYTES")
+    env_limit("TROUPE_MAX_INPUT_BYTES", MAX_INPUT_BYTES)
+}
+
+/// A limit read from the environment variable `name` when it holds a number, else `default`.
+pub(crate) fn env_limit<T: std::str::FromStr>(name: &str, default: T) -> T {
+    std::env::var(name)
         .ok()
         .and_then(|v| v.trim().parse().ok())
-        .unwrap_or(MAX_INPUT_BYTES)
+        .unwrap_or(default)
 }
 
 /// Removes the temporary files a killed run of Troupe left in `dir`: `.troupe-PID-….tmp` whose process
