@@ -570,3 +570,54 @@ fn outputs_onto_links_and_devices_are_refused_unless_written_through() {
     let line = one_line_error(&out);
     assert!(line.contains("--runs must be at least 1"), "{line}");
 }
+
+/// A temporary file a killed run left beside an output (`.troupe-PID-….tmp` of a process that is gone)
+/// is removed by the next write there; one of a running process is kept.
+#[cfg(target_os = "linux")]
+#[test]
+fn a_killed_runs_temporary_file_is_removed_by_the_next_write() {
+    let dir = tempfile::tempdir().unwrap();
+    let stale = dir.path().join(".troupe-999999999-abc.tmp");
+    let live = dir
+        .path()
+        .join(format!(".troupe-{}-abc.tmp", std::process::id()));
+    std::fs::write(&stale, b"half a file").unwrap();
+    std::fs::write(&live, b"being written").unwrap();
+    let out = dir.path().join("out.bvh");
+    let run = troupe(&["convert".as_ref(), good_bvh().as_os_str(), out.as_os_str()]);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    assert!(!stale.exists(), "the stale temporary file is still there");
+    assert!(
+        live.exists(),
+        "a running process's temporary file was removed"
+    );
+}
+
+/// A joint name holding a terminal escape sequence is printed escaped, never raw.
+#[test]
+fn names_with_escape_sequences_are_printed_escaped() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(good_bvh()).unwrap().replacen(
+        "JOINT Spine",
+        "JOINT Sp\u{1b}]0;pwned\u{7}ine",
+        1,
+    );
+    let path = dir.path().join("escape.bvh");
+    std::fs::write(&path, text).unwrap();
+    let run = troupe(&["inspect".as_ref(), path.as_os_str(), "--joints".as_ref()]);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let stdout = String::from_utf8_lossy(&run.stdout);
+    assert!(
+        !stdout.contains('\u{1b}') && !stdout.contains('\u{7}'),
+        "{stdout:?}"
+    );
+    assert!(stdout.contains("Sp\\u{1b}]0;pwned\\u{7}ine"), "{stdout}");
+}
