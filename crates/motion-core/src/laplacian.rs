@@ -490,6 +490,31 @@ impl Layout {
     fn col(&self, path: usize, frame: usize, axis: usize) -> usize {
         self.base[path] + 2 * frame + axis
     }
+
+    /// Gauge rows: first differences `x_{i+1} − x_i` of the displacement along every path, per axis.
+    /// Where the constraints leave a component free (a path held by a single pin may rotate and scale
+    /// about it in the shape phase), the solver returns the exact solution that deforms least, so a
+    /// moved pin translates its path rigidly.
+    fn gauge(&self) -> RowMatrix {
+        let mut bases: Vec<usize> = self
+            .base
+            .iter()
+            .copied()
+            .filter(|b| *b != usize::MAX)
+            .collect();
+        bases.sort_unstable();
+        let mut g = RowMatrix::new();
+        for (i, &b) in bases.iter().enumerate() {
+            let end = bases.get(i + 1).copied().unwrap_or(self.n);
+            let frames = (end - b) / 2;
+            for f in 1..frames {
+                for axis in 0..2 {
+                    g.push(&[(b + 2 * f + axis, 1.0), (b + 2 * (f - 1) + axis, -1.0)]);
+                }
+            }
+        }
+        g
+    }
 }
 
 /// One (2-D) linear row pair `Σ_k c_k · p_{path_k, frame_k}` with 2×2 coefficient blocks.
@@ -541,13 +566,6 @@ impl Row2 {
         self.target = t;
         self
     }
-    /// Value of the left-hand side at points `p`.
-    fn eval(&self, p: &[Vec<DVec2>]) -> DVec2 {
-        self.terms()
-            .iter()
-            .map(|(k, f, m)| apply2(*m, p[*k][*f]))
-            .sum()
-    }
     /// Pushes the two scalar rows' coefficients (scaled by `w`) into `mat`.
     fn push_lhs(&self, layout: &Layout, w: f64, mat: &mut RowMatrix) {
         for axis in 0..2 {
@@ -562,32 +580,6 @@ impl Row2 {
                 }
             }
             mat.push(&entries[..count]);
-        }
-    }
-
-    /// Pushes the two scalar rows (scaled by `w`) in displacement form about `base` into `mat`/`rhs`.
-    fn push(
-        &self,
-        layout: &Layout,
-        w: f64,
-        base: &[Vec<DVec2>],
-        mat: &mut RowMatrix,
-        rhs: &mut Vec<f64>,
-    ) {
-        let r = (self.target - self.eval(base)) * w;
-        for axis in 0..2 {
-            let mut entries: [(usize, f64); 8] = [(0, 0.0); 8];
-            let mut count = 0;
-            for (k, f, m) in self.terms() {
-                for (c, coef) in m[axis].iter().enumerate() {
-                    if *coef != 0.0 {
-                        entries[count] = (layout.col(*k, *f, c), coef * w);
-                        count += 1;
-                    }
-                }
-            }
-            mat.push(&entries[..count]);
-            rhs.push(if axis == 0 { r.x } else { r.y });
         }
     }
 }
@@ -1580,88 +1572,76 @@ fn constraint_rows2(
     Ok(rows)
 }
 
-fn to_matrix(
-    rows: &[(Row2, f64)],
-    hard: &[Row2],
-    layout: &Layout,
-    base: &[Vec<DVec2>],
-) -> (RowMatrix, Vec<f64>, RowMatrix, Vec<f64>) {
-    let mut soft_m = RowMatrix::new();
-    let mut soft_rhs = Vec::new();
-    for (r, w) in rows {
-        r.push(layout, *w, base, &mut soft_m, &mut soft_rhs);
-    }
-    let mut hard_m = RowMatrix::new();
-    let mut hard_rhs = Vec::new();
-    for r in hard {
-        r.push(layout, 1.0, base, &mut hard_m, &mut hard_rhs);
-    }
-    (soft_m, soft_rhs, hard_m, hard_rhs)
-}
-
-fn conflict_error(
+/// The error for a failed phase: a conflict named by the user constraints (and rigid stretches) whose
+/// hard rows combine to `0 = residual` (the certificate of [`crate::sparse::Kkt`]'s rank analysis),
+/// or a numerical failure that is not a conflict.
+///
+/// `rigid_at(j)` gives the path and frame of the phase's `j`-th rigid row pair (they come first).
+fn phase_error(
     comp: &Component,
     phase: &str,
     err: &KktError,
-    layout_n: usize,
-    rows_soft: &[(Row2, f64)],
-    base_hard: &[Row2],
-    originals: &[Vec<DVec2>],
+    rigid_count: usize,
+    rigid_at: &dyn Fn(usize) -> (usize, usize),
 ) -> EditError {
-    // Deletion filter over the user's hard constraints: keep those whose removal makes the system regular.
-    let user: Vec<&ConstraintRows> = comp
-        .constraint_rows
-        .iter()
-        .filter(|c| !c.hard.is_empty())
-        .collect();
-    let singular_with = |keep: &[usize]| -> bool {
-        let mut hard: Vec<Row2> = base_hard.to_vec();
-        for cr in &user {
-            if keep.contains(&cr.index) {
-                hard.extend(
-                    cr.hard
-                        .iter()
-                        .map(|&h| comp.hard_constraint_rows[h].clone()),
-                );
+    match err {
+        KktError::Conflict { rows, residual } => {
+            let mut owner = vec![usize::MAX; comp.hard_constraint_rows.len()];
+            for cr in &comp.constraint_rows {
+                for &h in &cr.hard {
+                    if let Some(o) = owner.get_mut(h) {
+                        *o = cr.index;
+                    }
+                }
+            }
+            let mut constraints = Vec::new();
+            let mut stretches: Vec<(usize, usize)> = Vec::new();
+            for &r in rows {
+                let pair = r / 2;
+                if pair < rigid_count {
+                    stretches.push(rigid_at(pair));
+                } else if let Some(&c) = owner.get(pair - rigid_count)
+                    && c != usize::MAX
+                {
+                    constraints.push(c);
+                }
+            }
+            constraints.sort_unstable();
+            constraints.dedup();
+            stretches.sort_unstable();
+            stretches.dedup_by_key(|s| s.0);
+            let mut detail = format!("{phase}: their hard rows combine to 0 = {residual:.3e}");
+            if !stretches.is_empty() {
+                let list: Vec<String> = stretches
+                    .iter()
+                    .map(|(k, f)| format!("path {k} near frame {f}"))
+                    .collect();
+                detail.push_str(", through the rigid stationary stretches of ");
+                detail.push_str(&list.join(", "));
+            }
+            EditError::Conflict {
+                constraints,
+                detail,
             }
         }
-        let (s, sr, h, hr) = to_matrix(rows_soft, &hard, &comp.layout, originals);
-        Kkt::new(layout_n, &s, &h)
-            .and_then(|k| k.solve(&s, &sr, &h, &hr))
-            .is_err()
+        other => EditError::Unsolved {
+            detail: format!("{phase}: {other}"),
+        },
+    }
+}
+
+fn shape_error(comp: &Component, e: &KktError) -> EditError {
+    let at = |j: usize| {
+        comp.hard1
+            .get(j)
+            .map_or((0, 0), |r| (r.terms()[0].0, r.terms()[0].1))
     };
-    let mut set: Vec<usize> = user.iter().map(|c| c.index).collect();
-    if !singular_with(&set) {
-        return EditError::Conflict {
-            constraints: set,
-            detail: format!("{phase}: {err}"),
-        };
-    }
-    if singular_with(&[]) {
-        return EditError::Conflict {
-            constraints: Vec::new(),
-            detail: format!("{phase}: the rigid segments alone are singular: {err}"),
-        };
-    }
-    let mut i = 0;
-    while i < set.len() {
-        let trial: Vec<usize> = set
-            .iter()
-            .copied()
-            .enumerate()
-            .filter(|(j, _)| *j != i)
-            .map(|(_, c)| c)
-            .collect();
-        if singular_with(&trial) {
-            set = trial;
-        } else {
-            i += 1;
-        }
-    }
-    EditError::Conflict {
-        constraints: set,
-        detail: format!("{phase}: {err}"),
-    }
+    phase_error(comp, "shape phase", e, comp.hard1.len(), &at)
+}
+
+fn scale_error(comp: &Component, e: &KktError) -> EditError {
+    let at = |j: usize| comp.rigid2.get(j).copied().unwrap_or((0, 0));
+    phase_error(comp, "scale phase", e, comp.rigid2.len(), &at)
 }
 
 /// Row values `M p` and `H p` at the base point of a solve (computed once, reused across rounds).
@@ -1732,7 +1712,7 @@ impl Phase {
         }
         let kkt = match old {
             Some(mut k) if k.matches(layout.n, &sm, &hm) => k.refactor(&sm, &hm).map(|()| k)?,
-            _ => Kkt::new(layout.n, &sm, &hm)?,
+            _ => Kkt::with_gauge(layout.n, &sm, &hm, Some(&layout.gauge()))?,
         };
         Ok(Self {
             soft: sm,
@@ -1818,7 +1798,6 @@ fn solve_component(
     stats: &mut SpatialStats,
     soft_sq: &mut f64,
 ) -> Result<(), EditError> {
-    let n = comp.layout.n;
     let x0 = stack(&comp.layout, &comp.paths, originals);
     // ---- Phase 1 (Eq. 4–6) ----
     if comp.phase1.is_none() {
@@ -1835,23 +1814,7 @@ fn solve_component(
         comp.drag1 = None;
         match phase {
             Ok(p) => comp.phase1 = Some(p),
-            Err(e) => {
-                let soft_rows: Vec<(Row2, f64)> = comp
-                    .soft1
-                    .iter()
-                    .chain(&comp.soft_constraint_rows)
-                    .cloned()
-                    .collect();
-                return Err(conflict_error(
-                    comp,
-                    "shape phase",
-                    &e,
-                    n,
-                    &soft_rows,
-                    &comp.hard1,
-                    originals,
-                ));
-            }
+            Err(e) => return Err(shape_error(comp, &e)),
         }
     }
     let soft_t1: Vec<DVec2> = comp
@@ -1895,7 +1858,9 @@ fn solve_component(
                             .responses
                             .entry((hard, 2 * r + axis))
                             .or_insert_with(|| {
-                                phase1.kkt.response(&phase1.soft, hard, 2 * r + axis)
+                                phase1
+                                    .kkt
+                                    .response(&phase1.soft, &phase1.hard, hard, 2 * r + axis)
                             });
                         x.iter_mut()
                             .zip(g.iter())
@@ -1921,23 +1886,7 @@ fn solve_component(
                 });
                 x
             }
-            Err(e) => {
-                let soft_rows: Vec<(Row2, f64)> = comp
-                    .soft1
-                    .iter()
-                    .chain(&comp.soft_constraint_rows)
-                    .cloned()
-                    .collect();
-                return Err(conflict_error(
-                    comp,
-                    "shape phase",
-                    &e,
-                    n,
-                    &soft_rows,
-                    &comp.hard1,
-                    originals,
-                ));
-            }
+            Err(e) => return Err(shape_error(comp, &e)),
         },
     };
     let bar = add_displacement(&comp.layout, &comp.paths, originals, &x1);
@@ -2024,15 +1973,7 @@ fn solve_component(
             rigid_rows.iter().chain(&hard_c),
             old,
         )
-        .map_err(|e| EditError::Conflict {
-            constraints: comp
-                .constraint_rows
-                .iter()
-                .filter(|c| !c.hard.is_empty())
-                .map(|c| c.index)
-                .collect(),
-            detail: format!("scale phase: {e}"),
-        })?;
+        .map_err(|e| scale_error(comp, &e))?;
         comp.phase2 = Some(phase);
     }
     let Some(phase2) = comp.phase2.as_ref() else {
@@ -2120,15 +2061,7 @@ fn solve_component(
         );
         let x2 = phase2
             .solve(&soft_t2, &hard_t2, &at_bar, if last { 2 } else { 0 }, last)
-            .map_err(|e| EditError::Conflict {
-                constraints: comp
-                    .constraint_rows
-                    .iter()
-                    .filter(|c| !c.hard.is_empty())
-                    .map(|c| c.index)
-                    .collect(),
-                detail: format!("scale phase: {e}"),
-            })?;
+            .map_err(|e| scale_error(comp, &e))?;
         hat = add_displacement(&comp.layout, &comp.paths, &bar, &x2);
     }
     let hat_stack = stack(&comp.layout, &comp.paths, &hat);

@@ -110,9 +110,21 @@ impl RowMatrix {
 /// Why a KKT system could not be solved.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum KktError {
-    /// Hard rows contradict each other (their residual stays after refinement), or a value is not finite.
+    /// The hard rows contradict each other: a combination of them has zero left-hand side but a
+    /// non-zero right-hand side. `rows` are the (scalar) hard rows of that combination.
     #[error(
-        "singular system: hard rows contradict each other (residual {residual:.1e}, condition estimate {condition:.1e})"
+        "hard rows {rows:?} contradict each other (their combination misses by {residual:.1e})"
+    )]
+    Conflict {
+        /// Hard rows (indices into the caller's hard matrix) whose combination is `0 = residual`.
+        rows: Vec<usize>,
+        /// Right-hand side of the combination, in the rows' units.
+        residual: f64,
+    },
+    /// The hard rows are consistent but the factorisation could not meet them to tolerance, or a
+    /// value is not finite.
+    #[error(
+        "the solve did not converge (hard residual {residual:.1e}, condition estimate {condition:.1e})"
     )]
     Singular {
         /// Largest hard-row residual after refinement.
@@ -128,27 +140,184 @@ pub enum KktError {
 /// Largest hard-row residual accepted, relative to `max(1, |h|∞)`.
 pub const HARD_TOLERANCE: f64 = 1e-9;
 
-/// A factored KKT system, reusable for new right-hand sides and, with the same pattern, new values.
+/// A hard row whose left-hand side, after elimination against the rows before it, is below this
+/// fraction of its own largest entry counts as a combination of them (numerical rank threshold).
+pub const RANK_TOLERANCE: f64 = 1e-9;
+
+/// Gauge regularisation `ε_g = GAUGE_WEIGHT · mean(diag MᵀM)` on the caller's gauge rows (or on the
+/// identity when there are none). It only selects among exact solutions: refinement runs against the
+/// unregularised system. Large enough that a gauge pivot (rotation of a path about its only pin, about
+/// `ε_g · 5·10⁻⁵ · mean` for 2 cm steps on a 5 m path) stays above faer's dynamic-regularisation
+/// threshold (`10⁻¹³ · mean`), small enough that refinement removes its bias in a few steps
+/// (contraction about `ε_g (n/π)²` on the slowest bending mode of an `n`-frame path).
+pub const GAUGE_WEIGHT: f64 = 1e-8;
+
+/// A soft row with `‖w a‖² > HEAVY_ROW · median` (median over the soft rows) is kept out of the normal
+/// equations: it enters the multiplier block as `[w a, −1]` (scaled), which is exactly the same
+/// least-squares term without squaring its weight into `MᵀM` (a soft pin of weight 10⁸, or Eq. (7)'s
+/// second differences at a large `scale_smoothing`).
+pub const HEAVY_ROW: f64 = 1e4;
+
+/// When the factorisation with the exact zero block of the hard rows fails or is beyond double
+/// precision (condition estimate ≥ 10¹³), that block becomes `−QUASI_DEFINITE · mean(diag MᵀM) · I`
+/// (rows scaled to norm `mean`), which makes the matrix quasi-definite: its `LDLᵀ` exists for every
+/// symmetric order and is stable (Vanderbei 1995). Refinement against the exact system removes the perturbation at a rate of about
+/// `QUASI_DEFINITE / σ²` per step for a hard row whose Schur complement is `σ² · mean`.
+pub const QUASI_DEFINITE: f64 = 1e-8;
+
+/// The hard rows' numerical rank: which rows are combinations of earlier ones, and how.
+#[derive(Clone, Debug, Default)]
+struct HardRank {
+    /// For every dependent row: the combination `Σ c_j H_j = 0` (itself with coefficient 1), as
+    /// `(row, c_j)` pairs.
+    dependent: Vec<(usize, Vec<(usize, f64)>)>,
+    /// Per hard row: whether it is dependent.
+    is_dependent: Vec<bool>,
+}
+
+/// Sparse Gaussian elimination of the hard rows in order, with the pivot taken at each row's largest
+/// entry (so multipliers are at most 1), tracking for every reduced row the combination of original
+/// rows it is. A row that reduces to (numerically) nothing is dependent: that combination is its
+/// certificate, and at solve time `Σ c_j h_j` says whether the targets agree.
+fn hard_rank(n: usize, hard: &RowMatrix) -> HardRank {
+    use std::collections::{BTreeMap, BTreeSet};
+    struct Basis {
+        pivot: usize,
+        row: Vec<(usize, f64)>,
+        combo: Vec<(usize, f64)>,
+    }
+    let m = hard.rows();
+    let mut pivot_of = vec![u32::MAX; n];
+    let mut basis: Vec<Basis> = Vec::new();
+    let mut rank = HardRank {
+        dependent: Vec::new(),
+        is_dependent: vec![false; m],
+    };
+    for r in 0..m {
+        let (cols, vals) = hard.row(r);
+        let mut v: BTreeMap<usize, f64> = BTreeMap::new();
+        for (&c, &x) in cols.iter().zip(vals) {
+            *v.entry(c).or_insert(0.0) += x;
+        }
+        let norm = v.values().fold(0.0f64, |a, x| a.max(x.abs()));
+        if norm == 0.0 || !norm.is_finite() {
+            rank.is_dependent[r] = true;
+            rank.dependent.push((r, vec![(r, 1.0)]));
+            continue;
+        }
+        let mut combo: BTreeMap<usize, f64> = BTreeMap::new();
+        combo.insert(r, 1.0);
+        let mut queue: BTreeSet<u32> = v
+            .keys()
+            .filter_map(|&c| (pivot_of[c] != u32::MAX).then_some(pivot_of[c]))
+            .collect();
+        while let Some(k) = queue.pop_first() {
+            let b = &basis[k as usize];
+            let Some(&vp) = v.get(&b.pivot) else { continue };
+            let bp = b
+                .row
+                .iter()
+                .find(|(c, _)| *c == b.pivot)
+                .map_or(1.0, |e| e.1);
+            let f = vp / bp;
+            for &(c, x) in &b.row {
+                if c == b.pivot {
+                    continue;
+                }
+                let e = v.entry(c).or_insert(0.0);
+                *e -= f * x;
+                let p = pivot_of[c];
+                if p != u32::MAX && p > k {
+                    queue.insert(p);
+                }
+            }
+            v.remove(&b.pivot);
+            for &(j, x) in &b.combo {
+                *combo.entry(j).or_insert(0.0) -= f * x;
+            }
+        }
+        // Entries at rounding level of the row's own scale are cancellations, not structure.
+        v.retain(|_, x| x.abs() > 1e-14 * norm);
+        let (best, big) = v.iter().fold((usize::MAX, 0.0f64), |(bc, bv), (&c, &x)| {
+            if x.abs() > bv { (c, x.abs()) } else { (bc, bv) }
+        });
+        let combo: Vec<(usize, f64)> = combo.into_iter().filter(|(_, x)| *x != 0.0).collect();
+        if big <= RANK_TOLERANCE * norm {
+            rank.is_dependent[r] = true;
+            rank.dependent.push((r, combo));
+        } else {
+            pivot_of[best] = u32::try_from(basis.len()).unwrap_or(u32::MAX - 1);
+            basis.push(Basis {
+                pivot: best,
+                row: v.into_iter().collect(),
+                combo,
+            });
+        }
+    }
+    rank
+}
+
+/// Where a scalar row of the factored matrix sits and how it is scaled.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Slot {
+    /// Light soft row: in the normal equations.
+    Light,
+    /// Heavy soft row: multiplier block row `n + m + index`.
+    Heavy(usize),
+}
+
+/// A factored least-squares system with equality constraints (Eqs. (5)–(6), (7), (9)), reusable for new
+/// right-hand sides and, with the same pattern, new values.
+///
+/// For soft rows `M x ≈ m` (already weighted) and hard rows `H x = h`, the factored matrix is
+///
+/// ```text
+///     ⎡ M_lᵀ M_l + ε_g GᵀG   (S_h H)ᵀ   (S_q Q)ᵀ ⎤
+/// K = ⎢ S_h H                 −δ I       0        ⎥
+///     ⎣ S_q Q                 0          −S_q²    ⎦
+/// ```
+///
+/// where `M_ℓ` are the light soft rows, `Q` the heavy ones ([`HEAVY_ROW`]), `G` the gauge rows,
+/// `S_h`, `S_q` diagonal row scalings that bring every row of the multiplier block to the scale of the
+/// normal equations (equilibration: weights and units do not set the conditioning), and dependent hard
+/// rows replaced by an identity row (their consistency is checked from the certificate of
+/// [`hard_rank`] before solving). Eliminating the heavy rows' multipliers gives back exactly
+/// `M_ℓᵀM_ℓ + QᵀQ`: the heavy rows are the augmented system of Björck, which keeps their weight out of
+/// the squared condition number. `ε_g` ([`GAUGE_WEIGHT`]) only picks which exact solution is returned
+/// where the rows leave freedom (the smallest `‖G x‖`, least change): every solve is refined against
+/// the system without it.
 pub struct Kkt {
     n: usize,
     m: usize,
+    heavy: usize,
     col_ptr: Vec<usize>,
-    /// For every pair `(a ≤ b)` of every soft row: the slot of `(a, b)` in the upper triangle and the
-    /// positions of the two factors in the soft matrix's value array.
+    /// Per soft row: light, or heavy with its multiplier index.
+    slots: Vec<Slot>,
+    /// For every pair `(a ≤ b)` of every light soft row: the slot of `(a, b)` and the positions of the
+    /// two factors in the soft matrix's value array.
     scatter_soft: Vec<(u32, u32, u32)>,
+    /// For every gauge pair: slot and value (unscaled).
+    scatter_gauge: Vec<(u32, f64)>,
     /// For every hard entry, the slot of `(c, n + i)`.
     scatter_hard: Vec<usize>,
+    /// For every heavy entry (in the soft matrix's storage order of heavy rows), its slot and the
+    /// position of its value in the soft matrix.
+    scatter_heavy: Vec<(usize, usize, usize)>,
     /// Slots of the diagonal of the `x` block.
     diag: Vec<usize>,
-    /// Slots of the diagonal of the multiplier block (structural zeros).
+    /// Slots of the diagonal of the multiplier block (hard, then heavy).
     multiplier_diag: Vec<usize>,
-    /// `δ > 0` when the last factorisation needed the multiplier block set to `−δ I` (see
-    /// [`Kkt::refactor`]); 0 otherwise.
+    /// Row scale of every multiplier-block row (0 for a dependent hard row).
+    row_scale: Vec<f64>,
+    /// Diagonal value of every multiplier-block row as factored without static regularisation.
+    row_diag: Vec<f64>,
+    rank: HardRank,
+    /// `δ > 0` when the last factorisation needed the hard rows' block set to `−δ I`.
     static_delta: f64,
     soft_pattern: RowMatrix,
     hard_pattern: RowMatrix,
-    /// `Mᵀ` stored by rows (the soft matrix by columns), so that `Mᵀ r` gathers instead of scattering:
-    /// row pointers, soft-row index of each entry, and where each entry's value sits in `M`.
+    /// `M_ℓᵀ` stored by rows, so that `M_ℓᵀ r` gathers instead of scattering: row pointers, soft-row
+    /// index of each entry, and where each entry's value sits in `M`.
     mt_ptr: Vec<usize>,
     mt_row: Vec<u32>,
     mt_src: Vec<u32>,
@@ -158,11 +327,11 @@ pub struct Kkt {
     signs: Vec<i8>,
     factor: Vec<f64>,
     values: Vec<f64>,
-    scratch: std::cell::RefCell<MemBuffer>,
-    epsilon: f64,
+    scratch: std::sync::Mutex<MemBuffer>,
+    gauge_eps: f64,
+    mean: f64,
     condition: f64,
     norm1: f64,
-    regularized: usize,
 }
 
 impl std::fmt::Debug for Kkt {
@@ -170,70 +339,50 @@ impl std::fmt::Debug for Kkt {
         f.debug_struct("Kkt")
             .field("n", &self.n)
             .field("m", &self.m)
+            .field("heavy", &self.heavy)
+            .field("dependent", &self.rank.dependent.len())
             .field("nnz", &self.values.len())
             .field("factor_nnz", &self.factor.len())
             .field("condition", &self.condition)
-            .field("regularized", &self.regularized)
             .finish_non_exhaustive()
     }
 }
 
-impl Kkt {
-    /// Analyses the pattern of `soft` (n columns) and `hard`, then factors their values.
-    pub fn new(n: usize, soft: &RowMatrix, hard: &RowMatrix) -> Result<Self, KktError> {
-        let m = hard.rows();
-        let size = n + m;
-        // Upper-triangle (row ≤ col) pattern, column by column: count, fill, then sort and dedup each
-        // (short) column — cheaper than sorting all pairs, which dominated building small systems.
-        let mut count = vec![0usize; size + 1];
-        for r in 0..soft.rows() {
-            let (c, _) = soft.row(r);
-            for &a in c {
-                for &b in c {
-                    if a <= b {
-                        count[b + 1] += 1;
-                    }
-                }
-            }
+/// Pattern builder: upper-triangle entries `(row ≤ col)` column by column.
+struct PatternBuilder {
+    count: Vec<usize>,
+    pairs: Vec<(usize, usize)>,
+}
+
+impl PatternBuilder {
+    fn new(size: usize) -> Self {
+        Self {
+            count: vec![0; size + 1],
+            pairs: Vec::new(),
         }
-        for i in 0..m {
-            count[n + i + 1] += hard.row(i).0.len();
-        }
-        // Every diagonal entry, the multipliers' too (zero unless a retry regularises them).
-        for j in 0..size {
-            count[j + 1] += 1;
-        }
+    }
+    fn add(&mut self, r: usize, c: usize) {
+        let (r, c) = if r <= c { (r, c) } else { (c, r) };
+        self.count[c + 1] += 1;
+        self.pairs.push((c, r));
+    }
+    /// Column pointers and sorted, deduplicated row indices.
+    fn finish(self) -> (Vec<usize>, Vec<usize>) {
+        let size = self.count.len() - 1;
+        let mut start = self.count;
         for c in 0..size {
-            count[c + 1] += count[c];
+            start[c + 1] += start[c];
         }
-        let mut raw = vec![0usize; count[size]];
-        let mut fill = count.clone();
-        let mut put = |c: usize, r: usize| {
+        let mut raw = vec![0usize; start[size]];
+        let mut fill = start.clone();
+        for (c, r) in self.pairs {
             raw[fill[c]] = r;
             fill[c] += 1;
-        };
-        for r in 0..soft.rows() {
-            let (c, _) = soft.row(r);
-            for &a in c {
-                for &b in c {
-                    if a <= b {
-                        put(b, a);
-                    }
-                }
-            }
-        }
-        for i in 0..m {
-            for &col in hard.row(i).0 {
-                put(n + i, col);
-            }
-        }
-        for j in 0..size {
-            put(j, j);
         }
         let mut col_ptr = vec![0usize; size + 1];
         let mut row_idx = Vec::with_capacity(raw.len());
         for c in 0..size {
-            let column = &mut raw[count[c]..count[c + 1]];
+            let column = &mut raw[start[c]..start[c + 1]];
             column.sort_unstable();
             let mut last = usize::MAX;
             for &r in column.iter() {
@@ -244,50 +393,167 @@ impl Kkt {
             }
             col_ptr[c + 1] = row_idx.len();
         }
-        let slot = |c: usize, r: usize| -> usize {
+        (col_ptr, row_idx)
+    }
+}
+
+/// Soft rows whose squared norm exceeds [`HEAVY_ROW`] times the median.
+fn heavy_rows(soft: &RowMatrix) -> Vec<bool> {
+    let norms: Vec<f64> = (0..soft.rows())
+        .map(|r| soft.row(r).1.iter().map(|v| v * v).sum())
+        .collect();
+    let mut sorted: Vec<f64> = norms.iter().copied().filter(|v| *v > 0.0).collect();
+    if sorted.is_empty() {
+        return vec![false; norms.len()];
+    }
+    sorted.sort_by(f64::total_cmp);
+    let median = sorted[sorted.len() / 2];
+    norms.iter().map(|v| *v > HEAVY_ROW * median).collect()
+}
+
+impl Kkt {
+    /// Analyses the pattern of `soft` (n columns) and `hard`, then factors their values; gauge
+    /// freedoms are resolved towards the smallest displacement (`G = I`).
+    pub fn new(n: usize, soft: &RowMatrix, hard: &RowMatrix) -> Result<Self, KktError> {
+        Self::with_gauge(n, soft, hard, None)
+    }
+
+    /// [`Kkt::new`] with gauge rows `G`: where the soft and hard rows leave the solution free, the one
+    /// with the smallest `‖G x‖` is returned (first differences along a path: least deformation, so a
+    /// path held by one pin translates exactly). `G`'s pattern should lie inside `MᵀM`'s.
+    pub fn with_gauge(
+        n: usize,
+        soft: &RowMatrix,
+        hard: &RowMatrix,
+        gauge: Option<&RowMatrix>,
+    ) -> Result<Self, KktError> {
+        let m = hard.rows();
+        let heavy_flags = heavy_rows(soft);
+        let mut slots = Vec::with_capacity(soft.rows());
+        let mut heavy = 0usize;
+        for &h in &heavy_flags {
+            if h {
+                slots.push(Slot::Heavy(heavy));
+                heavy += 1;
+            } else {
+                slots.push(Slot::Light);
+            }
+        }
+        let size = n + m + heavy;
+        let mut pb = PatternBuilder::new(size);
+        for (r, slot) in slots.iter().enumerate() {
+            let (c, _) = soft.row(r);
+            match slot {
+                Slot::Light => {
+                    for &a in c {
+                        for &b in c {
+                            if a <= b {
+                                pb.add(a, b);
+                            }
+                        }
+                    }
+                }
+                Slot::Heavy(q) => {
+                    for &a in c {
+                        pb.add(a, n + m + q);
+                    }
+                }
+            }
+        }
+        let gauge_pairs: Vec<(usize, usize, f64)> = match gauge {
+            Some(g) => (0..g.rows())
+                .flat_map(|r| {
+                    let (c, v) = g.row(r);
+                    let mut out = Vec::new();
+                    for (ia, &a) in c.iter().enumerate() {
+                        for (ib, &b) in c.iter().enumerate() {
+                            if a <= b {
+                                out.push((a, b, v[ia] * v[ib]));
+                            }
+                        }
+                    }
+                    out
+                })
+                .collect(),
+            None => (0..n).map(|j| (j, j, 1.0)).collect(),
+        };
+        for &(a, b, _) in &gauge_pairs {
+            pb.add(a, b);
+        }
+        for i in 0..m {
+            for &col in hard.row(i).0 {
+                pb.add(col, n + i);
+            }
+        }
+        for j in 0..size {
+            pb.add(j, j);
+        }
+        let (col_ptr, row_idx) = pb.finish();
+        let slot_of = |r: usize, c: usize| -> usize {
+            let (r, c) = if r <= c { (r, c) } else { (c, r) };
             let (a, b) = (col_ptr[c], col_ptr[c + 1]);
             a + row_idx[a..b]
                 .binary_search(&r)
                 .unwrap_or_else(|_| unreachable!("pattern holds every entry"))
         };
         let mut scatter_soft = Vec::new();
-        for r in 0..soft.rows() {
+        let mut scatter_heavy = Vec::new();
+        for (r, slot) in slots.iter().enumerate() {
             let start = soft.ptr[r];
             let (c, _) = soft.row(r);
-            for (ia, &a) in c.iter().enumerate() {
-                for (ib, &b) in c.iter().enumerate() {
-                    if a <= b {
-                        scatter_soft.push((
-                            slot(b, a) as u32,
-                            (start + ia) as u32,
-                            (start + ib) as u32,
-                        ));
+            match slot {
+                Slot::Light => {
+                    for (ia, &a) in c.iter().enumerate() {
+                        for (ib, &b) in c.iter().enumerate() {
+                            if a <= b {
+                                scatter_soft.push((
+                                    slot_of(a, b) as u32,
+                                    (start + ia) as u32,
+                                    (start + ib) as u32,
+                                ));
+                            }
+                        }
+                    }
+                }
+                Slot::Heavy(q) => {
+                    for (ia, &a) in c.iter().enumerate() {
+                        scatter_heavy.push((slot_of(a, n + m + q), start + ia, *q));
                     }
                 }
             }
         }
+        let scatter_gauge = gauge_pairs
+            .iter()
+            .map(|&(a, b, v)| (slot_of(a, b) as u32, v))
+            .collect();
         let mut scatter_hard = Vec::with_capacity(hard.col.len());
         for i in 0..m {
-            let (c, _) = hard.row(i);
-            for &col in c {
-                scatter_hard.push(slot(n + i, col));
+            for &col in hard.row(i).0 {
+                scatter_hard.push(slot_of(col, n + i));
             }
         }
-        let diag = (0..n).map(|j| slot(j, j)).collect();
-        let multiplier_diag = (n..size).map(|j| slot(j, j)).collect();
+        let diag = (0..n).map(|j| slot_of(j, j)).collect();
+        let multiplier_diag = (n..size).map(|j| slot_of(j, j)).collect();
         let nnz = row_idx.len();
-        // Transpose of the soft matrix.
+        // Transpose of the light soft rows.
         let mut mt_ptr = vec![0usize; n + 1];
-        for &c in &soft.col {
-            mt_ptr[c + 1] += 1;
+        for (r, slot) in slots.iter().enumerate() {
+            if *slot == Slot::Light {
+                for &c in soft.row(r).0 {
+                    mt_ptr[c + 1] += 1;
+                }
+            }
         }
         for c in 0..n {
             mt_ptr[c + 1] += mt_ptr[c];
         }
         let mut fill = mt_ptr.clone();
-        let mut mt_row = vec![0u32; soft.col.len()];
-        let mut mt_src = vec![0u32; soft.col.len()];
-        for r in 0..soft.rows() {
+        let mut mt_row = vec![0u32; mt_ptr[n]];
+        let mut mt_src = vec![0u32; mt_ptr[n]];
+        for (r, slot) in slots.iter().enumerate() {
+            if *slot != Slot::Light {
+                continue;
+            }
             for k in soft.ptr[r]..soft.ptr[r + 1] {
                 let c = soft.col[k];
                 mt_row[fill[c]] = r as u32;
@@ -295,7 +561,7 @@ impl Kkt {
                 fill[c] += 1;
             }
         }
-        let mt_val = vec![0.0; soft.col.len()];
+        let mt_val = vec![0.0; mt_ptr[n]];
         let pattern = SymbolicSparseColMat::new_checked(size, size, col_ptr.clone(), None, row_idx);
         let symbolic = factorize_symbolic_cholesky(
             pattern.as_ref(),
@@ -315,11 +581,18 @@ impl Kkt {
         let mut kkt = Self {
             n,
             m,
+            heavy,
             col_ptr,
+            slots,
             scatter_soft,
+            scatter_gauge,
             scatter_hard,
+            scatter_heavy,
             diag,
             multiplier_diag,
+            row_scale: vec![0.0; m + heavy],
+            row_diag: vec![0.0; m + heavy],
+            rank: HardRank::default(),
             static_delta: 0.0,
             soft_pattern: soft.clone(),
             hard_pattern: hard.clone(),
@@ -332,11 +605,11 @@ impl Kkt {
             signs,
             factor,
             values: vec![0.0; nnz],
-            scratch: std::cell::RefCell::new(scratch),
-            epsilon: 0.0,
+            scratch: std::sync::Mutex::new(scratch),
+            gauge_eps: 0.0,
+            mean: 1.0,
             condition: f64::INFINITY,
             norm1: 0.0,
-            regularized: 0,
         };
         kkt.refactor(soft, hard)?;
         Ok(kkt)
@@ -354,21 +627,67 @@ impl Kkt {
         self.soft_pattern.val == soft.val && self.hard_pattern.val == hard.val
     }
 
+    /// Number of hard rows found to be combinations of others (met through them).
+    #[must_use]
+    pub fn dependent_rows(&self) -> usize {
+        self.rank.dependent.len()
+    }
+
+    /// Number of soft rows solved in the augmented block ([`HEAVY_ROW`]).
+    #[must_use]
+    pub fn heavy_rows(&self) -> usize {
+        self.heavy
+    }
+
+    /// The gauge regularisation `ε_g` of the last factorisation (removed by refinement).
+    #[must_use]
+    pub fn gauge_regularisation(&self) -> f64 {
+        self.gauge_eps
+    }
+
     /// Factors new values with the same pattern (symbolic analysis reused).
     pub fn refactor(&mut self, soft: &RowMatrix, hard: &RowMatrix) -> Result<(), KktError> {
+        let (n, m) = (self.n, self.m);
         self.values.iter_mut().for_each(|v| *v = 0.0);
         let sv = &soft.val;
         for &(slot, a, b) in &self.scatter_soft {
             self.values[slot as usize] += sv[a as usize] * sv[b as usize];
         }
-        for (slot, val) in self.scatter_hard.iter().zip(&hard.val) {
-            self.values[*slot] += val;
-        }
         let trace: f64 = self.diag.iter().map(|&d| self.values[d]).sum();
-        let mean = (trace / self.n.max(1) as f64).max(1e-6);
-        self.epsilon = 1e-10 * mean;
-        for &d in &self.diag {
-            self.values[d] += self.epsilon;
+        let mean = (trace / n.max(1) as f64).max(1e-6);
+        self.mean = mean;
+        // Hard rows: numerical rank, then each independent row scaled to 2-norm `mean`, so that the
+        // multipliers' Schur complement `B A⁻¹ Bᵀ` has the scale of `A`.
+        self.rank = hard_rank(n, hard);
+        for i in 0..m {
+            let (_, v) = hard.row(i);
+            let norm = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+            self.row_scale[i] = if self.rank.is_dependent[i] || norm == 0.0 {
+                0.0
+            } else {
+                mean / norm
+            };
+        }
+        let mut k = 0;
+        for i in 0..m {
+            let s = self.row_scale[i];
+            for &val in hard.row(i).1 {
+                self.values[self.scatter_hard[k]] += s * val;
+                k += 1;
+            }
+        }
+        // Heavy soft rows: scaled to 2-norm `mean`, diagonal −s².
+        let mut heavy_norm = vec![0.0f64; self.heavy];
+        for &(_, pos, q) in &self.scatter_heavy {
+            heavy_norm[q] += sv[pos] * sv[pos];
+        }
+        for (q, nq) in heavy_norm.iter().enumerate() {
+            let s = if *nq > 0.0 { mean / nq.sqrt() } else { 1.0 };
+            self.row_scale[m + q] = s;
+            self.row_diag[m + q] = -s * s;
+        }
+        for &(slot, pos, q) in &self.scatter_heavy {
+            self.values[slot] += self.row_scale[m + q] * sv[pos];
         }
         if !self.values.iter().all(|v| v.is_finite()) {
             return Err(KktError::Singular {
@@ -381,8 +700,44 @@ impl Kkt {
             *v = soft.val[k as usize];
         }
         self.hard_pattern.val.clone_from(&hard.val);
-        let size = self.n + self.m;
-        // Column 1-norm of the full symmetric matrix, for the condition estimate.
+        let base = self.values.clone();
+        // Regularisation levels, weakest first: the first whose factorisation refinement contracts
+        // on a probe is kept (a long chain of hard rows through rigid stretches needs more).
+        let mut result = Err(KktError::Factorisation("not factored".into()));
+        for (level, (delta, gauge)) in [(1.0, 1.0), (1e2, 1e2), (1e4, 1e3)].into_iter().enumerate()
+        {
+            self.values.clone_from(&base);
+            self.static_delta = delta * QUASI_DEFINITE * mean;
+            self.gauge_eps = gauge * GAUGE_WEIGHT * mean;
+            for &(slot, v) in &self.scatter_gauge {
+                self.values[slot as usize] += self.gauge_eps * v;
+            }
+            for i in 0..m {
+                self.row_diag[i] = if self.rank.is_dependent[i] {
+                    -mean
+                } else {
+                    -self.static_delta
+                };
+            }
+            for (i, &d) in self.multiplier_diag.iter().enumerate() {
+                self.values[d] = self.row_diag[i];
+            }
+            self.norm1 = self.norm1_of_values();
+            result = self.factor_numeric(mean);
+            if result.is_err() {
+                continue;
+            }
+            self.condition = self.estimate_condition();
+            if self.condition.is_finite() && (level == 2 || self.probe(soft, hard)) {
+                break;
+            }
+        }
+        result
+    }
+
+    /// Column 1-norm of the full symmetric matrix being factored, for the condition estimate.
+    fn norm1_of_values(&self) -> f64 {
+        let size = self.values_size();
         let mut colsum = vec![0.0f64; size];
         for c in 0..size {
             for idx in self.col_ptr[c]..self.col_ptr[c + 1] {
@@ -394,50 +749,46 @@ impl Kkt {
                 }
             }
         }
-        self.norm1 = colsum.into_iter().fold(0.0, f64::max);
-        self.static_delta = 0.0;
-        let first = self.factor_numeric(mean);
-        self.condition = if first.is_ok() {
-            self.estimate_condition()
-        } else {
-            f64::INFINITY
-        };
-        if first.is_err() || !self.condition.is_finite() || self.condition >= 1e13 {
-            // The zero multiplier block with AMD's order can meet a pivot that the dynamic
-            // regularisation replaces by ±δ only for the elimination to overflow later, or to leave a
-            // factorisation whose condition estimate is beyond any double's precision (long chains of
-            // hard rows through rigid segments do both). Setting that block to `−δ I` makes the matrix
-            // quasi-definite, which factors stably in any symmetric order (Vanderbei 1995); iterative
-            // refinement against the exact system then removes the perturbation (see `solve_with`).
-            // If even that overflows, factor a more strongly regularised matrix (the `x` block too);
-            // the refinement still works against the exact system.
-            let mut result = Err(KktError::Factorisation("not factored".into()));
-            for (delta, extra) in [(1e-8 / mean, 0.0), (1e-6 / mean, 1e-8 * mean)] {
-                for &d in &self.multiplier_diag {
-                    self.values[d] = -delta;
-                }
-                for &d in &self.diag {
-                    self.values[d] += extra;
-                }
-                self.static_delta = delta;
-                result = self.factor_numeric(mean);
-                for &d in &self.multiplier_diag {
-                    self.values[d] = 0.0;
-                }
-                for &d in &self.diag {
-                    self.values[d] -= extra;
-                }
-                if result.is_ok() {
-                    self.condition = self.estimate_condition();
-                    if self.condition.is_finite() {
-                        break;
-                    }
-                }
-            }
-            result?;
+        colsum.into_iter().fold(0.0, f64::max)
+    }
+
+    /// Whether refinement against the exact system contracts with this factorisation: on a right-hand
+    /// side `b = K₀ v` (a fixed, deterministic `v`), one refinement step must cut the residual to a
+    /// quarter (or the first solve already be at rounding level).
+    fn probe(&self, soft: &RowMatrix, hard: &RowMatrix) -> bool {
+        let size = self.values_size();
+        let norm = |v: &[f64]| v.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+        let v: Vec<f64> = (0..size)
+            .map(|j| 1.0 + ((j * 7919) % 13) as f64 / 13.0)
+            .collect();
+        let zero = vec![0.0; size];
+        let mut b = vec![0.0; size];
+        self.residual(soft, hard, &zero, &v, &mut b);
+        for x in &mut b {
+            *x = -*x;
         }
-        self.regularized = 0;
-        Ok(())
+        let mut z = b.clone();
+        self.solve_raw(&mut z);
+        let mut r = vec![0.0; size];
+        self.residual(soft, hard, &b, &z, &mut r);
+        let r0 = norm(&r);
+        if !r0.is_finite() {
+            return false;
+        }
+        if r0 <= 1e-13 * norm(&b) {
+            return true;
+        }
+        self.solve_raw(&mut r);
+        for (s, d) in z.iter_mut().zip(&r) {
+            *s += d;
+        }
+        self.residual(soft, hard, &b, &z, &mut r);
+        let r1 = norm(&r);
+        r1.is_finite() && r1 <= 0.25 * r0
+    }
+
+    fn values_size(&self) -> usize {
+        self.n + self.m + self.heavy
     }
 
     fn factor_numeric(&mut self, mean: f64) -> Result<(), KktError> {
@@ -447,9 +798,11 @@ impl Kkt {
             dynamic_regularization_delta: 1e-8 * mean,
             dynamic_regularization_epsilon: 1e-13 * mean,
         };
-        let mut scratch = self.scratch.borrow_mut();
-        let info = self
-            .symbolic
+        let mut scratch = self
+            .scratch
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        self.symbolic
             .factorize_numeric_ldlt(
                 &mut self.factor,
                 mat,
@@ -460,12 +813,11 @@ impl Kkt {
                 Spec::default(),
             )
             .map(|_| ())
-            .map_err(|e| KktError::Factorisation(format!("{e:?}")));
-        drop(scratch);
-        info
+            .map_err(|e| KktError::Factorisation(format!("{e:?}")))
     }
 
-    /// 1-norm condition estimate of the last factorisation.
+    /// 1-norm condition estimate of the last factorisation (of the equilibrated, gauge-regularised
+    /// matrix that was factored).
     #[must_use]
     pub fn condition(&self) -> f64 {
         self.condition
@@ -480,7 +832,10 @@ impl Kkt {
     pub(crate) fn solve_raw(&self, rhs: &mut [f64]) {
         let n = rhs.len();
         let mat = MatMut::from_column_major_slice_mut(rhs, n, 1);
-        let mut scratch = self.scratch.borrow_mut();
+        let mut scratch = self
+            .scratch
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
         LdltRef::new(&self.symbolic, &self.factor).solve_in_place_with_conj(
             Conj::No,
             mat,
@@ -492,42 +847,39 @@ impl Kkt {
     /// Hager's estimate of `‖A‖₁ ‖A⁻¹‖₁` (A is symmetric, so `A⁻ᵀ = A⁻¹`): one round (two solves), a
     /// lower bound that is usually within a small factor of the true value.
     fn estimate_condition(&self) -> f64 {
-        let size = self.n + self.m;
+        let size = self.values_size();
         if size == 0 {
             return 1.0;
         }
-        let mut x = vec![1.0 / size as f64; size];
-        let mut estimate = 0.0f64;
-        for _ in 0..1 {
-            let mut y = x.clone();
-            self.solve_raw(&mut y);
-            if !y.iter().all(|v| v.is_finite()) {
-                return f64::INFINITY;
+        let x = vec![1.0 / size as f64; size];
+        let mut y = x.clone();
+        self.solve_raw(&mut y);
+        if !y.iter().all(|v| v.is_finite()) {
+            return f64::INFINITY;
+        }
+        let mut estimate: f64 = y.iter().map(|v| v.abs()).sum();
+        let mut z: Vec<f64> = y
+            .iter()
+            .map(|v| if *v >= 0.0 { 1.0 } else { -1.0 })
+            .collect();
+        self.solve_raw(&mut z);
+        let (j, zmax) = z.iter().enumerate().fold((0, 0.0f64), |(bj, bv), (j, v)| {
+            if v.abs() > bv { (j, v.abs()) } else { (bj, bv) }
+        });
+        let ztx: f64 = z.iter().zip(&x).map(|(a, b)| a * b).sum();
+        if zmax > ztx {
+            let mut e = vec![0.0; size];
+            e[j] = 1.0;
+            self.solve_raw(&mut e);
+            let norm: f64 = e.iter().map(|v| v.abs()).sum();
+            if norm.is_finite() {
+                estimate = estimate.max(norm);
             }
-            let norm: f64 = y.iter().map(|v| v.abs()).sum();
-            if norm <= estimate {
-                break;
-            }
-            estimate = norm;
-            let mut z: Vec<f64> = y
-                .iter()
-                .map(|v| if *v >= 0.0 { 1.0 } else { -1.0 })
-                .collect();
-            self.solve_raw(&mut z);
-            let (j, zmax) = z.iter().enumerate().fold((0, 0.0f64), |(bj, bv), (j, v)| {
-                if v.abs() > bv { (j, v.abs()) } else { (bj, bv) }
-            });
-            let ztx: f64 = z.iter().zip(&x).map(|(a, b)| a * b).sum();
-            if zmax <= ztx {
-                break;
-            }
-            x.fill(0.0);
-            x[j] = 1.0;
         }
         estimate * self.norm1
     }
 
-    /// `y += Mᵀ r` for the factored soft matrix `M`, by rows of `Mᵀ`.
+    /// `y += M_ℓᵀ r` for the light soft rows (`r` indexed by soft row).
     fn soft_t_add(&self, r: &[f64], y: &mut [f64]) {
         for (c, yc) in y.iter_mut().enumerate().take(self.n) {
             let (a, b) = (self.mt_ptr[c], self.mt_ptr[c + 1]);
@@ -539,52 +891,167 @@ impl Kkt {
         }
     }
 
-    /// `A⁻¹ [Mᵀ_r; 0]` for soft row `r` (`hard == false`) or `A⁻¹ e_{n+r}` for hard row `r`: how the
-    /// solution responds to a unit change of that row's target.
-    pub fn response(&self, soft: &RowMatrix, hard: bool, r: usize) -> Vec<f64> {
-        let mut v = vec![0.0; self.n + self.m];
-        if hard {
-            v[self.n + r] = 1.0;
-        } else {
-            let (c, val) = soft.row(r);
-            for (c, val) in c.iter().zip(val) {
-                v[*c] += val;
+    /// The factored system's right-hand side for soft targets `m` and hard targets `h`.
+    fn rhs(&self, soft_rhs: &[f64], hard_rhs: &[f64]) -> Vec<f64> {
+        let (n, m) = (self.n, self.m);
+        let mut b = vec![0.0; self.values_size()];
+        self.soft_t_add(soft_rhs, &mut b[..n]);
+        for i in 0..m {
+            b[n + i] = self.row_scale[i] * hard_rhs[i];
+        }
+        for (r, slot) in self.slots.iter().enumerate() {
+            if let Slot::Heavy(q) = slot {
+                b[n + m + q] = self.row_scale[m + q] * soft_rhs[r];
             }
         }
-        self.solve_raw(&mut v);
-        v.truncate(self.n);
-        v
+        b
     }
 
-    /// Residual `b − A·[x; λ]` of the exact system, with `A` applied through `M` and `H`.
-    fn residual(
+    /// Residual `b − K₀ z` of the exact (unregularised) system `K₀`, applied through `M`, `H`.
+    fn residual(&self, soft: &RowMatrix, hard: &RowMatrix, b: &[f64], z: &[f64], r: &mut [f64]) {
+        let (n, m) = (self.n, self.m);
+        let x = &z[..n];
+        r.copy_from_slice(b);
+        let mx = soft.mul(x);
+        // Light rows: −M_ℓᵀ M_ℓ x; heavy rows: their multiplier rows.
+        let mut light = mx.clone();
+        for (r_i, slot) in self.slots.iter().enumerate() {
+            if *slot != Slot::Light {
+                light[r_i] = 0.0;
+            }
+        }
+        let neg: Vec<f64> = light.iter().map(|v| -v).collect();
+        self.soft_t_add(&neg, &mut r[..n]);
+        // −Bᵀ μ for the hard rows.
+        let mu_h: Vec<f64> = (0..m).map(|i| -self.row_scale[i] * z[n + i]).collect();
+        hard.mul_transpose_add(&mu_h, &mut r[..n]);
+        let hx = hard.mul(x);
+        for i in 0..m {
+            // The exact system has no diagonal for an independent hard row (the factored one has −δ).
+            let exact_diag = if self.rank.is_dependent[i] {
+                self.row_diag[i]
+            } else {
+                0.0
+            };
+            r[n + i] -= self.row_scale[i] * hx[i] + exact_diag * z[n + i];
+        }
+        for (row, slot) in self.slots.iter().enumerate() {
+            if let Slot::Heavy(q) = *slot {
+                let s = self.row_scale[m + q];
+                let mu = z[n + m + q];
+                let (c, v) = soft.row(row);
+                for (c, v) in c.iter().zip(v) {
+                    r[*c] -= s * v * mu;
+                }
+                r[n + m + q] -= s * mx[row] + self.row_diag[m + q] * mu;
+            }
+        }
+    }
+
+    /// The dependent hard rows' certificates evaluated at `hard_rhs`: the first whose combination
+    /// misses by more than the tolerance, as a conflict.
+    fn check_consistency(&self, hard_rhs: &[f64]) -> Result<(), KktError> {
+        for (_, combo) in &self.rank.dependent {
+            let mut sum = 0.0;
+            let mut size = 0.0f64;
+            for &(j, c) in combo {
+                sum += c * hard_rhs[j];
+                size = size.max((c * hard_rhs[j]).abs());
+            }
+            let tolerance = HARD_TOLERANCE * size.max(1.0);
+            if sum.is_nan() || sum.abs() > tolerance {
+                let mut rows: Vec<usize> = combo
+                    .iter()
+                    .filter(|(_, c)| c.abs() > 1e-12)
+                    .map(|(j, _)| *j)
+                    .collect();
+                rows.sort_unstable();
+                return Err(KktError::Conflict {
+                    rows,
+                    residual: sum.abs(),
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// How the solution responds to a unit change of soft row `r`'s (weighted) target
+    /// (`hard == false`) or of hard row `r`'s target: the exact response (refined), so that a
+    /// solution updated along responses equals a fresh solve. A dependent hard row has none: its target
+    /// can only move together with the rows it combines.
+    pub fn response(
         &self,
         soft: &RowMatrix,
-        soft_rhs: &[f64],
         hard: &RowMatrix,
-        hard_rhs: &[f64],
-        sol: &[f64],
-        r: &mut [f64],
-    ) {
-        let n = self.n;
-        let (x, lambda) = sol.split_at(n);
-        r.fill(0.0);
-        let mx = soft.mul(x);
-        let resid: Vec<f64> = soft_rhs.iter().zip(&mx).map(|(t, v)| t - v).collect();
-        self.soft_t_add(&resid, &mut r[..n]);
-        for j in 0..n {
-            r[j] -= self.epsilon * x[j];
+        is_hard: bool,
+        r: usize,
+    ) -> Vec<f64> {
+        let (n, m) = (self.n, self.m);
+        let mut b = vec![0.0; self.values_size()];
+        if is_hard {
+            b[n + r] = self.row_scale[r];
+        } else {
+            match self.slots[r] {
+                Slot::Light => {
+                    let (c, val) = soft.row(r);
+                    for (c, val) in c.iter().zip(val) {
+                        b[*c] += val;
+                    }
+                }
+                Slot::Heavy(q) => b[n + m + q] = self.row_scale[m + q],
+            }
         }
-        let neg: Vec<f64> = lambda.iter().map(|l| -l).collect();
-        hard.mul_transpose_add(&neg, &mut r[..n]);
-        let hx = hard.mul(x);
-        for i in 0..self.m {
-            r[n + i] = hard_rhs[i] - hx[i];
-        }
+        let mut z = self.refined(soft, hard, &b, 3);
+        z.truncate(n);
+        z
     }
 
-    /// Solves for `x` (length n) and the multipliers (length m) with two steps of iterative refinement,
-    /// then checks every hard row. `soft_rhs` are the weighted targets of the soft rows.
+    /// Solves `K₀ z = b` with the factorisation and at least `min_steps` steps of iterative refinement
+    /// against the exact system `K₀`, continuing while the residual falls (none when `min_steps` is 0).
+    fn refined(&self, soft: &RowMatrix, hard: &RowMatrix, b: &[f64], min_steps: usize) -> Vec<f64> {
+        let n = self.n;
+        let mut z = b.to_vec();
+        self.solve_raw(&mut z);
+        if min_steps == 0 {
+            return z;
+        }
+        let mut r = vec![0.0; z.len()];
+        let max_steps = if self.static_delta > 0.0 { 60 } else { 30 };
+        // Keep the iterate with the smallest exact residual: refinement with an inexact factorisation
+        // of an indefinite matrix is not guaranteed to contract, and must never make things worse.
+        let norm = |v: &[f64]| v.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+        self.residual(soft, hard, b, &z, &mut r);
+        let mut best = (norm(&r), z.clone());
+        let mut stalled = 0;
+        for step in 0..max_steps {
+            self.solve_raw(&mut r);
+            let size = norm(&z[..n]);
+            let change = norm(&r[..n]);
+            for (s, d) in z.iter_mut().zip(&r) {
+                *s += d;
+            }
+            self.residual(soft, hard, b, &z, &mut r);
+            let res = norm(&r);
+            if res < 0.5 * best.0 {
+                stalled = 0;
+            } else {
+                stalled += 1;
+            }
+            if res < best.0 {
+                best = (res, z.clone());
+            }
+            if !res.is_finite() || res > 1e3 * best.0 {
+                break;
+            }
+            if step + 1 >= min_steps && (change <= 1e-12 * size || stalled >= 2) {
+                break;
+            }
+        }
+        best.1
+    }
+
+    /// Solves for `x` (length n) and the hard rows' multipliers (length m), refined against the exact
+    /// system, then checks every hard row. `soft_rhs` are the weighted targets of the soft rows.
     pub fn solve(
         &self,
         soft: &RowMatrix,
@@ -595,7 +1062,8 @@ impl Kkt {
         self.solve_with(soft, soft_rhs, hard, hard_rhs, 2, true)
     }
 
-    /// [`Kkt::solve`] with `refine` steps of iterative refinement, checking the hard rows if `check`.
+    /// [`Kkt::solve`] with at least `refine` steps of iterative refinement, checking the hard rows (and
+    /// the consistency of dependent ones, before solving) if `check`.
     pub fn solve_with(
         &self,
         soft: &RowMatrix,
@@ -606,81 +1074,37 @@ impl Kkt {
         check: bool,
     ) -> Result<(Vec<f64>, Vec<f64>), KktError> {
         let (n, m) = (self.n, self.m);
-        let mut sol = vec![0.0; n + m];
-        self.soft_t_add(soft_rhs, &mut sol[..n]);
-        sol[n..].copy_from_slice(hard_rhs);
-        self.solve_raw(&mut sol);
-        let mut r = vec![0.0; n + m];
+        if check {
+            self.check_consistency(hard_rhs)?;
+        }
+        let b = self.rhs(soft_rhs, hard_rhs);
         let scale = hard_rhs.iter().fold(1.0f64, |a, v| a.max(v.abs()));
-        // A factorisation of the regularised (quasi-definite) system needs a few more steps.
-        let refine = if self.static_delta > 0.0 {
-            refine.max(20)
-        } else {
-            refine
-        };
-        for _ in 0..refine {
-            // Stop as soon as the hard rows hold far inside the tolerance (checked on `H` alone, which is
-            // small, before forming the full residual); the first solve often does already.
-            if check {
-                let hx = hard.mul(&sol[..n]);
-                let worst = hx
-                    .iter()
-                    .zip(hard_rhs)
-                    .map(|(a, b)| (a - b).abs())
-                    .fold(0.0, f64::max);
-                if worst < 1e-3 * HARD_TOLERANCE * scale {
-                    break;
-                }
-            }
-            self.residual(soft, soft_rhs, hard, hard_rhs, &sol, &mut r);
-            self.solve_raw(&mut r);
-            for (s, d) in sol.iter_mut().zip(&r) {
-                *s += d;
-            }
-        }
-        if !sol.iter().all(|v| v.is_finite()) {
-            return Err(KktError::Singular {
-                residual: f64::INFINITY,
-                condition: self.condition,
-            });
-        }
-        if !check {
-            let lambda = sol.split_off(n);
-            return Ok((sol, lambda));
-        }
-        let worst_of = |sol: &[f64]| {
-            hard.mul(&sol[..n])
+        let worst_of = |z: &[f64]| {
+            hard.mul(&z[..n])
                 .iter()
                 .zip(hard_rhs)
                 .map(|(a, b)| (a - b).abs())
                 .fold(0.0, f64::max)
         };
-        let mut worst = worst_of(&sol);
-        // An ill-conditioned but consistent system (a condition estimate near 1e13) can need more
-        // refinement than the usual two steps; a contradiction does not converge however long we go.
-        let mut extra = 0;
-        while worst > HARD_TOLERANCE * scale && extra < 20 && worst.is_finite() {
-            self.residual(soft, soft_rhs, hard, hard_rhs, &sol, &mut r);
-            self.solve_raw(&mut r);
-            for (s, d) in sol.iter_mut().zip(&r) {
-                *s += d;
-            }
-            let next = worst_of(&sol);
-            extra += 1;
-            if next.is_nan() || next >= 0.5 * worst {
-                worst = next;
-                break;
-            }
-            worst = next;
-        }
-        if worst.is_nan() || worst > HARD_TOLERANCE * scale {
+        let z = self.refined(soft, hard, &b, refine);
+        if !z.iter().all(|v| v.is_finite()) {
             return Err(KktError::Singular {
-                residual: worst,
+                residual: f64::INFINITY,
                 condition: self.condition,
             });
         }
-        let lambda = sol.split_off(n);
-        Ok((sol, lambda))
+        if check {
+            let worst = worst_of(&z);
+            if worst.is_nan() || worst > HARD_TOLERANCE * scale {
+                return Err(KktError::Singular {
+                    residual: worst,
+                    condition: self.condition,
+                });
+            }
+        }
+        let x = z[..n].to_vec();
+        let lambda = (0..m).map(|i| self.row_scale[i] * z[n + i]).collect();
+        Ok((x, lambda))
     }
 }
 
@@ -723,9 +1147,12 @@ mod tests {
             (x[0] - 2.0).abs() < 1e-12 && (x[1] - 1.0).abs() < 1e-9,
             "{x:?}"
         );
-        assert!(matches!(
+        assert_eq!(
             kkt.solve(&soft, &[0.0, 1.0], &hard, &[2.0, 3.0]),
-            Err(KktError::Singular { .. })
-        ));
+            Err(KktError::Conflict {
+                rows: vec![0, 1],
+                residual: 1.0
+            })
+        );
     }
 }

@@ -282,9 +282,34 @@ pub fn solve_cached(
             }
             let (sm, sr, hm, hr) = build(&soft, &hard);
             let map_err = |e: crate::sparse::KktError| {
+                if let crate::sparse::KktError::Conflict { rows, residual } = &e {
+                    let mut named: Vec<usize> = rows
+                        .iter()
+                        .filter_map(|&r| hard.get(r)?.constraint)
+                        .collect();
+                    named.sort_unstable();
+                    named.dedup();
+                    let bounds = rows
+                        .iter()
+                        .any(|&r| hard.get(r).is_some_and(|h| h.constraint.is_none()));
+                    if bounds {
+                        return EditError::TimeBounds {
+                            constraints: named,
+                            detail: format!(
+                                "{} steps held at a bound; the rows combine to 0 = {residual:.3e} s",
+                                active.len()
+                            ),
+                        };
+                    }
+                    return EditError::Conflict {
+                        constraints: named,
+                        detail: format!(
+                            "time warp: their hard rows combine to 0 = {residual:.3e} s"
+                        ),
+                    };
+                }
                 if rounds == 1 {
-                    EditError::Conflict {
-                        constraints: user_ids.clone(),
+                    EditError::Unsolved {
                         detail: format!("time warp: {e}"),
                     }
                 } else {
