@@ -10,6 +10,20 @@ fn main() {
         motion_core::laplacian::Options::default(),
     )
     .expect("solves");
+    if std::env::args().any(|a| a == "cold") {
+        let t = std::time::Instant::now();
+        for _ in 0..100 {
+            let e = motion_core::edit::PathEditor::new(
+                s.paths.clone(),
+                s.constraints.clone(),
+                motion_core::laplacian::Options::default(),
+            )
+            .expect("solves");
+            std::hint::black_box(e);
+        }
+        eprintln!("cold {:.3} ms", t.elapsed().as_secs_f64() * 1e3 / 100.0);
+        return;
+    }
     if std::env::args().any(|a| a == "refresh") {
         let t = std::time::Instant::now();
         for _ in 0..300 {

@@ -180,12 +180,15 @@ pub enum EditError {
         /// What is wrong.
         message: String,
     },
-    /// Hard constraints contradict each other (or the rigid segments): the system is singular.
+    /// Hard constraints contradict each other: a combination of their rows (with the rigid rows of
+    /// stationary stretches) has a zero left-hand side and a non-zero right-hand side.
     #[error("hard constraints {constraints:?} conflict ({detail})")]
     Conflict {
-        /// A minimal set of conflicting constraints.
+        /// The constraints whose rows make up the contradiction.
         constraints: Vec<usize>,
-        /// Detail (condition estimate, phase).
+        /// Stationary stretches whose rigid rows take part, as `(path, frame)`.
+        rigid: Vec<(usize, usize)>,
+        /// Detail (phase, by how much the combination misses).
         detail: String,
     },
     /// The solver finished but its answer is not usable: a hard constraint missed by more than
@@ -1610,18 +1613,10 @@ fn phase_error(
             constraints.dedup();
             stretches.sort_unstable();
             stretches.dedup_by_key(|s| s.0);
-            let mut detail = format!("{phase}: their hard rows combine to 0 = {residual:.3e}");
-            if !stretches.is_empty() {
-                let list: Vec<String> = stretches
-                    .iter()
-                    .map(|(k, f)| format!("path {k} near frame {f}"))
-                    .collect();
-                detail.push_str(", through the rigid stationary stretches of ");
-                detail.push_str(&list.join(", "));
-            }
             EditError::Conflict {
                 constraints,
-                detail,
+                rigid: stretches,
+                detail: format!("{phase}: their hard rows combine to 0 = {residual:.3e} m"),
             }
         }
         other => EditError::Unsolved {
@@ -1730,6 +1725,7 @@ impl Phase {
         base: &Based,
         refine: usize,
         check: bool,
+        linear: bool,
     ) -> Result<Vec<f64>, KktError> {
         let mut soft_rhs = base.soft.clone();
         for (r, t) in soft_targets.iter().enumerate() {
@@ -1742,9 +1738,14 @@ impl Phase {
             hard_rhs[2 * r] = t.x - hard_rhs[2 * r];
             hard_rhs[2 * r + 1] = t.y - hard_rhs[2 * r + 1];
         }
-        self.kkt
-            .solve_with(&self.soft, &soft_rhs, &self.hard, &hard_rhs, refine, check)
-            .map(|(x, _)| x)
+        let solved = if linear {
+            self.kkt
+                .solve_with(&self.soft, &soft_rhs, &self.hard, &hard_rhs, refine, check)
+        } else {
+            self.kkt
+                .solve_converged(&self.soft, &soft_rhs, &self.hard, &hard_rhs, refine, check)
+        };
+        solved.map(|(x, _)| x)
     }
 
     /// Row values `M p` of the soft rows at stacked `p`, divided by their weights, as 2-vectors.
@@ -1876,7 +1877,14 @@ fn solve_component(
     }
     let x1 = match incremental {
         Some(x) => x,
-        None => match phase1.solve(&soft_t1, &hard_t1, &phase1.at(&x0), 2, true) {
+        None => match phase1.solve(
+            &soft_t1,
+            &hard_t1,
+            &phase1.at(&x0),
+            crate::sparse::REFINE_STEPS,
+            true,
+            true,
+        ) {
             Ok(x) => {
                 comp.drag1 = Some(DragCache {
                     x: x.clone(),
@@ -2060,7 +2068,18 @@ fn solve_component(
                 .map(|(r, rel)| target2(r, rel, &hat)),
         );
         let x2 = phase2
-            .solve(&soft_t2, &hard_t2, &at_bar, if last { 2 } else { 0 }, last)
+            .solve(
+                &soft_t2,
+                &hard_t2,
+                &at_bar,
+                if last {
+                    2 * crate::sparse::REFINE_STEPS
+                } else {
+                    0
+                },
+                last,
+                false,
+            )
             .map_err(|e| scale_error(comp, &e))?;
         hat = add_displacement(&comp.layout, &comp.paths, &bar, &x2);
     }

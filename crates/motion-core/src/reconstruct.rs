@@ -400,6 +400,13 @@ impl SceneEdit {
                         )
                     },
                     |k| format!("characters[{k}]"),
+                    |i| {
+                        paths
+                            .scene_index
+                            .get(i)
+                            .and_then(|&s| scene.scene.constraints.get(s))
+                            .map_or_else(String::new, crate::solve_format::describe_constraint)
+                    },
                 )
             })?;
         Ok(Self { paths, editor })

@@ -231,6 +231,11 @@ impl Problem {
                     file,
                     |i| format!("constraints[{i}]"),
                     |k| format!("paths[{k}]"),
+                    |i| {
+                        self.constraints
+                            .get(i)
+                            .map_or_else(String::new, describe_constraint)
+                    },
                 )
             })?;
         Ok(Solution::from_result(editor.result()))
@@ -277,13 +282,53 @@ impl Solution {
     }
 }
 
-/// Turns an [`EditError`] into a file error; `path_of` maps a constraint index to its JSON path, and
-/// `path_name` a path index (`paths[k]` in a problem, `characters[k]` in a scene).
+/// A short description of a constraint for messages: its type, whose frame, and the partner's
+/// (`relative_position B @237 ↔ A @236`), read from its JSON form so both constraint formats share it.
+pub fn describe_constraint<T: serde::Serialize>(c: &T) -> String {
+    let Ok(v) = serde_json::to_value(c) else {
+        return String::new();
+    };
+    let text = |k: &str| -> Option<String> {
+        let x = v.get(k)?;
+        Some(x.as_str().map_or_else(|| x.to_string(), str::to_owned))
+    };
+    let mut out = text("type").unwrap_or_default();
+    if let Some(who) = text("character").or_else(|| text("path").map(|p| format!("path {p}"))) {
+        out.push(' ');
+        out.push_str(&who);
+    }
+    if let Some(f) = text("frame")
+        .or_else(|| text("frames"))
+        .or_else(|| text("from"))
+    {
+        out.push_str(" @");
+        out.push_str(&f);
+    }
+    if let Some(o) = text("other") {
+        let o = if v.get("other").is_some_and(serde_json::Value::is_number) {
+            format!("path {o}")
+        } else {
+            o
+        };
+        out.push_str(" \u{2194} ");
+        out.push_str(&o);
+        if let Some(f) = text("other_frame") {
+            out.push_str(" @");
+            out.push_str(&f);
+        }
+    }
+    out
+}
+
+/// Turns an [`EditError`] into a file error; `path_of` maps a constraint index to its JSON path,
+/// `path_name` a path index (`paths[k]` in a problem, `characters[k]` in a scene), and `describe` a
+/// constraint index to a short description ([`describe_constraint`]).
 pub fn edit_error(
     e: &EditError,
     file: &str,
     path_of: impl Fn(usize) -> String,
     path_name: impl Fn(usize) -> String,
+    describe: impl Fn(usize) -> String,
 ) -> MotionError {
     let (path, message) = match e {
         EditError::Invalid {
@@ -299,26 +344,38 @@ pub fn edit_error(
         ),
         EditError::Conflict {
             constraints,
+            rigid,
             detail,
+        } => {
+            let mut names: Vec<String> = constraints
+                .iter()
+                .map(|i| format!("{} ({})", path_of(*i), describe(*i)))
+                .collect();
+            names.extend(rigid.iter().map(|(k, f)| {
+                format!(
+                    "the stationary stretch of {} around frame {f}",
+                    path_name(*k)
+                )
+            }));
+            (
+                "constraints".to_owned(),
+                format!("hard constraints conflict: {} ({detail})", names.join(", ")),
+            )
         }
-        | EditError::TimeBounds {
+        EditError::TimeBounds {
             constraints,
             detail,
         } => {
-            let names: Vec<String> = constraints.iter().map(|i| path_of(*i)).collect();
-            let what = if matches!(e, EditError::Conflict { .. }) {
-                "hard constraints conflict"
-            } else {
-                "time constraints cannot be met within h_min..h_max"
-            };
+            let names: Vec<String> = constraints
+                .iter()
+                .map(|i| format!("{} ({})", path_of(*i), describe(*i)))
+                .collect();
             (
                 "constraints".to_owned(),
                 format!(
-                    "{what}: {} ({detail})",
+                    "time constraints cannot be met within h_min..h_max: {} ({detail})",
                     if names.is_empty() {
-                        "no single constraint could be named (the stationary stretches' rigid rows \
-                         together with them)"
-                            .to_owned()
+                        "the step bounds alone".to_owned()
                     } else {
                         names.join(", ")
                     }

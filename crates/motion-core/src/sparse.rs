@@ -137,6 +137,12 @@ pub enum KktError {
     Factorisation(String),
 }
 
+/// Steps of iterative refinement of a solve (and of a drag's responses, so that both are the same
+/// linear map of the targets). The factorisation is chosen so that a step cuts the residual at least
+/// fourfold (about a hundredfold on the shipped scenes): four steps take the quasi-definite
+/// regularisation's error below rounding.
+pub const REFINE_STEPS: usize = 4;
+
 /// Largest hard-row residual accepted, relative to `max(1, |h|∞)`.
 pub const HARD_TOLERANCE: f64 = 1e-9;
 
@@ -1001,53 +1007,61 @@ impl Kkt {
                 Slot::Heavy(q) => b[n + m + q] = self.row_scale[m + q],
             }
         }
-        let mut z = self.refined(soft, hard, &b, 3);
+        let mut z = self.refined(soft, hard, &b, REFINE_STEPS);
         z.truncate(n);
         z
     }
 
-    /// Solves `K₀ z = b` with the factorisation and at least `min_steps` steps of iterative refinement
-    /// against the exact system `K₀`, continuing while the residual falls (none when `min_steps` is 0).
-    fn refined(&self, soft: &RowMatrix, hard: &RowMatrix, b: &[f64], min_steps: usize) -> Vec<f64> {
-        let n = self.n;
+    /// Solves `K₀ z = b` with the factorisation and `steps` steps of iterative refinement against the
+    /// exact system `K₀`.
+    fn refined(&self, soft: &RowMatrix, hard: &RowMatrix, b: &[f64], steps: usize) -> Vec<f64> {
+        self.refined_until(soft, hard, b, steps, None)
+    }
+
+    /// [`Kkt::refined`], stopping early once a step changes the solution by less than `until` of its
+    /// size (no longer a linear map of `b`: for solves that are not combined along responses).
+    fn refined_until(
+        &self,
+        soft: &RowMatrix,
+        hard: &RowMatrix,
+        b: &[f64],
+        steps: usize,
+        until: Option<f64>,
+    ) -> Vec<f64> {
         let mut z = b.to_vec();
         self.solve_raw(&mut z);
-        if min_steps == 0 {
+        if steps == 0 {
             return z;
         }
+        // Exactly `steps` steps, whatever the residual does on the way: the solve is then one fixed
+        // linear map of `b`, so a solution updated along refined responses (a drag) is the fresh solve
+        // of the same targets to rounding. Only a diverging refinement (which the factorisation's probe
+        // rules out) stops early, at its best iterate.
         let mut r = vec![0.0; z.len()];
-        let max_steps = if self.static_delta > 0.0 { 60 } else { 30 };
-        // Keep the iterate with the smallest exact residual: refinement with an inexact factorisation
-        // of an indefinite matrix is not guaranteed to contract, and must never make things worse.
         let norm = |v: &[f64]| v.iter().fold(0.0f64, |a, x| a.max(x.abs()));
         self.residual(soft, hard, b, &z, &mut r);
-        let mut best = (norm(&r), z.clone());
-        let mut stalled = 0;
-        for step in 0..max_steps {
+        let mut best = norm(&r);
+        let mut best_z: Option<Vec<f64>> = None;
+        for _ in 0..steps {
             self.solve_raw(&mut r);
-            let size = norm(&z[..n]);
-            let change = norm(&r[..n]);
+            let change = norm(&r[..self.n]);
             for (s, d) in z.iter_mut().zip(&r) {
                 *s += d;
             }
+            if until.is_some_and(|u| change <= u * norm(&z[..self.n])) {
+                return z;
+            }
             self.residual(soft, hard, b, &z, &mut r);
             let res = norm(&r);
-            if res < 0.5 * best.0 {
-                stalled = 0;
-            } else {
-                stalled += 1;
+            if !res.is_finite() || res > 1e3 * best {
+                return best_z.unwrap_or(z);
             }
-            if res < best.0 {
-                best = (res, z.clone());
+            if res > best && best_z.is_none() {
+                best_z = Some(z.clone());
             }
-            if !res.is_finite() || res > 1e3 * best.0 {
-                break;
-            }
-            if step + 1 >= min_steps && (change <= 1e-12 * size || stalled >= 2) {
-                break;
-            }
+            best = best.min(res);
         }
-        best.1
+        z
     }
 
     /// Solves for `x` (length n) and the hard rows' multipliers (length m), refined against the exact
@@ -1059,10 +1073,10 @@ impl Kkt {
         hard: &RowMatrix,
         hard_rhs: &[f64],
     ) -> Result<(Vec<f64>, Vec<f64>), KktError> {
-        self.solve_with(soft, soft_rhs, hard, hard_rhs, 2, true)
+        self.solve_with(soft, soft_rhs, hard, hard_rhs, REFINE_STEPS, true)
     }
 
-    /// [`Kkt::solve`] with at least `refine` steps of iterative refinement, checking the hard rows (and
+    /// [`Kkt::solve`] with `refine` steps of iterative refinement, checking the hard rows (and
     /// the consistency of dependent ones, before solving) if `check`.
     pub fn solve_with(
         &self,
@@ -1072,6 +1086,34 @@ impl Kkt {
         hard_rhs: &[f64],
         refine: usize,
         check: bool,
+    ) -> Result<(Vec<f64>, Vec<f64>), KktError> {
+        self.solve_inner(soft, soft_rhs, hard, hard_rhs, refine, check, None)
+    }
+
+    /// [`Kkt::solve_with`] that stops refining once a step changes the solution by less than
+    /// `10⁻¹²` of its size (at most `refine` steps): cheaper, but not a linear map of the targets.
+    pub fn solve_converged(
+        &self,
+        soft: &RowMatrix,
+        soft_rhs: &[f64],
+        hard: &RowMatrix,
+        hard_rhs: &[f64],
+        refine: usize,
+        check: bool,
+    ) -> Result<(Vec<f64>, Vec<f64>), KktError> {
+        self.solve_inner(soft, soft_rhs, hard, hard_rhs, refine, check, Some(1e-12))
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn solve_inner(
+        &self,
+        soft: &RowMatrix,
+        soft_rhs: &[f64],
+        hard: &RowMatrix,
+        hard_rhs: &[f64],
+        refine: usize,
+        check: bool,
+        until: Option<f64>,
     ) -> Result<(Vec<f64>, Vec<f64>), KktError> {
         let (n, m) = (self.n, self.m);
         if check {
@@ -1086,7 +1128,7 @@ impl Kkt {
                 .map(|(a, b)| (a - b).abs())
                 .fold(0.0, f64::max)
         };
-        let z = self.refined(soft, hard, &b, refine);
+        let z = self.refined_until(soft, hard, &b, refine, until);
         if !z.iter().all(|v| v.is_finite()) {
             return Err(KktError::Singular {
                 residual: f64::INFINITY,

@@ -303,6 +303,7 @@ pub fn solve_cached(
                     }
                     return EditError::Conflict {
                         constraints: named,
+                        rigid: Vec::new(),
                         detail: format!(
                             "time warp: their hard rows combine to 0 = {residual:.3e} s"
                         ),
