@@ -911,8 +911,8 @@ pub fn relay(clips: &Path) -> Result<Scene, MotionError> {
 /// facing back towards it (it turns round with its box, as every member does) and turned left by
 /// `36° + 1.5° · g`, so the relay winds inwards; it starts `0.8 s` later.
 /// Its first frame is held where it stands relative to the previous group's last member as that one
-/// takes its box (Eq. 1, soft: weight 30), so the copies form one chain; the first group's start is
-/// pinned hard, and its first hand-over is the scripted drag's handle.
+/// takes its box (Eq. 1, hard), so the copies form one chain; the first group's start is pinned hard,
+/// and its first hand-over is the scripted drag's handle.
 pub fn spiral_relay(clips: &Path) -> Result<Scene, MotionError> {
     let mut b = SceneBuilder::new(clips, "../clips");
     let mut groups: Vec<Vec<usize>> = Vec::new();
@@ -929,11 +929,11 @@ pub fn spiral_relay(clips: &Path) -> Result<Scene, MotionError> {
         let last = b.frames(d) - 1;
         if let Some(prev) = groups.last() {
             // Held where it stands relative to the previous group's last member as that one takes its
-            // box (Eq. 1, soft with weight 30): the copies form one chain. (Hard, 18 links of
-            // relative frames through stationary stretches multiply the condition number past 1e13.)
+            // box (Eq. 1, hard, as Fig. 1 is built): the copies form one chain of 18 hard links
+            // through stationary stretches.
             let pd = prev[3];
             let fr = b.frame(pd, 0, "relay", "receive")?;
-            b.meet_space(members[0], 0, pd, fr, false);
+            b.meet_space(members[0], 0, pd, fr, true);
         }
         // The next group picks its box up facing back along the way (its first member turns round
         // with the box, as every member does), turned a little more each time: a spiral winding in.

@@ -137,6 +137,11 @@ pub enum KktError {
     Factorisation(String),
 }
 
+/// Factorisations with a condition estimate at least this large are probed for refinement that
+/// contracts before they are used (see [`Kkt::refactor`]); below it, four steps of refinement bring any
+/// right-hand side to rounding level.
+pub const PROBE_CONDITION: f64 = 1e9;
+
 /// Steps of iterative refinement of a solve (and of a drag's responses, so that both are the same
 /// linear map of the targets). The factorisation is chosen so that a step cuts the residual at least
 /// fourfold (about a hundredfold on the shipped scenes): four steps take the quasi-definite
@@ -186,9 +191,11 @@ struct HardRank {
 /// rows it is. A row that reduces to (numerically) nothing is dependent: that combination is its
 /// certificate, and at solve time `Σ c_j h_j` says whether the targets agree.
 fn hard_rank(n: usize, hard: &RowMatrix) -> HardRank {
-    use std::collections::{BTreeMap, BTreeSet};
+    use std::cmp::Reverse;
+    use std::collections::BinaryHeap;
     struct Basis {
         pivot: usize,
+        pivot_value: f64,
         row: Vec<(usize, f64)>,
         combo: Vec<(usize, f64)>,
     }
@@ -199,63 +206,106 @@ fn hard_rank(n: usize, hard: &RowMatrix) -> HardRank {
         dependent: Vec::new(),
         is_dependent: vec![false; m],
     };
+    // Dense scratch for the row being reduced (values and which columns are set), reused.
+    let mut value = vec![0.0f64; n];
+    let mut set = vec![false; n];
+    let mut touched: Vec<usize> = Vec::new();
+    let mut combo_value = vec![0.0f64; m];
+    let mut combo_set = vec![false; m];
+    let mut combo_touched: Vec<usize> = Vec::new();
+    let mut queue: BinaryHeap<Reverse<u32>> = BinaryHeap::new();
+    let mut queued = Vec::<bool>::new();
     for r in 0..m {
         let (cols, vals) = hard.row(r);
-        let mut v: BTreeMap<usize, f64> = BTreeMap::new();
+        touched.clear();
         for (&c, &x) in cols.iter().zip(vals) {
-            *v.entry(c).or_insert(0.0) += x;
+            if !set[c] {
+                set[c] = true;
+                touched.push(c);
+            }
+            value[c] += x;
         }
-        let norm = v.values().fold(0.0f64, |a, x| a.max(x.abs()));
-        if norm == 0.0 || !norm.is_finite() {
-            rank.is_dependent[r] = true;
-            rank.dependent.push((r, vec![(r, 1.0)]));
-            continue;
+        let norm = touched.iter().fold(0.0f64, |a, &c| a.max(value[c].abs()));
+        combo_touched.clear();
+        combo_set[r] = true;
+        combo_value[r] = 1.0;
+        combo_touched.push(r);
+        queued.resize(basis.len(), false);
+        for &c in &touched {
+            let p = pivot_of[c];
+            if p != u32::MAX && !queued[p as usize] {
+                queued[p as usize] = true;
+                queue.push(Reverse(p));
+            }
         }
-        let mut combo: BTreeMap<usize, f64> = BTreeMap::new();
-        combo.insert(r, 1.0);
-        let mut queue: BTreeSet<u32> = v
-            .keys()
-            .filter_map(|&c| (pivot_of[c] != u32::MAX).then_some(pivot_of[c]))
-            .collect();
-        while let Some(k) = queue.pop_first() {
+        // Eliminate against the basis in the order it was built: a basis row has zeros at every
+        // earlier pivot, so eliminating pivot k never brings back an earlier one.
+        while let Some(Reverse(k)) = queue.pop() {
+            queued[k as usize] = false;
             let b = &basis[k as usize];
-            let Some(&vp) = v.get(&b.pivot) else { continue };
-            let bp = b
-                .row
-                .iter()
-                .find(|(c, _)| *c == b.pivot)
-                .map_or(1.0, |e| e.1);
-            let f = vp / bp;
+            let vp = value[b.pivot];
+            if vp == 0.0 {
+                continue;
+            }
+            let f = vp / b.pivot_value;
             for &(c, x) in &b.row {
                 if c == b.pivot {
                     continue;
                 }
-                let e = v.entry(c).or_insert(0.0);
-                *e -= f * x;
+                if !set[c] {
+                    set[c] = true;
+                    touched.push(c);
+                }
+                value[c] -= f * x;
                 let p = pivot_of[c];
-                if p != u32::MAX && p > k {
-                    queue.insert(p);
+                if p != u32::MAX && p > k && !queued[p as usize] {
+                    queued[p as usize] = true;
+                    queue.push(Reverse(p));
                 }
             }
-            v.remove(&b.pivot);
+            value[b.pivot] = 0.0;
             for &(j, x) in &b.combo {
-                *combo.entry(j).or_insert(0.0) -= f * x;
+                if !combo_set[j] {
+                    combo_set[j] = true;
+                    combo_touched.push(j);
+                }
+                combo_value[j] -= f * x;
             }
         }
         // Entries at rounding level of the row's own scale are cancellations, not structure.
-        v.retain(|_, x| x.abs() > 1e-14 * norm);
-        let (best, big) = v.iter().fold((usize::MAX, 0.0f64), |(bc, bv), (&c, &x)| {
-            if x.abs() > bv { (c, x.abs()) } else { (bc, bv) }
-        });
-        let combo: Vec<(usize, f64)> = combo.into_iter().filter(|(_, x)| *x != 0.0).collect();
-        if big <= RANK_TOLERANCE * norm {
+        let mut best = (usize::MAX, 0.0f64);
+        let mut row = Vec::new();
+        touched.sort_unstable();
+        for &c in &touched {
+            let x = value[c];
+            if x.abs() > 1e-14 * norm && x.is_finite() {
+                row.push((c, x));
+                if x.abs() > best.1 {
+                    best = (c, x.abs());
+                }
+            }
+            value[c] = 0.0;
+            set[c] = false;
+        }
+        combo_touched.sort_unstable();
+        let mut combo = Vec::with_capacity(combo_touched.len());
+        for &j in &combo_touched {
+            if combo_value[j] != 0.0 {
+                combo.push((j, combo_value[j]));
+            }
+            combo_value[j] = 0.0;
+            combo_set[j] = false;
+        }
+        if norm == 0.0 || !norm.is_finite() || best.1 <= RANK_TOLERANCE * norm {
             rank.is_dependent[r] = true;
             rank.dependent.push((r, combo));
         } else {
-            pivot_of[best] = u32::try_from(basis.len()).unwrap_or(u32::MAX - 1);
+            pivot_of[best.0] = u32::try_from(basis.len()).unwrap_or(u32::MAX - 1);
+            let pivot_value = row.iter().find(|(c, _)| *c == best.0).map_or(1.0, |e| e.1);
             basis.push(Basis {
-                pivot: best,
-                row: v.into_iter().collect(),
+                pivot: best.0,
+                pivot_value,
+                row,
                 combo,
             });
         }
@@ -357,20 +407,21 @@ impl std::fmt::Debug for Kkt {
 /// Pattern builder: upper-triangle entries `(row ≤ col)` column by column.
 struct PatternBuilder {
     count: Vec<usize>,
-    pairs: Vec<(usize, usize)>,
+    pairs: Vec<(u32, u32)>,
 }
 
 impl PatternBuilder {
-    fn new(size: usize) -> Self {
+    fn new(size: usize, capacity: usize) -> Self {
         Self {
             count: vec![0; size + 1],
-            pairs: Vec::new(),
+            pairs: Vec::with_capacity(capacity),
         }
     }
+    #[allow(clippy::cast_possible_truncation)] // sizes are checked against u32 by the caller
     fn add(&mut self, r: usize, c: usize) {
         let (r, c) = if r <= c { (r, c) } else { (c, r) };
         self.count[c + 1] += 1;
-        self.pairs.push((c, r));
+        self.pairs.push((c as u32, r as u32));
     }
     /// Column pointers and sorted, deduplicated row indices.
     fn finish(self) -> (Vec<usize>, Vec<usize>) {
@@ -382,7 +433,8 @@ impl PatternBuilder {
         let mut raw = vec![0usize; start[size]];
         let mut fill = start.clone();
         for (c, r) in self.pairs {
-            raw[fill[c]] = r;
+            let c = c as usize;
+            raw[fill[c]] = r as usize;
             fill[c] += 1;
         }
         let mut col_ptr = vec![0usize; size + 1];
@@ -446,7 +498,18 @@ impl Kkt {
             }
         }
         let size = n + m + heavy;
-        let mut pb = PatternBuilder::new(size);
+        if u32::try_from(size).is_err() || u32::try_from(soft.col.len() + hard.col.len()).is_err() {
+            return Err(KktError::Factorisation(format!(
+                "{size} unknowns and multipliers are more than this solver indexes"
+            )));
+        }
+        let light_pairs: usize = (0..soft.rows())
+            .map(|r| {
+                let k = soft.row(r).0.len();
+                k * (k + 1) / 2
+            })
+            .sum();
+        let mut pb = PatternBuilder::new(size, light_pairs + hard.col.len() + 4 * size);
         for (r, slot) in slots.iter().enumerate() {
             let (c, _) = soft.row(r);
             match slot {
@@ -466,23 +529,22 @@ impl Kkt {
                 }
             }
         }
-        let gauge_pairs: Vec<(usize, usize, f64)> = match gauge {
-            Some(g) => (0..g.rows())
-                .flat_map(|r| {
+        let mut gauge_pairs: Vec<(usize, usize, f64)> = Vec::new();
+        match gauge {
+            Some(g) => {
+                for r in 0..g.rows() {
                     let (c, v) = g.row(r);
-                    let mut out = Vec::new();
                     for (ia, &a) in c.iter().enumerate() {
                         for (ib, &b) in c.iter().enumerate() {
                             if a <= b {
-                                out.push((a, b, v[ia] * v[ib]));
+                                gauge_pairs.push((a, b, v[ia] * v[ib]));
                             }
                         }
                     }
-                    out
-                })
-                .collect(),
-            None => (0..n).map(|j| (j, j, 1.0)).collect(),
-        };
+                }
+            }
+            None => gauge_pairs.extend((0..n).map(|j| (j, j, 1.0))),
+        }
         for &(a, b, _) in &gauge_pairs {
             pb.add(a, b);
         }
@@ -734,7 +796,11 @@ impl Kkt {
                 continue;
             }
             self.condition = self.estimate_condition();
-            if self.condition.is_finite() && (level == 2 || self.probe(soft, hard)) {
+            // A well-conditioned factorisation refines quickly for certain; only a poorly conditioned
+            // one is probed.
+            if self.condition.is_finite()
+                && (level == 2 || self.condition < PROBE_CONDITION || self.probe(soft, hard))
+            {
                 break;
             }
         }
@@ -850,8 +916,8 @@ impl Kkt {
         );
     }
 
-    /// Hager's estimate of `‖A‖₁ ‖A⁻¹‖₁` (A is symmetric, so `A⁻ᵀ = A⁻¹`): one round (two solves), a
-    /// lower bound that is usually within a small factor of the true value.
+    /// Estimate of `‖A‖₁ ‖A⁻¹‖₁`: the first step of Hager's method, `‖A⁻¹ x‖₁` for `x = 1/size` (one
+    /// solve), a lower bound of `‖A⁻¹‖₁` that is usually within a small factor of it.
     fn estimate_condition(&self) -> f64 {
         let size = self.values_size();
         if size == 0 {
@@ -863,25 +929,7 @@ impl Kkt {
         if !y.iter().all(|v| v.is_finite()) {
             return f64::INFINITY;
         }
-        let mut estimate: f64 = y.iter().map(|v| v.abs()).sum();
-        let mut z: Vec<f64> = y
-            .iter()
-            .map(|v| if *v >= 0.0 { 1.0 } else { -1.0 })
-            .collect();
-        self.solve_raw(&mut z);
-        let (j, zmax) = z.iter().enumerate().fold((0, 0.0f64), |(bj, bv), (j, v)| {
-            if v.abs() > bv { (j, v.abs()) } else { (bj, bv) }
-        });
-        let ztx: f64 = z.iter().zip(&x).map(|(a, b)| a * b).sum();
-        if zmax > ztx {
-            let mut e = vec![0.0; size];
-            e[j] = 1.0;
-            self.solve_raw(&mut e);
-            let norm: f64 = e.iter().map(|v| v.abs()).sum();
-            if norm.is_finite() {
-                estimate = estimate.max(norm);
-            }
-        }
+        let estimate: f64 = y.iter().map(|v| v.abs()).sum();
         estimate * self.norm1
     }
 
@@ -1091,7 +1139,8 @@ impl Kkt {
     }
 
     /// [`Kkt::solve_with`] that stops refining once a step changes the solution by less than
-    /// `10⁻¹²` of its size (at most `refine` steps): cheaper, but not a linear map of the targets.
+    /// `10⁻⁸` of its size (at most `refine` steps; the next step would change it by about `10⁻¹⁰`):
+    /// cheaper, but not a linear map of the targets.
     pub fn solve_converged(
         &self,
         soft: &RowMatrix,
@@ -1101,7 +1150,7 @@ impl Kkt {
         refine: usize,
         check: bool,
     ) -> Result<(Vec<f64>, Vec<f64>), KktError> {
-        self.solve_inner(soft, soft_rhs, hard, hard_rhs, refine, check, Some(1e-12))
+        self.solve_inner(soft, soft_rhs, hard, hard_rhs, refine, check, Some(1e-8))
     }
 
     #[allow(clippy::too_many_arguments)]
