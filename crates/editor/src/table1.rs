@@ -61,6 +61,8 @@ pub struct Row {
     pub laplacian_median_p95: [f64; 2],
     /// The paper's discrete and Laplacian ms for this example, when it has one.
     pub paper_ms: Option<[f64; 2]>,
+    /// Largest condition estimate of the continuous core's factorisations at the end of the drag.
+    pub condition: f64,
 }
 
 fn median_p95(v: &[f64]) -> [f64; 2] {
@@ -120,6 +122,7 @@ pub fn measure(path: &Path, name: &str) -> anyhow::Result<Row> {
         laplacian_ms.push(t0.elapsed().as_secs_f64() * 1e3);
     }
     edit.editor.end_drag();
+    let condition = edit.editor.result().spatial.condition;
 
     // Discrete evaluation over the same drag (one Algorithm 1 update per target).
     let (mut ed, _, _) = motion_graph::scene_edit::scene_editor(&loaded, &file)?;
@@ -154,6 +157,7 @@ pub fn measure(path: &Path, name: &str) -> anyhow::Result<Row> {
         laplacian_ms,
         apply_ms,
         paper_ms,
+        condition,
     })
 }
 
@@ -163,7 +167,7 @@ pub fn table(rows: &[Row]) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "scene          chars  frames  soft  hard  discrete    changes  discrete ms (p95)   Laplacian ms (p95)  | paper: chars  discrete  Laplacian"
+        "scene          chars  frames  soft  hard  discrete    changes  discrete ms (p95)   Laplacian ms (p95)  condition  | paper: chars  discrete  Laplacian"
     );
     for r in rows {
         let paper = PAPER.iter().find(|p| p.0 == r.scene).map_or_else(
@@ -172,7 +176,7 @@ pub fn table(rows: &[Row]) -> String {
         );
         let _ = writeln!(
             s,
-            "{:<13}  {:>5}  {:>6}  {:>4}  {:>4}  {:>5} ({:>5})  {:>7}  {:>8.2} ({:>7.2})  {:>8.2} ({:>7.2})  {paper}",
+            "{:<13}  {:>5}  {:>6}  {:>4}  {:>4}  {:>5} ({:>5})  {:>7}  {:>8.2} ({:>7.2})  {:>8.2} ({:>7.2})  {:>9.1e}  {paper}",
             r.scene,
             r.characters,
             r.frames,
@@ -185,6 +189,7 @@ pub fn table(rows: &[Row]) -> String {
             r.discrete_median_p95[1],
             r.laplacian_median_p95[0],
             r.laplacian_median_p95[1],
+            r.condition,
         );
     }
     s

@@ -690,8 +690,28 @@ pub struct SpatialStats {
     pub soft_rows: usize,
     /// Number of hard rows (constraints and rigid segments).
     pub hard_rows: usize,
-    /// Largest condition estimate of the factorisations.
+    /// Largest condition estimate of the factorisations (of the equilibrated matrices factored).
     pub condition: f64,
+    /// Hard rows found to be combinations of others and met through them (both phases).
+    pub dependent_rows: usize,
+    /// Soft rows solved in the augmented block instead of the normal equations (both phases).
+    pub heavy_rows: usize,
+    /// Largest quasi-definite regularisation `δ / mean(diag MᵀM)` of the hard rows' block that was
+    /// factored (refinement against the exact system removes it).
+    pub quasi_definite: f64,
+    /// Largest gauge weight `ε_g / mean(diag MᵀM)` factored (likewise removed by refinement; it only
+    /// selects the least-deformation solution where the rows leave freedom).
+    pub gauge: f64,
+}
+
+impl SpatialStats {
+    fn note(&mut self, kkt: &Kkt) {
+        self.condition = self.condition.max(kkt.condition());
+        self.dependent_rows += kkt.dependent_rows();
+        self.heavy_rows += kkt.heavy_rows();
+        self.quasi_definite = self.quasi_definite.max(kkt.quasi_definite());
+        self.gauge = self.gauge.max(kkt.gauge_regularisation());
+    }
 }
 
 /// Spatial side of the editor: structure, cached factorisations and the latest result.
@@ -1833,7 +1853,7 @@ fn solve_component(
     let Some(phase1) = comp.phase1.as_ref() else {
         unreachable!("assembled above")
     };
-    stats.condition = stats.condition.max(phase1.kkt.condition());
+    stats.note(&phase1.kkt);
     // A drag moves a few targets: update the cached solution along the rows' responses (phase 1 is
     // linear in its targets, and only an intermediate: phase 2 re-imposes every hard row exactly).
     let mut incremental = None;
@@ -1987,7 +2007,7 @@ fn solve_component(
     let Some(phase2) = comp.phase2.as_ref() else {
         unreachable!("assembled above")
     };
-    stats.condition = stats.condition.max(phase2.kkt.condition());
+    stats.note(&phase2.kkt);
     // Targets: segments rescaled to their original lengths (Eq. 7) and rigid segments rotated by α.
     let mut soft_t2: Vec<DVec2> =
         Vec::with_capacity(comp.shape2.len() + comp.soft_constraint_rows.len());

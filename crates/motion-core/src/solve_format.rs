@@ -102,8 +102,27 @@ pub struct Solution {
     pub inequality_iterations: usize,
     /// Largest condition estimate of the spatial factorisations.
     pub condition_estimate: f64,
+    /// What the spatial solve regularised and restructured (see `docs/architecture.md`).
+    #[serde(default)]
+    pub numerics: Numerics,
     /// Wall-clock times, milliseconds.
     pub timing_ms: Timings,
+}
+
+/// The spatial solve's numerics: rows it restructured and the regularisation it factored (both removed
+/// from the answer by refinement against the exact system).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Numerics {
+    /// Hard rows that are combinations of others (consistent: met through those).
+    pub dependent_hard_rows: usize,
+    /// Heavy soft rows solved in the augmented block.
+    pub heavy_soft_rows: usize,
+    /// Quasi-definite regularisation of the hard rows' block, relative to the mean diagonal.
+    pub quasi_definite: f64,
+    /// Gauge (least-deformation) weight, relative to the mean diagonal.
+    pub gauge: f64,
+    /// Refinement steps of a solve.
+    pub refinement_steps: usize,
 }
 
 fn ranges(flags: &[bool]) -> Vec<[usize; 2]> {
@@ -277,6 +296,13 @@ impl Solution {
             },
             inequality_iterations: r.inequality_iterations,
             condition_estimate: r.spatial.condition,
+            numerics: Numerics {
+                dependent_hard_rows: r.spatial.dependent_rows,
+                heavy_soft_rows: r.spatial.heavy_rows,
+                quasi_definite: r.spatial.quasi_definite,
+                gauge: r.spatial.gauge,
+                refinement_steps: crate::sparse::REFINE_STEPS,
+            },
             timing_ms: r.timings,
         }
     }

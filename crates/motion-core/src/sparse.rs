@@ -707,10 +707,22 @@ impl Kkt {
         self.heavy
     }
 
-    /// The gauge regularisation `ε_g` of the last factorisation (removed by refinement).
+    /// The gauge regularisation of the last factorisation relative to `mean(diag MᵀM)` (removed by
+    /// refinement).
     #[must_use]
     pub fn gauge_regularisation(&self) -> f64 {
-        self.gauge_eps
+        self.gauge_eps / self.mean
+    }
+
+    /// The quasi-definite regularisation `δ` of the hard rows' block in the last factorisation,
+    /// relative to `mean(diag MᵀM)` (removed by refinement).
+    #[must_use]
+    pub fn quasi_definite(&self) -> f64 {
+        if self.m == 0 {
+            0.0
+        } else {
+            self.static_delta / self.mean
+        }
     }
 
     /// Factors new values with the same pattern (symbolic analysis reused).
