@@ -121,25 +121,32 @@ impl PathSpec {
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Options {
-    /// Smallest time step as a fraction of the original (`h_min = ratio · h`).
+    /// Smallest time step as a fraction of the original (`h_min = ratio · h`; dimensionless, default
+    /// 0.5): Section 4.4's bound, so that no motion plays more than twice as fast.
     pub h_min_ratio: f64,
-    /// Largest time step as a multiple of the original.
+    /// Largest time step as a multiple of the original (dimensionless, default 2): no motion plays
+    /// slower than half speed.
     pub h_max_ratio: f64,
-    /// Detect stationary sub-paths automatically.
+    /// Detect stationary sub-paths automatically (Section 4.2) and keep them rigid.
     pub auto_stationary: bool,
-    /// Ground speed (m/s, averaged over ±5 frames) under which a frame is stationary.
+    /// Ground speed (m/s, averaged over ±5 frames; default 0.2, well below a slow walk's 0.8–1.2 m/s)
+    /// under which a frame is stationary.
     pub stationary_speed: f64,
-    /// Shortest stationary run made rigid, seconds.
+    /// Shortest stationary run made rigid, seconds (default 0.25: shorter pauses are part of a step).
     pub min_stationary_s: f64,
     /// Weight of the second-difference rows of Eq. (7) against the first-difference (segment) rows in
-    /// scale compensation; 0 keeps only segments (Igarashi et al.'s edge fitting), large values approach
-    /// the literal Eq. (7). See the module docs.
+    /// scale compensation (dimensionless, default 4); 0 keeps only segments (Igarashi et al.'s edge
+    /// fitting), large values approach the literal Eq. (7) (heavy rows are solved in the augmented
+    /// block, so any value up to 10⁶ solves). See the module docs.
     pub scale_smoothing: f64,
-    /// Angle jump (degrees) between successive `φ_i` that counts as tangent flipping.
+    /// Angle jump (degrees; default 45, far above a walk's per-frame turn of a few degrees) between
+    /// successive `φ_i` that counts as tangent flipping.
     pub flip_threshold_deg: f64,
-    /// Anchors of a rigid run are widened until at least this far apart, metres.
+    /// Anchors of a rigid run are widened until at least this far apart, metres (default 0.1: far enough
+    /// that their direction, which turns the run, is not set by capture noise of a few millimetres).
     pub anchor_separation: f64,
-    /// Most rounds of the time-warp active set.
+    /// Most rounds of the time-warp active set (count, default 200: each round holds at least one more
+    /// step at a bound, so this bounds the steps held).
     pub max_inequality_iterations: usize,
 }
 
