@@ -60,3 +60,71 @@ fn every_paper_scene_opens_plays_edits_and_undoes() {
         );
     }
 }
+
+#[test]
+fn a_scene_dragged_to_the_end_of_its_script_saves_and_reopens_as_it_was() {
+    // The state a drag reaches is saved by the editor, opened again from the file and solved from
+    // scratch: the paths are the ones the editor showed (the shipped scenes with their discrete editing
+    // where enabled; the 78-character spiral relay is left to the release-build tests).
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/scenes");
+    for name in motion_core::demo_scenes::SCENES
+        .iter()
+        .chain(&motion_core::demo_scenes::MOCAP_SCENES)
+        .filter(|n| **n != "spiral-relay")
+    {
+        let mut s = EditorState::open(&dir.join(format!("{name}.json"))).unwrap();
+        let script = s.scene.scene.script[0].clone();
+        let Constraint::PinPosition {
+            character, frames, ..
+        } = s.scene.scene.constraints[script.constraint].clone()
+        else {
+            panic!("{name}: the script moves a pin");
+        };
+        let k = s.scene.character_index(&character).unwrap();
+        s.apply(Command::BeginDrag {
+            character: k,
+            frame: frames.bounds().0,
+        })
+        .unwrap();
+        for t in &script.targets {
+            s.apply(Command::DragTo { target: *t }).unwrap();
+        }
+        s.apply(Command::EndDrag).unwrap();
+        // Saved beside the original, so that its relative clip paths stay valid.
+        let saved = tempfile::Builder::new()
+            .prefix(".saved-")
+            .suffix(".json")
+            .tempfile_in(&dir)
+            .unwrap();
+        s.save(Some(saved.path())).unwrap();
+        let reopened = motion_core::scene::Scene::load(saved.path())
+            .unwrap_or_else(|e| panic!("{name}: the saved scene does not open: {e}"));
+        let fresh = motion_core::reconstruct::SceneEdit::new(
+            &reopened,
+            motion_core::laplacian::Options::default(),
+            &saved.path().display().to_string(),
+        )
+        .unwrap_or_else(|e| panic!("{name}: the saved scene does not solve: {e}"));
+        let mut worst = 0.0f64;
+        for (j, p) in fresh.editor.result().paths.iter().enumerate() {
+            let shown = s.edited_points(j);
+            assert_eq!(
+                shown.len(),
+                p.points.len(),
+                "{name}: character {j}'s frames"
+            );
+            for (a, b) in shown.iter().zip(&p.points) {
+                worst = worst.max(a.distance(*b));
+            }
+        }
+        println!(
+            "{name}: saved, reopened and solved from scratch within {worst:.1e} m of the editor"
+        );
+        // See tests/solver_core.rs for the relay's weakly held stretch.
+        let tolerance = if *name == "relay" { 2e-4 } else { 1e-6 };
+        assert!(
+            worst < tolerance,
+            "{name}: {worst} m from what the editor showed"
+        );
+    }
+}
