@@ -485,3 +485,13 @@ fn true_contradictions_are_named_and_consistent_redundancy_is_met() {
         "{e:?}"
     );
 }
+
+#[test]
+fn the_editor_types_can_live_in_shared_state() {
+    // An embedding engine keeps the editor in a resource shared across threads (a Bevy resource, an
+    // `Arc<Mutex<_>>` in a tool server): the factorisations' scratch is behind a mutex, not a `RefCell`.
+    fn shareable<T: Send + Sync>() {}
+    shareable::<PathEditor>();
+    shareable::<SceneEdit>();
+    shareable::<motion_core::sparse::Kkt>();
+}

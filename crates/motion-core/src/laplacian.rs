@@ -189,7 +189,9 @@ pub enum EditError {
     },
     /// Hard constraints contradict each other: a combination of their rows (with the rigid rows of
     /// stationary stretches) has a zero left-hand side and a non-zero right-hand side.
-    #[error("hard constraints {constraints:?} conflict ({detail})")]
+    #[error(
+        "hard constraints {constraints:?} conflict (rigid stretches (path, frame) {rigid:?}; {detail})"
+    )]
     Conflict {
         /// The constraints whose rows make up the contradiction.
         constraints: Vec<usize>,
