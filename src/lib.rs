@@ -48,6 +48,35 @@ pub fn shared_bvh_files() -> Vec<PathBuf> {
     files
 }
 
+/// The solver's input for a clip, as a scene builds it: its root path, facings, and the frames with both
+/// feet planted (stationary), with the root path itself.
+#[must_use]
+pub fn path_spec(
+    skeleton: &motion_core::skeleton::Skeleton,
+    clip: &motion_core::Clip,
+) -> (
+    motion_core::laplacian::PathSpec,
+    motion_core::path::RootPath,
+) {
+    use motion_core::path::{PathOptions, RootPath};
+    let rp = RootPath::extract(skeleton, clip, &PathOptions::default());
+    let contacts = motion_core::contact::detect(
+        skeleton,
+        clip,
+        &motion_core::contact::ContactOptions::default(),
+    );
+    let spec = motion_core::laplacian::PathSpec {
+        points: rp.points.clone(),
+        frame_time: clip.frame_time(),
+        t0: 0.0,
+        facings: Some(rp.facings.clone()),
+        planted: Some(contacts.both()),
+        rigid: Vec::new(),
+        steps: None,
+    };
+    (spec, rp)
+}
+
 /// Root paths (at frame time `h`) of the clips the benchmarks build scenes from: every shared captured
 /// clip when `../shared` is present, else the project's own `assets/clips`.
 #[must_use]

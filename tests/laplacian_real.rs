@@ -8,7 +8,7 @@ use motion_core::constraints::{Constraint, Frames, Strength, Target};
 use motion_core::edit::PathEditor;
 use motion_core::io::bvh::{self, BvhOptions};
 use motion_core::laplacian::{Options, PathSpec, rot_left};
-use motion_core::path::{PathOptions, RootPath};
+use motion_core::path::RootPath;
 use motion_core::skeleton::Skeleton;
 
 const H: f64 = 1.0 / 30.0;
@@ -27,19 +27,7 @@ fn load(name: &str, fps: Option<f64>) -> Option<(Skeleton, Clip)> {
 }
 
 fn spec(skel: &Skeleton, clip: &Clip) -> (PathSpec, RootPath) {
-    let rp = RootPath::extract(skel, clip, &PathOptions::default());
-    let contacts =
-        motion_core::contact::detect(skel, clip, &motion_core::contact::ContactOptions::default());
-    let spec = PathSpec {
-        points: rp.points.clone(),
-        frame_time: clip.frame_time(),
-        t0: 0.0,
-        facings: Some(rp.facings.clone()),
-        planted: Some(contacts.both()),
-        rigid: Vec::new(),
-        steps: None,
-    };
-    (spec, rp)
+    troupe::path_spec(skel, clip)
 }
 
 fn hard_pin(path: usize, frame: usize, target: DVec2) -> Constraint {

@@ -39,12 +39,7 @@ fn replay(path: &std::path::Path) -> (LoadedScene, SceneEdit, usize) {
     let loaded = Scene::load(path).unwrap();
     let mut edit = SceneEdit::new(&loaded, Options::default(), &file).unwrap();
     let script = loaded.scene.script[0].clone();
-    let index = edit
-        .paths
-        .scene_index
-        .iter()
-        .position(|&i| i == script.constraint)
-        .unwrap();
+    let index = edit.paths.solver_index(script.constraint).unwrap();
     edit.editor.begin_drag(index).unwrap();
     for t in &script.targets {
         edit.editor

@@ -12,7 +12,6 @@ use motion_core::constraints::{Constraint, Frames, Strength, Target};
 use motion_core::edit::PathEditor;
 use motion_core::io::bvh::{self, BvhOptions};
 use motion_core::laplacian::{EditError, Options, PathSpec};
-use motion_core::path::{PathOptions, RootPath};
 use motion_core::reconstruct::SceneEdit;
 use motion_core::scene::{self, LoadedScene, Scene};
 
@@ -114,12 +113,7 @@ fn a_drag_equals_a_fresh_solve_of_the_state_it_reaches() {
         let script = loaded.scene.script[0].clone();
         let big = loaded.characters.len() > 20;
         let mut edit = SceneEdit::new(&loaded, Options::default(), &file).unwrap();
-        let index = edit
-            .paths
-            .scene_index
-            .iter()
-            .position(|&i| i == script.constraint)
-            .unwrap();
+        let index = edit.paths.solver_index(script.constraint).unwrap();
         edit.editor.begin_drag(index).unwrap();
         let n = script.targets.len();
         let mut worst = (0.0f64, 0.0f64);
@@ -166,21 +160,7 @@ fn load(name: &str) -> Option<PathSpec> {
     let dir = troupe::shared_dir()?;
     let imp = bvh::read_file(&dir.join("mocap").join(name), &BvhOptions::default()).unwrap();
     let clip = imp.clip.resampled(H).unwrap();
-    let rp = RootPath::extract(&imp.skeleton, &clip, &PathOptions::default());
-    let contacts = motion_core::contact::detect(
-        &imp.skeleton,
-        &clip,
-        &motion_core::contact::ContactOptions::default(),
-    );
-    Some(PathSpec {
-        points: rp.points.clone(),
-        frame_time: clip.frame_time(),
-        t0: 0.0,
-        facings: Some(rp.facings.clone()),
-        planted: Some(contacts.both()),
-        rigid: Vec::new(),
-        steps: None,
-    })
+    Some(troupe::path_spec(&imp.skeleton, &clip).0)
 }
 
 fn pin(path: usize, frame: usize, target: DVec2, strength: Strength) -> Constraint {

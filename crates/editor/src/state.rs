@@ -1811,9 +1811,7 @@ impl EditorState {
     fn solver_index(&self, scene_index: usize) -> Result<usize, String> {
         self.edit
             .paths
-            .scene_index
-            .iter()
-            .position(|&s| s == scene_index)
+            .solver_index(scene_index)
             .ok_or_else(|| format!("constraint {scene_index} is not a path constraint"))
     }
 

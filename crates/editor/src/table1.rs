@@ -106,9 +106,7 @@ pub fn measure(path: &Path, name: &str) -> anyhow::Result<Row> {
     )?;
     let index = edit
         .paths
-        .scene_index
-        .iter()
-        .position(|&i| i == script.constraint)
+        .solver_index(script.constraint)
         .with_context(|| format!("{file}: script[0].constraint: not a path constraint"))?;
     edit.editor
         .begin_drag(index)

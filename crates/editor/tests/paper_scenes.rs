@@ -10,6 +10,29 @@ use glam::DVec2;
 use motion_core::scene::Constraint;
 use troupe_editor::state::{Command, EditorState};
 
+/// Drags the scene's scripted pin through `targets` as one drag; returns its character and frame.
+fn drag_script(s: &mut EditorState, targets: &[[f64; 2]]) -> (usize, usize) {
+    let script = &s.scene.scene.script[0];
+    let Constraint::PinPosition {
+        character, frames, ..
+    } = s.scene.scene.constraints[script.constraint].clone()
+    else {
+        panic!("{}: the script moves a pin", s.scene.scene.name);
+    };
+    let k = s.scene.character_index(&character).unwrap();
+    let frame = frames.bounds().0;
+    s.apply(Command::BeginDrag {
+        character: k,
+        frame,
+    })
+    .unwrap();
+    for t in targets {
+        s.apply(Command::DragTo { target: *t }).unwrap();
+    }
+    s.apply(Command::EndDrag).unwrap();
+    (k, frame)
+}
+
 #[test]
 fn every_paper_scene_opens_plays_edits_and_undoes() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/scenes");
@@ -26,24 +49,8 @@ fn every_paper_scene_opens_plays_edits_and_undoes() {
         s.apply(Command::Play(false)).unwrap();
         // Drags the scripted handle through the first third of its script.
         let script = s.scene.scene.script[0].clone();
-        let Constraint::PinPosition {
-            character, frames, ..
-        } = s.scene.scene.constraints[script.constraint].clone()
-        else {
-            panic!("{name}: the script moves a pin");
-        };
-        let k = s.scene.character_index(&character).unwrap();
-        let frame = frames.bounds().0;
-        s.apply(Command::BeginDrag {
-            character: k,
-            frame,
-        })
-        .unwrap();
         let steps = &script.targets[..script.targets.len() / 3];
-        for t in steps {
-            s.apply(Command::DragTo { target: *t }).unwrap();
-        }
-        s.apply(Command::EndDrag).unwrap();
+        let (k, frame) = drag_script(&mut s, steps);
         let last = steps[steps.len() - 1];
         let at = s.edited_points(k)[frame];
         assert!(
@@ -74,22 +81,7 @@ fn a_scene_dragged_to_the_end_of_its_script_saves_and_reopens_as_it_was() {
     {
         let mut s = EditorState::open(&dir.join(format!("{name}.json"))).unwrap();
         let script = s.scene.scene.script[0].clone();
-        let Constraint::PinPosition {
-            character, frames, ..
-        } = s.scene.scene.constraints[script.constraint].clone()
-        else {
-            panic!("{name}: the script moves a pin");
-        };
-        let k = s.scene.character_index(&character).unwrap();
-        s.apply(Command::BeginDrag {
-            character: k,
-            frame: frames.bounds().0,
-        })
-        .unwrap();
-        for t in &script.targets {
-            s.apply(Command::DragTo { target: *t }).unwrap();
-        }
-        s.apply(Command::EndDrag).unwrap();
+        drag_script(&mut s, &script.targets);
         // Saved beside the original, so that its relative clip paths stay valid.
         let saved = tempfile::Builder::new()
             .prefix(".saved-")

@@ -41,7 +41,7 @@
 use glam::DVec2;
 
 use crate::constraints::{Constraint, Frames, Strength};
-use crate::sparse::{Kkt, KktError, RowMatrix};
+use crate::sparse::{Kkt, KktError, Refine, RowMatrix};
 
 /// Root of `x` in a union-find forest (with path halving).
 pub(crate) fn union_find_root(parent: &mut [usize], mut x: usize) -> usize {
@@ -1752,9 +1752,8 @@ impl Phase {
         soft_targets: &[DVec2],
         hard_targets: &[DVec2],
         base: &Based,
-        refine: usize,
+        refine: Refine,
         check: bool,
-        linear: bool,
     ) -> Result<Vec<f64>, KktError> {
         let mut soft_rhs = base.soft.clone();
         for (r, t) in soft_targets.iter().enumerate() {
@@ -1767,14 +1766,9 @@ impl Phase {
             hard_rhs[2 * r] = t.x - hard_rhs[2 * r];
             hard_rhs[2 * r + 1] = t.y - hard_rhs[2 * r + 1];
         }
-        let solved = if linear {
-            self.kkt
-                .solve_with(&self.soft, &soft_rhs, &self.hard, &hard_rhs, refine, check)
-        } else {
-            self.kkt
-                .solve_converged(&self.soft, &soft_rhs, &self.hard, &hard_rhs, refine, check)
-        };
-        solved.map(|(x, _)| x)
+        self.kkt
+            .solve_with(&self.soft, &soft_rhs, &self.hard, &hard_rhs, refine, check)
+            .map(|(x, _)| x)
     }
 
     /// Row values `M p` of the soft rows at stacked `p`, divided by their weights, as 2-vectors.
@@ -1910,8 +1904,7 @@ fn solve_component(
             &soft_t1,
             &hard_t1,
             &phase1.at(&x0),
-            crate::sparse::REFINE_STEPS,
-            true,
+            Refine::Fixed(crate::sparse::REFINE_STEPS),
             true,
         ) {
             Ok(x) => {
@@ -2101,13 +2094,12 @@ fn solve_component(
                 &soft_t2,
                 &hard_t2,
                 &at_bar,
-                if last {
+                Refine::Converged(if last {
                     2 * crate::sparse::REFINE_STEPS
                 } else {
                     0
-                },
+                }),
                 last,
-                false,
             )
             .map_err(|e| scale_error(comp, &e))?;
         hat = add_displacement(&comp.layout, &comp.paths, &bar, &x2);

@@ -31,6 +31,13 @@ pub struct ScenePaths {
 }
 
 impl ScenePaths {
+    /// The solver constraint that scene constraint `scene` became (`None` when it is not a path or time
+    /// constraint, e.g. an end effector, which full-body refinement handles).
+    #[must_use]
+    pub fn solver_index(&self, scene: usize) -> Option<usize> {
+        self.scene_index.iter().position(|&s| s == scene)
+    }
+
     /// Builds the paths and constraints of `scene` (end-effector constraints are left to full-body
     /// refinement and do not appear here).
     pub fn new(scene: &LoadedScene, file: &str) -> Result<Self, MotionError> {

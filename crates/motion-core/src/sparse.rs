@@ -1,28 +1,27 @@
-//! Equality-constrained sparse least squares through the KKT system of Eq. (6) and Eq. (9).
+//! Equality-constrained sparse least squares through the KKT systems of Eqs. (6), (7) and (9).
 //!
-//! Given soft rows `M x ≈ m` (already multiplied by their weights) and hard rows `H x = h`, we solve
+//! Given soft rows `M x ≈ m` (already multiplied by their weights) and hard rows `H x = h`, [`Kkt`]
+//! minimises `‖M x − m‖²` subject to `H x = h` without the failure modes of plain normal equations
+//! (see `docs/architecture.md`, "The numerical core"):
 //!
-//! $$\begin{pmatrix} M^\top M + \varepsilon I & H^\top \\ H & 0 \end{pmatrix}
-//!   \begin{pmatrix} x \\ \lambda \end{pmatrix} = \begin{pmatrix} M^\top m \\ h \end{pmatrix}$$
+//! - the hard rows' numerical rank is found first ([`hard_rank`]): a dependent row is dropped from the
+//!   factored matrix and its certificate `Σ c_j h_j` checked at each solve, so consistent redundancy is
+//!   met exactly and a conflict is reported with exactly the rows that contradict each other;
+//! - hard rows are equilibrated and enter a quasi-definite block `−δ I` ([`QUASI_DEFINITE`]), factored
+//!   stably by faer's sparse `LDLᵀ` (AMD ordering, supernodal when it pays, dynamic regularisation told
+//!   the expected pivot signs);
+//! - heavy soft rows ([`HEAVY_ROW`]) stay out of `MᵀM`, in the augmented block;
+//! - freedoms no row fixes are resolved by a small gauge term ([`GAUGE_WEIGHT`]; least deformation
+//!   with the caller's rows), not by a Tikhonov term on `x`;
+//! - every solve is refined against the exact, unregularised system, with residuals formed from `M`
+//!   and `H` (never from the assembled `MᵀM`, whose condition number is squared) — a fixed number of
+//!   steps ([`Refine::Fixed`]) where solutions are combined along responses.
 //!
-//! The matrix is symmetric and quasi-definite: positive definite in the `x` block, negative in the
-//! multipliers' Schur complement. We factor it as `L D Lᵀ` with faer's sparse Cholesky (AMD ordering,
-//! supernodal when it pays), with faer's dynamic regularisation told the expected sign of every pivot:
-//! a pivot that comes out tiny or of the wrong sign — a hard row that repeats others, such as two pins
-//! inside one rigid segment — is replaced by `±δ` instead of breaking the factorisation. Two steps of
-//! iterative refinement against the *exact* system, with residuals formed from `M` and `H` (never from the
-//! assembled `MᵀM`, whose condition number is squared), then remove the regularisation's error. A hard
-//! row that is redundant but consistent is thus met exactly, and one that contradicts the others is
-//! caught by its residual: [`Kkt::solve`] checks every hard row and reports a singular system.
-//!
-//! The small Tikhonov term `ε = 10^{-10} · mean(diag MᵀM)` makes the `x` block definite in directions
-//! no row determines (a path held by a single pin translates, and the regularisation picks the smallest
-//! such move), without changing a determined answer measurably. Callers solve for *displacements* from
-//! the original data, so `x = 0` answers an unchanged problem and rounding scales with the edit.
-//!
-//! The pattern and its symbolic analysis are built once per sparsity structure; a numeric factorisation
-//! once per set of coefficients; every new right-hand side costs one forward and back substitution per
-//! refinement step. After each factorisation we estimate the 1-norm condition number (Hager's method).
+//! Callers solve for *displacements* from the original data, so `x = 0` answers an unchanged problem
+//! and rounding scales with the edit. The pattern and its symbolic analysis are built once per
+//! sparsity structure, a numeric factorisation once per set of coefficients; every new right-hand side
+//! costs one forward and back substitution per refinement step. After each factorisation the 1-norm
+//! condition number is estimated (the first step of Hager's method).
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::cholesky::ldlt::factor::LdltRegularization;
 use faer::sparse::linalg::cholesky::{
@@ -138,8 +137,8 @@ pub enum KktError {
 }
 
 /// Factorisations with a condition estimate at least this large are probed for refinement that
-/// contracts before they are used (see [`Kkt::refactor`]); below it, four steps of refinement bring any
-/// right-hand side to rounding level.
+/// contracts before they are used (see [`Kkt::refactor`]); below it the probe is skipped as a matter of
+/// cost (the discrete evaluations factor thousands of small, well-conditioned systems).
 pub const PROBE_CONDITION: f64 = 1e9;
 
 /// Steps of iterative refinement of a solve (and of a drag's responses, so that both are the same
@@ -147,6 +146,20 @@ pub const PROBE_CONDITION: f64 = 1e9;
 /// fourfold (about a hundredfold on the shipped scenes): four steps take the quasi-definite
 /// regularisation's error below rounding.
 pub const REFINE_STEPS: usize = 4;
+
+/// A [`Refine::Converged`] solve stops once a step changes the solution by less than this fraction of
+/// its size (the next step would change it by about a hundredth of that on the shipped scenes).
+pub const CONVERGED: f64 = 1e-8;
+
+/// How a solve refines against the exact system.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Refine {
+    /// Exactly this many steps: the solve is one linear map of the targets, which is what a solution
+    /// updated along [`Kkt::response`]s (a drag) must equal.
+    Fixed(usize),
+    /// At most this many steps, stopping at [`CONVERGED`]: cheaper, not a linear map of the targets.
+    Converged(usize),
+}
 
 /// Largest hard-row residual accepted, relative to `max(1, |h|∞)`.
 pub const HARD_TOLERANCE: f64 = 1e-9;
@@ -169,11 +182,12 @@ pub const GAUGE_WEIGHT: f64 = 1e-8;
 /// second differences at a large `scale_smoothing`).
 pub const HEAVY_ROW: f64 = 1e4;
 
-/// When the factorisation with the exact zero block of the hard rows fails or is beyond double
-/// precision (condition estimate ≥ 10¹³), that block becomes `−QUASI_DEFINITE · mean(diag MᵀM) · I`
-/// (rows scaled to norm `mean`), which makes the matrix quasi-definite: its `LDLᵀ` exists for every
-/// symmetric order and is stable (Vanderbei 1995). Refinement against the exact system removes the perturbation at a rate of about
-/// `QUASI_DEFINITE / σ²` per step for a hard row whose Schur complement is `σ² · mean`.
+/// The independent hard rows' block of the factored matrix is `−δ I` with
+/// `δ = QUASI_DEFINITE · mean(diag MᵀM)` (rows scaled to norm `mean`), which makes the matrix
+/// quasi-definite: its `LDLᵀ` exists for every symmetric order and is stable (Vanderbei 1995), where the
+/// exact zero block met tiny pivots in AMD's order. Refinement against the exact system removes the
+/// perturbation at a rate of about `QUASI_DEFINITE / σ²` per step for a hard row whose Schur complement
+/// is `σ² · mean`; [`Kkt::refactor`] escalates `δ` when a probe says refinement does not contract.
 pub const QUASI_DEFINITE: f64 = 1e-8;
 
 /// The hard rows' numerical rank: which rows are combinations of earlier ones, and how.
@@ -365,10 +379,11 @@ pub struct Kkt {
     multiplier_diag: Vec<usize>,
     /// Row scale of every multiplier-block row (0 for a dependent hard row).
     row_scale: Vec<f64>,
-    /// Diagonal value of every multiplier-block row as factored without static regularisation.
+    /// Diagonal value of every multiplier-block row as factored (`−δ` for an independent hard row,
+    /// `−mean` for a dependent one, `−s²` for a heavy soft row).
     row_diag: Vec<f64>,
     rank: HardRank,
-    /// `δ > 0` when the last factorisation needed the hard rows' block set to `−δ I`.
+    /// The `δ` of the hard rows' block `−δ I` in the last factorisation.
     static_delta: f64,
     soft_pattern: RowMatrix,
     hard_pattern: RowMatrix,
@@ -1067,65 +1082,58 @@ impl Kkt {
                 Slot::Heavy(q) => b[n + m + q] = self.row_scale[m + q],
             }
         }
-        let mut z = self.refined(soft, hard, &b, REFINE_STEPS);
+        let mut z = self.refined(soft, hard, &b, Refine::Fixed(REFINE_STEPS));
         z.truncate(n);
         z
     }
 
-    /// Solves `K₀ z = b` with the factorisation and `steps` steps of iterative refinement against the
-    /// exact system `K₀`.
-    fn refined(&self, soft: &RowMatrix, hard: &RowMatrix, b: &[f64], steps: usize) -> Vec<f64> {
-        self.refined_until(soft, hard, b, steps, None)
-    }
-
-    /// [`Kkt::refined`], stopping early once a step changes the solution by less than `until` of its
-    /// size (no longer a linear map of `b`: for solves that are not combined along responses).
-    fn refined_until(
-        &self,
-        soft: &RowMatrix,
-        hard: &RowMatrix,
-        b: &[f64],
-        steps: usize,
-        until: Option<f64>,
-    ) -> Vec<f64> {
+    /// Solves `K₀ z = b` with the factorisation and iterative refinement against the exact system `K₀`.
+    ///
+    /// [`Refine::Fixed`] takes its steps whatever the residual does on the way: the solve is then one
+    /// fixed linear map of `b`, so a solution updated along refined responses (a drag) is the fresh
+    /// solve of the same targets to rounding. Only a diverging refinement (which the factorisation's
+    /// probe rules out) stops early, undoing its last step.
+    fn refined(&self, soft: &RowMatrix, hard: &RowMatrix, b: &[f64], refine: Refine) -> Vec<f64> {
+        let (steps, until) = match refine {
+            Refine::Fixed(k) => (k, None),
+            Refine::Converged(k) => (k, Some(CONVERGED)),
+        };
         let mut z = b.to_vec();
         self.solve_raw(&mut z);
         if steps == 0 {
             return z;
         }
-        // Exactly `steps` steps, whatever the residual does on the way: the solve is then one fixed
-        // linear map of `b`, so a solution updated along refined responses (a drag) is the fresh solve
-        // of the same targets to rounding. Only a diverging refinement (which the factorisation's probe
-        // rules out) stops early, at its best iterate.
-        let mut r = vec![0.0; z.len()];
         let norm = |v: &[f64]| v.iter().fold(0.0f64, |a, x| a.max(x.abs()));
-        self.residual(soft, hard, b, &z, &mut r);
-        let mut best = norm(&r);
-        let mut best_z: Option<Vec<f64>> = None;
+        let mut d = vec![0.0; z.len()];
+        self.residual(soft, hard, b, &z, &mut d);
+        let mut best = norm(&d);
+        let mut r = vec![0.0; z.len()];
         for _ in 0..steps {
-            self.solve_raw(&mut r);
-            let change = norm(&r[..self.n]);
-            for (s, d) in z.iter_mut().zip(&r) {
-                *s += d;
+            self.solve_raw(&mut d);
+            let change = norm(&d[..self.n]);
+            for (s, x) in z.iter_mut().zip(&d) {
+                *s += x;
             }
             if until.is_some_and(|u| change <= u * norm(&z[..self.n])) {
-                return z;
+                break;
             }
             self.residual(soft, hard, b, &z, &mut r);
             let res = norm(&r);
             if !res.is_finite() || res > 1e3 * best {
-                return best_z.unwrap_or(z);
-            }
-            if res > best && best_z.is_none() {
-                best_z = Some(z.clone());
+                for (s, x) in z.iter_mut().zip(&d) {
+                    *s -= x;
+                }
+                break;
             }
             best = best.min(res);
+            std::mem::swap(&mut d, &mut r);
         }
         z
     }
 
     /// Solves for `x` (length n) and the hard rows' multipliers (length m), refined against the exact
-    /// system, then checks every hard row. `soft_rhs` are the weighted targets of the soft rows.
+    /// system ([`REFINE_STEPS`] steps), then checks every hard row. `soft_rhs` are the weighted targets
+    /// of the soft rows.
     pub fn solve(
         &self,
         soft: &RowMatrix,
@@ -1133,63 +1141,33 @@ impl Kkt {
         hard: &RowMatrix,
         hard_rhs: &[f64],
     ) -> Result<(Vec<f64>, Vec<f64>), KktError> {
-        self.solve_with(soft, soft_rhs, hard, hard_rhs, REFINE_STEPS, true)
+        self.solve_with(
+            soft,
+            soft_rhs,
+            hard,
+            hard_rhs,
+            Refine::Fixed(REFINE_STEPS),
+            true,
+        )
     }
 
-    /// [`Kkt::solve`] with `refine` steps of iterative refinement, checking the hard rows (and
-    /// the consistency of dependent ones, before solving) if `check`.
+    /// [`Kkt::solve`] with the given refinement, checking the hard rows (and the consistency of
+    /// dependent ones, before solving) if `check`.
     pub fn solve_with(
         &self,
         soft: &RowMatrix,
         soft_rhs: &[f64],
         hard: &RowMatrix,
         hard_rhs: &[f64],
-        refine: usize,
+        refine: Refine,
         check: bool,
-    ) -> Result<(Vec<f64>, Vec<f64>), KktError> {
-        self.solve_inner(soft, soft_rhs, hard, hard_rhs, refine, check, None)
-    }
-
-    /// [`Kkt::solve_with`] that stops refining once a step changes the solution by less than
-    /// `10⁻⁸` of its size (at most `refine` steps; the next step would change it by about `10⁻¹⁰`):
-    /// cheaper, but not a linear map of the targets.
-    pub fn solve_converged(
-        &self,
-        soft: &RowMatrix,
-        soft_rhs: &[f64],
-        hard: &RowMatrix,
-        hard_rhs: &[f64],
-        refine: usize,
-        check: bool,
-    ) -> Result<(Vec<f64>, Vec<f64>), KktError> {
-        self.solve_inner(soft, soft_rhs, hard, hard_rhs, refine, check, Some(1e-8))
-    }
-
-    #[allow(clippy::too_many_arguments)]
-    fn solve_inner(
-        &self,
-        soft: &RowMatrix,
-        soft_rhs: &[f64],
-        hard: &RowMatrix,
-        hard_rhs: &[f64],
-        refine: usize,
-        check: bool,
-        until: Option<f64>,
     ) -> Result<(Vec<f64>, Vec<f64>), KktError> {
         let (n, m) = (self.n, self.m);
         if check {
             self.check_consistency(hard_rhs)?;
         }
         let b = self.rhs(soft_rhs, hard_rhs);
-        let scale = hard_rhs.iter().fold(1.0f64, |a, v| a.max(v.abs()));
-        let worst_of = |z: &[f64]| {
-            hard.mul(&z[..n])
-                .iter()
-                .zip(hard_rhs)
-                .map(|(a, b)| (a - b).abs())
-                .fold(0.0, f64::max)
-        };
-        let z = self.refined_until(soft, hard, &b, refine, until);
+        let z = self.refined(soft, hard, &b, refine);
         if !z.iter().all(|v| v.is_finite()) {
             return Err(KktError::Singular {
                 residual: f64::INFINITY,
@@ -1197,7 +1175,13 @@ impl Kkt {
             });
         }
         if check {
-            let worst = worst_of(&z);
+            let scale = hard_rhs.iter().fold(1.0f64, |a, v| a.max(v.abs()));
+            let worst = hard
+                .mul(&z[..n])
+                .iter()
+                .zip(hard_rhs)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
             if worst.is_nan() || worst > HARD_TOLERANCE * scale {
                 return Err(KktError::Singular {
                     residual: worst,
