@@ -133,16 +133,10 @@ fn a_drag_equals_a_fresh_solve_of_the_state_it_reaches() {
             set_pin(&mut loaded, script.constraint, *t);
             let fresh = SceneEdit::new(&loaded, Options::default(), &file).unwrap();
             let (ds, dt) = largest_difference(edit.editor.result(), fresh.editor.result());
-            // The relay's D walks on alone from its hand-over after a slow stretch whose shape rows
-            // hold the rest of its path only weakly (condition estimate 1.5e11): rounding there
-            // leaves the drag 8e-5 m from the fresh solve; every other scene agrees to 5e-8 m.
-            let tolerance = if file.ends_with("relay.json") && !file.contains("mocap") {
-                2e-4
-            } else {
-                1e-6
-            };
+            // Measured: 0 m and 0 s on every scene — a drag step solves phase 1 in full, with the
+            // same fixed refinement as a fresh solve, so both compute the same map bit for bit.
             assert!(
-                ds < tolerance && dt < 1e-6,
+                ds < 1e-6 && dt < 1e-6,
                 "{file} step {step}: the drag is {ds:.2e} m / {dt:.2e} s from a fresh solve"
             );
             worst = (worst.0.max(ds), worst.1.max(dt));
@@ -280,12 +274,13 @@ fn moving_every_target_rigidly_moves_the_result_rigidly() {
         vec![ma.clone(), mb.clone()],
         constraints(0, &a.points, &b.points, r, t),
     );
-    // Measured: 1e-14 m for A; 1.8e-8 m for B, whose facing-relative rows are relinearised in two
-    // rounds (the same with ten refinement steps instead of four: not a convergence error).
+    // Measured: 7e-15 m for A, 1.4e-14 m for B. (B's walk-in once hung on its standing run by one
+    // point, free to turn about it: the gauge chose its turn, and rounding in that choice left
+    // 1.8e-8 m. A shape row on each end of a run now carries the run's turn into its neighbours.)
     for k in 0..2 {
         let d = rigid_departure(&moved[k], &base[k], r, t);
         println!("path {k}: rotated problem departs {d:.2e} m from the rotated answer");
-        assert!(d < 1e-7, "path {k}: {d} m");
+        assert!(d < 1e-9, "path {k}: {d} m");
     }
     // Two identical, independent groups.
     let far = DVec2::new(40.0, 25.0);
@@ -299,12 +294,11 @@ fn moving_every_target_rigidly_moves_the_result_rigidly() {
     let mut cs = constraints(0, &a.points, &b.points, DMat2::IDENTITY, DVec2::ZERO);
     cs.extend(constraints(2, &a.points, &b.points, DMat2::IDENTITY, far));
     let both = solve(vec![a.clone(), b.clone(), shifted(&a), shifted(&b)], cs);
-    // Measured: 3e-14 m for A, 4e-9 m for B (rounding of coordinates 47 m from the origin through B's
-    // facing-relative rows at its standing handshake).
+    // Measured: 1.8e-13 m for A, 2.0e-13 m for B (coordinates 47 m from the origin).
     for k in 0..2 {
         let d = rigid_departure(&both[k + 2], &both[k], DMat2::IDENTITY, far);
         println!("group copy, path {k}: {d:.2e} m from the original group");
-        assert!(d < 2e-8, "copy of path {k}: {d} m");
+        assert!(d < 1e-9, "copy of path {k}: {d} m");
         let d0 = rigid_departure(&both[k], &base[k], DMat2::IDENTITY, DVec2::ZERO);
         assert!(d0 < 1e-9, "path {k} with a second group beside it: {d0} m");
     }

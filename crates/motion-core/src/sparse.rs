@@ -15,7 +15,7 @@
 //!   with the caller's rows), not by a Tikhonov term on `x`;
 //! - every solve is refined against the exact, unregularised system, with residuals formed from `M`
 //!   and `H` (never from the assembled `MᵀM`, whose condition number is squared) — a fixed number of
-//!   steps ([`Refine::Fixed`]) where solutions are combined along responses.
+//!   steps ([`Refine::Fixed`]) where a drag step must equal a fresh solve bit for bit.
 //!
 //! Callers solve for *displacements* from the original data, so `x = 0` answers an unchanged problem
 //! and rounding scales with the edit. The pattern and its symbolic analysis are built once per
@@ -141,8 +141,8 @@ pub enum KktError {
 /// cost (the discrete evaluations factor thousands of small, well-conditioned systems).
 pub const PROBE_CONDITION: f64 = 1e9;
 
-/// Steps of iterative refinement of a solve (and of a drag's responses, so that both are the same
-/// linear map of the targets). The factorisation is chosen so that a step cuts the residual at least
+/// Steps of iterative refinement of a [`Refine::Fixed`] solve (the same in a drag step and a fresh
+/// solve, so that both are the same linear map of the targets). The factorisation is chosen so that a step cuts the residual at least
 /// fourfold (about a hundredfold on the shipped scenes): four steps take the quasi-definite
 /// regularisation's error below rounding.
 pub const REFINE_STEPS: usize = 4;
@@ -154,8 +154,8 @@ pub const CONVERGED: f64 = 1e-8;
 /// How a solve refines against the exact system.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Refine {
-    /// Exactly this many steps: the solve is one linear map of the targets, which is what a solution
-    /// updated along [`Kkt::response`]s (a drag) must equal.
+    /// Exactly this many steps: the solve is one fixed linear map of the targets, the same in a drag
+    /// step and in a fresh solve of the state it reaches.
     Fixed(usize),
     /// At most this many steps, stopping at [`CONVERGED`]: cheaper, not a linear map of the targets.
     Converged(usize),
@@ -1056,42 +1056,10 @@ impl Kkt {
         Ok(())
     }
 
-    /// How the solution responds to a unit change of soft row `r`'s (weighted) target
-    /// (`hard == false`) or of hard row `r`'s target: the exact response (refined), so that a
-    /// solution updated along responses equals a fresh solve. A dependent hard row has none: its target
-    /// can only move together with the rows it combines.
-    pub fn response(
-        &self,
-        soft: &RowMatrix,
-        hard: &RowMatrix,
-        is_hard: bool,
-        r: usize,
-    ) -> Vec<f64> {
-        let (n, m) = (self.n, self.m);
-        let mut b = vec![0.0; self.values_size()];
-        if is_hard {
-            b[n + r] = self.row_scale[r];
-        } else {
-            match self.slots[r] {
-                Slot::Light => {
-                    let (c, val) = soft.row(r);
-                    for (c, val) in c.iter().zip(val) {
-                        b[*c] += val;
-                    }
-                }
-                Slot::Heavy(q) => b[n + m + q] = self.row_scale[m + q],
-            }
-        }
-        let mut z = self.refined(soft, hard, &b, Refine::Fixed(REFINE_STEPS));
-        z.truncate(n);
-        z
-    }
-
     /// Solves `K₀ z = b` with the factorisation and iterative refinement against the exact system `K₀`.
     ///
     /// [`Refine::Fixed`] takes its steps whatever the residual does on the way: the solve is then one
-    /// fixed linear map of `b`, so a solution updated along refined responses (a drag) is the fresh
-    /// solve of the same targets to rounding. Only a diverging refinement (which the factorisation's
+    /// fixed linear map of `b`, computed the same way in a drag step and in a fresh solve. Only a diverging refinement (which the factorisation's
     /// probe rules out) stops early, undoing its last step.
     fn refined(&self, soft: &RowMatrix, hard: &RowMatrix, b: &[f64], refine: Refine) -> Vec<f64> {
         let (steps, until) = match refine {
