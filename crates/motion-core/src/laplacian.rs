@@ -1135,30 +1135,33 @@ impl SpatialSystem {
                         .term(k, hi, scale2(l, -1.0));
                     soft1.push((row, 1.0));
                 }
-                // A run's own frames carry rigid rows instead of shape rows, so without more the
-                // stretch next to a run would hang on it by one point and turn freely about it (a
-                // walk-in that does not follow its standing run). One shape row centred on each end of
-                // a run, reaching a free frame, carries the run's turn into its neighbours: it is
-                // similarity-invariant, so a run that moves rigidly meets it exactly.
-                if !rr.whole {
-                    for (r, run) in rr.runs.iter().enumerate() {
-                        if rr.anchors[r].is_none() {
-                            continue;
-                        }
-                        let ends = if run[0] == run[1] {
-                            vec![run[0]]
-                        } else {
-                            vec![run[0], run[1]]
-                        };
-                        for f in ends {
-                            if f == 0 || f + 1 >= nk {
-                                continue;
-                            }
-                            if let Some(row) =
-                                boundary_shape_row(pts, k, f, options.anchor_separation.min(1e-3))
-                            {
-                                soft1.push((row, 1.0));
-                            }
+                // A run's own frames carry rigid rows instead of shape rows, so the stretch beside a
+                // run hangs on it by a single point and would turn freely about it (a walk-in that
+                // does not follow its standing run) — unless that side holds the run's anchors, which
+                // tie it already. One shape row centred on such an end of a run, reaching into the free
+                // frames, carries the run's turn into its neighbours; it is similarity-invariant, so a
+                // run that moves rigidly meets it exactly.
+                for (r, run) in rr.runs.iter().enumerate() {
+                    let Some((lo, hi)) = rr.anchors[r] else {
+                        continue;
+                    };
+                    let anchored = |f: usize| f == lo || f == hi;
+                    let mut ends = Vec::with_capacity(2);
+                    if run[0] > 0 && !rr.is_rigid(run[0] - 1) && !anchored(run[0] - 1) {
+                        ends.push(run[0]);
+                    }
+                    if run[1] + 1 < nk
+                        && !rr.is_rigid(run[1] + 1)
+                        && !anchored(run[1] + 1)
+                        && run[1] != run[0]
+                    {
+                        ends.push(run[1]);
+                    }
+                    for f in ends {
+                        if let Some(row) =
+                            boundary_shape_row(pts, k, f, options.anchor_separation.min(1e-3))
+                        {
+                            soft1.push((row, 1.0));
                         }
                     }
                 }
