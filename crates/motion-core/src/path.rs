@@ -138,6 +138,113 @@ fn facing(hips: Option<(usize, usize)>, world: &[DAffine3], path_joint: usize) -
     (g.length() > 1e-9).then(|| heading(g))
 }
 
+/// Shortest chord (metres, on the original path) over which a frame's turn is measured: a frame's own
+/// tangent is a centimetre long where a character walks slowly or reverses, and a bend turns it by
+/// whatever the noise of a few millimetres says, which the body would follow as a twitch.
+pub const TURN_CHORD_M: f64 = 0.1;
+
+/// The turn of every frame from the original path to the new one (radians, continuous along the
+/// path): the heading change of the chord `p_hi − p_lo` around it, widened symmetrically until the
+/// original chord is [`TURN_CHORD_M`] long (a plain central difference wherever the path moves at
+/// walking speed). Frames in `masked` (tangent flips being repaired) take the turn interpolated from
+/// their unmasked neighbours.
+fn chord_turns(old: &[DVec2], new: &[DVec2], masked: &[bool]) -> Vec<f64> {
+    let n = old.len();
+    let mut raw: Vec<Option<f64>> = vec![None; n];
+    let mut prev = 0.0;
+    for i in 0..n {
+        if masked.get(i).copied().unwrap_or(false) || n < 2 {
+            continue;
+        }
+        let (mut lo, mut hi) = (i.saturating_sub(1), (i + 1).min(n - 1));
+        while (old[hi] - old[lo]).length() < TURN_CHORD_M && (lo > 0 || hi + 1 < n) {
+            lo = lo.saturating_sub(1);
+            hi = (hi + 1).min(n - 1);
+        }
+        let (a, b) = (old[hi] - old[lo], new[hi] - new[lo]);
+        if a.length() < 1e-9 || b.length() < 1e-9 {
+            continue;
+        }
+        let t = unwrap_near(heading(b) - heading(a), prev);
+        prev = t;
+        raw[i] = Some(t);
+    }
+    let known: Vec<usize> = (0..n).filter(|&i| raw[i].is_some()).collect();
+    let Some((&first, &last)) = known.first().zip(known.last()) else {
+        return vec![0.0; n];
+    };
+    let mut out = vec![0.0; n];
+    let mut g = 0;
+    for (i, slot) in out.iter_mut().enumerate() {
+        while g < known.len() && known[g] < i {
+            g += 1;
+        }
+        *slot = match raw[i] {
+            Some(t) => t,
+            None if i < first => raw[first].unwrap_or(0.0),
+            None if i > last => raw[last].unwrap_or(0.0),
+            None => {
+                let (a, b) = (known[g - 1], known[g]);
+                let (ta, tb) = (raw[a].unwrap_or(0.0), raw[b].unwrap_or(0.0));
+                ta + (tb - ta) * (i - a) as f64 / (b - a) as f64
+            }
+        };
+    }
+    out
+}
+
+/// How long (seconds) the body's turn takes to pass from a stationary run's rigid turn to the turn of
+/// the path's tangent beside it.
+pub const RUN_BLEND_S: f64 = 0.33;
+
+/// Eases the turns of the free frames beside each rigid run (`alpha[i]` is `Some` on run frames) from
+/// the run's turn to their own over [`RUN_BLEND_S`]: a run turns by its anchors' chord and the frames
+/// beside it by their tangents, which a large bend can set tens of degrees apart — a body that snapped
+/// from one to the other in one frame would spin. Where the two agree (an unedited path) nothing
+/// changes.
+fn blend_into_runs(turn: &mut [f64], alpha: &[Option<f64>], frame_time: f64) {
+    let n = turn.len();
+    let width = ((RUN_BLEND_S / frame_time).round() as usize).max(1);
+    let own = turn.to_vec();
+    // For every free frame: the nearest run frame on each side within `width`, with its turn.
+    let mut weight = vec![0.0f64; n];
+    let mut target = vec![0.0f64; n];
+    for (i, a) in alpha.iter().enumerate() {
+        let Some(a) = *a else { continue };
+        let free = |j: usize| alpha[j].is_none();
+        let mut spread = |j: usize, d: usize| {
+            let w = 1.0 - d as f64 / (width + 1) as f64;
+            if w > weight[j] {
+                weight[j] = w;
+                target[j] = crate::path::unwrap_near(a, own[j]);
+            }
+        };
+        if i + 1 < n && free(i + 1) {
+            for d in 1..=width {
+                let j = i + d;
+                if j >= n || !free(j) {
+                    break;
+                }
+                spread(j, d);
+            }
+        }
+        if i > 0 && free(i - 1) {
+            for d in 1..=width {
+                let Some(j) = i.checked_sub(d) else { break };
+                if !free(j) {
+                    break;
+                }
+                spread(j, d);
+            }
+        }
+    }
+    for j in 0..n {
+        if weight[j] > 0.0 {
+            turn[j] = own[j] + weight[j] * (target[j] - own[j]);
+        }
+    }
+}
+
 fn frame_transform(p: DVec2, yaw: f64) -> DAffine3 {
     DAffine3::from_rotation_translation(DQuat::from_rotation_y(yaw), DVec3::new(p.x, 0.0, p.y))
 }
@@ -244,16 +351,14 @@ impl RootPath {
         for (m, x) in mask.iter_mut().zip(interpolate) {
             *m |= *x;
         }
-        let phi_new = tangent_headings(new_points, &mask, &self.facings);
-        let phi_old = tangent_headings(&self.points, &mask, &self.facings);
-        (0..new_points.len())
-            .map(|i| {
-                let yaw = match rotation.get(i).copied().flatten() {
-                    Some(alpha) => self.facings[i] + alpha,
-                    None => phi_new[i] + (self.facings[i] - phi_old[i]),
-                };
-                frame_transform(new_points[i], yaw) * self.residuals[i]
-            })
+        let n = new_points.len();
+        // The turn of every frame: a rigid run's α, or the turn of the path's chord around it.
+        let alpha: Vec<Option<f64>> = (0..n).map(|i| rotation.get(i).copied().flatten()).collect();
+        let chord = chord_turns(&self.points, new_points, &mask);
+        let mut turn: Vec<f64> = (0..n).map(|i| alpha[i].unwrap_or(chord[i])).collect();
+        blend_into_runs(&mut turn, &alpha, self.frame_time);
+        (0..n)
+            .map(|i| frame_transform(new_points[i], self.facings[i] + turn[i]) * self.residuals[i])
             .collect()
     }
 

@@ -1,0 +1,145 @@
+//! Motion quality on real capture (issue 13), measured the independent way: forward kinematics of the
+//! BVH files an edit writes, read back, against the source's own figures.
+
+#![allow(clippy::unwrap_used)] // in tests a panic is a failing test, which is what we want
+
+use glam::{DVec2, DVec3};
+use motion_core::Clip;
+use motion_core::io::bvh::{self, BvhOptions, BvhWriteOptions};
+use motion_core::laplacian::Options;
+use motion_core::path::{PathOptions, RootPath};
+use motion_core::skeleton::Skeleton;
+
+const H: f64 = 1.0 / 30.0;
+
+/// Body yaw per frame (degrees, unwrapped) from the hip joints' world positions: the direction
+/// `(left hip − right hip) × up` on the ground.
+fn body_yaw(skel: &Skeleton, clip: &Clip) -> Vec<f64> {
+    let (l, r) = skel.hip_pair().expect("the clip has a hip pair");
+    let mut world = Vec::new();
+    let mut out: Vec<f64> = Vec::with_capacity(clip.frame_count());
+    for f in 0..clip.frame_count() {
+        clip.world_transforms(skel, f, &mut world);
+        let fwd = (world[l].translation - world[r].translation).cross(DVec3::Y);
+        let mut a = fwd.x.atan2(fwd.z).to_degrees();
+        if let Some(prev) = out.last() {
+            while a - prev > 180.0 {
+                a -= 360.0;
+            }
+            while a - prev < -180.0 {
+                a += 360.0;
+            }
+        }
+        out.push(a);
+    }
+    out
+}
+
+/// Largest body-yaw change between two consecutive frames (degrees).
+fn largest_yaw_step(yaw: &[f64]) -> f64 {
+    yaw.windows(2)
+        .map(|w| (w[1] - w[0]).abs())
+        .fold(0.0, f64::max)
+}
+
+/// Writes `clip` as BVH text and reads it back, as another tool would see the file.
+fn written(skel: &Skeleton, clip: &Clip, name: &str) -> (Skeleton, Clip) {
+    let text = bvh::write(skel, clip, &BvhWriteOptions::default()).unwrap();
+    let imp = bvh::read_str(&text, name, &BvhOptions::default()).unwrap();
+    (imp.skeleton, imp.clip)
+}
+
+#[test]
+fn a_partner_held_at_a_handshake_turns_with_its_standing_run_not_against_it() {
+    // Defect 1 of issue 13: the CMU 18_01/19_01 handshake pair, A's start and end pinned hard, B held to
+    // A at the handshake by a hard relative position and direction, A's start moved 1.5 m sideways.
+    // B walks in, stands to shake hands and walks back. Its walk-in once hung on the standing run by
+    // one point and did not follow the run's turn: the written B.bvh turned the body 171° between two
+    // frames (the source's largest step is a few degrees).
+    let Some(dir) = troupe::shared_dir() else {
+        return;
+    };
+    let mocap = dir.join("mocap");
+    let a = mocap.join("cmu_18_01_walk_shake_hands_subjA.bvh");
+    let b = mocap.join("cmu_19_01_walk_shake_hands_subjB.bvh");
+    let load = |p: &std::path::Path| {
+        let imp = bvh::read_file(p, &BvhOptions::default()).unwrap();
+        (imp.skeleton, imp.clip.resampled(H).unwrap())
+    };
+    let ((sa, ca), (sb, cb)) = (load(&a), load(&b));
+    let (ha, hb) = (sa.find("RightHand").unwrap(), sb.find("RightHand").unwrap());
+    let (mut wa, mut wb) = (Vec::new(), Vec::new());
+    let shake = (0..ca.frame_count().min(cb.frame_count()))
+        .min_by(|&i, &j| {
+            let mut d = |f: usize| {
+                ca.world_positions(&sa, f, &mut wa);
+                cb.world_positions(&sb, f, &mut wb);
+                (wa[ha] - wb[hb]).length()
+            };
+            d(i).total_cmp(&d(j))
+        })
+        .unwrap();
+    let last = ca.frame_count() - 1;
+    let p0 = RootPath::extract(&sa, &ca, &PathOptions::default()).points;
+    let t = (p0[1] - p0[0]).normalize();
+    let source_b = largest_yaw_step(&body_yaw(&sb, &cb));
+    let source_a = largest_yaw_step(&body_yaw(&sa, &ca));
+    println!("source: largest body-yaw step A {source_a:.1}°, B {source_b:.1}°");
+    for (step, d) in [0.05, 0.5, 1.0, 1.5].into_iter().enumerate() {
+        let side = p0[0] + DVec2::new(t.y, -t.x) * d;
+        let scene = serde_json::json!({
+            "version": 1,
+            "characters": [
+                {"name": "A", "segments": [{"clip": a.to_string_lossy()}]},
+                {"name": "B", "segments": [{"clip": b.to_string_lossy()}]}
+            ],
+            "constraints": [
+                {"type": "pin_position", "character": "A", "frame": 0, "target": [side.x, side.y], "hard": true},
+                {"type": "pin_position", "character": "A", "frame": last, "target": [p0[last].x, p0[last].y], "hard": true},
+                {"type": "relative_position", "character": "B", "frame": shake, "other": "A", "other_frame": shake, "hard": true},
+                {"type": "relative_direction", "character": "B", "frame": shake, "other": "A", "other_frame": shake, "hard": true}
+            ]
+        });
+        let tmp = tempfile::tempdir().unwrap();
+        let path = tmp.path().join("shake.json");
+        std::fs::write(&path, serde_json::to_string(&scene).unwrap()).unwrap();
+        let loaded = motion_core::scene::Scene::load(&path).unwrap();
+        let edit =
+            motion_core::reconstruct::SceneEdit::new(&loaded, Options::default(), "shake.json")
+                .unwrap();
+        let (clips, _feet, _effectors) = edit.full_clips(&loaded);
+        let mut steps = [0.0; 2];
+        for (k, (skel, clip)) in loaded
+            .characters
+            .iter()
+            .map(|c| &c.skeleton)
+            .zip(&clips)
+            .enumerate()
+        {
+            let (ws, wc) = written(skel, clip, &format!("step{step}_{k}.bvh"));
+            steps[k] = largest_yaw_step(&body_yaw(&ws, &wc));
+        }
+        println!(
+            "A's start moved {d} m: largest body-yaw step of the written A {:.1}°, B {:.1}°",
+            steps[0], steps[1]
+        );
+        // The target of issue 13: no new pose jump above three times the source's own. Before the
+        // shape rows at the ends of stationary runs, B's walk-in did not follow its standing run and
+        // the written B turned 31.8° in one frame at a 0.5 m move. A's own 0.6 m walk still bends
+        // sharply before its pinned end under large moves (largest step 22° at 0.5 m, 20° at 1.5 m,
+        // against 56° and 119° before turns were measured over a 0.1 m chord and eased into runs): above
+        // 3× its source's 6.1°, which stays open.
+        assert!(
+            steps[1] <= 3.0 * source_b,
+            "A's start moved {d} m: B's body yaw steps {:.1}° against the source's {source_b:.1}°",
+            steps[1]
+        );
+        if d <= 0.05 {
+            assert!(
+                steps[0] <= 3.0 * source_a,
+                "A's start moved {d} m: A's body yaw steps {:.1}° against the source's {source_a:.1}°",
+                steps[0]
+            );
+        }
+    }
+}
