@@ -152,7 +152,7 @@ fn chord_turns(old: &[DVec2], new: &[DVec2], masked: &[bool]) -> Vec<f64> {
     let n = old.len();
     let mut raw: Vec<Option<f64>> = vec![None; n];
     let mut prev = 0.0;
-    for i in 0..n {
+    for (i, slot) in raw.iter_mut().enumerate() {
         if masked.get(i).copied().unwrap_or(false) || n < 2 {
             continue;
         }
@@ -167,7 +167,7 @@ fn chord_turns(old: &[DVec2], new: &[DVec2], masked: &[bool]) -> Vec<f64> {
         }
         let t = unwrap_near(heading(b) - heading(a), prev);
         prev = t;
-        raw[i] = Some(t);
+        *slot = Some(t);
     }
     let known: Vec<usize> = (0..n).filter(|&i| raw[i].is_some()).collect();
     let Some((&first, &last)) = known.first().zip(known.last()) else {
