@@ -143,3 +143,88 @@ fn a_partner_held_at_a_handshake_turns_with_its_standing_run_not_against_it() {
         }
     }
 }
+
+/// World positions of joint `j` at every frame of `clip`.
+fn joint_track(skel: &Skeleton, clip: &Clip, j: usize) -> Vec<DVec3> {
+    let mut world = Vec::new();
+    (0..clip.frame_count())
+        .map(|f| {
+            clip.world_positions(skel, f, &mut world);
+            world[j]
+        })
+        .collect()
+}
+
+/// Largest move of a joint between two consecutive frames (metres).
+fn largest_step(track: &[DVec3]) -> f64 {
+    track
+        .windows(2)
+        .map(|w| w[0].distance(w[1]))
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn a_splice_carries_a_root_above_the_hips_without_a_teleport() {
+    // Defect 3 of issue 13: in Bandai captures whose travel is on `Hips`, `joint_Root` above it stays at
+    // the source's origin; every splice moved it by metres in one frame while the body stayed
+    // continuous. A scene of three segments of one walk (each join at a similar frame), written as
+    // BVH and read back: the root bone and the hips move no more in one frame than the source's own.
+    let Some(dir) = troupe::shared_dir() else {
+        return;
+    };
+    for name in [
+        "bandai1_walk_normal_001.bvh",
+        "bandai2_walk-turn-left_normal_001.bvh",
+        "bandai1_walk-back_normal_001.bvh",
+    ] {
+        let file = dir.join("mocap").join(name);
+        let src = bvh::read_file(&file, &BvhOptions::default()).unwrap();
+        let (skel, clip) = (src.skeleton, src.clip.resampled(H).unwrap());
+        let n = clip.frame_count();
+        let root = 0;
+        let hips = skel.pelvis();
+        assert_ne!(root, hips, "{name}: the root is above the hips");
+        let src_root = largest_step(&joint_track(&skel, &clip, root));
+        let src_hips = largest_step(&joint_track(&skel, &clip, hips));
+        // Three pieces, each starting a third of the clip further on than the previous one ended.
+        let third = n / 3;
+        let pieces = [
+            (0, third),
+            (third / 2 + third, n),
+            (third / 2, third + third / 2),
+        ];
+        let segments: Vec<serde_json::Value> = pieces
+            .iter()
+            .map(|(a, b)| serde_json::json!({"clip": file.to_string_lossy(), "from": a, "to": b}))
+            .collect();
+        let scene = serde_json::json!({
+            "version": 1,
+            "characters": [{"name": "W", "segments": segments}],
+            "constraints": []
+        });
+        let tmp = tempfile::tempdir().unwrap();
+        let path = tmp.path().join("spliced.json");
+        std::fs::write(&path, serde_json::to_string(&scene).unwrap()).unwrap();
+        let loaded = motion_core::scene::Scene::load(&path).unwrap();
+        let edit =
+            motion_core::reconstruct::SceneEdit::new(&loaded, Options::default(), "spliced.json")
+                .unwrap();
+        let (clips, _feet, _effectors) = edit.full_clips(&loaded);
+        let (ws, wc) = written(&loaded.characters[0].skeleton, &clips[0], "spliced.bvh");
+        let out_root = largest_step(&joint_track(&ws, &wc, 0));
+        let out_hips = largest_step(&joint_track(&ws, &wc, ws.pelvis()));
+        println!(
+            "{name}: largest step of the root {out_root:.3} m (source {src_root:.3}), of the hips \
+             {out_hips:.3} m (source {src_hips:.3}) over {} frames",
+            wc.frame_count()
+        );
+        assert!(
+            out_root <= 3.0 * src_root + 0.01,
+            "{name}: the root bone moves {out_root:.3} m in one frame (source {src_root:.3})"
+        );
+        assert!(
+            out_hips <= 3.0 * src_hips + 0.01,
+            "{name}: the hips move {out_hips:.3} m in one frame (source {src_hips:.3})"
+        );
+    }
+}

@@ -82,8 +82,11 @@ pub fn append_segment(
     };
     let mut part = source.trimmed(start..to)?;
     let b = RootPath::extract(skeleton, &part.trimmed(0..1)?, &opts);
+    // Where the body moves on from `L`'s ground frame to the ground frame of `part`'s frame 0.
+    let advance = target * ground_frame(&a, la).inverse();
     target *= ground_frame(&b, 0).inverse();
     part.transform_root(target);
+    carry_root(skeleton, clip, &mut part, advance);
     if from > 0 {
         blend_join(skeleton, clip, &mut part);
         part = part.trimmed(1..part.frame_count())?;
@@ -91,13 +94,46 @@ pub fn append_segment(
     clip.concatenate(&part)
 }
 
+/// Keeps a root joint above the pelvis continuous across the join (Bandai's `joint_Root`).
+///
+/// The alignment puts the *body* where it belongs; a root above the pelvis comes along wherever the
+/// source had it relative to the body, and in a capture whose travel is on the hips the root stands at
+/// the source's origin all along — every join would move it by metres in one frame, a teleport for
+/// anything that takes root motion from the root bone. The root of `part` is therefore moved by the one
+/// rigid transform `C` that puts its frame 0 where `clip`'s last root stands (moved on by `advance`, the
+/// body's step when the segment continues without a similar frame), and the root's children are
+/// re-expressed under the moved root so that every world transform below it is unchanged.
+fn carry_root(skeleton: &Skeleton, clip: &Clip, part: &mut Clip, advance: DAffine3) {
+    if skeleton.pelvis() == 0 || part.frame_count() == 0 || clip.frame_count() == 0 {
+        return;
+    }
+    let pose = |c: &Clip, f: usize, k: usize| {
+        DAffine3::from_rotation_translation(c.rotations(f)[k], c.translations(f)[k])
+    };
+    let last = clip.frame_count() - 1;
+    let correction = advance * pose(clip, last, 0) * pose(part, 0, 0).inverse();
+    let children: Vec<usize> = skeleton.children(0).collect();
+    for f in 0..part.frame_count() {
+        let old_root = pose(part, f, 0);
+        let new_root = correction * old_root;
+        let reexpress = new_root.inverse() * old_root;
+        for &c in &children {
+            let local = reexpress * pose(part, f, c);
+            part.translations_mut(f)[c] = local.translation;
+            part.rotations_mut(f)[c] = rotation(&local);
+        }
+        part.translations_mut(f)[0] = new_root.translation;
+        part.rotations_mut(f)[0] = rotation(&new_root);
+    }
+}
+
 /// Blends out the pose difference between `clip`'s last frame and `part`'s frame 0 (the two similar
 /// frames, already ground-aligned) over `part`'s next [`BLEND_FRAMES`] frames.
 ///
 /// Joints below the pelvis take the difference of their local rotations. The pelvis takes the difference
 /// of its *world* rotation (tilt and roll: the facing turns already agree) and of its world position
-/// (height), applied above its parent; joints above the pelvis (a stationary root such as Bandai's
-/// `joint_Root`) carry the ground alignment and are not blended.
+/// (height), applied below its parent; joints above the pelvis (a root such as Bandai's `joint_Root`)
+/// carry the ground alignment and [`carry_root`]'s continuity, and are not blended.
 fn blend_join(skeleton: &Skeleton, clip: &Clip, part: &mut Clip) {
     let last = clip.frame_count() - 1;
     let j = clip.joint_count();
@@ -142,8 +178,13 @@ fn blend_join(skeleton: &Skeleton, clip: &Clip, part: &mut Clip) {
                 (slerp_short(DQuat::IDENTITY, *dk, w) * q).normalize()
             };
         }
-        // Joint 0 has no parent: its translation is in world space, and moving it moves the pelvis.
-        part.translations_mut(f)[0] += w * d_pos;
+        // The pelvis' height and position: in world space on a pelvis that is the root; through its
+        // parent's rotation on a pelvis below a root (which then stays where `carry_root` put it).
+        if pelvis == 0 {
+            part.translations_mut(f)[0] += w * d_pos;
+        } else {
+            part.translations_mut(f)[pelvis] += parent_rot.inverse() * (w * d_pos);
+        }
     }
 }
 
