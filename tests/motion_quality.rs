@@ -228,3 +228,70 @@ fn a_splice_carries_a_root_above_the_hips_without_a_teleport() {
         );
     }
 }
+
+#[test]
+fn a_path_that_doubles_back_bends_without_a_full_body_spin() {
+    // Defect 1 of issue 13: on a clip whose path reverses (CMU 01_01 jumps forward and turns around),
+    // dragging the end turned the whole body round in a few frames at the tangent-flip repair. The
+    // start stays pinned, the end moves 0.5 and 1 m to either side and 1.5 and 2 m on along its
+    // tangent (where 3–4 frames are repaired as flips); the written BVH may turn the body no more in
+    // one frame than three times the source's own largest step (8.3°). Measured before turns were
+    // taken over a 0.1 m chord and eased into runs: 36.6° and 77.7° at 1.5 and 2 m; after: 8.1° and
+    // 16.2°. At 2.5 and 3 m on the body still turns 139–140° in one frame, which stays open.
+    let Some(dir) = troupe::shared_dir() else {
+        return;
+    };
+    let file = dir
+        .join("mocap")
+        .join("cmu_01_01_forward_jumps_turn_around.bvh");
+    let imp = bvh::read_file(&file, &BvhOptions::default()).unwrap();
+    let (skel, clip) = (imp.skeleton, imp.clip.resampled(H).unwrap());
+    let source = largest_yaw_step(&body_yaw(&skel, &clip));
+    let p0 = RootPath::extract(&skel, &clip, &PathOptions::default()).points;
+    let last = p0.len() - 1;
+    println!(
+        "source: {} frames, largest body-yaw step {source:.1}°",
+        p0.len()
+    );
+    let t = (p0[last] - p0[last - 5]).normalize_or(DVec2::X);
+    let left = DVec2::new(t.y, -t.x);
+    for (side, d, dir) in [
+        ("left", 0.5, left),
+        ("left", 1.0, left),
+        ("right", 1.0, -left),
+        ("on", 1.5, t),
+        ("on", 2.0, t),
+    ] {
+        let end = p0[last] + dir * d;
+        let scene = serde_json::json!({
+            "version": 1,
+            "characters": [{"name": "J", "segments": [{"clip": file.to_string_lossy()}]}],
+            "constraints": [
+                {"type": "pin_position", "character": "J", "frame": 0, "target": [p0[0].x, p0[0].y], "hard": true},
+                {"type": "pin_position", "character": "J", "frame": last, "target": [end.x, end.y], "hard": true}
+            ]
+        });
+        let tmp = tempfile::tempdir().unwrap();
+        let path = tmp.path().join("jumps.json");
+        std::fs::write(&path, serde_json::to_string(&scene).unwrap()).unwrap();
+        let loaded = motion_core::scene::Scene::load(&path).unwrap();
+        let edit =
+            motion_core::reconstruct::SceneEdit::new(&loaded, Options::default(), "jumps.json")
+                .unwrap();
+        let flipped: usize = edit.editor.result().paths[0]
+            .flipped
+            .iter()
+            .filter(|f| **f)
+            .count();
+        let (clips, _feet, _effectors) = edit.full_clips(&loaded);
+        let (ws, wc) = written(&loaded.characters[0].skeleton, &clips[0], "jumps.bvh");
+        let step = largest_yaw_step(&body_yaw(&ws, &wc));
+        println!(
+            "end moved {d} m {side}: largest body-yaw step {step:.1}° ({flipped} frames repaired as flips)"
+        );
+        assert!(
+            step <= 3.0 * source,
+            "end moved {d} m {side}: the body turns {step:.1}° in one frame (source {source:.1}°)"
+        );
+    }
+}
