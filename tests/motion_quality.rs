@@ -295,3 +295,82 @@ fn a_path_that_doubles_back_bends_without_a_full_body_spin() {
         );
     }
 }
+
+/// Mean horizontal speed (m/s) of joint `j` of `(skel, clip)` over `frames`, from central differences.
+fn mean_speed_on(skel: &Skeleton, clip: &Clip, j: usize, frames: &[usize]) -> f64 {
+    let track = joint_track(skel, clip, j);
+    let n = track.len();
+    let speed = |f: usize| {
+        let (a, b) = (f.saturating_sub(1), (f + 1).min(n - 1));
+        let d = track[b] - track[a];
+        d.x.hypot(d.z) / ((b - a) as f64 * clip.frame_time())
+    };
+    frames.iter().map(|&f| speed(f)).sum::<f64>() / frames.len().max(1) as f64
+}
+
+#[test]
+fn a_stretched_walk_keeps_its_feet_planted_on_every_stance() {
+    // Defect 4 of issue 13: a stance a few centimetres above the clip's usual floor was never found
+    // as a contact, so refinement never planted it and the stretched walk skated there. CMU 02_01's
+    // left foot is such a clip (the clip-wide floor found it planted on 47 % of the frames, the right
+    // on 47 %; with a local floor 66 % and 51 %). The walk is stretched 1.3× by its end pin, refined
+    // and written; the feet's speed on the source's stance frames (where the source's ankle moves
+    // under 0.15 m/s, an independent meter) may be at most 1.25× the source's there + 0.01 m/s.
+    let Some(dir) = troupe::shared_dir() else {
+        return;
+    };
+    let file = dir.join("mocap").join("cmu_02_01_walk.bvh");
+    let imp = bvh::read_file(&file, &BvhOptions::default()).unwrap();
+    let (skel, clip) = (imp.skeleton, imp.clip.resampled(H).unwrap());
+    let p0 = RootPath::extract(&skel, &clip, &PathOptions::default()).points;
+    let last = p0.len() - 1;
+    let end = p0[0] + (p0[last] - p0[0]) * 1.3;
+    let scene = serde_json::json!({
+        "version": 1,
+        "characters": [{"name": "W", "segments": [{"clip": file.to_string_lossy()}]}],
+        "constraints": [
+            {"type": "pin_position", "character": "W", "frame": 0, "target": [p0[0].x, p0[0].y], "hard": true},
+            {"type": "pin_position", "character": "W", "frame": last, "target": [end.x, end.y], "hard": true}
+        ]
+    });
+    let tmp = tempfile::tempdir().unwrap();
+    let path = tmp.path().join("stretch.json");
+    std::fs::write(&path, serde_json::to_string(&scene).unwrap()).unwrap();
+    let loaded = motion_core::scene::Scene::load(&path).unwrap();
+    let edit =
+        motion_core::reconstruct::SceneEdit::new(&loaded, Options::default(), "stretch.json")
+            .unwrap();
+    let (clips, _feet, _effectors) = edit.full_clips(&loaded);
+    let (ws, wc) = written(&loaded.characters[0].skeleton, &clips[0], "stretch.bvh");
+    assert_eq!(wc.frame_count(), clip.frame_count(), "no time change");
+    let pe = joint_track(&ws, &wc, ws.pelvis());
+    let ps = joint_track(&skel, &clip, skel.pelvis());
+    let (len_out, len_src) = (
+        pe[0].distance(pe[pe.len() - 1]),
+        ps[0].distance(ps[ps.len() - 1]),
+    );
+    println!("pelvis travel {len_out:.2} m (source {len_src:.2})");
+    assert!(len_out > 1.2 * len_src, "the walk is stretched");
+    let ankles = motion_core::contact::ankles(&skel).unwrap();
+    let ankles_out = motion_core::contact::ankles(&ws).unwrap();
+    for side in 0..2 {
+        let track = joint_track(&skel, &clip, ankles[side]);
+        let stance: Vec<usize> = (1..track.len() - 1)
+            .filter(|&f| {
+                let d = track[f + 1] - track[f - 1];
+                d.x.hypot(d.z) / (2.0 * H) < 0.15
+            })
+            .collect();
+        let source = mean_speed_on(&skel, &clip, ankles[side], &stance);
+        let edited = mean_speed_on(&ws, &wc, ankles_out[side], &stance);
+        println!(
+            "side {side}: {} stance frames, ankle speed there {edited:.3} m/s (source {source:.3})",
+            stance.len()
+        );
+        assert!(
+            edited <= 1.25 * source + 0.01,
+            "side {side}: the stretched walk's ankle moves {edited:.3} m/s on the source's stance \
+             frames (source {source:.3})"
+        );
+    }
+}

@@ -10,8 +10,10 @@
 //! Thresholds scale with the figure: heights and speeds are multiples of the leg length `L` (pelvis height
 //! above the ground, the median over the clip), so a child and an adult, centimetres or metres, get the
 //! same behaviour. Defaults, for `L ≈ 0.9 m`: on below 0.035 L ≈ 3 cm and 0.45 L/s ≈ 0.4 m/s, off above
-//! 0.06 L ≈ 5 cm or 0.7 L/s ≈ 0.6 m/s. Each point's ground level is its own 2nd-percentile height over the
-//! clip, so a clip that never stands on y = 0, or a heel that rests higher than the toe, still works.
+//! 0.06 L ≈ 5 cm or 0.7 L/s ≈ 0.6 m/s. Each point's ground level is local: its lowest height within 0.6 s,
+//! kept between its own 2nd-percentile height over the clip and 0.12 L above it — so a clip that never
+//! stands on y = 0, a heel that rests higher than the toe, or one stance a few centimetres above the
+//! others (a raised spot, drift over a long take) still works.
 
 use glam::DVec3;
 
@@ -124,12 +126,51 @@ fn toe_point(skeleton: &Skeleton, clip: &Clip, ankle: usize) -> Option<Point> {
     best.map(|(_, p)| p)
 }
 
+/// Half-width (seconds) of the window in which a point's local ground is its lowest height: a gait
+/// cycle and a half, so every window holds a stance of that foot.
+pub const LOCAL_GROUND_S: f64 = 0.6;
+
+/// Highest a local ground may lie above the clip's (× leg length, about 11 cm): a raised stance, a
+/// step up, capture drift — not a foot held up in the air for seconds.
+pub const LOCAL_GROUND_RISE: f64 = 0.12;
+
+/// The ground level of a point at every frame: its lowest height within [`LOCAL_GROUND_S`], kept
+/// between the clip-wide `ground` and [`LOCAL_GROUND_RISE`] above it. A stance that stands a few
+/// centimetres above the clip's usual floor (one foot on a higher spot, drift over a long take) is
+/// then found like any other; a single clip-wide level missed it, and the foot skated there.
+fn local_ground(track: &[DVec3], ground: f64, h: f64, leg: f64) -> Vec<f64> {
+    let n = track.len();
+    let half = ((LOCAL_GROUND_S / h).round() as usize).max(1);
+    let top = ground + LOCAL_GROUND_RISE * leg;
+    // Sliding-window minimum with a monotone deque: O(n).
+    let mut out = vec![ground; n];
+    let mut window: std::collections::VecDeque<usize> = std::collections::VecDeque::new();
+    let mut next = 0;
+    for (f, slot) in out.iter_mut().enumerate() {
+        let hi = (f + half).min(n - 1);
+        while next <= hi {
+            while window.back().is_some_and(|&b| track[b].y >= track[next].y) {
+                window.pop_back();
+            }
+            window.push_back(next);
+            next += 1;
+        }
+        while window.front().is_some_and(|&a| a + half < f) {
+            window.pop_front();
+        }
+        let low = window.front().map_or(ground, |&a| track[a].y);
+        *slot = low.clamp(ground, top);
+    }
+    out
+}
+
 /// Contact flags of one point track with hysteresis and a minimum duration.
 fn track_contacts(track: &[DVec3], h: f64, leg: f64, o: &ContactOptions) -> Vec<bool> {
     let n = track.len();
     let mut lows: Vec<f64> = track.iter().map(|p| p.y).collect();
     lows.sort_by(f64::total_cmp);
     let ground = lows[(n / 50).min(n - 1)];
+    let local = local_ground(track, ground, h, leg);
     let speed = |f: usize| -> f64 {
         let (a, b) = (f.saturating_sub(1), (f + 1).min(n - 1));
         if a == b {
@@ -141,7 +182,7 @@ fn track_contacts(track: &[DVec3], h: f64, leg: f64, o: &ContactOptions) -> Vec<
     let mut on = false;
     let mut flags = vec![false; n];
     for f in 0..n {
-        let height = track[f].y - ground;
+        let height = track[f].y - local[f];
         let v = speed(f);
         on = if on {
             height <= o.height_off * leg && v <= o.speed_off * leg
