@@ -122,11 +122,9 @@ fn a_drag_equals_a_fresh_solve_of_the_state_it_reaches() {
             edit.editor
                 .drag_to(Target::Point(DVec2::new(t[0], t[1])))
                 .unwrap();
-            let check = if big {
-                step == n / 2 || step + 1 == n
-            } else {
-                step % 3 == 2 || step + 1 == n
-            };
+            // Every step of every scene but the 78-character spiral (two of its steps: a fresh debug
+            // solve of it takes seconds).
+            let check = !big || step == n / 2 || step + 1 == n;
             if !check {
                 continue;
             }
