@@ -490,25 +490,35 @@ fn straddling_anchors(
     ((points[h] - points[l]).length() > 1e-9).then_some((l, h))
 }
 
-/// The phase-1 shape row (Eq. 4) of frame `f` at the end of a rigid run, on the stencil `f − 1, f + 1`
-/// widened on both sides until its ends are `sep` apart, as every shape row's stencil
-/// ([`stencil`]); `None` when they never separate.
-fn boundary_shape_row(points: &[DVec2], k: usize, f: usize, sep: f64) -> Option<Row2> {
+/// The stencil `f − 1, f + 1` of a frame (one-sided at a path's ends), widened on both sides until its
+/// ends are at least `min_len` apart or it spans the path.
+fn widened_stencil(points: &[DVec2], f: usize, min_len: f64) -> (usize, usize) {
     let n = points.len();
-    let (mut lo, mut hi) = (f - 1, f + 1);
-    while (points[hi] - points[lo]).length() < sep && (lo > 0 || hi + 1 < n) {
+    let (mut lo, mut hi) = match f {
+        0 => (0, 1.min(n - 1)),
+        f if f == n - 1 => (f - 1, f),
+        f => (f - 1, f + 1),
+    };
+    while (points[hi] - points[lo]).length() < min_len && (lo > 0 || hi + 1 < n) {
         lo = lo.saturating_sub(1);
         hi = (hi + 1).min(n - 1);
     }
+    (lo, hi)
+}
+
+/// The phase-1 shape row (Eq. 4) of frame `i` of path `k` on the stencil `lo, hi`:
+/// `p_i − p_lo − (xI + yR)(p_hi − p_lo) = 0` with `(x, y)` the original local coordinates of `p_i`;
+/// `None` when the stencil's ends coincide.
+fn shape_row(points: &[DVec2], k: usize, i: usize, lo: usize, hi: usize) -> Option<Row2> {
     let t = points[hi] - points[lo];
-    if t.length() < 1e-9 {
+    if t.length() < 1e-12 {
         return None;
     }
-    let (x, y) = local_coords(points[f] - points[lo], t);
+    let (x, y) = local_coords(points[i] - points[lo], t);
     let l = local2(x, y);
     Some(
         Row2::default()
-            .term(k, f, I2)
+            .term(k, i, I2)
             .term(k, lo, add2(scale2(I2, -1.0), l))
             .term(k, hi, scale2(l, -1.0)),
     )
@@ -762,7 +772,6 @@ fn local_coords(v: DVec2, t: DVec2) -> (f64, f64) {
 
 /// Local tangent stencil of `path` at `frame`.
 fn stencil(points: &[DVec2], rigid: &RigidRuns, frame: usize, sep: f64) -> Stencil {
-    let n = points.len();
     if rigid.whole {
         return Stencil::Fixed(DVec2::Y);
     }
@@ -771,15 +780,7 @@ fn stencil(points: &[DVec2], rigid: &RigidRuns, frame: usize, sep: f64) -> Stenc
     {
         return Stencil::Frames { lo, hi };
     }
-    let (mut lo, mut hi) = match frame {
-        0 => (0, 1.min(n - 1)),
-        f if f == n - 1 => (f - 1, f),
-        f => (f - 1, f + 1),
-    };
-    while (points[hi] - points[lo]).length() < sep.min(1e-3) && (lo > 0 || hi + 1 < n) {
-        lo = lo.saturating_sub(1);
-        hi = (hi + 1).min(n - 1);
-    }
+    let (lo, hi) = widened_stencil(points, frame, sep.min(1e-3));
     Stencil::Frames { lo, hi }
 }
 
@@ -1123,17 +1124,9 @@ impl SpatialSystem {
                     else {
                         continue;
                     };
-                    let t = pts[hi] - pts[lo];
-                    if t.length() < 1e-12 {
-                        continue;
+                    if let Some(row) = shape_row(pts, k, i, lo, hi) {
+                        soft1.push((row, 1.0));
                     }
-                    let (x, y) = local_coords(pts[i] - pts[lo], t);
-                    let l = local2(x, y);
-                    let row = Row2::default()
-                        .term(k, i, I2)
-                        .term(k, lo, add2(scale2(I2, -1.0), l))
-                        .term(k, hi, scale2(l, -1.0));
-                    soft1.push((row, 1.0));
                 }
                 // A run's own frames carry rigid rows instead of shape rows, so the stretch beside a
                 // run hangs on it by a single point and would turn freely about it (a walk-in that
@@ -1158,9 +1151,8 @@ impl SpatialSystem {
                         ends.push(run[1]);
                     }
                     for f in ends {
-                        if let Some(row) =
-                            boundary_shape_row(pts, k, f, options.anchor_separation.min(1e-3))
-                        {
+                        let (lo, hi) = widened_stencil(pts, f, options.anchor_separation.min(1e-3));
+                        if let Some(row) = shape_row(pts, k, f, lo, hi) {
                             soft1.push((row, 1.0));
                         }
                     }

@@ -3,7 +3,8 @@
 //! Section 3.1 of the paper represents a character's motion by its path `{(p_i, θ_i)}`: the pelvis
 //! projected on the ground, `p_i ∈ ℝ²` (our `(x, z)`), and its facing direction `θ_i` measured in the
 //! path's own frame, the tangent `t_i = p_{i+1} − p_{i−1}` and normal `n_i = R t_i`. Editing moves only the
-//! points; the directions follow the deformed tangents.
+//! points; the directions follow the deformed path (measured over a chord of at least
+//! [`TURN_CHORD_M`], so that a slow frame's centimetre-long tangent does not set them).
 //!
 //! We split each frame's root transform `W_i` (world from root joint) as
 //!
@@ -143,11 +144,15 @@ fn facing(hips: Option<(usize, usize)>, world: &[DAffine3], path_joint: usize) -
 /// whatever the noise of a few millimetres says, which the body would follow as a twitch.
 pub const TURN_CHORD_M: f64 = 0.1;
 
+/// Most frames a turn's chord reaches to each side: bounds the work per frame where a character
+/// stands (the chord never grows) and keeps the chord local.
+pub const TURN_CHORD_REACH: usize = 90;
+
 /// The turn of every frame from the original path to the new one (radians, continuous along the
 /// path): the heading change of the chord `p_hi − p_lo` around it, widened symmetrically until the
-/// original chord is [`TURN_CHORD_M`] long (a plain central difference wherever the path moves at
-/// walking speed). Frames in `masked` (tangent flips being repaired) take the turn interpolated from
-/// their unmasked neighbours.
+/// original chord is [`TURN_CHORD_M`] long or reaches [`TURN_CHORD_REACH`] frames to each side (a
+/// plain central difference wherever the path moves at walking speed). Frames in `masked` (tangent
+/// flips being repaired) take the turn interpolated from their unmasked neighbours.
 fn chord_turns(old: &[DVec2], new: &[DVec2], masked: &[bool]) -> Vec<f64> {
     let n = old.len();
     let mut raw: Vec<Option<f64>> = vec![None; n];
@@ -157,9 +162,14 @@ fn chord_turns(old: &[DVec2], new: &[DVec2], masked: &[bool]) -> Vec<f64> {
             continue;
         }
         let (mut lo, mut hi) = (i.saturating_sub(1), (i + 1).min(n - 1));
+        let mut reach = 1;
         while (old[hi] - old[lo]).length() < TURN_CHORD_M && (lo > 0 || hi + 1 < n) {
+            if reach == TURN_CHORD_REACH {
+                break;
+            }
             lo = lo.saturating_sub(1);
             hi = (hi + 1).min(n - 1);
+            reach += 1;
         }
         let (a, b) = (old[hi] - old[lo], new[hi] - new[lo]);
         if a.length() < 1e-9 || b.length() < 1e-9 {
@@ -314,22 +324,12 @@ impl RootPath {
         self.points.is_empty()
     }
 
-    /// Root (joint 0) world transforms along new path points `p'_i`: `W'_i = T(p'_i) R_y(φ'_i + θ_i) E_i`.
-    ///
-    /// Tangents of `new_points` are degenerate where the original's were, and interpolated the same way.
+    /// Root (joint 0) world transforms along new path points `p'_i`: `W'_i = T(p'_i) R_y(ψ_i + Δ_i) E_i`,
+    /// `Δ_i` the turn of the path around frame `i` (see [`RootPath::recompose_with`], with no frame
+    /// interpolated and no rigid run).
     #[must_use]
     pub fn recompose(&self, new_points: &[DVec2]) -> Vec<DAffine3> {
-        assert_eq!(
-            new_points.len(),
-            self.points.len(),
-            "recompose needs one point per frame"
-        );
-        let phi = tangent_headings(new_points, &self.degenerate, &self.facings);
-        (0..new_points.len())
-            .map(|i| {
-                frame_transform(new_points[i], phi[i] + self.directions[i]) * self.residuals[i]
-            })
-            .collect()
+        self.recompose_with(new_points, &[], &[])
     }
 
     /// Like [`RootPath::recompose`], with frames whose heading is interpolated (`interpolate`, e.g. tangent
