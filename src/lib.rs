@@ -48,6 +48,29 @@ pub fn shared_bvh_files() -> Vec<PathBuf> {
     files
 }
 
+/// The frame at which joint `ja` of clip `a` and joint `jb` of clip `b` (two performers of one take,
+/// sharing a clock) are closest: a handshake's frame from the two right hands.
+///
+/// # Panics
+/// If either clip has no frames.
+#[must_use]
+pub fn closest_frame(
+    (sa, ca, ja): (&motion_core::skeleton::Skeleton, &motion_core::Clip, usize),
+    (sb, cb, jb): (&motion_core::skeleton::Skeleton, &motion_core::Clip, usize),
+) -> usize {
+    let (mut wa, mut wb) = (Vec::new(), Vec::new());
+    let mut distance = |f: usize| {
+        ca.world_positions(sa, f, &mut wa);
+        cb.world_positions(sb, f, &mut wb);
+        (wa[ja] - wb[jb]).length()
+    };
+    (0..ca.frame_count().min(cb.frame_count()))
+        .map(|f| (f, distance(f)))
+        .min_by(|x, y| x.1.total_cmp(&y.1))
+        .map(|(f, _)| f)
+        .expect("both clips have frames")
+}
+
 /// The solver's input for a clip, as a scene builds it: its root path, facings, and the frames with both
 /// feet planted (stationary), with the root path itself.
 #[must_use]

@@ -49,6 +49,25 @@ fn written(skel: &Skeleton, clip: &Clip, name: &str) -> (Skeleton, Clip) {
     (imp.skeleton, imp.clip)
 }
 
+/// Loads the scene `json` (written to a temporary `name`), solves it from scratch and returns the
+/// loaded scene, the edit and every character's refined full-body clip.
+fn edit_scene(
+    json: &serde_json::Value,
+    name: &str,
+) -> (
+    motion_core::scene::LoadedScene,
+    motion_core::reconstruct::SceneEdit,
+    Vec<Clip>,
+) {
+    let tmp = tempfile::tempdir().unwrap();
+    let path = tmp.path().join(name);
+    std::fs::write(&path, serde_json::to_string(json).unwrap()).unwrap();
+    let loaded = motion_core::scene::Scene::load(&path).unwrap();
+    let edit = motion_core::reconstruct::SceneEdit::new(&loaded, Options::default(), name).unwrap();
+    let (clips, _feet, _effectors) = edit.full_clips(&loaded);
+    (loaded, edit, clips)
+}
+
 #[test]
 fn a_partner_held_at_a_handshake_turns_with_its_standing_run_not_against_it() {
     // Defect 1 of issue 13: the CMU 18_01/19_01 handshake pair, A's start and end pinned hard, B held to
@@ -68,17 +87,7 @@ fn a_partner_held_at_a_handshake_turns_with_its_standing_run_not_against_it() {
     };
     let ((sa, ca), (sb, cb)) = (load(&a), load(&b));
     let (ha, hb) = (sa.find("RightHand").unwrap(), sb.find("RightHand").unwrap());
-    let (mut wa, mut wb) = (Vec::new(), Vec::new());
-    let shake = (0..ca.frame_count().min(cb.frame_count()))
-        .min_by(|&i, &j| {
-            let mut d = |f: usize| {
-                ca.world_positions(&sa, f, &mut wa);
-                cb.world_positions(&sb, f, &mut wb);
-                (wa[ha] - wb[hb]).length()
-            };
-            d(i).total_cmp(&d(j))
-        })
-        .unwrap();
+    let shake = troupe::closest_frame((&sa, &ca, ha), (&sb, &cb, hb));
     let last = ca.frame_count() - 1;
     let p0 = RootPath::extract(&sa, &ca, &PathOptions::default()).points;
     let t = (p0[1] - p0[0]).normalize();
@@ -100,14 +109,7 @@ fn a_partner_held_at_a_handshake_turns_with_its_standing_run_not_against_it() {
                 {"type": "relative_direction", "character": "B", "frame": shake, "other": "A", "other_frame": shake, "hard": true}
             ]
         });
-        let tmp = tempfile::tempdir().unwrap();
-        let path = tmp.path().join("shake.json");
-        std::fs::write(&path, serde_json::to_string(&scene).unwrap()).unwrap();
-        let loaded = motion_core::scene::Scene::load(&path).unwrap();
-        let edit =
-            motion_core::reconstruct::SceneEdit::new(&loaded, Options::default(), "shake.json")
-                .unwrap();
-        let (clips, _feet, _effectors) = edit.full_clips(&loaded);
+        let (loaded, _, clips) = edit_scene(&scene, "shake.json");
         let mut steps = [0.0; 2];
         for (k, (skel, clip)) in loaded
             .characters
@@ -202,14 +204,7 @@ fn a_splice_carries_a_root_above_the_hips_without_a_teleport() {
             "characters": [{"name": "W", "segments": segments}],
             "constraints": []
         });
-        let tmp = tempfile::tempdir().unwrap();
-        let path = tmp.path().join("spliced.json");
-        std::fs::write(&path, serde_json::to_string(&scene).unwrap()).unwrap();
-        let loaded = motion_core::scene::Scene::load(&path).unwrap();
-        let edit =
-            motion_core::reconstruct::SceneEdit::new(&loaded, Options::default(), "spliced.json")
-                .unwrap();
-        let (clips, _feet, _effectors) = edit.full_clips(&loaded);
+        let (loaded, _, clips) = edit_scene(&scene, "spliced.json");
         let (ws, wc) = written(&loaded.characters[0].skeleton, &clips[0], "spliced.bvh");
         let out_root = largest_step(&joint_track(&ws, &wc, 0));
         let out_hips = largest_step(&joint_track(&ws, &wc, ws.pelvis()));
@@ -271,19 +266,12 @@ fn a_path_that_doubles_back_bends_without_a_full_body_spin() {
                 {"type": "pin_position", "character": "J", "frame": last, "target": [end.x, end.y], "hard": true}
             ]
         });
-        let tmp = tempfile::tempdir().unwrap();
-        let path = tmp.path().join("jumps.json");
-        std::fs::write(&path, serde_json::to_string(&scene).unwrap()).unwrap();
-        let loaded = motion_core::scene::Scene::load(&path).unwrap();
-        let edit =
-            motion_core::reconstruct::SceneEdit::new(&loaded, Options::default(), "jumps.json")
-                .unwrap();
+        let (loaded, edit, clips) = edit_scene(&scene, "jumps.json");
         let flipped: usize = edit.editor.result().paths[0]
             .flipped
             .iter()
             .filter(|f| **f)
             .count();
-        let (clips, _feet, _effectors) = edit.full_clips(&loaded);
         let (ws, wc) = written(&loaded.characters[0].skeleton, &clips[0], "jumps.bvh");
         let step = largest_yaw_step(&body_yaw(&ws, &wc));
         println!(
@@ -333,14 +321,7 @@ fn a_stretched_walk_keeps_its_feet_planted_on_every_stance() {
             {"type": "pin_position", "character": "W", "frame": last, "target": [end.x, end.y], "hard": true}
         ]
     });
-    let tmp = tempfile::tempdir().unwrap();
-    let path = tmp.path().join("stretch.json");
-    std::fs::write(&path, serde_json::to_string(&scene).unwrap()).unwrap();
-    let loaded = motion_core::scene::Scene::load(&path).unwrap();
-    let edit =
-        motion_core::reconstruct::SceneEdit::new(&loaded, Options::default(), "stretch.json")
-            .unwrap();
-    let (clips, _feet, _effectors) = edit.full_clips(&loaded);
+    let (loaded, _, clips) = edit_scene(&scene, "stretch.json");
     let (ws, wc) = written(&loaded.characters[0].skeleton, &clips[0], "stretch.bvh");
     assert_eq!(wc.frame_count(), clip.frame_count(), "no time change");
     let pe = joint_track(&ws, &wc, ws.pelvis());

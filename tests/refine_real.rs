@@ -133,17 +133,7 @@ fn handshake_grip_is_kept_after_the_pair_is_dragged() {
     };
     let ((sa, ca), (sb, cb)) = (load(&a), load(&b));
     let (ha, hb) = (sa.find("RightHand").unwrap(), sb.find("RightHand").unwrap());
-    let (mut wa, mut wb) = (Vec::new(), Vec::new());
-    let shake = (0..ca.frame_count().min(cb.frame_count()))
-        .min_by(|&i, &j| {
-            let mut d = |f: usize| {
-                ca.world_positions(&sa, f, &mut wa);
-                cb.world_positions(&sb, f, &mut wb);
-                (wa[ha] - wb[hb]).length()
-            };
-            d(i).total_cmp(&d(j))
-        })
-        .unwrap();
+    let shake = troupe::closest_frame((&sa, &ca, ha), (&sb, &cb, hb));
     let last = ca.frame_count() - 1;
     let p0 = RootPath::extract(&sa, &ca, &PathOptions::default()).points;
     // The captured grip: A's hand in B's hand frame at the handshake (the joints are centimetres apart,
