@@ -68,6 +68,31 @@ fn edit_scene(
     (loaded, edit, clips)
 }
 
+/// Runs discrete editing on the scene `json` (written to a temporary `name`) as `troupe edit` does,
+/// loads the edited scene back and returns the outcome, the loaded edited scene and every character's
+/// refined full-body clip.
+fn discrete_edit(
+    json: &serde_json::Value,
+    name: &str,
+) -> (
+    motion_graph::scene_edit::SceneOutcome,
+    motion_core::scene::LoadedScene,
+    Vec<Clip>,
+) {
+    let tmp = tempfile::tempdir().unwrap();
+    let path = tmp.path().join(name);
+    std::fs::write(&path, serde_json::to_string(json).unwrap()).unwrap();
+    let loaded = motion_core::scene::Scene::load(&path).unwrap();
+    let outcome = motion_graph::scene_edit::edit_scene(&loaded, name, 50).unwrap();
+    let text = serde_json::to_string(&outcome.scene).unwrap();
+    let edited = tmp.path().join(format!("edited-{name}"));
+    std::fs::write(&edited, &text).unwrap();
+    let loaded = motion_core::scene::Scene::load(&edited).unwrap();
+    let edit = motion_core::reconstruct::SceneEdit::new(&loaded, Options::default(), name).unwrap();
+    let (clips, _feet, _effectors) = edit.full_clips(&loaded);
+    (outcome, loaded, clips)
+}
+
 #[test]
 fn a_partner_held_at_a_handshake_turns_with_its_standing_run_not_against_it() {
     // Defect 1 of issue 13: the CMU 18_01/19_01 handshake pair, A's start and end pinned hard, B held to
@@ -352,6 +377,65 @@ fn a_stretched_walk_keeps_its_feet_planted_on_every_stance() {
             edited <= 1.25 * source + 0.01,
             "side {side}: the stretched walk's ankle moves {edited:.3} m/s on the source's stance \
              frames (source {source:.3})"
+        );
+    }
+}
+
+#[test]
+fn a_squeezed_walk_ends_at_its_pin_and_plays_nothing_after_it() {
+    // Defect 6 of issue 13: a walk squeezed to 0.8× of its length with discrete editing on. Frames
+    // after the pinned end frame were played again: the walker went on past the pinned target. The
+    // written BVH must end its motion on the pinned frame, with the pelvis within 5 cm of the target.
+    let Some(dir) = troupe::shared_dir() else {
+        return;
+    };
+    for (name, factor, before_end) in [
+        ("bandai1_walk_normal_001.bvh", 0.8, 0),
+        ("bandai1_walk_normal_001.bvh", 0.8, 2),
+        ("bandai2_walk-turn-left_normal_001.bvh", 0.8, 0),
+        ("cmu_02_01_walk.bvh", 0.8, 1),
+        ("cmu_iclone_07_01_walk.bvh", 0.8, 0),
+    ] {
+        let file = dir.join("mocap").join(name);
+        let imp = bvh::read_file(&file, &BvhOptions::default()).unwrap();
+        let (skel, clip) = (imp.skeleton, imp.clip.resampled(H).unwrap());
+        let p0 = RootPath::extract(&skel, &clip, &PathOptions::default()).points;
+        let last = p0.len() - 1 - before_end;
+        let end = p0[0] + (p0[last] - p0[0]) * factor;
+        let scene = serde_json::json!({
+            "version": 1,
+            "characters": [{"name": "W", "segments": [{"clip": file.to_string_lossy()}]}],
+            "constraints": [
+                {"type": "pin_position", "character": "W", "frame": 0, "target": [p0[0].x, p0[0].y], "hard": true},
+                {"type": "pin_position", "character": "W", "frame": last, "target": [end.x, end.y], "hard": true}
+            ],
+            "discrete": {"enabled": true}
+        });
+        let (outcome, loaded, clips) = discrete_edit(&scene, "squeeze.json");
+        for c in &outcome.changes {
+            println!("{name}: {:?}", c.candidate.transformation);
+        }
+        let (ws, wc) = written(&loaded.characters[0].skeleton, &clips[0], "squeeze.bvh");
+        let track = joint_track(&ws, &wc, ws.pelvis());
+        let ground = |p: DVec3| DVec2::new(p.x, p.z);
+        let miss: Vec<f64> = track.iter().map(|p| ground(*p).distance(end)).collect();
+        let (best, at) =
+            miss.iter().enumerate().fold(
+                (f64::INFINITY, 0),
+                |b, (f, d)| if *d < b.0 { (*d, f) } else { b },
+            );
+        // The pinned frame is followed by the source's own tail of `before_end` frames, no more.
+        let pinned = miss.len() - 1 - before_end;
+        let final_miss = miss[pinned];
+        println!(
+            "{name}, pin {before_end} frames before the end: {} frames written, pelvis {before_end} \
+             frames before the end {final_miss:.3} m from the target (closest {best:.3} m at frame {at})",
+            track.len()
+        );
+        assert!(
+            final_miss <= 0.05 && at + 2 >= pinned,
+            "{name}: the squeezed walk passes its pin at frame {at} and is {final_miss:.3} m from it \
+             {before_end} frames before its end (frame {pinned})"
         );
     }
 }

@@ -329,12 +329,20 @@ impl Clip {
     /// Resamples to `frame_time` over the same duration: translations interpolate linearly, rotations by slerp.
     ///
     /// The last frame is kept when the duration is a whole number of new frames; otherwise the clip ends at
-    /// the last new frame inside the original duration.
+    /// the last new frame inside the original duration. A frame time within
+    /// [`crate::scene::SAME_RATE_TOLERANCE`] of the clip's own (`Frame Time: .0333333` read as 1/30 s)
+    /// keeps every frame as it is and only takes the new frame time: resampling it would lose the last
+    /// frame to rounding.
     pub fn resampled(&self, frame_time: f64) -> Result<Self, MotionError> {
         if !(frame_time.is_finite() && frame_time > 0.0) {
             return Err(MotionError::invalid(format!(
                 "frame time {frame_time} is not a positive number"
             )));
+        }
+        if (self.frame_time - frame_time).abs() <= crate::scene::SAME_RATE_TOLERANCE * frame_time {
+            let mut same = self.clone();
+            same.frame_time = frame_time;
+            return Ok(same);
         }
         let n_old = self.frame_count();
         let duration = self.duration();

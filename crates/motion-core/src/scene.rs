@@ -1309,12 +1309,8 @@ pub fn load_segment_source(
 /// `clip` at the scene's frame time: as it is when its own frame time is the scene's (to
 /// [`SAME_RATE_TOLERANCE`]: the scene's rate written with few decimals, `Frame Time: .0333333` for
 /// 30 fps, keeps its frames rather than losing the last one to a resampling's rounding), else resampled.
-fn at_scene_rate(mut clip: Clip, frame_time: f64) -> Result<Clip, MotionError> {
-    let diff = (clip.frame_time() - frame_time).abs();
-    if diff <= 1e-9 {
-        Ok(clip)
-    } else if diff <= SAME_RATE_TOLERANCE * frame_time {
-        clip.set_frame_time(frame_time)?;
+fn at_scene_rate(clip: Clip, frame_time: f64) -> Result<Clip, MotionError> {
+    if (clip.frame_time() - frame_time).abs() <= 1e-9 {
         Ok(clip)
     } else {
         clip.resampled(frame_time)

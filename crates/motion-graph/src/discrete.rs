@@ -606,9 +606,34 @@ impl DiscreteEditor {
             .filter(|c| c.path() == k || c.other() == Some(k))
             .cloned()
             .collect();
+        // A constrained frame at the end of the motion (within the shortest interval a transformation
+        // inserts) ends it: nothing may be played after that frame. Frames appended there are free of
+        // every constraint and would only serve the length and duration terms of Eq. (10): a squeezed
+        // walk would walk on past its pinned end.
+        let held = relevant
+            .iter()
+            .filter_map(|c| {
+                let (a, b) = c.frames_bounds();
+                if c.path() == k {
+                    Some(b)
+                } else if c.other() == Some(k) {
+                    Some(c.other_frame_value() + (b - a))
+                } else {
+                    None
+                }
+            })
+            .chain(
+                self.protected
+                    .iter()
+                    .filter(|(c, _)| *c == k)
+                    .map(|(_, f)| f.bounds().1),
+            )
+            .max();
+        let end = held.filter(|&f| f < n && n - 1 - f < min);
         let kept: Vec<Transformation> = all
             .into_iter()
             .filter(|tr| self.settings.allows(tr.kind()))
+            .filter(|tr| end.is_none_or(|e| tr.inserted() == 0 || tr.new_span().0 <= e))
             .filter(|tr| {
                 let removed = tr.removed().len();
                 let inserted = tr.inserted();
