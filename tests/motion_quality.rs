@@ -439,3 +439,60 @@ fn a_squeezed_walk_ends_at_its_pin_and_plays_nothing_after_it() {
         );
     }
 }
+
+#[test]
+fn an_edit_beyond_what_the_source_supports_is_warned_about() {
+    // Issue 13: a walk dragged far became a 3 m/s crouch-run with the pelvis at 0.6 m and no warning.
+    // CMU 02_01 stretched to 2× its length by its end pin (the same two seconds): the report names the
+    // speed and the pelvis drop; stretched 1.3× (which refinement carries with the source's gait) it
+    // names nothing.
+    let Some(dir) = troupe::shared_dir() else {
+        return;
+    };
+    let file = dir.join("mocap").join("cmu_02_01_walk.bvh");
+    let imp = bvh::read_file(&file, &BvhOptions::default()).unwrap();
+    let (skel, clip) = (imp.skeleton, imp.clip.resampled(H).unwrap());
+    let p0 = RootPath::extract(&skel, &clip, &PathOptions::default()).points;
+    let last = p0.len() - 1;
+    for factor in [1.3, 2.0] {
+        let end = p0[0] + (p0[last] - p0[0]) * factor;
+        let scene = serde_json::json!({
+            "version": 1,
+            "characters": [{"name": "W", "segments": [{"clip": file.to_string_lossy()}]}],
+            "constraints": [
+                {"type": "pin_position", "character": "W", "frame": 0, "target": [p0[0].x, p0[0].y], "hard": true},
+                {"type": "pin_position", "character": "W", "frame": last, "target": [end.x, end.y], "hard": true}
+            ]
+        });
+        let (loaded, edit, clips) = edit_scene(&scene, "far.json");
+        let warnings = edit.report(&loaded).warnings;
+        println!("stretched {factor}x: {warnings:#?}");
+        // The warnings' figures are those of the written file: its pelvis speed, read back.
+        let (ws, wc) = written(&loaded.characters[0].skeleton, &clips[0], "far.bvh");
+        let times: Vec<f64> = edit.editor.result().paths[0].times.clone();
+        let range = motion_core::range::MotionRange::of(&ws, &wc, Some(&times)).unwrap();
+        let source = motion_core::range::MotionRange::of(&skel, &clip, None).unwrap();
+        println!(
+            "pelvis speed {:.2} m/s (source {:.2}), lowest {:.2} m (source {:.2})",
+            range.speed_max.value,
+            source.speed_max.value,
+            range.pelvis_min.value,
+            source.pelvis_min.value
+        );
+        if factor < 1.5 {
+            assert!(warnings.is_empty(), "{warnings:?}");
+        } else {
+            assert!(
+                warnings
+                    .iter()
+                    .any(|w| w.contains("m/s") && w.contains("\"W\"")),
+                "{warnings:?}"
+            );
+            assert!(
+                warnings.iter().any(|w| w.contains("pelvis drops")),
+                "{warnings:?}"
+            );
+            assert!(range.speed_max.value > 1.25 * source.speed_max.value);
+        }
+    }
+}

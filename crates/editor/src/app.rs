@@ -345,6 +345,14 @@ impl TroupeApp {
             if let Some(m) = &s.message {
                 ui.colored_label(Color32::from_rgb(240, 170, 90), m);
             }
+            if let Some(first) = s.warnings.first() {
+                let more = match s.warnings.len() {
+                    1 => String::new(),
+                    n => format!(" (+{} more)", n - 1),
+                };
+                ui.colored_label(Color32::from_rgb(230, 200, 80), format!("⚠ {first}{more}"))
+                    .on_hover_text(s.warnings.join("\n"));
+            }
         });
     }
 

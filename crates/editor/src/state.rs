@@ -28,6 +28,9 @@ pub struct Status {
     pub refine_ms: f64,
     /// The last error, if the last command failed.
     pub message: Option<String>,
+    /// Where the refined motion goes beyond what its source supports (speed, pelvis height, heading
+    /// rate), from the last refinement ([`motion_core::range`]).
+    pub warnings: Vec<String>,
 }
 
 /// A selected frame of a character.
@@ -391,6 +394,7 @@ impl EditorState {
         self.roots_stale = false;
         self.pending = None;
         self.status.refine_ms = start.elapsed().as_secs_f64() * 1e3;
+        self.status.warnings = self.edit.range_warnings(&self.scene, &self.clips);
     }
 
     /// Full-body refinement on a worker thread (a solver of its own over a copy of the scene): until it
@@ -509,6 +513,7 @@ impl EditorState {
                         self.clips = clips;
                         self.roots_stale = false;
                         self.status.refine_ms = ms;
+                        self.status.warnings = self.edit.range_warnings(&self.scene, &self.clips);
                         true
                     }
                     Ok(_) => false,

@@ -23,6 +23,7 @@ pub mod laplacian;
 pub mod path;
 pub mod procedural;
 pub mod props;
+pub mod range;
 pub mod reconstruct;
 pub mod refine;
 pub mod scene;

@@ -472,7 +472,7 @@ impl SceneEdit {
         for (k, clip) in refined.iter().enumerate() {
             clips.push(self.on_clock(scene, k, clip)?);
         }
-        Ok((clips, self.report_with(scene, feet, effectors)))
+        Ok((clips, self.report_with(scene, &refined, feet, effectors)))
     }
 
     /// Every character fully refined at its own frames: feet first (all characters), then end effectors
@@ -504,6 +504,30 @@ impl SceneEdit {
             effectors.push(reports);
         }
         (clips, feet, effectors)
+    }
+
+    /// Where the refined motions `clips` (each character's own frames, as [`SceneEdit::full_clips`]
+    /// returns them) go beyond what their source motions support: pelvis speed, pelvis height and
+    /// heading rate, measured at the times the frames play ([`crate::range`]).
+    #[must_use]
+    pub fn range_warnings(&self, scene: &LoadedScene, clips: &[Clip]) -> Vec<String> {
+        let paths = &self.editor.result().paths;
+        let mut out = Vec::new();
+        for (k, (c, clip)) in scene.characters.iter().zip(clips).enumerate() {
+            let times = paths.get(k).map(|p| p.times.as_slice());
+            let (Some(src), Some(ed)) = (
+                crate::range::MotionRange::of(&c.skeleton, &c.clip, None),
+                crate::range::MotionRange::of(&c.skeleton, clip, times),
+            ) else {
+                continue;
+            };
+            let who = format!(
+                "characters[{k}] \"{}\"",
+                crate::error::escape_control(&c.name)
+            );
+            out.extend(src.warnings(&ed, &who));
+        }
+        out
     }
 
     /// Props carried by characters that have no end-effector constraint on that prop during the carry.
@@ -724,13 +748,14 @@ impl SceneEdit {
     /// The figures of this edit.
     #[must_use]
     pub fn report(&self, scene: &LoadedScene) -> EditReport {
-        let (_, feet, effectors) = self.full_clips(scene);
-        self.report_with(scene, feet, effectors)
+        let (clips, feet, effectors) = self.full_clips(scene);
+        self.report_with(scene, &clips, feet, effectors)
     }
 
     fn report_with(
         &self,
         scene: &LoadedScene,
+        refined: &[Clip],
         refinements: Vec<crate::refine::RefineReport>,
         effectors: Vec<Vec<crate::refine::EffectorReport>>,
     ) -> EditReport {
@@ -782,7 +807,11 @@ impl SceneEdit {
             characters,
             solution: crate::solve_format::Solution::from_result(r),
             deferred_constraints: deferred,
-            warnings: self.warnings(scene),
+            warnings: self
+                .warnings(scene)
+                .into_iter()
+                .chain(self.range_warnings(scene, refined))
+                .collect(),
         }
     }
 }
