@@ -496,3 +496,74 @@ fn an_edit_beyond_what_the_source_supports_is_warned_about() {
         }
     }
 }
+
+/// Frames of `(skel, clip)` whose pelvis moves slower than `limit` m/s over ±2 frames.
+fn slow_frames(skel: &Skeleton, clip: &Clip, limit: f64) -> usize {
+    let track = joint_track(skel, clip, skel.pelvis());
+    let n = track.len();
+    (0..n)
+        .filter(|&f| {
+            let (a, b) = (f.saturating_sub(2), (f + 2).min(n - 1));
+            let d = track[b] - track[a];
+            d.x.hypot(d.z) / ((b - a).max(1) as f64 * clip.frame_time()) < limit
+        })
+        .count()
+}
+
+#[test]
+fn a_time_stretch_with_discrete_editing_repeats_standing_not_walking() {
+    // Defects 5 and 8 of issue 13: a start-walk-stop capture stretched in time by two time constraints
+    // should repeat its idling (the paper's own example, Section 6), and a stretch beyond the step
+    // bounds (2.5× against the 2× that retiming alone allows) once failed before discrete editing could
+    // add a frame. Measured on the written BVH: the frames added are those below 0.2 m/s beyond the
+    // source's own count, against all frames added.
+    let Some(dir) = troupe::shared_dir() else {
+        return;
+    };
+    for (name, factor) in [
+        ("cmu_131_01_start_walk_stop.bvh", 1.5),
+        ("cmu_131_01_start_walk_stop.bvh", 2.5),
+        ("cmu_131_03_start_hop_stop.bvh", 2.5),
+    ] {
+        let file = dir.join("mocap").join(name);
+        let imp = bvh::read_file(&file, &BvhOptions::default()).unwrap();
+        let (skel, clip) = (imp.skeleton, imp.clip.resampled(H).unwrap());
+        let last = clip.frame_count() - 1;
+        let scene = serde_json::json!({
+            "version": 1,
+            "characters": [{"name": "W", "segments": [{"clip": file.to_string_lossy()}]}],
+            "constraints": [
+                {"type": "absolute_time", "character": "W", "frame": 0, "time": 0.0, "hard": true},
+                {"type": "absolute_time", "character": "W", "frame": last, "time": last as f64 * H * factor, "hard": true}
+            ],
+            "discrete": {"enabled": true}
+        });
+        let (outcome, loaded, clips) = discrete_edit(&scene, "slow.json");
+        let (ws, wc) = written(&loaded.characters[0].skeleton, &clips[0], "slow.bvh");
+        let added = wc.frame_count() as f64 - clip.frame_count() as f64;
+        let slow_added = slow_frames(&ws, &wc, 0.2) as f64 - slow_frames(&skel, &clip, 0.2) as f64;
+        let share = slow_added / added.max(1.0);
+        let rank = outcome.rank.map_or(f64::NAN, |r| r.0);
+        println!(
+            "{name} stretched {factor}x: {} changes, {} frames written (source {}), {:.0} % of the added \
+             frames below 0.2 m/s, rank correlation {rank:.2}",
+            outcome.changes.len(),
+            wc.frame_count(),
+            clip.frame_count(),
+            100.0 * share
+        );
+        assert!(
+            added >= 0.2 * clip.frame_count() as f64,
+            "{name}: frames were added"
+        );
+        assert!(
+            share >= 0.8,
+            "{name}: {:.0} % of the added frames stand",
+            100.0 * share
+        );
+        assert!(
+            rank.is_nan() || rank >= 0.5,
+            "{name}: rank correlation {rank}"
+        );
+    }
+}

@@ -31,6 +31,34 @@ pub struct ScenePaths {
 }
 
 impl ScenePaths {
+    /// A solver error `e` about these paths as an error of the scene file `file`: constraints by their
+    /// JSON path (`constraints[3]`) and description, characters by theirs.
+    #[must_use]
+    pub fn error(
+        &self,
+        scene: &LoadedScene,
+        e: &crate::laplacian::EditError,
+        file: &str,
+    ) -> MotionError {
+        crate::solve_format::edit_error(
+            e,
+            file,
+            |i| {
+                format!(
+                    "constraints[{}]",
+                    self.scene_index.get(i).copied().unwrap_or(i)
+                )
+            },
+            |k| format!("characters[{k}]"),
+            |i| {
+                self.scene_index
+                    .get(i)
+                    .and_then(|&s| scene.scene.constraints.get(s))
+                    .map_or_else(String::new, crate::solve_format::describe_constraint)
+            },
+        )
+    }
+
     /// The solver constraint that scene constraint `scene` became (`None` when it is not a path or time
     /// constraint, e.g. an end effector, which full-body refinement handles).
     #[must_use]
@@ -396,26 +424,7 @@ impl SceneEdit {
         let paths = ScenePaths::new(scene, file)?;
         let editor =
             crate::edit::PathEditor::new(paths.specs.clone(), paths.constraints.clone(), options)
-                .map_err(|e| {
-                crate::solve_format::edit_error(
-                    &e,
-                    file,
-                    |i| {
-                        format!(
-                            "constraints[{}]",
-                            paths.scene_index.get(i).copied().unwrap_or(i)
-                        )
-                    },
-                    |k| format!("characters[{k}]"),
-                    |i| {
-                        paths
-                            .scene_index
-                            .get(i)
-                            .and_then(|&s| scene.scene.constraints.get(s))
-                            .map_or_else(String::new, crate::solve_format::describe_constraint)
-                    },
-                )
-            })?;
+                .map_err(|e| paths.error(scene, &e, file))?;
         Ok(Self { paths, editor })
     }
 

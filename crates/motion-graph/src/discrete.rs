@@ -50,6 +50,10 @@ use crate::timeline::{
     Kind, Piece, Timeline, Transformation, build_clip, remap_constraints, spliced_path,
 };
 
+/// Factor by which the time-step bounds are widened for the search when the motion as it is cannot meet
+/// its time constraints within them ([`DiscreteEditor::new`]).
+pub const STEP_BOUND_WIDENING: f64 = 4.0;
+
 /// Settings of discrete editing (the scene's `discrete` block).
 #[derive(Clone, Debug, PartialEq)]
 #[allow(clippy::struct_excessive_bools)] // independent on/off switches, one per transformation kind
@@ -408,7 +412,20 @@ impl DiscreteEditor {
     ) -> Result<Self, EditError> {
         let specs: Vec<PathSpec> = characters.iter().map(|c| c.spec.clone()).collect();
         explicit_relations(&specs, &mut constraints);
-        let editor = PathEditor::new(specs, constraints.clone(), options.clone())?;
+        let mut options = options;
+        let editor = match PathEditor::new(specs.clone(), constraints.clone(), options.clone()) {
+            // A time stretch beyond the step bounds (Section 4.4) is what inserting or removing frames
+            // can meet: the search runs with the bounds widened by `STEP_BOUND_WIDENING`, and the time
+            // energy (Eq. 8) then favours the transformations that bring the steps back. The edited
+            // motion is solved again under the caller's bounds (`troupe edit` reloads the scene), which
+            // reports the stretch plainly if discrete editing could not bring it within them.
+            Err(EditError::TimeBounds { .. }) => {
+                options.h_min_ratio /= STEP_BOUND_WIDENING;
+                options.h_max_ratio *= STEP_BOUND_WIDENING;
+                PathEditor::new(specs, constraints.clone(), options.clone())?
+            }
+            other => other?,
+        };
         Ok(Self {
             cache: vec![None; characters.len()],
             memo: vec![None; characters.len()],

@@ -155,7 +155,7 @@ pub fn scene_editor(
         Options::default(),
         settings,
     )
-    .map_err(|e| MotionError::invalid(format!("{file}: {e}")))?;
+    .map_err(|e| paths.error(loaded, &e, file))?;
     for c in &loaded.scene.constraints {
         if let scene::Constraint::EndEffector {
             character, frames, ..
