@@ -79,3 +79,82 @@ fn every_shared_bvh_round_trips_within_a_tenth_of_a_millimetre() {
         assert!(worst < 1e-4, "{name}: round-trip error {worst} m");
     }
 }
+
+#[test]
+fn a_converters_ease_in_after_its_t_pose_is_dropped() {
+    // Issue 13, defect 8: a Daz-friendly conversion whose first two frames after the T-pose jump 0.26
+    // and 0.12 m into the motion (the converter blends out of its T-pose) kept them. The shared Daz
+    // salsa files have no ease-in; one is made of each here by inserting two such frames after the
+    // T-pose (the root 38 cm and 12 cm off frame 1, in the file's centimetres). The import drops the
+    // T-pose and the two frames, and keeps the clean file's frames exactly; the clean file loses
+    // nothing.
+    let files: Vec<_> = troupe::shared_bvh_files()
+        .into_iter()
+        .filter(|p| {
+            p.file_name()
+                .unwrap()
+                .to_string_lossy()
+                .starts_with("cmu_salsa")
+        })
+        .collect();
+    if files.is_empty() {
+        return; // shared_bvh_files fails under CI=true when ../shared is missing
+    }
+    for path in &files {
+        let name = path.file_name().unwrap().to_string_lossy();
+        let text = std::fs::read_to_string(path).unwrap();
+        let clean = bvh::read_str(&text, &name, &BvhOptions::default()).unwrap();
+        assert!(
+            !clean.report.quirks.iter().any(|q| q.contains("ease-in")),
+            "{name}: {:?}",
+            clean.report.quirks
+        );
+        // The file's lines: the frame count, then frame 0 (the T-pose) and frame 1.
+        let lines: Vec<&str> = text.lines().collect();
+        let frames_at = lines.iter().position(|l| l.starts_with("Frames:")).unwrap();
+        let first = frames_at + 2;
+        let frame1: Vec<f64> = lines[first + 1]
+            .split_whitespace()
+            .map(|v| v.parse().unwrap())
+            .collect();
+        let eased = |dx: f64| {
+            let mut row = frame1.clone();
+            row[0] += dx;
+            row.iter()
+                .map(|v| format!("{v}"))
+                .collect::<Vec<_>>()
+                .join(" ")
+        };
+        let n: usize = lines[frames_at]
+            .trim_start_matches("Frames:")
+            .trim()
+            .parse()
+            .unwrap();
+        let mut out: Vec<String> = lines[..frames_at].iter().map(|s| (*s).to_owned()).collect();
+        out.push(format!("Frames: {}", n + 2));
+        out.push(lines[frames_at + 1].to_owned());
+        out.push(lines[first].to_owned());
+        out.push(eased(38.0));
+        out.push(eased(12.0));
+        out.extend(lines[first + 1..].iter().map(|s| (*s).to_owned()));
+        let imp = bvh::read_str(&out.join("\n"), &name, &BvhOptions::default()).unwrap();
+        println!("{name}: {:?}", imp.report.quirks);
+        assert!(imp.report.tpose_dropped, "{name}: the T-pose is dropped");
+        assert!(
+            imp.report
+                .quirks
+                .iter()
+                .any(|q| q.contains("first 2 frame(s)")),
+            "{name}: {:?}",
+            imp.report.quirks
+        );
+        assert_eq!(imp.clip.frame_count(), clean.clip.frame_count(), "{name}");
+        for f in [0, 1, imp.clip.frame_count() - 1] {
+            assert_eq!(
+                imp.clip.translations(f),
+                clean.clip.translations(f),
+                "{name}: frame {f}"
+            );
+        }
+    }
+}

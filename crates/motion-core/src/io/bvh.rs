@@ -842,6 +842,17 @@ pub fn import(raw: &RawBvh, file: &str, options: &BvhOptions) -> Result<BvhImpor
     if drop {
         clip_raw = clip_raw.trimmed(1..raw.frames)?;
     }
+    // An ease-in: converters that prepend a T-pose may blend out of it over a frame or two, so the body
+    // jumps metres per second in the first frames. They are dropped unless every frame is to be kept.
+    if options.tpose != TPoseMode::Keep {
+        let eased = ease_in_frames(&skeleton_raw, &clip_raw);
+        if eased > 0 {
+            quirks.push(format!(
+                "the first {eased} frame(s) jump into the motion (a converter's ease-in): dropped"
+            ));
+            clip_raw = clip_raw.trimmed(eased..clip_raw.frame_count())?;
+        }
+    }
 
     // Units from the figure's height.
     let height_units = figure_height(&skeleton_raw, &clip_raw);
@@ -901,6 +912,39 @@ pub fn import(raw: &RawBvh, file: &str, options: &BvhOptions) -> Result<BvhImpor
         skeleton,
         clip,
     })
+}
+
+/// Most frames at the start of a clip that [`ease_in_frames`] drops.
+const EASE_IN_MAX: usize = 3;
+/// A first frame is an ease-in when the pelvis moves this many times the clip's median step to the next.
+const EASE_IN_RATIO: f64 = 6.0;
+
+/// Frames at the start of `clip` from which the pelvis jumps into the motion: each moves the pelvis
+/// more than [`EASE_IN_RATIO`] times the median step of the following frames (up to 240) and more
+/// than 1 % of the figure's height, at most [`EASE_IN_MAX`] of them, counted from frame 0.
+fn ease_in_frames(skel: &Skeleton, clip: &Clip) -> usize {
+    let n = clip.frame_count();
+    if n < 4 * EASE_IN_MAX {
+        return 0;
+    }
+    let pelvis = skel.pelvis();
+    let mut world = Vec::new();
+    let track: Vec<DVec3> = (0..n.min(EASE_IN_MAX + 240))
+        .map(|f| {
+            clip.world_positions(skel, f, &mut world);
+            world[pelvis]
+        })
+        .collect();
+    let steps: Vec<f64> = track.windows(2).map(|w| w[0].distance(w[1])).collect();
+    let mut rest: Vec<f64> = steps[EASE_IN_MAX..].to_vec();
+    rest.sort_by(f64::total_cmp);
+    let median = rest[rest.len() / 2];
+    let floor = 0.01 * figure_height(skel, clip);
+    steps
+        .iter()
+        .take(EASE_IN_MAX)
+        .take_while(|&&d| d > EASE_IN_RATIO * median && d > floor)
+        .count()
 }
 
 /// Ratio of horizontal span to vertical extent above which a pose counts as a T-pose.
