@@ -69,14 +69,15 @@ fn edit_scene(
 }
 
 /// Runs discrete editing on the scene `json` (written to a temporary `name`) as `troupe edit` does,
-/// loads the edited scene back and returns the outcome, the loaded edited scene and every character's
-/// refined full-body clip.
+/// loads the edited scene back and returns the outcome, the loaded edited scene, the edit, and every
+/// character's refined full-body clip on the output clock (what `troupe edit` writes).
 fn discrete_edit(
     json: &serde_json::Value,
     name: &str,
 ) -> (
     motion_graph::scene_edit::SceneOutcome,
     motion_core::scene::LoadedScene,
+    motion_core::reconstruct::SceneEdit,
     Vec<Clip>,
 ) {
     let tmp = tempfile::tempdir().unwrap();
@@ -89,8 +90,8 @@ fn discrete_edit(
     std::fs::write(&edited, &text).unwrap();
     let loaded = motion_core::scene::Scene::load(&edited).unwrap();
     let edit = motion_core::reconstruct::SceneEdit::new(&loaded, Options::default(), name).unwrap();
-    let (clips, _feet, _effectors) = edit.full_clips(&loaded);
-    (outcome, loaded, clips)
+    let (clips, _report) = edit.outputs(&loaded).unwrap();
+    (outcome, loaded, edit, clips)
 }
 
 #[test]
@@ -411,7 +412,7 @@ fn a_squeezed_walk_ends_at_its_pin_and_plays_nothing_after_it() {
             ],
             "discrete": {"enabled": true}
         });
-        let (outcome, loaded, clips) = discrete_edit(&scene, "squeeze.json");
+        let (outcome, loaded, _, clips) = discrete_edit(&scene, "squeeze.json");
         for c in &outcome.changes {
             println!("{name}: {:?}", c.candidate.transformation);
         }
@@ -538,7 +539,7 @@ fn a_time_stretch_with_discrete_editing_repeats_standing_not_walking() {
             ],
             "discrete": {"enabled": true}
         });
-        let (outcome, loaded, clips) = discrete_edit(&scene, "slow.json");
+        let (outcome, loaded, _, clips) = discrete_edit(&scene, "slow.json");
         let (ws, wc) = written(&loaded.characters[0].skeleton, &clips[0], "slow.bvh");
         let added = wc.frame_count() as f64 - clip.frame_count() as f64;
         let slow_added = slow_frames(&ws, &wc, 0.2) as f64 - slow_frames(&skel, &clip, 0.2) as f64;
@@ -566,4 +567,76 @@ fn a_time_stretch_with_discrete_editing_repeats_standing_not_walking() {
             "{name}: rank correlation {rank}"
         );
     }
+}
+
+#[test]
+fn a_carried_box_is_put_down_when_its_carrier_arrives_after_discrete_changes() {
+    // Defect 8 of issue 13: prop attachment times stayed on the scene clock when a discrete change
+    // before them inserted frames, so a box left the hands at the wrong moment. A carry (the shipped
+    // procedural clip) holds its box from 0 s and puts it down at 3 s, where frame 90 is pinned; the pin
+    // is pulled to 1.5× the distance and discrete editing inserts steps before it. Measured on the
+    // written motion: the box's centre keeps its distance to the hands from the pick-up to the pinned
+    // frame (it was left 2 m behind).
+    let clip = troupe::workspace_root().join("assets/clips/carry.bvh");
+    let scene = serde_json::json!({
+        "version": 1,
+        "characters": [{"name": "A", "segments": [{"clip": clip.to_string_lossy()}]}],
+        "props": [{"name": "box", "kind": "box", "size": [0.36, 0.44, 0.32],
+                   "placement": {"position": [0.0, 0.32], "heading_deg": 0}, "height": 0.54,
+                   "attachments": [{"characters": ["A"], "pick_up": 0.0, "put_down": 3.0}]}],
+        "constraints": [
+            {"type": "pin_position", "character": "A", "frame": 0, "target": [0.0, 0.0], "hard": true},
+            {"type": "absolute_time", "character": "A", "frame": 0, "time": 0.0, "hard": true},
+            {"type": "pin_position", "character": "A", "frame": 90, "target": [0.0, 5.85], "hard": true}
+        ],
+        "discrete": {"enabled": true}
+    });
+    let (outcome, loaded, edit, clips) = discrete_edit(&scene, "carry.json");
+    let inserted: usize = outcome.changes.iter().map(|c| c.inserted_frames).sum();
+    assert!(inserted > 0, "discrete editing inserts steps");
+    let pinned = loaded
+        .scene
+        .constraints
+        .iter()
+        .find_map(|c| match c {
+            motion_core::scene::Constraint::PinPosition { frames, .. } if frames.bounds().0 > 0 => {
+                Some(frames.bounds().0)
+            }
+            _ => None,
+        })
+        .unwrap();
+    let t_pinned = edit.editor.result().paths[0].times[pinned];
+    let a = &loaded.characters[0];
+    let written = &clips[0];
+    let h = written.frame_time();
+    let [l, r] = motion_core::ik::arm_chains(&a.skeleton).unwrap();
+    let root_at =
+        |_: usize, t: f64| motion_core::reconstruct::joint_world_at(&a.skeleton, written, 0, t / h);
+    let hand = |j: usize, t: f64| {
+        motion_core::reconstruct::joint_world_at(&a.skeleton, written, j, t / h).translation
+    };
+    let hands_at = |_: usize, t: f64| Some([hand(l.end, t), hand(r.end, t)]);
+    let spec = &loaded.scene.props[0];
+    let motion = motion_core::props::PropMotion::new(spec, &loaded, &root_at, &hands_at);
+    let gap = |t: f64| {
+        let centre = motion
+            .pose(t, &root_at, &hands_at)
+            .transform_point3(DVec3::new(0.0, 0.5 * spec.size[1], 0.0));
+        centre.distance(0.5 * (hand(l.end, t) + hand(r.end, t)))
+    };
+    let attachment = &spec.attachments[0];
+    println!(
+        "{inserted} frames inserted; pinned frame {pinned} at {t_pinned:.3} s, put-down at {:.3} s; \
+         box to hands {:.3} m at the pick-up, {:.3} m at the pinned frame",
+        attachment.put_down,
+        gap(0.0),
+        gap(t_pinned)
+    );
+    assert!((attachment.put_down - t_pinned).abs() < 1e-6);
+    assert!(
+        (gap(t_pinned) - gap(0.0)).abs() < 0.05,
+        "the box is {:.3} m from the hands at the pinned frame ({:.3} m at the pick-up)",
+        gap(t_pinned),
+        gap(0.0)
+    );
 }

@@ -6,12 +6,15 @@
 //!
 //! End-effector constraints are not rows of the path solver; their frames are protected
 //! ([`crate::discrete::DiscreteEditor::protect`]) so that no transformation removes them. Prop
-//! attachments are on the scene clock (seconds) and are not renumbered.
+//! attachments are on the scene clock (seconds): the frames each pick-up and put-down falls between are
+//! protected the same way, and the times follow those frames through the changes (a box put down at
+//! the end of a walk that gained two steps is put down two steps later).
 
 use std::collections::HashMap;
 
 use glam::DVec2;
 use motion_core::MotionError;
+use motion_core::constraints::Frames;
 use motion_core::laplacian::Options;
 use motion_core::path::{PathOptions, RootPath};
 use motion_core::reconstruct::ScenePaths;
@@ -168,6 +171,124 @@ pub fn scene_editor(
     Ok((ed, templates, graph_stats))
 }
 
+/// A prop attachment's pick-up or put-down, held to the frames of a carrier it falls between.
+struct HeldTime {
+    /// Prop, attachment, and 0 for the pick-up or 1 for the put-down.
+    at: (usize, usize, usize),
+    /// The carrier.
+    character: usize,
+    /// Index of the frame before the time in the editor's protected frames (the frame after follows).
+    protected: usize,
+    /// Where between the two frames the time falls (0..1).
+    fraction: f64,
+}
+
+/// Protects, for every carrier of every prop attachment, the two frames its pick-up and put-down
+/// times fall between (as solved before any change), so that no transformation removes the moment
+/// a prop changes hands and its frames can be followed through the changes.
+fn hold_attachment_frames(loaded: &LoadedScene, ed: &mut DiscreteEditor) -> Vec<HeldTime> {
+    let paths = ed.result().paths.clone();
+    let mut held = Vec::new();
+    for (i, prop) in loaded.scene.props.iter().enumerate() {
+        for (j, a) in prop.attachments.iter().enumerate() {
+            for (end, t) in [a.pick_up, a.put_down].into_iter().enumerate() {
+                for name in &a.characters {
+                    let Some(k) = loaded.character_index(name) else {
+                        continue;
+                    };
+                    let times = &paths[k].times;
+                    if times.len() < 2 {
+                        continue;
+                    }
+                    let u = motion_core::reconstruct::frame_at_time(times, t);
+                    let f0 = (u.floor() as usize).min(times.len() - 2);
+                    held.push(HeldTime {
+                        at: (i, j, end),
+                        character: k,
+                        protected: ed.protected().len(),
+                        fraction: (u - f0 as f64).clamp(0.0, 1.0),
+                    });
+                    ed.protect(k, Frames::Instant { frame: f0 });
+                    ed.protect(k, Frames::Instant { frame: f0 + 1 });
+                }
+            }
+        }
+    }
+    held
+}
+
+/// Prop attachment times follow their carriers' frames through the discrete changes: a time that fell
+/// a fraction of the way from frame `f` to `f + 1` falls as far from where those frames play after the
+/// changes. The carrier whose motion changed decides (the first carrier when none did, or several did);
+/// a hand-over (a put-down at the time of the next pick-up) stays one moment.
+fn retime_attachments(scene: &mut Scene, ed: &DiscreteEditor, held: &[HeldTime]) {
+    let paths = &ed.result().paths;
+    let protected = ed.protected();
+    let changed = |k: usize| ed.history().iter().any(|c| c.candidate.character == k);
+    let frame_of = |i: usize| match protected.get(i).map(|(_, f)| f) {
+        Some(Frames::Instant { frame }) => Some(*frame),
+        _ => None,
+    };
+    for (i, prop) in scene.props.iter_mut().enumerate() {
+        let old: Vec<[f64; 2]> = prop
+            .attachments
+            .iter()
+            .map(|a| [a.pick_up, a.put_down])
+            .collect();
+        for (j, a) in prop.attachments.iter_mut().enumerate() {
+            for end in 0..2 {
+                let mine: Vec<&HeldTime> = held.iter().filter(|h| h.at == (i, j, end)).collect();
+                let Some(h) = mine
+                    .iter()
+                    .find(|h| changed(h.character))
+                    .or_else(|| mine.first())
+                else {
+                    continue;
+                };
+                let (Some(f0), Some(f1)) = (frame_of(h.protected), frame_of(h.protected + 1))
+                else {
+                    continue;
+                };
+                let times = &paths[h.character].times;
+                let (Some(&t0), Some(&t1)) = (times.get(f0), times.get(f1)) else {
+                    continue;
+                };
+                // Frames inserted between the two: the time stays after the first, by the same step.
+                let t1 = if f1 == f0 + 1 {
+                    t1
+                } else {
+                    times.get(f0 + 1).copied().unwrap_or(t1)
+                };
+                let t = match h.fraction {
+                    x if x < 1e-6 => t0,
+                    x if x > 1.0 - 1e-6 => t1,
+                    x => t0 + x * (t1 - t0),
+                };
+                // A moment the changes did not move (to solver round-off) keeps its written value.
+                let t = if (t - old[j][end]).abs() < 1e-9 {
+                    old[j][end]
+                } else {
+                    t
+                };
+                if end == 0 {
+                    // A hand-over: the previous put-down at the same moment is this pick-up.
+                    if j > 0 && old[j - 1][1] == old[j][0] {
+                        continue;
+                    }
+                    a.pick_up = t;
+                } else {
+                    a.put_down = t;
+                }
+            }
+        }
+        for j in 1..prop.attachments.len() {
+            if old[j - 1][1] == old[j][0] {
+                prop.attachments[j].pick_up = prop.attachments[j - 1].put_down;
+            }
+        }
+    }
+}
+
 /// Runs discrete editing on `loaded` (up to `max_updates` updates), whatever its `enabled` flag says.
 pub fn edit_scene(
     loaded: &LoadedScene,
@@ -175,6 +296,7 @@ pub fn edit_scene(
     max_updates: usize,
 ) -> Result<SceneOutcome, MotionError> {
     let (mut ed, templates, graph_stats) = scene_editor(loaded, file)?;
+    let held = hold_attachment_frames(loaded, &mut ed);
     let rank = ed.rank_check(40).ok();
     let mut updates = Vec::new();
     for _ in 0..max_updates {
@@ -216,6 +338,9 @@ pub fn edit_scene(
                 ));
             }
         }
+    }
+    if !changes.is_empty() {
+        retime_attachments(&mut out, &ed, &held);
     }
     Ok(SceneOutcome {
         scene: out,
