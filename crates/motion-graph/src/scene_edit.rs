@@ -217,6 +217,11 @@ fn hold_attachment_frames(loaded: &LoadedScene, ed: &mut DiscreteEditor) -> Vec<
     held
 }
 
+/// Whether a put-down at `a` and a pick-up at `b` are one hand-over (the same moment, to round-off).
+fn hand_over(a: f64, b: f64) -> bool {
+    (a - b).abs() <= 1e-9 * a.abs().max(1.0)
+}
+
 /// Prop attachment times follow their carriers' frames through the discrete changes: a time that fell
 /// a fraction of the way from frame `f` to `f + 1` falls as far from where those frames play after the
 /// changes. The carrier whose motion changed decides (the first carrier when none did, or several did);
@@ -272,7 +277,7 @@ fn retime_attachments(scene: &mut Scene, ed: &DiscreteEditor, held: &[HeldTime])
                 };
                 if end == 0 {
                     // A hand-over: the previous put-down at the same moment is this pick-up.
-                    if j > 0 && old[j - 1][1] == old[j][0] {
+                    if j > 0 && hand_over(old[j - 1][1], old[j][0]) {
                         continue;
                     }
                     a.pick_up = t;
@@ -282,7 +287,7 @@ fn retime_attachments(scene: &mut Scene, ed: &DiscreteEditor, held: &[HeldTime])
             }
         }
         for j in 1..prop.attachments.len() {
-            if old[j - 1][1] == old[j][0] {
+            if hand_over(old[j - 1][1], old[j][0]) {
                 prop.attachments[j].pick_up = prop.attachments[j - 1].put_down;
             }
         }
