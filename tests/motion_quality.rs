@@ -640,3 +640,79 @@ fn a_carried_box_is_put_down_when_its_carrier_arrives_after_discrete_changes() {
         gap(0.0)
     );
 }
+
+#[test]
+fn an_end_effector_is_met_and_reported_on_the_written_frames() {
+    // Defect 7 of issue 13: an end effector was met, and its error reported, at a scene time between
+    // two written frames, while the written files had the hands centimetres apart at those frames.
+    // The CMU 18_01/19_01 pair: B held to A at the handshake, A retimed 1.116× so that its frames fall
+    // between the output clock's, A's right hand put on B's right hand at the handshake. Measured on
+    // the written BVH files read back: the hands at the two written frames around that moment, and the
+    // report's figure against that measurement.
+    let Some(dir) = troupe::shared_dir() else {
+        return;
+    };
+    let mocap = dir.join("mocap");
+    let a = mocap.join("cmu_18_01_walk_shake_hands_subjA.bvh");
+    let b = mocap.join("cmu_19_01_walk_shake_hands_subjB.bvh");
+    let load = |p: &std::path::Path| {
+        let imp = bvh::read_file(p, &BvhOptions::default()).unwrap();
+        (imp.skeleton, imp.clip.resampled(H).unwrap())
+    };
+    let ((sa, ca), (sb, cb)) = (load(&a), load(&b));
+    let (ha, hb) = (sa.find("RightHand").unwrap(), sb.find("RightHand").unwrap());
+    let shake = troupe::closest_frame((&sa, &ca, ha), (&sb, &cb, hb));
+    let last = ca.frame_count() - 1;
+    // Where A's hand is in B's hand's frame at the handshake of the capture (the wrists of two people
+    // shaking hands are centimetres apart): the target, so that it is as reachable as in the source.
+    let (mut wa0, mut wb0) = (Vec::new(), Vec::new());
+    ca.world_transforms(&sa, shake, &mut wa0);
+    cb.world_transforms(&sb, shake, &mut wb0);
+    let offset = wb0[hb].inverse().transform_point3(wa0[ha].translation);
+    let scene = serde_json::json!({
+        "version": 1,
+        "characters": [
+            {"name": "A", "segments": [{"clip": a.to_string_lossy()}]},
+            {"name": "B", "segments": [{"clip": b.to_string_lossy()}]}
+        ],
+        "constraints": [
+            {"type": "absolute_time", "character": "A", "frame": 0, "time": 0.0, "hard": true},
+            {"type": "absolute_time", "character": "A", "frame": last, "time": last as f64 * H * 1.116, "hard": true},
+            {"type": "relative_position", "character": "B", "frame": shake, "other": "A", "other_frame": shake, "hard": true},
+            {"type": "sync", "character": "B", "frame": shake, "other": "A", "other_frame": shake, "hard": true},
+            {"type": "end_effector", "character": "A", "joint": "RightHand", "frame": shake,
+             "target": {"joint": {"character": "B", "joint": "RightHand", "offset": [offset.x, offset.y, offset.z]}}, "hard": true}
+        ]
+    });
+    let (loaded, edit, _) = edit_scene(&scene, "shake-hands.json");
+    let (clips, report) = edit.outputs(&loaded).unwrap();
+    let t = edit.editor.result().paths[0].times[shake];
+    let u = (t - report.clock.start_s) / report.clock.frame_time_s;
+    println!("the handshake at {t:.4} s: output frame {u:.3}");
+    assert!(
+        (u - u.round()).abs() > 0.1,
+        "the moment falls between written frames"
+    );
+    let (wa, wca) = written(&loaded.characters[0].skeleton, &clips[0], "A.bvh");
+    let (wb, wcb) = written(&loaded.characters[1].skeleton, &clips[1], "B.bvh");
+    let (ja, jb) = (wa.find("RightHand").unwrap(), wb.find("RightHand").unwrap());
+    let mut worst = 0.0f64;
+    let mut world = Vec::new();
+    for m in [u.floor() as usize, u.ceil() as usize] {
+        wcb.world_transforms(&wb, m, &mut world);
+        let target = world[jb].transform_point3(offset);
+        let d = joint_track(&wa, &wca, ja)[m].distance(target);
+        println!("written frame {m}: A's hand {d:.4} m from its target on B's");
+        worst = worst.max(d);
+    }
+    let reported = report.characters[0].effectors[0].max_distance_m;
+    println!(
+        "reported {reported:.4} m: {:?}",
+        report.characters[0].effectors
+    );
+    assert!(worst <= 0.01, "the written hands are {worst:.3} m apart");
+    assert!(
+        (reported - worst).abs() < 1e-4,
+        "the report says {reported:.4} m, the written files {worst:.4} m"
+    );
+}

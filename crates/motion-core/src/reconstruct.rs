@@ -398,6 +398,15 @@ pub struct OutputClock {
     pub frames: usize,
 }
 
+/// The frames end-effector goals are set on.
+#[derive(Clone, Copy)]
+enum GoalFrames<'a> {
+    /// Each character's own frames, at the times the warp gives them.
+    Own,
+    /// The output clock's frames, at these scene times (every character's file).
+    Clock(&'a [f64]),
+}
+
 /// The whole report of `troupe edit`.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct EditReport {
@@ -475,12 +484,16 @@ impl SceneEdit {
     }
 
     /// Every character on the reference clock (refined), and the report, each refinement done once.
+    /// End effectors are met again on the clock's frames and reported as the written frames have them
+    /// (`effectors_on_clock`).
     pub fn outputs(&self, scene: &LoadedScene) -> Result<(Vec<Clip>, EditReport), MotionError> {
-        let (refined, feet, effectors) = self.full_clips(scene);
+        let (refined, feet, _) = self.full_clips(scene);
         let mut clips = Vec::with_capacity(refined.len());
         for (k, clip) in refined.iter().enumerate() {
             clips.push(self.on_clock(scene, k, clip)?);
         }
+        let clock = self.output_clock(scene);
+        let effectors = self.effectors_on_clock(scene, &mut clips, &clock);
         Ok((clips, self.report_with(scene, &refined, feet, effectors)))
     }
 
@@ -503,7 +516,7 @@ impl SceneEdit {
         let mut clips = Vec::with_capacity(feet_clips.len());
         let mut effectors = Vec::with_capacity(feet_clips.len());
         for k in 0..feet_clips.len() {
-            let goals = self.effector_goals(scene, k, &feet_clips);
+            let goals = self.effector_goals(scene, k, &feet_clips, GoalFrames::Own);
             let (clip, reports) = crate::refine::refine_effectors(
                 &scene.characters[k].skeleton,
                 &feet_clips[k],
@@ -578,22 +591,31 @@ impl SceneEdit {
         out
     }
 
-    /// The end-effector goals of character `k`, with targets in the world.
+    /// The end-effector goals of character `k`, with targets in the world, on the frames of `clips`
+    /// (each character's own frames, or the output clock's: [`GoalFrames`]).
     fn effector_goals(
         &self,
         scene: &LoadedScene,
         k: usize,
         clips: &[Clip],
+        on: GoalFrames<'_>,
     ) -> Vec<crate::refine::EffectorGoal> {
         let me = &scene.characters[k];
         let times = &self.editor.result().paths;
+        // The scene time of every frame of character `c`'s clip in `clips`.
+        let frame_times = |c: usize| -> &[f64] {
+            match on {
+                GoalFrames::Own => &times[c].times,
+                GoalFrames::Clock(t) => t,
+            }
+        };
         // Root of character `c` at scene time `t`, from its (foot-refined) motion.
         let root_at = |c: usize, t: f64| -> DAffine3 {
             joint_world_at(
                 &scene.characters[c].skeleton,
                 &clips[c],
                 0,
-                frame_at_time(&times[c].times, t),
+                frame_at_time(frame_times(c), t),
             )
         };
         let arms: Vec<Option<[crate::ik::Chain; 2]>> = scene
@@ -603,7 +625,7 @@ impl SceneEdit {
             .collect();
         let hands_at = |c: usize, t: f64| -> Option<[glam::DVec3; 2]> {
             let [l, r] = arms[c]?;
-            let u = frame_at_time(&times[c].times, t);
+            let u = frame_at_time(frame_times(c), t);
             let sk = &scene.characters[c].skeleton;
             Some([l.end, r.end].map(|j| joint_world_at(sk, &clips[c], j, u).translation))
         };
@@ -613,6 +635,7 @@ impl SceneEdit {
             .iter()
             .map(|p| crate::props::PropMotion::new(p, scene, &root_at, &hands_at))
             .collect();
+        let own_last = me.clip.frame_count().saturating_sub(1);
         let mut goals = Vec::new();
         for (ci, c) in scene.scene.constraints.iter().enumerate() {
             let scene::Constraint::EndEffector {
@@ -633,20 +656,45 @@ impl SceneEdit {
                 continue;
             };
             let (a, b) = frames.bounds();
-            let frame_list: Vec<usize> =
-                (a..=b.min(me.clip.frame_count().saturating_sub(1))).collect();
+            let frame_list: Vec<usize> = match on {
+                GoalFrames::Own => (a..=b.min(own_last)).collect(),
+                GoalFrames::Clock(clock) => {
+                    // Every written frame from the one at or before the first constrained instant
+                    // to the one at or after the last.
+                    let (Some(&ta), Some(&tb)) =
+                        (times[k].times.get(a), times[k].times.get(b.min(own_last)))
+                    else {
+                        continue;
+                    };
+                    let snap = |u: f64, up: bool| {
+                        if (u - u.round()).abs() < 1e-6 {
+                            u.round()
+                        } else if up {
+                            u.ceil()
+                        } else {
+                            u.floor()
+                        }
+                    };
+                    let lo = snap(frame_at_time(clock, ta), false) as usize;
+                    let hi = snap(frame_at_time(clock, tb), true) as usize;
+                    (lo..=hi.min(clock.len().saturating_sub(1))).collect()
+                }
+            };
             let q = orientation.map(|o| glam::DQuat::from_array(o).normalize());
             let mut targets = Vec::with_capacity(frame_list.len());
             let mut orients = Vec::with_capacity(frame_list.len());
             for &f in &frame_list {
+                let Some(&t) = frame_times(k).get(f) else {
+                    continue;
+                };
                 let frame_of_target: Option<DAffine3> = match target {
                     scene::EffectorTarget::World(p) => {
                         Some(DAffine3::from_translation(glam::DVec3::from(*p)))
                     }
                     scene::EffectorTarget::Prop { prop, offset } => {
                         let motion = props.iter().find(|m| m.name == *prop);
-                        motion.zip(times[k].times.get(f)).map(|(m, t)| {
-                            m.pose(*t, &root_at, &hands_at)
+                        motion.map(|m| {
+                            m.pose(t, &root_at, &hands_at)
                                 * DAffine3::from_translation(glam::DVec3::from(*offset))
                         })
                     }
@@ -658,9 +706,12 @@ impl SceneEdit {
                     } => scene.character_index(other).and_then(|o| {
                         let oc = &scene.characters[o];
                         let ojoint = oc.skeleton.find(oj)?;
-                        let fo = match frame {
-                            Some(fr) => *fr as f64,
-                            None => frame_at_time(&times[o].times, times[k].times.get(f).copied()?),
+                        let fo = match (frame, on) {
+                            (Some(fr), GoalFrames::Own) => *fr as f64,
+                            (Some(fr), GoalFrames::Clock(clock)) => {
+                                frame_at_time(clock, *times[o].times.get(*fr)?)
+                            }
+                            (None, _) => frame_at_time(frame_times(o), t),
                         };
                         let w = joint_world_at(&oc.skeleton, &clips[o], ojoint, fo);
                         Some(w * DAffine3::from_translation(glam::DVec3::from(*offset)))
@@ -687,6 +738,47 @@ impl SceneEdit {
             });
         }
         goals
+    }
+
+    /// End effectors on the written frames: every character on the output clock (`clips`) is put on
+    /// its end-effector targets once more, at the output frames around each constrained instant, with
+    /// targets taken from the other characters' and the props' written frames; the reports are the
+    /// distances of the written joints from those targets (forward kinematics, after every goal of
+    /// the character). The characters' own frames met the targets already; between two of them the
+    /// written frames interpolate, which is what this pass corrects.
+    fn effectors_on_clock(
+        &self,
+        scene: &LoadedScene,
+        clips: &mut [Clip],
+        clock: &OutputClock,
+    ) -> Vec<Vec<crate::refine::EffectorReport>> {
+        let clock_times: Vec<f64> = (0..clock.frames)
+            .map(|m| clock.start_s + m as f64 * clock.frame_time_s)
+            .collect();
+        let mut all = Vec::with_capacity(clips.len());
+        for k in 0..clips.len() {
+            let goals = self.effector_goals(scene, k, clips, GoalFrames::Clock(&clock_times));
+            if goals.is_empty() {
+                all.push(Vec::new());
+                continue;
+            }
+            let skel = &scene.characters[k].skeleton;
+            let (clip, mut reports) = crate::refine::refine_effectors(skel, &clips[k], &goals);
+            let mut world = Vec::new();
+            for (goal, report) in goals.iter().zip(&mut reports) {
+                let mut worst = 0.0f64;
+                for (&m, target) in goal.frames.iter().zip(&goal.targets) {
+                    clip.world_positions(skel, m, &mut world);
+                    worst = worst.max(world[goal.joint].distance(*target));
+                }
+                if report.max_distance_m.is_finite() {
+                    report.max_distance_m = worst;
+                }
+            }
+            clips[k] = clip;
+            all.push(reports);
+        }
+        all
     }
 
     /// The clock the outputs play on: from 0 (or the frame at or before the earliest character's first
