@@ -716,3 +716,55 @@ fn an_end_effector_is_met_and_reported_on_the_written_frames() {
         "the report says {reported:.4} m, the written files {worst:.4} m"
     );
 }
+
+#[test]
+fn sliding_in_the_source_is_the_source_files_and_a_splices_shows_as_the_edits() {
+    // Defect 7 of issue 13: "sliding in the source" was measured on the already spliced motion, so
+    // sliding that splices cause never showed. Three pieces of one capture, joined at frames that do
+    // not match: the report's source figure is the source file's own (measured on the file alone) to
+    // within 15 % (the pieces weight the file's steps differently), and the edit's figure includes
+    // what the joins add.
+    let Some(dir) = troupe::shared_dir() else {
+        return;
+    };
+    for name in ["cmu_02_01_walk.bvh", "bandai1_walk_normal_001.bvh"] {
+        let file = dir.join("mocap").join(name);
+        let imp = bvh::read_file(&file, &BvhOptions::default()).unwrap();
+        let (skel, clip) = (imp.skeleton, imp.clip.resampled(H).unwrap());
+        let n = clip.frame_count();
+        let opts = motion_core::contact::ContactOptions::default();
+        let own = motion_core::refine::refine_feet(&skel, &clip, &clip, &opts)
+            .1
+            .foot_sliding_m_s[0];
+        let third = n / 3;
+        let pieces = [(0, third), (third + 7, 2 * third), (third / 2, n)];
+        let segments: Vec<serde_json::Value> = pieces
+            .iter()
+            .map(|(a, b)| serde_json::json!({"clip": file.to_string_lossy(), "from": a, "to": b}))
+            .collect();
+        let scene = serde_json::json!({
+            "version": 1,
+            "characters": [{"name": "W", "segments": segments}],
+            "constraints": []
+        });
+        let (loaded, edit, _) = edit_scene(&scene, "pieces.json");
+        let r = &edit.report(&loaded).characters[0].refinement;
+        println!(
+            "{name}: source file alone {own:.3} m/s; report: source {:.3}, after path editing {:.3}, after refinement {:.3}",
+            r.foot_sliding_m_s[0], r.foot_sliding_m_s[1], r.foot_sliding_m_s[2]
+        );
+        // Measured before the fix: the source figure equalled the edit's (0.226 and 0.191 m/s), as
+        // if the joins slid in the source files too.
+        assert!(
+            (r.foot_sliding_m_s[0] - own).abs() <= 0.15 * own,
+            "{name}: the report's source sliding {:.3} m/s, the file's own {own:.3}",
+            r.foot_sliding_m_s[0]
+        );
+        assert!(
+            r.foot_sliding_m_s[1] > r.foot_sliding_m_s[0] + 0.002,
+            "{name}: the joins' sliding shows as the edit's ({:.3} against the source's {:.3} m/s)",
+            r.foot_sliding_m_s[1],
+            r.foot_sliding_m_s[0]
+        );
+    }
+}

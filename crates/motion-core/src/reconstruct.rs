@@ -463,7 +463,22 @@ impl SceneEdit {
     ) -> (Clip, crate::refine::RefineReport) {
         let c = &scene.characters[k];
         let edited = self.path_edited_clip(scene, k);
-        crate::refine::refine_feet(&c.skeleton, &c.clip, &edited, &ContactOptions::default())
+        let timing = crate::refine::FrameTiming {
+            times: self
+                .editor
+                .result()
+                .paths
+                .get(k)
+                .map(|p| p.times.as_slice()),
+            joins: &c.joins,
+        };
+        crate::refine::refine_feet_timed(
+            &c.skeleton,
+            &c.clip,
+            &edited,
+            &ContactOptions::default(),
+            timing,
+        )
     }
 
     /// End of the scene on the reference clock: the latest warped frame of any character.

@@ -33,7 +33,7 @@ use crate::skeleton::Skeleton;
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
 pub struct RefineReport {
     /// Mean horizontal speed of planted ankles over contact frames, m/s: source clip, after path editing,
-    /// after refinement.
+    /// after refinement (see [`FrameTiming`] for how the frames are timed).
     pub foot_sliding_m_s: [f64; 3],
     /// Contact frames (both feet counted).
     pub contact_frames: usize,
@@ -109,19 +109,43 @@ fn intervals(planted: &[bool]) -> Vec<(usize, usize)> {
     out
 }
 
-/// Mean horizontal ankle speed over consecutive contact frames of both legs.
-fn sliding(world: &[Vec<DAffine3>], legs: &[Chain; 2], contacts: &Contacts, h: f64) -> f64 {
+/// Mean horizontal ankle speed over consecutive contact frames of both legs; the step from frame `f`
+/// to `f + 1` takes `dt(f)` seconds, and steps where `skip(f)` are left out.
+fn sliding(
+    world: &[Vec<DAffine3>],
+    legs: &[Chain; 2],
+    contacts: &Contacts,
+    dt: &dyn Fn(usize) -> f64,
+    skip: &dyn Fn(usize) -> bool,
+) -> f64 {
     let (mut sum, mut count) = (0.0, 0usize);
     for (s, leg) in legs.iter().enumerate() {
         for (a, b) in intervals(&contacts.planted[s]) {
-            for f in a..b {
+            for f in (a..b).filter(|&f| !skip(f)) {
+                let step = dt(f);
+                if step <= 0.0 {
+                    continue;
+                }
                 let d = world[f + 1][leg.end].translation - world[f][leg.end].translation;
-                sum += d.x.hypot(d.z) / h;
+                sum += d.x.hypot(d.z) / step;
                 count += 1;
             }
         }
     }
     if count == 0 { 0.0 } else { sum / count as f64 }
+}
+
+/// How the frames of a refinement play: when each frame of the edited motion plays (seconds; `None`:
+/// the source's own frame time) and where the source is spliced from several clips (frames where a
+/// segment starts, [`crate::scene::LoadedCharacter::joins`]).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct FrameTiming<'a> {
+    /// Scene time of every frame of the edited motion (the time warp's), when it is retimed.
+    pub times: Option<&'a [f64]>,
+    /// Frames at which a spliced segment starts: the source's own sliding is measured without the
+    /// steps into them and through the blend after them ([`crate::splice::BLEND_FRAMES`]), which no
+    /// source file has, so that sliding a splice causes shows as the edit's.
+    pub joins: &'a [usize],
 }
 
 /// Largest frame-to-frame change of any joint's angular velocity, over the frame time squared.
@@ -241,6 +265,19 @@ pub fn refine_feet(
     edited: &Clip,
     options: &ContactOptions,
 ) -> (Clip, RefineReport) {
+    refine_feet_timed(skeleton, source, edited, options, FrameTiming::default())
+}
+
+/// [`refine_feet`], with the sliding figures of the report measured as the frames play: the edited and
+/// refined motions at the warped times of `timing`, the source within its spliced segments.
+#[must_use]
+pub fn refine_feet_timed(
+    skeleton: &Skeleton,
+    source: &Clip,
+    edited: &Clip,
+    options: &ContactOptions,
+    timing: FrameTiming<'_>,
+) -> (Clip, RefineReport) {
     let mut report = RefineReport::default();
     let n = source.frame_count();
     let Some(legs) = ik::leg_chains(skeleton) else {
@@ -267,8 +304,20 @@ pub fn refine_feet(
         .iter()
         .map(|p| p.iter().filter(|x| **x).count())
         .sum();
-    report.foot_sliding_m_s[0] = sliding(&src_world, &legs, &contacts, h);
-    report.foot_sliding_m_s[1] = sliding(&edit_world, &legs, &contacts, h);
+    let own_step = |_: usize| h;
+    let warped_step = |f: usize| match timing.times {
+        Some(t) if t.len() == n => t[f + 1] - t[f],
+        _ => h,
+    };
+    let in_splice = |f: usize| {
+        timing
+            .joins
+            .iter()
+            .any(|&j| f + 1 >= j && f < j + crate::splice::BLEND_FRAMES)
+    };
+    let never = |_: usize| false;
+    report.foot_sliding_m_s[0] = sliding(&src_world, &legs, &contacts, &own_step, &in_splice);
+    report.foot_sliding_m_s[1] = sliding(&edit_world, &legs, &contacts, &warped_step, &never);
     report.max_angular_acceleration[0] = max_angular_acceleration_of(edited, &leg_joints);
 
     let mut out = edited.clone();
@@ -345,7 +394,7 @@ pub fn refine_feet(
     }
     out.make_rotations_continuous();
     let refined_world = world_all(skeleton, &out, &set);
-    report.foot_sliding_m_s[2] = sliding(&refined_world, &legs, &contacts, h);
+    report.foot_sliding_m_s[2] = sliding(&refined_world, &legs, &contacts, &warped_step, &never);
     report.max_angular_acceleration[1] = max_angular_acceleration_of(&out, &leg_joints);
     (out, report)
 }

@@ -608,6 +608,8 @@ pub struct LoadedCharacter {
     pub clip: Clip,
     /// Resolved clip files, one per segment.
     pub files: Vec<PathBuf>,
+    /// Frames of `clip` at which a later segment starts (one per segment after the first).
+    pub joins: Vec<usize>,
 }
 
 /// A scene with every clip loaded and every reference checked.
@@ -1111,6 +1113,7 @@ impl Scene {
             let mut skeleton: Option<Skeleton> = None;
             let mut clip: Option<Clip> = None;
             let mut files = Vec::new();
+            let mut joins = Vec::new();
             for (k, seg) in spec.segments.iter().enumerate() {
                 let at = format!("characters[{i}].segments[{k}]");
                 let path = base_dir.join(&seg.clip);
@@ -1147,6 +1150,7 @@ impl Scene {
                                 ),
                             ));
                         }
+                        joins.push(c.frame_count());
                         crate::splice::append_segment(s, c, &resampled, seg.from, to)?;
                     }
                     (Some(_), None) => unreachable!("skeleton and clip are set together"),
@@ -1168,6 +1172,7 @@ impl Scene {
                 skeleton,
                 clip,
                 files,
+                joins,
             });
         }
         let loaded = LoadedScene {
