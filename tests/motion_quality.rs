@@ -135,7 +135,7 @@ fn a_partner_held_at_a_handshake_turns_with_its_standing_run_not_against_it() {
                 {"type": "relative_direction", "character": "B", "frame": shake, "other": "A", "other_frame": shake, "hard": true}
             ]
         });
-        let (loaded, _, clips) = edit_scene(&scene, "shake.json");
+        let (loaded, edit, clips) = edit_scene(&scene, "shake.json");
         let mut steps = [0.0; 2];
         for (k, (skel, clip)) in loaded
             .characters
@@ -153,22 +153,27 @@ fn a_partner_held_at_a_handshake_turns_with_its_standing_run_not_against_it() {
         );
         // The target of issue 13: no new pose jump above three times the source's own. Before the
         // shape rows at the ends of stationary runs, B's walk-in did not follow its standing run and
-        // the written B turned 31.8° in one frame at a 0.5 m move. A's own 0.6 m walk still bends
-        // sharply before its pinned end under large moves (largest step 22° at 0.5 m, 20° at 1.5 m,
-        // against 56° and 119° before turns were measured over a 0.1 m chord and eased into runs): above
-        // 3× its source's 6.1°, which stays open.
+        // the written B turned 31.8° in one frame at a 0.5 m move.
         assert!(
             steps[1] <= 3.0 * source_b,
             "A's start moved {d} m: B's body yaw steps {:.1}° against the source's {source_b:.1}°",
             steps[1]
         );
-        if d <= 0.05 {
-            assert!(
-                steps[0] <= 3.0 * source_a,
-                "A's start moved {d} m: A's body yaw steps {:.1}° against the source's {source_a:.1}°",
-                steps[0]
-            );
-        }
+        // A's own walk-out after its stand is 12 frames long and its end is pinned where it was: with
+        // the stand turned 31–35° by the move, the walk-out must turn 120–165° in those 12 frames to
+        // reach the pin (the path itself bends so; the body follows it). That is beyond what the
+        // capture does, and the report must say so.
+        let warnings = edit.report(&loaded).warnings;
+        let warned = warnings
+            .iter()
+            .any(|w| w.contains("\"A\"") && w.contains("turns at"));
+        println!("  warnings: {warnings:?}");
+        assert!(
+            steps[0] <= 3.0 * source_a || warned,
+            "A's start moved {d} m: A's body yaw steps {:.1}° against the source's {source_a:.1}°, \
+             and no warning says the edit turns it faster than the source",
+            steps[0]
+        );
     }
 }
 
@@ -766,5 +771,109 @@ fn sliding_in_the_source_is_the_source_files_and_a_splices_shows_as_the_edits() 
             r.foot_sliding_m_s[1],
             r.foot_sliding_m_s[0]
         );
+    }
+}
+
+/// Per frame step `f → f + 1`: the largest move of any joint (metres, world positions).
+fn joint_steps(skel: &Skeleton, clip: &Clip) -> Vec<f64> {
+    let (mut a, mut b) = (Vec::new(), Vec::new());
+    (0..clip.frame_count().saturating_sub(1))
+        .map(|f| {
+            clip.world_positions(skel, f, &mut a);
+            clip.world_positions(skel, f + 1, &mut b);
+            a.iter()
+                .zip(&b)
+                .map(|(p, q)| p.distance(*q))
+                .fold(0.0, f64::max)
+        })
+        .collect()
+}
+
+/// The worst ratio over frames of `edited[f]` to three times the largest of `source` within ±`half`
+/// frames of `f` (at least `floor`), and the frame where it is.
+fn worst_local_ratio(edited: &[f64], source: &[f64], half: usize, floor: f64) -> (f64, usize) {
+    let n = edited.len().min(source.len());
+    (0..n)
+        .map(|f| {
+            let local = source[f.saturating_sub(half)..(f + half + 1).min(n)]
+                .iter()
+                .copied()
+                .fold(0.0, f64::max);
+            (edited[f] / (3.0 * local).max(floor), f)
+        })
+        .fold((0.0, 0), |b, x| if x.0 > b.0 { x } else { b })
+}
+
+#[test]
+fn a_dancing_couple_dragged_apart_turns_without_a_twitch_where_they_reverse() {
+    // Defect 2 of issue 13: a salsa couple kept together by relative position and direction over the
+    // whole dance and synchronised at both ends, one dancer's end dragged 1–1.5 m: where a dancer
+    // reverses, the chord a frame's turn is measured over points between the ways in and out, which
+    // the bend turns differently from either, and the body twitched 25–43° in a frame (CMU salsa t10,
+    // dancer 2, frame 412: 3.7–5.8× the source's own steps within half a second). The written BVH of
+    // each dancer may turn the body, and move any joint, in a frame no more than three times the
+    // source's largest within ±0.5 s.
+    let Some(dir) = troupe::shared_dir() else {
+        return;
+    };
+    let mocap = dir.join("mocap");
+    let opts = BvhOptions {
+        fps: Some(60.0),
+        ..Default::default()
+    };
+    let load = |p: &std::path::Path| {
+        let imp = bvh::read_file(p, &opts).unwrap();
+        (imp.skeleton, imp.clip.resampled(H).unwrap())
+    };
+    for take in ["t10", "t12"] {
+        let a = mocap.join(format!("cmu_salsa_{take}_dancer1.bvh"));
+        let b = mocap.join(format!("cmu_salsa_{take}_dancer2.bvh"));
+        let sources = [load(&a), load(&b)];
+        let last = sources[0].1.frame_count().min(sources[1].1.frame_count()) - 1;
+        let p0 = RootPath::extract(&sources[0].0, &sources[0].1, &PathOptions::default()).points;
+        let t = (p0[last] - p0[last - 10]).normalize_or(DVec2::X);
+        for (d, hard) in [(1.0, false), (1.0, true), (1.5, false), (1.5, true)] {
+            let end = p0[last] + DVec2::new(t.y, -t.x) * d;
+            let scene = serde_json::json!({
+                "version": 1,
+                "characters": [
+                    {"name": "A", "segments": [{"clip": a.to_string_lossy(), "import": {"fps": 60.0}}]},
+                    {"name": "B", "segments": [{"clip": b.to_string_lossy(), "import": {"fps": 60.0}}]}
+                ],
+                "constraints": [
+                    {"type": "pin_position", "character": "A", "frame": 0, "target": [p0[0].x, p0[0].y], "hard": true},
+                    {"type": "pin_position", "character": "A", "frame": last, "target": [end.x, end.y], "hard": true},
+                    {"type": "relative_position", "character": "B", "frames": [0, last], "other": "A", "other_frame": 0, "hard": hard},
+                    {"type": "relative_direction", "character": "B", "frames": [0, last], "other": "A", "other_frame": 0, "hard": hard},
+                    {"type": "sync", "character": "B", "frame": 0, "other": "A", "other_frame": 0, "hard": true},
+                    {"type": "sync", "character": "B", "frame": last, "other": "A", "other_frame": last, "hard": true}
+                ]
+            });
+            let (loaded, _, clips) = edit_scene(&scene, "salsa.json");
+            for (k, (skel, clip)) in sources.iter().enumerate() {
+                let (ws, wc) = written(&loaded.characters[k].skeleton, &clips[k], "dancer.bvh");
+                let yaw = |s: &Skeleton, c: &Clip| -> Vec<f64> {
+                    body_yaw(s, c)
+                        .windows(2)
+                        .map(|w| (w[1] - w[0]).abs())
+                        .collect()
+                };
+                let (turn, at) = worst_local_ratio(&yaw(&ws, &wc), &yaw(skel, clip), 15, 1.0);
+                let (jump, jat) =
+                    worst_local_ratio(&joint_steps(&ws, &wc), &joint_steps(skel, clip), 15, 0.01);
+                println!(
+                    "{take} dancer {} (end moved {d} m, hard {hard}): body turn per frame at most \
+                     {turn:.2}× 3× the source's local largest (frame {at}), joint step {jump:.2}× \
+                     (frame {jat})",
+                    k + 1
+                );
+                assert!(
+                    turn <= 1.0 && jump <= 1.0,
+                    "{take} dancer {}: the body turns {turn:.2}× (frame {at}) and a joint jumps \
+                     {jump:.2}× (frame {jat}) three times the source's local largest",
+                    k + 1
+                );
+            }
+        }
     }
 }

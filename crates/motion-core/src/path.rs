@@ -144,6 +144,11 @@ fn facing(hips: Option<(usize, usize)>, world: &[DAffine3], path_joint: usize) -
 /// whatever the noise of a few millimetres says, which the body would follow as a twitch.
 pub const TURN_CHORD_M: f64 = 0.1;
 
+/// Least ratio of a turn's chord to the original path's length along it: below it (a reversal, or a
+/// corner sharper than about 74° within the chord) the chord's direction says little about the motion,
+/// and the frame's turn is interpolated from the frames beside it.
+pub const TURN_CHORD_STRAIGHTNESS: f64 = 0.8;
+
 /// Most frames a turn's chord reaches to each side: bounds the work per frame where a character
 /// stands (the chord never grows) and keeps the chord local.
 pub const TURN_CHORD_REACH: usize = 90;
@@ -152,7 +157,9 @@ pub const TURN_CHORD_REACH: usize = 90;
 /// path): the heading change of the chord `p_hi − p_lo` around it, widened symmetrically until the
 /// original chord is [`TURN_CHORD_M`] long or reaches [`TURN_CHORD_REACH`] frames to each side (a
 /// plain central difference wherever the path moves at walking speed). Frames in `masked` (tangent
-/// flips being repaired) take the turn interpolated from their unmasked neighbours.
+/// flips being repaired), and frames whose chord bends back on itself (shorter than
+/// [`TURN_CHORD_STRAIGHTNESS`] times the path along it: a dancer reversing), take the turn interpolated
+/// from their neighbours.
 fn chord_turns(old: &[DVec2], new: &[DVec2], masked: &[bool]) -> Vec<f64> {
     let n = old.len();
     let mut raw: Vec<Option<f64>> = vec![None; n];
@@ -173,6 +180,15 @@ fn chord_turns(old: &[DVec2], new: &[DVec2], masked: &[bool]) -> Vec<f64> {
         }
         let (a, b) = (old[hi] - old[lo], new[hi] - new[lo]);
         if a.length() < 1e-9 || b.length() < 1e-9 {
+            continue;
+        }
+        // A chord across a reversal or a sharp corner points between the ways in and out, which a bend
+        // turns differently from either: the frame takes the turn of the steps around it instead.
+        let arc: f64 = old[lo..=hi]
+            .windows(2)
+            .map(|w| (w[1] - w[0]).length())
+            .sum();
+        if a.length() < TURN_CHORD_STRAIGHTNESS * arc {
             continue;
         }
         let t = unwrap_near(heading(b) - heading(a), prev);
@@ -211,7 +227,8 @@ pub const RUN_BLEND_S: f64 = 0.33;
 /// the run's turn to their own over [`RUN_BLEND_S`]: a run turns by its anchors' chord and the frames
 /// beside it by their tangents, which a large bend can set tens of degrees apart — a body that snapped
 /// from one to the other in one frame would spin. Where the two agree (an unedited path) nothing
-/// changes.
+/// changes. A gap between two runs no longer than the two blends passes linearly from one run's turn
+/// to the other's.
 fn blend_into_runs(turn: &mut [f64], alpha: &[Option<f64>], frame_time: f64) {
     let n = turn.len();
     let width = ((RUN_BLEND_S / frame_time).round() as usize).max(1);
@@ -251,6 +268,35 @@ fn blend_into_runs(turn: &mut [f64], alpha: &[Option<f64>], frame_time: f64) {
     for j in 0..n {
         if weight[j] > 0.0 {
             turn[j] = own[j] + weight[j] * (target[j] - own[j]);
+        }
+    }
+    // A short gap between two runs (a shuffle between two stands, no longer than the two blends) never
+    // reaches a turn of its own: it passes from one run's turn to the other's, linearly. Its chord
+    // reaches into both runs and says more about how the bend stretched the gap than how the body turns.
+    let mut i = 0;
+    while i < n {
+        if alpha[i].is_some() {
+            i += 1;
+            continue;
+        }
+        let start = i;
+        while i < n && alpha[i].is_none() {
+            i += 1;
+        }
+        let (Some(before), Some(after)) = (
+            start.checked_sub(1).and_then(|b| alpha[b]),
+            alpha.get(i).copied().flatten(),
+        ) else {
+            continue;
+        };
+        let gap = i - start;
+        if gap > 2 * width {
+            continue;
+        }
+        let after = crate::path::unwrap_near(after, before);
+        for (k, j) in (start..i).enumerate() {
+            let s = (k + 1) as f64 / (gap + 1) as f64;
+            turn[j] = crate::path::unwrap_near(before + s * (after - before), own[j]);
         }
     }
 }
