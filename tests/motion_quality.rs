@@ -259,12 +259,12 @@ fn a_splice_carries_a_root_above_the_hips_without_a_teleport() {
 fn a_path_that_doubles_back_bends_without_a_full_body_spin() {
     // Defect 1 of issue 13: on a clip whose path reverses (CMU 01_01 jumps forward and turns around),
     // dragging the end turned the whole body round in a few frames at the tangent-flip repair. The
-    // start stays pinned, the end moves 0.5 and 1 m to either side and 1.5 and 2 m on along its
-    // tangent and 2 m to the left (where 3–6 frames are repaired as flips); the written BVH may turn the body no more in
-    // one frame than three times the source's own largest step (8.3°). Measured before turns were
-    // taken over a 0.1 m chord and eased into runs: 36.6° and 77.7° at 1.5 and 2 m; after: 8.1° and
-    // 16.2°, and 139–140° at 2.5 and 3 m, where the chord across the jump's turn-around bent back on
-    // itself. With such chords' turns interpolated from their neighbours: 8.3° at every move.
+    // start stays pinned, the end moves 0.5 and 1 m to either side, 2 m to the left and 1.5–3 m on
+    // along its tangent (where 3–6 frames are repaired as flips); the written BVH may turn the body no
+    // more in one frame than three times the source's own largest step (8.3°). Measured before turns
+    // were taken over a 0.1 m chord and eased into runs: 36.6° and 77.7° at 1.5 and 2 m; after: 8.1°
+    // and 16.2°, and 139–140° at 2.5 and 3 m, where the chord across the jump's turn-around bent back
+    // on itself. With such chords' turns interpolated from their neighbours: 8.3° at every move.
     let Some(dir) = troupe::shared_dir() else {
         return;
     };
