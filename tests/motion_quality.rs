@@ -338,56 +338,71 @@ fn a_stretched_walk_keeps_its_feet_planted_on_every_stance() {
     // left foot is such a clip (the clip-wide floor found it planted on 47 % of the frames, the right
     // on 47 %; with a local floor 66 % and 51 %). The walk is stretched 1.3× by its end pin, refined
     // and written; the feet's speed on the source's stance frames (where the source's ankle moves
-    // under 0.15 m/s, an independent meter) may be at most 1.25× the source's there + 0.01 m/s.
+    // under 0.15 m/s, an independent meter) may be at most 1.25× the source's there + 0.01 m/s. The
+    // iClone walk skated on the first frame of every stance (0.136 m/s against 0.058 stretched 1.3×):
+    // its heel stops moving a frame before it is below the contact's on height, which a contact now
+    // also starts from (hysteresis both ways in time). Squeezes too; every case now equals its source.
     let Some(dir) = troupe::shared_dir() else {
         return;
     };
-    let file = dir.join("mocap").join("cmu_02_01_walk.bvh");
-    let imp = bvh::read_file(&file, &BvhOptions::default()).unwrap();
-    let (skel, clip) = (imp.skeleton, imp.clip.resampled(H).unwrap());
-    let p0 = RootPath::extract(&skel, &clip, &PathOptions::default()).points;
-    let last = p0.len() - 1;
-    let end = p0[0] + (p0[last] - p0[0]) * 1.3;
-    let scene = serde_json::json!({
-        "version": 1,
-        "characters": [{"name": "W", "segments": [{"clip": file.to_string_lossy()}]}],
-        "constraints": [
-            {"type": "pin_position", "character": "W", "frame": 0, "target": [p0[0].x, p0[0].y], "hard": true},
-            {"type": "pin_position", "character": "W", "frame": last, "target": [end.x, end.y], "hard": true}
-        ]
-    });
-    let (loaded, _, clips) = edit_scene(&scene, "stretch.json");
-    let (ws, wc) = written(&loaded.characters[0].skeleton, &clips[0], "stretch.bvh");
-    assert_eq!(wc.frame_count(), clip.frame_count(), "no time change");
-    let pe = joint_track(&ws, &wc, ws.pelvis());
-    let ps = joint_track(&skel, &clip, skel.pelvis());
-    let (len_out, len_src) = (
-        pe[0].distance(pe[pe.len() - 1]),
-        ps[0].distance(ps[ps.len() - 1]),
-    );
-    println!("pelvis travel {len_out:.2} m (source {len_src:.2})");
-    assert!(len_out > 1.2 * len_src, "the walk is stretched");
-    let ankles = motion_core::contact::ankles(&skel).unwrap();
-    let ankles_out = motion_core::contact::ankles(&ws).unwrap();
-    for side in 0..2 {
-        let track = joint_track(&skel, &clip, ankles[side]);
-        let stance: Vec<usize> = (1..track.len() - 1)
-            .filter(|&f| {
-                let d = track[f + 1] - track[f - 1];
-                d.x.hypot(d.z) / (2.0 * H) < 0.15
-            })
-            .collect();
-        let source = mean_speed_on(&skel, &clip, ankles[side], &stance);
-        let edited = mean_speed_on(&ws, &wc, ankles_out[side], &stance);
-        println!(
-            "side {side}: {} stance frames, ankle speed there {edited:.3} m/s (source {source:.3})",
-            stance.len()
+    for (name, factor) in [
+        ("cmu_02_01_walk.bvh", 1.3),
+        ("cmu_02_01_walk.bvh", 0.8),
+        ("cmu_iclone_07_01_walk.bvh", 1.3),
+        ("cmu_iclone_07_01_walk.bvh", 0.8),
+        ("cmu_16_11_walk_veer_left.bvh", 1.3),
+        ("bandai1_walk_normal_001.bvh", 1.3),
+    ] {
+        let file = dir.join("mocap").join(name);
+        let imp = bvh::read_file(&file, &BvhOptions::default()).unwrap();
+        let (skel, clip) = (imp.skeleton, imp.clip.resampled(H).unwrap());
+        let p0 = RootPath::extract(&skel, &clip, &PathOptions::default()).points;
+        let last = p0.len() - 1;
+        let end = p0[0] + (p0[last] - p0[0]) * factor;
+        let scene = serde_json::json!({
+            "version": 1,
+            "characters": [{"name": "W", "segments": [{"clip": file.to_string_lossy()}]}],
+            "constraints": [
+                {"type": "pin_position", "character": "W", "frame": 0, "target": [p0[0].x, p0[0].y], "hard": true},
+                {"type": "pin_position", "character": "W", "frame": last, "target": [end.x, end.y], "hard": true}
+            ]
+        });
+        let (loaded, _, clips) = edit_scene(&scene, "stretch.json");
+        let (ws, wc) = written(&loaded.characters[0].skeleton, &clips[0], "stretch.bvh");
+        assert_eq!(wc.frame_count(), clip.frame_count(), "no time change");
+        let pe = joint_track(&ws, &wc, ws.pelvis());
+        let ps = joint_track(&skel, &clip, skel.pelvis());
+        let (len_out, len_src) = (
+            pe[0].distance(pe[pe.len() - 1]),
+            ps[0].distance(ps[ps.len() - 1]),
         );
+        println!("{name} x{factor}: pelvis travel {len_out:.2} m (source {len_src:.2})");
         assert!(
-            edited <= 1.25 * source + 0.01,
-            "side {side}: the stretched walk's ankle moves {edited:.3} m/s on the source's stance \
-             frames (source {source:.3})"
+            (len_out / len_src - factor).abs() < 0.1,
+            "{name}: the walk is stretched {factor}x"
         );
+        let ankles = motion_core::contact::ankles(&skel).unwrap();
+        let ankles_out = motion_core::contact::ankles(&ws).unwrap();
+        for side in 0..2 {
+            let track = joint_track(&skel, &clip, ankles[side]);
+            let stance: Vec<usize> = (1..track.len() - 1)
+                .filter(|&f| {
+                    let d = track[f + 1] - track[f - 1];
+                    d.x.hypot(d.z) / (2.0 * H) < 0.15
+                })
+                .collect();
+            let source = mean_speed_on(&skel, &clip, ankles[side], &stance);
+            let edited = mean_speed_on(&ws, &wc, ankles_out[side], &stance);
+            println!(
+                "{name} x{factor} side {side}: {} stance frames, ankle speed there {edited:.3} m/s (source {source:.3})",
+                stance.len()
+            );
+            assert!(
+                edited <= 1.25 * source + 0.01,
+                "{name} x{factor} side {side}: the edited walk's ankle moves {edited:.3} m/s on the source's stance \
+                 frames (source {source:.3})"
+            );
+        }
     }
 }
 

@@ -179,17 +179,24 @@ fn track_contacts(track: &[DVec3], h: f64, leg: f64, o: &ContactOptions) -> Vec<
         let d = track[b] - track[a];
         d.x.hypot(d.z) / ((b - a) as f64 * h)
     };
-    let mut on = false;
+    // Hysteresis in both directions of time: a contact holds until the point rises above the off
+    // height or moves faster than the off speed, and it begins as early as it would end played
+    // backwards — a heel settling onto the ground is planted from the frame it stops moving, not only
+    // once it is below the on height (a frame later, and the stretched walk's first stance frame skated).
     let mut flags = vec![false; n];
-    for f in 0..n {
-        let height = track[f].y - local[f];
-        let v = speed(f);
-        on = if on {
-            height <= o.height_off * leg && v <= o.speed_off * leg
-        } else {
-            height < o.height_on * leg && v < o.speed_on * leg
-        };
-        flags[f] = on;
+    for backwards in [false, true] {
+        let mut on = false;
+        for k in 0..n {
+            let f = if backwards { n - 1 - k } else { k };
+            let height = track[f].y - local[f];
+            let v = speed(f);
+            on = if on {
+                height <= o.height_off * leg && v <= o.speed_off * leg
+            } else {
+                height < o.height_on * leg && v < o.speed_on * leg
+            };
+            flags[f] |= on;
+        }
     }
     let mut f = 0;
     while f < n {
@@ -310,6 +317,21 @@ mod tests {
         let c = track_contacts(&track, 1.0 / 30.0, 1.0, &o);
         assert!(c[..20].iter().all(|x| *x), "{c:?}");
         assert!(!c[25]);
+    }
+
+    #[test]
+    fn a_heel_settling_onto_the_ground_is_planted_from_when_it_stops() {
+        let o = ContactOptions::default();
+        // Leg 1 m: a point swings in at 8 cm, stops 4.5 cm up (between the on and off heights), then
+        // settles to the ground. Forward hysteresis alone plants it only once it is below 3.5 cm.
+        let mut track: Vec<DVec3> = (0..6)
+            .map(|k| DVec3::new(0.3 * k as f64, 0.08, 0.0))
+            .collect();
+        track.extend((0..4).map(|_| DVec3::new(1.5, 0.045, 0.0)));
+        track.extend((0..10).map(|_| DVec3::new(1.5, 0.0, 0.0)));
+        let c = track_contacts(&track, 1.0 / 30.0, 1.0, &o);
+        assert!(c[7..].iter().all(|x| *x), "{c:?}");
+        assert!(!c[3], "{c:?}");
     }
 
     #[test]
