@@ -546,8 +546,11 @@ fn a_time_stretch_with_discrete_editing_repeats_standing_not_walking() {
         return;
     };
     for (name, factor) in [
+        ("cmu_131_01_start_walk_stop.bvh", 1.3),
         ("cmu_131_01_start_walk_stop.bvh", 1.5),
         ("cmu_131_01_start_walk_stop.bvh", 2.5),
+        ("cmu_131_03_start_hop_stop.bvh", 1.3),
+        ("cmu_131_03_start_hop_stop.bvh", 1.5),
         ("cmu_131_03_start_hop_stop.bvh", 2.5),
     ] {
         let file = dir.join("mocap").join(name);
