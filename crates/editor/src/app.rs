@@ -350,7 +350,7 @@ impl TroupeApp {
                     1 => String::new(),
                     n => format!(" (+{} more)", n - 1),
                 };
-                ui.colored_label(Color32::from_rgb(230, 200, 80), format!("⚠ {first}{more}"))
+                ui.colored_label(Color32::from_rgb(230, 200, 80), format!("warning: {first}{more}"))
                     .on_hover_text(s.warnings.join("\n"));
             }
         });

@@ -220,3 +220,43 @@ fn shift_dragging_on_a_timeline_adds_a_time_zone_for_discrete_editing() {
         "a new zone is a change to save"
     );
 }
+
+#[test]
+fn an_edit_beyond_the_source_shows_a_warning_in_the_status_bar() {
+    // Issue 13: a walk pulled to twice its length in the same time runs at 2.6 m/s (the clip walks at
+    // 1.3): the status bar says so once the bodies are refined.
+    let dir = tempfile::tempdir().unwrap();
+    let clip = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/clips/walk.bvh");
+    let scene = serde_json::json!({
+        "version": 1,
+        "characters": [{"name": "walker", "segments": [{"clip": clip.to_string_lossy()}]}],
+        "constraints": [
+            {"type": "pin_position", "character": "walker", "frame": 0, "target": [0.0, 0.0], "hard": true},
+            {"type": "pin_position", "character": "walker", "frame": 120, "target": [0.0, 10.4], "hard": true}
+        ]
+    });
+    let path = dir.path().join("far.json");
+    std::fs::write(&path, serde_json::to_string(&scene).unwrap()).unwrap();
+    let state = EditorState::open(&path).unwrap();
+    let mut h = Harness::builder()
+        .with_size((1280.0, 800.0))
+        .wgpu()
+        .build_eframe(move |_cc| TroupeApp::new(state));
+    settle(&mut h);
+    let warnings = h.state().state.status.warnings.clone();
+    assert!(
+        warnings
+            .iter()
+            .any(|w| w.contains("walker") && w.contains("m/s")),
+        "{warnings:?}"
+    );
+    h.get_by_label_contains("beyond the source's");
+    std::fs::create_dir_all(concat!(env!("CARGO_TARGET_TMPDIR"), "/ui")).unwrap();
+    h.render()
+        .unwrap()
+        .save(concat!(
+            env!("CARGO_TARGET_TMPDIR"),
+            "/ui/editor_warning.png"
+        ))
+        .unwrap();
+}
