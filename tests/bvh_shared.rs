@@ -82,12 +82,14 @@ fn every_shared_bvh_round_trips_within_a_tenth_of_a_millimetre() {
 
 #[test]
 fn a_converters_ease_in_after_its_t_pose_is_dropped() {
-    // Issue 13, defect 8: a Daz-friendly conversion whose first two frames after the T-pose jump 0.26
-    // and 0.12 m into the motion (the converter blends out of its T-pose) kept them. The shared Daz
-    // salsa files have no ease-in; one is made of each here by inserting two such frames after the
-    // T-pose (the root 38 cm and 12 cm off frame 1, in the file's centimetres). The import drops the
-    // T-pose and the two frames, and keeps the clean file's frames exactly; the clean file loses
-    // nothing.
+    // Issue 13, defect 8: the Daz-friendly conversions blend out of the T-pose they prepend. In the
+    // shared salsa files the arms swing 10° a frame for the first frames after it (0.25° a frame once
+    // the dance has begun), and another Daz file's root jumps 0.26 and 0.12 m; both were kept, and a
+    // salsa dancer written back by Troupe began with an arms-out pose that the next read took for a
+    // T-pose and dropped. Now: the ease-in is dropped with a quirk, the first imported frame moves no
+    // more than the dance does, the same file with two root jumps inserted after its T-pose (38 and 12
+    // cm off frame 1, in the file's centimetres) imports to the same frames, and what Troupe writes
+    // reads back with every frame.
     let files: Vec<_> = troupe::shared_bvh_files()
         .into_iter()
         .filter(|p| {
@@ -100,14 +102,39 @@ fn a_converters_ease_in_after_its_t_pose_is_dropped() {
     if files.is_empty() {
         return; // shared_bvh_files fails under CI=true when ../shared is missing
     }
+    // RMS change of the joints' rotations from frame f to f + 1, degrees.
+    let swing = |c: &motion_core::Clip, f: usize| {
+        let (a, b) = (c.rotations(f), c.rotations(f + 1));
+        (a.iter()
+            .zip(b)
+            .skip(1)
+            .map(|(p, q)| p.angle_between(*q).powi(2))
+            .sum::<f64>()
+            / (a.len() - 1) as f64)
+            .sqrt()
+            .to_degrees()
+    };
     for path in &files {
         let name = path.file_name().unwrap().to_string_lossy();
         let text = std::fs::read_to_string(path).unwrap();
         let clean = bvh::read_str(&text, &name, &BvhOptions::default()).unwrap();
+        let quirk = clean
+            .report
+            .quirks
+            .iter()
+            .find(|q| q.contains("ease-in"))
+            .unwrap_or_else(|| panic!("{name}: {:?}", clean.report.quirks));
+        let mut later: Vec<f64> = (10..130).map(|f| swing(&clean.clip, f)).collect();
+        later.sort_by(f64::total_cmp);
+        let median = later[later.len() / 2];
+        println!(
+            "{name}: {quirk}; first step {:.2}°, median {median:.2}°",
+            swing(&clean.clip, 0)
+        );
         assert!(
-            !clean.report.quirks.iter().any(|q| q.contains("ease-in")),
-            "{name}: {:?}",
-            clean.report.quirks
+            swing(&clean.clip, 0) < 6.0 * median,
+            "{name}: the first frame still swings {:.2}° (median {median:.2}°)",
+            swing(&clean.clip, 0)
         );
         // The file's lines: the frame count, then frame 0 (the T-pose) and frame 1.
         let lines: Vec<&str> = text.lines().collect();
@@ -138,16 +165,8 @@ fn a_converters_ease_in_after_its_t_pose_is_dropped() {
         out.push(eased(12.0));
         out.extend(lines[first + 1..].iter().map(|s| (*s).to_owned()));
         let imp = bvh::read_str(&out.join("\n"), &name, &BvhOptions::default()).unwrap();
-        println!("{name}: {:?}", imp.report.quirks);
+        println!("{name} with two root jumps: {:?}", imp.report.quirks);
         assert!(imp.report.tpose_dropped, "{name}: the T-pose is dropped");
-        assert!(
-            imp.report
-                .quirks
-                .iter()
-                .any(|q| q.contains("first 2 frame(s)")),
-            "{name}: {:?}",
-            imp.report.quirks
-        );
         assert_eq!(imp.clip.frame_count(), clean.clip.frame_count(), "{name}");
         for f in [0, 1, imp.clip.frame_count() - 1] {
             assert_eq!(
@@ -156,5 +175,15 @@ fn a_converters_ease_in_after_its_t_pose_is_dropped() {
                 "{name}: frame {f}"
             );
         }
+        // Written back, read again: every frame.
+        let written =
+            bvh::write(&clean.skeleton, &clean.clip, &BvhWriteOptions::default()).unwrap();
+        let back = bvh::read_str(&written, "back.bvh", &BvhOptions::default()).unwrap();
+        assert_eq!(
+            back.clip.frame_count(),
+            clean.clip.frame_count(),
+            "{name} written back: {:?}",
+            back.report.quirks
+        );
     }
 }

@@ -214,9 +214,35 @@ impl Skeleton {
             }
             None
         };
-        let l = find_side(true)?;
-        let r = find_side(false)?;
-        (l != r).then_some((l, r))
+        let (mut l, mut r) = (find_side(true)?, find_side(false)?);
+        if l == r {
+            return None;
+        }
+        // A hip "joint" at the pelvis itself (CMU's 3ds Max conversion: `LHipJoint` and `RHipJoint`
+        // with zero offsets, `LeftHip` below) tells no direction: walk down each side to the first
+        // joints that stand apart in the rest pose.
+        for _ in 0..3 {
+            if self.rest_position(l).distance(self.rest_position(r)) > 1e-3 {
+                return Some((l, r));
+            }
+            let (Some(cl), Some(cr)) = (self.children(l).next(), self.children(r).next()) else {
+                break;
+            };
+            (l, r) = (cl, cr);
+        }
+        (self.rest_position(l).distance(self.rest_position(r)) > 1e-3).then_some((l, r))
+    }
+
+    /// Position of joint `j` in the rest pose (offsets summed from the root; no rotations).
+    #[must_use]
+    pub fn rest_position(&self, j: usize) -> DVec3 {
+        let mut p = DVec3::ZERO;
+        let mut at = Some(j);
+        while let Some(k) = at {
+            p += self.offsets[k];
+            at = self.parents[k];
+        }
+        p
     }
 }
 

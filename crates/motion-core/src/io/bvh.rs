@@ -826,6 +826,7 @@ pub fn import(raw: &RawBvh, file: &str, options: &BvhOptions) -> Result<BvhImpor
     // at once: frame 1 is no T-pose, or the step from frame 0 to 1 is a jump (converters prepend the pose).
     let tpose_detected = raw.frames > 2
         && is_tpose(&skeleton_raw, &clip_raw, 0)
+        && nearer_zero_than_the_rest(&clip_raw)
         && (!is_tpose(&skeleton_raw, &clip_raw, 1) || starts_with_jump(&skeleton_raw, &clip_raw));
     let drop = match options.tpose {
         TPoseMode::Auto => tpose_detected,
@@ -848,7 +849,7 @@ pub fn import(raw: &RawBvh, file: &str, options: &BvhOptions) -> Result<BvhImpor
         let eased = ease_in_frames(&skeleton_raw, &clip_raw);
         if eased > 0 {
             quirks.push(format!(
-                "the first {eased} frame(s) jump into the motion (a converter's ease-in): dropped"
+                "the first {eased} frame(s) jump or swing into the motion (a converter's ease-in): dropped"
             ));
             clip_raw = clip_raw.trimmed(eased..clip_raw.frame_count())?;
         }
@@ -914,37 +915,73 @@ pub fn import(raw: &RawBvh, file: &str, options: &BvhOptions) -> Result<BvhImpor
     })
 }
 
-/// Most frames at the start of a clip that [`ease_in_frames`] drops.
-const EASE_IN_MAX: usize = 3;
-/// A first frame is an ease-in when the pelvis moves this many times the clip's median step to the next.
+/// Longest ease-in at the start of a clip that [`ease_in_frames`] drops, seconds.
+const EASE_IN_MAX_S: f64 = 0.15;
+/// A first frame is an ease-in when the pelvis, or the pose about the root, moves this many times the
+/// clip's median step to the next.
 const EASE_IN_RATIO: f64 = 6.0;
 
-/// Frames at the start of `clip` from which the pelvis jumps into the motion: each moves the pelvis
-/// more than [`EASE_IN_RATIO`] times the median step of the following frames (up to 240) and more
-/// than 1 % of the figure's height, at most [`EASE_IN_MAX`] of them, counted from frame 0.
+/// Frames at the start of `clip` from which the body jumps or swings into the motion, counted from
+/// frame 0: each moves the pelvis, or some point of the body relative to the root
+/// ([`pose_step`]), more than [`EASE_IN_RATIO`] times the median of that step over the following
+/// frames (up to 240) and more than 1 % of the figure's height; at most [`EASE_IN_MAX_S`] of them.
+/// Converters that prepend a zero pose blend out of it so: the Daz-friendly CMU salsa files swing the
+/// arms 10° a frame for five frames at 60 fps (0.25° a frame after), another Daz file jumps the root
+/// 0.26 and 0.12 m.
 fn ease_in_frames(skel: &Skeleton, clip: &Clip) -> usize {
     let n = clip.frame_count();
-    if n < 4 * EASE_IN_MAX {
+    let most = ((EASE_IN_MAX_S / clip.frame_time()).ceil() as usize).max(1);
+    if n < 4 * most + 8 {
         return 0;
     }
     let pelvis = skel.pelvis();
     let mut world = Vec::new();
-    let track: Vec<DVec3> = (0..n.min(EASE_IN_MAX + 240))
+    let end = n.min(most + 240);
+    let track: Vec<DVec3> = (0..end)
         .map(|f| {
             clip.world_positions(skel, f, &mut world);
             world[pelvis]
         })
         .collect();
-    let steps: Vec<f64> = track.windows(2).map(|w| w[0].distance(w[1])).collect();
-    let mut rest: Vec<f64> = steps[EASE_IN_MAX..].to_vec();
-    rest.sort_by(f64::total_cmp);
-    let median = rest[rest.len() / 2];
+    let moves: Vec<f64> = track.windows(2).map(|w| w[0].distance(w[1])).collect();
+    let swings: Vec<f64> = (0..end - 1).map(|f| pose_step(skel, clip, f)).collect();
+    let median = |v: &[f64]| {
+        let mut rest = v[most..].to_vec();
+        rest.sort_by(f64::total_cmp);
+        rest[rest.len() / 2]
+    };
+    let (m_move, m_swing) = (median(&moves), median(&swings));
     let floor = 0.01 * figure_height(skel, clip);
-    steps
-        .iter()
-        .take(EASE_IN_MAX)
-        .take_while(|&&d| d > EASE_IN_RATIO * median && d > floor)
+    (0..most)
+        .take_while(|&f| {
+            (moves[f] > EASE_IN_RATIO * m_move && moves[f] > floor)
+                || (swings[f] > EASE_IN_RATIO * m_swing && swings[f] > floor)
+        })
         .count()
+}
+
+/// Root-mean-square rotation angle (radians) of the joints below the root at frame `f`.
+fn rms_joint_angle(clip: &Clip, f: usize) -> f64 {
+    let r = clip.rotations(f);
+    let below = r.len().saturating_sub(1).max(1);
+    (r.iter()
+        .skip(1)
+        .map(|q| q.angle_between(DQuat::IDENTITY).powi(2))
+        .sum::<f64>()
+        / below as f64)
+        .sqrt()
+}
+
+/// Whether frame 0 is a converter's zero pose rather than the motion's first pose: its joints' RMS
+/// rotation is under 0.7 of the least of any of the next 240 frames. (The shared converters' T-poses
+/// measure 0.12–0.47 of it; a file whose first frame is a real pose with the arms out — a dancer's,
+/// written back by Troupe — about 1.)
+fn nearer_zero_than_the_rest(clip: &Clip) -> bool {
+    let n = clip.frame_count();
+    let least = (1..n.min(241))
+        .map(|f| rms_joint_angle(clip, f))
+        .fold(f64::INFINITY, f64::min);
+    least.is_finite() && rms_joint_angle(clip, 0) < 0.7 * least
 }
 
 /// Ratio of horizontal span to vertical extent above which a pose counts as a T-pose.
