@@ -930,7 +930,8 @@ const EASE_IN_RATIO: f64 = 6.0;
 /// 0.26 and 0.12 m.
 fn ease_in_frames(skel: &Skeleton, clip: &Clip) -> usize {
     let n = clip.frame_count();
-    let most = ((EASE_IN_MAX_S / clip.frame_time()).ceil() as usize).max(1);
+    // At most 64 frames whatever the frame time says (a file may claim a nanosecond per frame).
+    let most = (EASE_IN_MAX_S / clip.frame_time()).ceil().clamp(1.0, 64.0) as usize;
     if n < 4 * most + 8 {
         return 0;
     }
