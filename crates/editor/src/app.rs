@@ -11,9 +11,12 @@
 //! on a timeline, click or drag to scrub, Ctrl-drag to move a frame in time (a time handle); with
 //! discrete editing on, Shift-drag on a timeline adds a time zone and Shift + right-drag on the ground a
 //! region where steps may change;
-//! Space plays and pauses, Ctrl+Z / Ctrl+Shift+Z undo and redo (a drag is one step), Ctrl+S saves.
-//! Unsaved work is written every minute to `SCENE.recovery.json`; the next session offers to restore it
-//! (as Blender does), and saving removes it.
+//! Space plays and pauses, Ctrl+Z / Ctrl+Shift+Z or Ctrl+Y undo and redo (a drag is one step; every
+//! press counts, however quick), Ctrl+S saves.
+//! Unsaved work is written every minute to a recovery file in the user's state folder
+//! (`~/.local/state/troupe/recovery`, never beside the scene); the next session offers to restore it
+//! (as Blender does), and saving removes it. Save as goes on with the new file, its clip paths
+//! rewritten from its own folder.
 
 use std::path::PathBuf;
 
@@ -205,30 +208,47 @@ impl TroupeApp {
     }
 
     fn keys(&mut self, ctx: &egui::Context) {
-        let (undo, redo, save, play, frame_all, focus) = ctx.input(|i| {
-            let cmd = i.modifiers.command;
-            (
-                cmd && !i.modifiers.shift && i.key_pressed(egui::Key::Z),
-                cmd && i.modifiers.shift && i.key_pressed(egui::Key::Z),
-                cmd && i.key_pressed(egui::Key::S),
-                i.key_pressed(egui::Key::Space),
-                !cmd && i.key_pressed(egui::Key::F),
-                i.key_pressed(egui::Key::Period),
-            )
+        // Every key press with the modifiers it was pressed with (its own event's, not the state at
+        // the end of the frame: at a low frame rate a quick Ctrl+Z is down and up again by then), and
+        // every press counted (two quick Ctrl+Z in one frame undo twice).
+        let (mut undo, mut redo, mut plays) = (0usize, 0usize, 0usize);
+        let (mut save, mut frame_all, mut focus) = (false, false, false);
+        ctx.input(|i| {
+            for e in &i.events {
+                let egui::Event::Key {
+                    key,
+                    pressed: true,
+                    modifiers: m,
+                    ..
+                } = e
+                else {
+                    continue;
+                };
+                match key {
+                    egui::Key::Z if m.command && m.shift => redo += 1,
+                    egui::Key::Z if m.command => undo += 1,
+                    egui::Key::Y if m.command => redo += 1,
+                    egui::Key::S if m.command => save = true,
+                    egui::Key::Space => plays += 1,
+                    egui::Key::F if !m.command => frame_all = true,
+                    egui::Key::Period => focus = true,
+                    _ => {}
+                }
+            }
         });
         if ctx.egui_wants_keyboard_input() {
             return;
         }
-        if undo {
+        for _ in 0..undo {
             self.send(Command::Undo);
         }
-        if redo {
+        for _ in 0..redo {
             self.send(Command::Redo);
         }
         if save {
             self.save(None);
         }
-        if play {
+        if plays % 2 == 1 {
             let p = !self.state.playing;
             self.send(Command::Play(p));
         }
@@ -247,7 +267,12 @@ impl TroupeApp {
 
     fn save(&mut self, to: Option<&std::path::Path>) {
         match self.state.save(to) {
-            Ok(p) => self.state.status.message = Some(format!("saved {}", p.display())),
+            Ok(p) => {
+                // Saved as another file: the editor goes on with that file.
+                self.open_path = p.display().to_string();
+                self.save_as = self.open_path.clone();
+                self.state.status.message = Some(format!("saved {}", p.display()));
+            }
             Err(e) => self.state.status.message = Some(e.to_string()),
         }
     }

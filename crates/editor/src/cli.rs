@@ -828,25 +828,6 @@ fn solve(args: &SolveArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Path of `target` relative to the directory `base` (both made absolute first).
-fn relative_to(target: &Path, base: &Path) -> PathBuf {
-    let abs = |p: &Path| std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf());
-    let (t, b) = (abs(target), abs(base));
-    let common = t
-        .components()
-        .zip(b.components())
-        .take_while(|(x, y)| x == y)
-        .count();
-    let mut out = PathBuf::new();
-    for _ in b.components().skip(common) {
-        out.push("..");
-    }
-    for c in t.components().skip(common) {
-        out.push(c);
-    }
-    out
-}
-
 /// Discrete editing of a scene whose `discrete.enabled` is set: the edited scene (its clip paths made
 /// relative to `out`) and the report section.
 fn discrete_stage(
@@ -896,7 +877,9 @@ fn discrete_stage(
     for c in &mut scene.characters {
         for seg in &mut c.segments {
             let abs = loaded.base_dir.join(&seg.clip);
-            seg.clip = relative_to(&abs, out).to_string_lossy().replace('\\', "/");
+            seg.clip = motion_core::scene::relative_path(&abs, out)
+                .to_string_lossy()
+                .replace('\\', "/");
         }
     }
     Ok((scene, section))

@@ -320,6 +320,31 @@ impl std::fmt::Debug for EditorState {
     }
 }
 
+/// The folder recovery files go to: `TROUPE_RECOVERY_DIR` when set, else `$XDG_STATE_HOME/troupe/recovery`,
+/// `~/.local/state/troupe/recovery`, or `troupe-recovery` in the system's temporary folder.
+#[must_use]
+pub fn recovery_dir() -> PathBuf {
+    let var = |k: &str| {
+        std::env::var_os(k)
+            .filter(|v| !v.is_empty())
+            .map(PathBuf::from)
+    };
+    if let Some(d) = var("TROUPE_RECOVERY_DIR") {
+        return d;
+    }
+    if let Some(d) = var("XDG_STATE_HOME") {
+        return d.join("troupe").join("recovery");
+    }
+    if let Some(h) = var("HOME") {
+        return h
+            .join(".local")
+            .join("state")
+            .join("troupe")
+            .join("recovery");
+    }
+    std::env::temp_dir().join("troupe-recovery")
+}
+
 fn file_name(path: Option<&Path>) -> String {
     path.map_or_else(|| "scene".to_owned(), |p| p.display().to_string())
 }
@@ -1997,14 +2022,25 @@ impl EditorState {
         Ok(written)
     }
 
-    /// Where unsaved work is kept between saves: `SCENE.recovery.json` beside the scene file.
+    /// Where unsaved work is kept between saves: `NAME-HASH.recovery.json` in the user's state folder
+    /// ([`recovery_dir`]), `HASH` naming the scene file's absolute path — never beside the scene, so that
+    /// a scene in a checkout or a read-only folder gets no stray files.
     #[must_use]
     pub fn recovery_path(scene: &Path) -> PathBuf {
-        let mut name = scene
-            .file_name()
-            .map_or_else(|| "scene".into(), std::ffi::OsStr::to_os_string);
-        name.push(".recovery.json");
-        scene.with_file_name(name)
+        let abs = std::fs::canonicalize(scene).unwrap_or_else(|_| {
+            std::env::current_dir().map_or_else(|_| scene.to_path_buf(), |d| d.join(scene))
+        });
+        // FNV-1a over the path's bytes: the same file, the same name, on every run.
+        let hash = abs
+            .to_string_lossy()
+            .bytes()
+            .fold(0xcbf2_9ce4_8422_2325_u64, |h, b| {
+                (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
+            });
+        let stem = scene
+            .file_stem()
+            .map_or_else(|| "scene".into(), |s| s.to_string_lossy().into_owned());
+        recovery_dir().join(format!("{stem}-{hash:016x}.recovery.json"))
     }
 
     /// A recovery file for `scene` newer than the scene itself (left by a session that did not save).
@@ -2028,6 +2064,9 @@ impl EditorState {
             return Ok(None);
         }
         let rec = Self::recovery_path(path);
+        if let Some(dir) = rec.parent() {
+            std::fs::create_dir_all(dir).map_err(|e| MotionError::io(dir, e))?;
+        }
         motion_core::io::write_atomic(&rec, self.scene_text()?.as_bytes())?;
         Ok(Some(rec))
     }
@@ -2035,7 +2074,12 @@ impl EditorState {
     /// Opens the recovery file of `scene` in place of the scene (saving goes to `scene`).
     pub fn restore_recovery(scene: &Path) -> Result<Self, MotionError> {
         let rec = Self::recovery_path(scene);
-        let mut state = Self::open(&rec)?;
+        // The recovered text names its clips as the scene file does: relative to the scene's folder.
+        let text = std::fs::read_to_string(&rec).map_err(|e| MotionError::io(&rec, e))?;
+        let base = scene.parent().unwrap_or_else(|| Path::new("."));
+        let loaded = Scene::from_json(&text, &rec.display().to_string())?
+            .resolve(base, &rec.display().to_string())?;
+        let mut state = Self::new(loaded, Some(rec.clone()), Some(text))?;
         let original = std::fs::read_to_string(scene).ok();
         state.path = Some(scene.to_path_buf());
         // Compared with the scene on disk, the recovered work counts as modified.
@@ -2052,12 +2096,37 @@ impl EditorState {
         Ok(state)
     }
 
-    /// Saves the scene (atomically) to `path`, or to the file it came from.
+    /// Saves the scene (atomically) to `path`, or to the file it came from. Saved to another file
+    /// ("save as"), its clip paths are rewritten relative to the new file's folder, and the editor goes
+    /// on with the new file: its name, its folder, nothing unsaved (the old file's recovery file is
+    /// removed).
     pub fn save(&mut self, path: Option<&Path>) -> Result<PathBuf, MotionError> {
         let target = path
             .map(Path::to_path_buf)
             .or_else(|| self.path.clone())
             .ok_or_else(|| MotionError::invalid("the scene has no file yet: use save as"))?;
+        let save_as = path.is_some_and(|p| Some(p) != self.path.as_deref());
+        if save_as {
+            let to_dir = match target.parent() {
+                Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+                _ => PathBuf::from("."),
+            };
+            let rebased = self.scene.scene.rebased(&self.scene.base_dir, &to_dir);
+            let mut text = serde_json::to_string_pretty(&rebased)
+                .map_err(|e| MotionError::invalid(format!("the scene cannot be written: {e}")))?;
+            text.push('\n');
+            motion_core::io::write_atomic(&target, text.as_bytes())?;
+            if let Some(own) = &self.path {
+                let _ = std::fs::remove_file(Self::recovery_path(own));
+            }
+            self.scene.scene = rebased;
+            self.scene.base_dir = to_dir;
+            self.path = Some(target.clone());
+            self.original_text = Some(text);
+            self.original = self.snapshot();
+            self.original_discrete = self.scene.scene.discrete.clone();
+            return Ok(target);
+        }
         let text = self.scene_text()?;
         // A scene opened through a symbolic link is saved to the file the link names (the link stays).
         let file = if std::fs::symlink_metadata(&target).is_ok_and(|m| m.file_type().is_symlink()) {
@@ -2324,6 +2393,11 @@ mod tests {
         })
         .unwrap();
         let rec = s.autosave().unwrap().unwrap();
+        assert_ne!(
+            rec.parent(),
+            scene.parent(),
+            "the recovery file is not beside the scene"
+        );
         assert_eq!(EditorState::recovery_for(&scene), Some(rec.clone()));
         // A crash later: the next session restores the work, and saving removes the recovery file.
         let mut r = EditorState::restore_recovery(&scene).unwrap();
@@ -2332,6 +2406,48 @@ mod tests {
         r.save(None).unwrap();
         assert!(!rec.exists());
         assert_eq!(EditorState::recovery_for(&scene), None);
+    }
+
+    #[test]
+    fn save_as_into_another_folder_rewrites_clip_paths_and_goes_on_with_the_new_file() {
+        // Issue 17: saved as `other/demo-saved.json`, the scene named its clips relative to the old
+        // folder (`../clips/walk_start_stop.bvh`: no such file), and the window kept the old file, so
+        // the next save or autosave went there.
+        let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/scenes/demo.json");
+        let mut s = EditorState::open(&src).unwrap();
+        s.apply(Command::SetPin {
+            character: 0,
+            frame: 60,
+            target: [0.3, 3.0],
+        })
+        .unwrap();
+        assert!(s.is_modified());
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::create_dir(dir.path().join("other")).unwrap();
+        let target = dir.path().join("other").join("demo-saved.json");
+        assert_eq!(s.save(Some(&target)).unwrap(), target);
+        let reopened = Scene::load(&target).unwrap_or_else(|e| panic!("the saved scene: {e}"));
+        assert_eq!(reopened.scene.constraints, s.scene.scene.constraints);
+        assert_eq!(s.path.as_deref(), Some(target.as_path()));
+        assert!(!s.is_modified(), "saved: nothing unsaved");
+        // The next change and save go to the new file; the original is untouched.
+        let before = std::fs::read_to_string(&src).unwrap();
+        s.apply(Command::SetPin {
+            character: 0,
+            frame: 60,
+            target: [0.4, 3.0],
+        })
+        .unwrap();
+        let rec = s.autosave().unwrap().unwrap();
+        assert_ne!(
+            rec.parent(),
+            src.parent(),
+            "no recovery file beside the scene"
+        );
+        assert_eq!(s.save(None).unwrap(), target);
+        assert!(!rec.exists());
+        assert_eq!(std::fs::read_to_string(&src).unwrap(), before);
+        assert!(Scene::load(&target).is_ok());
     }
 
     #[test]

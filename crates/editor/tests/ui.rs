@@ -260,3 +260,36 @@ fn an_edit_beyond_the_source_shows_a_warning_in_the_status_bar() {
         ))
         .unwrap();
 }
+
+#[test]
+fn quick_ctrl_z_presses_within_one_frame_each_undo_and_ctrl_y_redoes() {
+    // Issue 17: at a low frame rate a quick Ctrl+Z is pressed and released between two frames, and
+    // the modifiers read at the frame's end said Ctrl was up: the press was lost. Ctrl+Y was unbound.
+    let mut h = harness();
+    settle(&mut h);
+    let start = h.state().state.edited_points(0)[60];
+    for k in 1..=2 {
+        h.state_mut()
+            .state
+            .apply(troupe_editor::state::Command::SetPin {
+                character: 0,
+                frame: 60,
+                target: [start.x + 0.2 * f64::from(k), start.y],
+            })
+            .unwrap();
+    }
+    settle(&mut h);
+    assert!((h.state().state.edited_points(0)[60] - start).length() > 0.3);
+    // Two presses, each down and up again, before the next frame.
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
+    settle(&mut h);
+    assert!(
+        (h.state().state.edited_points(0)[60] - start).length() < 1e-9,
+        "both presses undone"
+    );
+    assert!(!h.state().state.is_modified());
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Y);
+    settle(&mut h);
+    assert!(h.state().state.is_modified(), "Ctrl+Y redoes");
+}

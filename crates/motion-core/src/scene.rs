@@ -612,6 +612,57 @@ pub struct LoadedCharacter {
     pub joins: Vec<usize>,
 }
 
+/// `target` relative to the directory `base` (both made absolute, and canonical where they exist):
+/// `../clips/walk.bvh` for a clip beside the scene's folder. With no common root (another drive), the
+/// absolute path.
+#[must_use]
+pub fn relative_path(target: &Path, base: &Path) -> PathBuf {
+    let abs = |p: &Path| {
+        std::fs::canonicalize(p).unwrap_or_else(|_| {
+            std::env::current_dir().map_or_else(|_| p.to_path_buf(), |d| d.join(p))
+        })
+    };
+    let (t, b) = (abs(target), abs(base));
+    let common = t
+        .components()
+        .zip(b.components())
+        .take_while(|(x, y)| x == y)
+        .count();
+    if common == 0 {
+        return t;
+    }
+    let mut out = PathBuf::new();
+    for _ in b.components().skip(common) {
+        out.push("..");
+    }
+    for c in t.components().skip(common) {
+        out.push(c);
+    }
+    out
+}
+
+impl Scene {
+    /// The scene as a file in the folder `to_dir` must say it, when it was read from `from_dir`: every
+    /// relative segment clip path re-expressed from `to_dir` (absolute paths stay as they are), with
+    /// `/` as the separator.
+    #[must_use]
+    pub fn rebased(&self, from_dir: &Path, to_dir: &Path) -> Self {
+        let mut out = self.clone();
+        for c in &mut out.characters {
+            for seg in &mut c.segments {
+                if Path::new(&seg.clip).is_absolute() {
+                    continue;
+                }
+                let abs = from_dir.join(&seg.clip);
+                seg.clip = relative_path(&abs, to_dir)
+                    .to_string_lossy()
+                    .replace('\\', "/");
+            }
+        }
+        out
+    }
+}
+
 /// A scene with every clip loaded and every reference checked.
 #[derive(Clone, Debug)]
 pub struct LoadedScene {
