@@ -64,6 +64,12 @@ pub struct TroupeApp {
     pub timeline_rect: Option<Rect>,
     /// A recovery file left by a session that did not save, offered for restoring.
     pub recovery: Option<PathBuf>,
+    /// The input time (seconds, wall clock) of the last frame that advanced playback.
+    last_tick: Option<f64>,
+    /// The window was asked to close with unsaved changes: the "save changes?" prompt is up.
+    pub closing: bool,
+    /// The user chose to close without saving (the next close request goes through).
+    close_anyway: bool,
     last_autosave: f64,
 }
 
@@ -122,6 +128,9 @@ impl TroupeApp {
             timeline_rect: None,
             recovery: None,
             last_autosave: 0.0,
+            last_tick: None,
+            closing: false,
+            close_anyway: false,
         }
     }
 
@@ -132,6 +141,65 @@ impl TroupeApp {
         Self {
             recovery,
             ..Self::new(state)
+        }
+    }
+
+    /// Closing with unsaved changes asks first: save (then close), close without saving, or stay.
+    fn close_prompt(&mut self, ctx: &egui::Context) {
+        if ctx.input(|i| i.viewport().close_requested())
+            && self.state.is_modified()
+            && !self.close_anyway
+        {
+            ctx.send_viewport_cmd(egui::ViewportCommand::CancelClose);
+            self.closing = true;
+        }
+        if !self.closing {
+            return;
+        }
+        let mut choice = None;
+        egui::Window::new("Save changes?")
+            .collapsible(false)
+            .resizable(false)
+            .anchor(egui::Align2::CENTER_CENTER, Vec2::ZERO)
+            .show(ctx, |ui| {
+                ui.label(format!(
+                    "{} has unsaved changes.",
+                    self.state
+                        .path
+                        .as_ref()
+                        .map_or_else(|| "The scene".to_owned(), |p| p.display().to_string())
+                ));
+                ui.horizontal(|ui| {
+                    if ui.button("Save and close").clicked() {
+                        choice = Some(0);
+                    }
+                    if ui.button("Close without saving").clicked() {
+                        choice = Some(1);
+                    }
+                    if ui.button("Cancel").clicked() {
+                        choice = Some(2);
+                    }
+                });
+            });
+        match choice {
+            Some(0) => match self.state.save(None) {
+                Ok(_) => {
+                    self.closing = false;
+                    ctx.send_viewport_cmd(egui::ViewportCommand::Close);
+                }
+                // No file to save to, or it failed: stay open and say why.
+                Err(e) => {
+                    self.closing = false;
+                    self.state.status.message = Some(e.to_string());
+                }
+            },
+            Some(1) => {
+                self.closing = false;
+                self.close_anyway = true;
+                ctx.send_viewport_cmd(egui::ViewportCommand::Close);
+            }
+            Some(_) => self.closing = false,
+            None => {}
         }
     }
 
@@ -694,6 +762,14 @@ impl TroupeApp {
             )
             .labelled_by(label.id);
         });
+        // The tracks scroll: a 78-character scene's do not fit, and the controls above stay put.
+        egui::ScrollArea::vertical()
+            .auto_shrink([false, true])
+            .show(ui, |ui| self.timeline_tracks(ui));
+    }
+
+    /// One track per character: its warped span, clip segments, sync links, the playhead.
+    fn timeline_tracks(&mut self, ui: &mut egui::Ui) {
         let n = self.state.scene.characters.len();
         let track = 18.0;
         let (rect, response) = ui.allocate_exact_size(
@@ -1117,12 +1193,19 @@ impl eframe::App for TroupeApp {
             ctx.request_repaint();
         }
         self.recovery_prompt(&ctx);
+        self.close_prompt(&ctx);
         self.autosave(&ctx);
         self.keys(&ctx);
         if self.state.playing {
-            let dt = ctx.input(|i| f64::from(i.stable_dt));
-            self.state.tick(dt.min(0.1));
+            // Playback runs on the wall clock: a slow frame advances the playhead by the time it
+            // took (frames are dropped, not slowed down), up to a second after a stall.
+            let now = ctx.input(|i| i.time);
+            let dt = self.last_tick.map_or(0.0, |t| (now - t).clamp(0.0, 1.0));
+            self.last_tick = Some(now);
+            self.state.tick(dt);
             ctx.request_repaint();
+        } else {
+            self.last_tick = None;
         }
         egui::Panel::top("top").show(ui, |ui| self.top_bar(ui));
         egui::Panel::bottom("status").show(ui, |ui| self.status_bar(ui));

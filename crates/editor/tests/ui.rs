@@ -293,3 +293,87 @@ fn quick_ctrl_z_presses_within_one_frame_each_undo_and_ctrl_y_redoes() {
     settle(&mut h);
     assert!(h.state().state.is_modified(), "Ctrl+Y redoes");
 }
+
+#[test]
+fn closing_with_unsaved_changes_asks_first() {
+    // Issue 17: the window closed with unsaved work and no question.
+    let mut h = harness();
+    settle(&mut h);
+    let close = |h: &mut Harness<'static, TroupeApp>| {
+        h.input_mut()
+            .viewports
+            .entry(egui::ViewportId::ROOT)
+            .or_default()
+            .events
+            .push(egui::ViewportEvent::Close);
+        h.step();
+        h.run();
+    };
+    // Nothing unsaved: no question.
+    close(&mut h);
+    assert!(!h.state().closing);
+    let start = h.state().state.edited_points(0)[60];
+    h.state_mut()
+        .state
+        .apply(troupe_editor::state::Command::SetPin {
+            character: 0,
+            frame: 60,
+            target: [start.x + 0.3, start.y],
+        })
+        .unwrap();
+    settle(&mut h);
+    close(&mut h);
+    assert!(h.state().closing, "closing with unsaved changes asks");
+    h.get_by_label("Close without saving");
+    h.get_by_label("Cancel").click();
+    h.run();
+    assert!(!h.state().closing, "cancel keeps the window and the work");
+    assert!(h.state().state.is_modified());
+}
+
+#[test]
+fn a_timeline_of_many_characters_scrolls_and_keeps_its_controls() {
+    // Issue 17: with 78 characters the timeline's tracks overflowed its panel, and the play / loop /
+    // speed row and the first tracks could not be reached. Sixty walkers here (1 080 px of tracks).
+    let dir = tempfile::tempdir().unwrap();
+    let clip = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/clips/walk.bvh");
+    let characters: Vec<serde_json::Value> = (0..60)
+        .map(|k| {
+            serde_json::json!({
+                "name": format!("w{k:02}"),
+                "segments": [{"clip": clip.to_string_lossy()}],
+                "placement": {"position": [f64::from(k % 10) * 0.8, f64::from(k / 10) * 1.5], "heading_deg": 0}
+            })
+        })
+        .collect();
+    let scene = serde_json::json!({"version": 1, "characters": characters, "constraints": []});
+    let path = dir.path().join("crowd.json");
+    std::fs::write(&path, serde_json::to_string(&scene).unwrap()).unwrap();
+    let state = EditorState::open(&path).unwrap();
+    let mut h = Harness::builder()
+        .with_size((1280.0, 800.0))
+        .wgpu()
+        .build_eframe(move |_cc| TroupeApp::new(state));
+    settle(&mut h);
+    let screen = egui::Rect::from_min_size(egui::Pos2::ZERO, egui::vec2(1280.0, 800.0));
+    let play = h.get_by_label("Play").rect();
+    assert!(screen.contains_rect(play), "the Play button at {play:?}");
+    let timeline = h.state().timeline_rect.unwrap();
+    println!("play {play:?}, tracks {timeline:?}");
+    assert!(
+        timeline.height() > 60.0 * 18.0,
+        "every track is laid out: {timeline:?}"
+    );
+    h.get_by_label("Play").click();
+    h.step();
+    h.step();
+    assert!(h.state().state.playing, "the Play button works");
+    std::fs::create_dir_all(concat!(env!("CARGO_TARGET_TMPDIR"), "/ui")).unwrap();
+    h.render()
+        .unwrap()
+        .save(concat!(
+            env!("CARGO_TARGET_TMPDIR"),
+            "/ui/editor_crowd_timeline.png"
+        ))
+        .unwrap();
+}
