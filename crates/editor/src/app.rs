@@ -975,19 +975,43 @@ impl TroupeApp {
     ) -> Option<(usize, usize)> {
         let size = [rect.width(), rect.height()];
         let local = [pos.x - rect.left(), pos.y - rect.top()];
-        let mut best: Option<(f32, usize, usize)> = None;
+        let mut near: Vec<(f32, usize, usize)> = Vec::new();
         for k in 0..self.state.scene.characters.len() {
             for (f, p) in self.state.edited_points(k).iter().enumerate() {
                 let w = glam::Vec3::new(p.x as f32, 0.02, p.y as f32);
                 if let Some(s) = project(view_proj, w, size) {
                     let d = (s[0] - local[0]).hypot(s[1] - local[1]);
-                    if d < radius && best.is_none_or(|b| d < b.0) {
-                        best = Some((d, k, f));
+                    if d < radius {
+                        near.push((d, k, f));
                     }
                 }
             }
         }
-        best.map(|(_, k, f)| (k, f))
+        let closest = near.iter().map(|n| n.0).fold(f32::INFINITY, f32::min);
+        // Where a character stands still, dozens of its frames lie under the cursor: of the points
+        // within two pixels of the closest, a frame that already carries a constraint wins (dragging
+        // its pin), then the frame nearest the playhead (the pose on screen), then the closest point.
+        let pinned = |k: usize, f: usize| {
+            let name = &self.state.scene.characters[k].name;
+            self.state.scene.scene.constraints.iter().any(|c| {
+                c.character() == name && !c.clone().remap_frames(name, &|g| (g != f).then_some(g))
+            })
+        };
+        let from_playhead = |k: usize, f: usize| {
+            self.state
+                .times(k)
+                .get(f)
+                .map_or(f64::INFINITY, |t| (t - self.state.playhead).abs())
+        };
+        near.into_iter()
+            .filter(|n| n.0 <= closest + 2.0)
+            .min_by(|a, b| {
+                pinned(b.1, b.2)
+                    .cmp(&pinned(a.1, a.2))
+                    .then(from_playhead(a.1, a.2).total_cmp(&from_playhead(b.1, b.2)))
+                    .then(a.0.total_cmp(&b.0))
+            })
+            .map(|(_, k, f)| (k, f))
     }
 
     fn viewport(&mut self, ui: &mut egui::Ui, render_state: Option<&egui_wgpu::RenderState>) {

@@ -377,3 +377,62 @@ fn a_timeline_of_many_characters_scrolls_and_keeps_its_controls() {
         ))
         .unwrap();
 }
+
+#[test]
+fn dragging_where_a_character_stands_still_takes_its_pinned_frame() {
+    // Issue 17: on the relay, A stands still around its pinned hand-over frame 354; a press there
+    // picked the first still frame (308 in the issue's build, 327 here), the drag put a second pin on the stand and failed with
+    // a conflict, leaving the pin behind. It must take the frame that is already pinned.
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/scenes/relay.json");
+    let state = EditorState::open(&path).unwrap();
+    let pins = state.scene.scene.constraints.len();
+    let mut h = Harness::builder()
+        .with_size((1280.0, 800.0))
+        .wgpu()
+        .build_eframe(move |_cc| TroupeApp::new(state));
+    settle(&mut h);
+    let a = h.state().state.edited_points(0).to_vec();
+    // The frames standing on A's pinned spot: the first is well before the pinned one.
+    let still: Vec<usize> = (1..a.len())
+        .filter(|&f| a[f].distance(a[354]) < 0.02)
+        .collect();
+    assert!(
+        still.len() > 20 && still[0] + 20 < 354,
+        "A stands still: {still:?}"
+    );
+    // A press where a user would: the middle of the cluster the stand draws on screen.
+    let on_screen: Vec<egui::Pos2> = still
+        .iter()
+        .filter_map(|&f| h.state().screen_of(0, f))
+        .collect();
+    let start = on_screen.iter().fold(egui::Pos2::ZERO, |c, p| {
+        c + p.to_vec2() / on_screen.len() as f32
+    });
+    h.hover_at(start);
+    settle(&mut h);
+    h.drag_at(start);
+    settle(&mut h);
+    for k in 1..=4 {
+        h.hover_at(start + egui::vec2(5.0 * k as f32, 0.0));
+        settle(&mut h);
+    }
+    h.drop_at(start + egui::vec2(20.0, 0.0));
+    settle(&mut h);
+    let sel = h.state().state.selection.unwrap();
+    assert_eq!(
+        (sel.character, sel.frame),
+        (0, 354),
+        "the pinned frame is taken"
+    );
+    assert_eq!(
+        h.state().state.scene.scene.constraints.len(),
+        pins,
+        "no pin is added: {:?}",
+        h.state().state.status.message
+    );
+    assert!(
+        h.state().state.edited_points(0)[354].distance(a[354]) > 0.05,
+        "the pin moved"
+    );
+}
