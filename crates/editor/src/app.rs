@@ -13,8 +13,8 @@
 //! region where steps may change;
 //! Space plays and pauses, Ctrl+Z / Ctrl+Shift+Z or Ctrl+Y undo and redo (a drag is one step; every
 //! press counts, however quick), Ctrl+S saves.
-//! Unsaved work is written every minute to a recovery file in the user's state folder
-//! (`~/.local/state/troupe/recovery`, never beside the scene); the next session offers to restore it
+//! Unsaved work is written every minute to a recovery file in the user's cache folder
+//! (`~/.cache/troupe/recovery`, never beside the scene); the next session offers to restore it
 //! (as Blender does), and saving removes it. Save as goes on with the new file, its clip paths
 //! rewritten from its own folder.
 
@@ -989,8 +989,9 @@ impl TroupeApp {
         }
         let closest = near.iter().map(|n| n.0).fold(f32::INFINITY, f32::min);
         // Where a character stands still, dozens of its frames lie under the cursor: of the points
-        // within two pixels of the closest, a frame that already carries a constraint wins (dragging
-        // its pin), then the frame nearest the playhead (the pose on screen), then the closest point.
+        // within two pixels of the closest, the frame showing now (within a frame of the playhead)
+        // wins, then a frame that already carries a constraint (dragging its pin), then the frame
+        // nearest the playhead, then the closest point.
         let pinned = |k: usize, f: usize| {
             let name = &self.state.scene.characters[k].name;
             self.state.scene.scene.constraints.iter().any(|c| {
@@ -1003,11 +1004,14 @@ impl TroupeApp {
                 .get(f)
                 .map_or(f64::INFINITY, |t| (t - self.state.playhead).abs())
         };
+        let frame_time = 1.0 / self.state.scene.scene.frame_rate;
+        let now = |k: usize, f: usize| from_playhead(k, f) <= 0.5 * frame_time;
         near.into_iter()
             .filter(|n| n.0 <= closest + 2.0)
             .min_by(|a, b| {
-                pinned(b.1, b.2)
-                    .cmp(&pinned(a.1, a.2))
+                now(b.1, b.2)
+                    .cmp(&now(a.1, a.2))
+                    .then(pinned(b.1, b.2).cmp(&pinned(a.1, a.2)))
                     .then(from_playhead(a.1, a.2).total_cmp(&from_playhead(b.1, b.2)))
                     .then(a.0.total_cmp(&b.0))
             })

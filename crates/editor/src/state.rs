@@ -320,8 +320,9 @@ impl std::fmt::Debug for EditorState {
     }
 }
 
-/// The folder recovery files go to: `TROUPE_RECOVERY_DIR` when set, else `$XDG_STATE_HOME/troupe/recovery`,
-/// `~/.local/state/troupe/recovery`, or `troupe-recovery` in the system's temporary folder.
+/// The folder recovery files go to: `TROUPE_RECOVERY_DIR` when set, else the user's cache folder
+/// (`$XDG_CACHE_HOME/troupe/recovery`, `~/.cache/troupe/recovery`), or `troupe-recovery` in the
+/// system's temporary folder.
 #[must_use]
 pub fn recovery_dir() -> PathBuf {
     let var = |k: &str| {
@@ -332,15 +333,11 @@ pub fn recovery_dir() -> PathBuf {
     if let Some(d) = var("TROUPE_RECOVERY_DIR") {
         return d;
     }
-    if let Some(d) = var("XDG_STATE_HOME") {
+    if let Some(d) = var("XDG_CACHE_HOME") {
         return d.join("troupe").join("recovery");
     }
     if let Some(h) = var("HOME") {
-        return h
-            .join(".local")
-            .join("state")
-            .join("troupe")
-            .join("recovery");
+        return h.join(".cache").join("troupe").join("recovery");
     }
     std::env::temp_dir().join("troupe-recovery")
 }
@@ -1177,7 +1174,42 @@ impl EditorState {
             }
             Command::BeginDrag { character, frame } => {
                 let name = self.scene.characters.get(character).map(|c| c.name.clone());
-                self.begin_drag_of(
+                // A frame of a stationary stretch that already has a pin: the stretch is rigid, so a
+                // second pin on it could only conflict with the first. The drag moves that pin.
+                let pinned_at = |f: usize| {
+                    self.scene.scene.constraints.iter().any(|c| {
+                        matches!(c, scene::Constraint::PinPosition { character: ch, frames: Frames::Instant { frame: g }, .. }
+                            if Some(ch) == name.as_ref() && *g == f)
+                    })
+                };
+                let handle = self
+                    .edit
+                    .editor
+                    .result()
+                    .paths
+                    .get(character)
+                    .filter(|p| p.rigid.get(frame).copied().unwrap_or(false) && !pinned_at(frame))
+                    .and_then(|p| {
+                        let lo = (0..=frame).rev().take_while(|&f| p.rigid[f]).last()?;
+                        let hi = (frame..p.rigid.len()).take_while(|&f| p.rigid[f]).last()?;
+                        (lo..=hi).find(|&f| pinned_at(f))
+                    });
+                if let Some(g) = handle {
+                    let r = self.begin_drag_of(
+                        character,
+                        g,
+                        &|c: &scene::Constraint| {
+                            matches!(c, scene::Constraint::PinPosition { character: ch, frames: Frames::Instant { frame: f }, .. }
+                                if Some(ch) == name.as_ref() && *f == g)
+                        },
+                        |_: &Self| unreachable!("the stretch's pin exists"),
+                    );
+                    if r.is_ok() {
+                        self.selection = Some(Selection { character, frame });
+                    }
+                    r
+                } else {
+                    self.begin_drag_of(
                     character,
                     frame,
                     &|c: &scene::Constraint| {
@@ -1194,6 +1226,7 @@ impl EditorState {
                         }
                     },
                 )
+                }
             }
             Command::BeginTimeDrag { character, frame } => {
                 let name = self.scene.characters.get(character).map(|c| c.name.clone());
@@ -2022,7 +2055,7 @@ impl EditorState {
         Ok(written)
     }
 
-    /// Where unsaved work is kept between saves: `NAME-HASH.recovery.json` in the user's state folder
+    /// Where unsaved work is kept between saves: `NAME-HASH.recovery.json` in the user's cache folder
     /// ([`recovery_dir`]), `HASH` naming the scene file's absolute path — never beside the scene, so that
     /// a scene in a checkout or a read-only folder gets no stray files.
     #[must_use]

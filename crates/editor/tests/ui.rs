@@ -435,4 +435,56 @@ fn dragging_where_a_character_stands_still_takes_its_pinned_frame() {
         h.state().state.edited_points(0)[354].distance(a[354]) > 0.05,
         "the pin moved"
     );
+
+    // With the playhead on a frame of the stand, a click picks that frame (the pose on screen), and a
+    // drag from it moves the stand's pin: no second pin, no conflict.
+    let f = still[5];
+    let t = h.state().state.times(0)[f];
+    h.state_mut()
+        .state
+        .apply(troupe_editor::state::Command::Seek(t))
+        .unwrap();
+    settle(&mut h);
+    let on_screen: Vec<egui::Pos2> = still
+        .iter()
+        .filter_map(|&g| h.state().screen_of(0, g))
+        .collect();
+    let centre = on_screen.iter().fold(egui::Pos2::ZERO, |c, p| {
+        c + p.to_vec2() / on_screen.len() as f32
+    });
+    h.hover_at(centre);
+    settle(&mut h);
+    h.drag_at(centre);
+    h.drop_at(centre);
+    settle(&mut h);
+    let sel = h.state().state.selection.unwrap();
+    assert_eq!(
+        (sel.character, sel.frame),
+        (0, f),
+        "the frame at the playhead is picked"
+    );
+    let moved = h.state().state.edited_points(0)[354];
+    h.drag_at(centre);
+    settle(&mut h);
+    for k in 1..=4 {
+        h.hover_at(centre + egui::vec2(0.0, 5.0 * k as f32));
+        settle(&mut h);
+    }
+    h.drop_at(centre + egui::vec2(0.0, 20.0));
+    settle(&mut h);
+    assert_eq!(
+        h.state().state.scene.scene.constraints.len(),
+        pins,
+        "no second pin on the stand: {:?}",
+        h.state().state.status.message
+    );
+    assert!(
+        h.state().state.status.message.is_none(),
+        "{:?}",
+        h.state().state.status.message
+    );
+    assert!(
+        h.state().state.edited_points(0)[354].distance(moved) > 0.05,
+        "the stand moved"
+    );
 }
