@@ -2,7 +2,8 @@
 //! reads [`EditorState`] and sends [`Command`]s (STYLE.md §9); the viewport is drawn by
 //! [`Renderer3d`] into a texture that egui shows (STYLE.md §10: built once, per frame only uploads).
 //!
-//! Mouse and keys, as a Blender or Maya user expects: middle-drag (or Alt + left-drag, or left-drag on
+//! Mouse and keys ([`BINDINGS`], listed in the editor by F1 or the Help button and in the README), as a
+//! Blender or Maya user expects: middle-drag (or Alt + left-drag, or left-drag on
 //! empty ground) orbits, Shift + middle-drag or right-drag pans, the wheel zooms, `F` frames everything;
 //! left-drag a path point to pin and move it (the partner characters follow live), R + left-drag to turn
 //! the travel direction there (a direction pin), click to select,
@@ -21,6 +22,50 @@
 use std::path::PathBuf;
 
 use egui::{Color32, Pos2, Rect, Sense, Stroke, Vec2};
+
+/// Every mouse and key binding of the editor, as the help window (F1) and the README list them:
+/// `(what to press, what it does)`.
+pub const BINDINGS: &[(&str, &str)] = &[
+    (
+        "Middle-drag, Alt + left-drag, left-drag on empty ground",
+        "orbit the camera",
+    ),
+    ("Shift + middle-drag, right-drag", "pan"),
+    ("Wheel", "zoom"),
+    ("F", "frame everything"),
+    (".", "focus the selection"),
+    (
+        "Left-drag a path point",
+        "pin it and move it; partners follow live",
+    ),
+    (
+        "R + left-drag a path point",
+        "turn the travel direction there (a direction pin)",
+    ),
+    ("Click a path point", "select that frame"),
+    (
+        "Shift-click another character's frame",
+        "link it to the selection (a range after a Ctrl-click range end)",
+    ),
+    ("Click or drag on a timeline", "scrub"),
+    (
+        "Ctrl-drag on a timeline",
+        "move a frame in time (a time handle)",
+    ),
+    (
+        "Shift-drag on a timeline",
+        "add a time zone for discrete editing",
+    ),
+    (
+        "Shift + right-drag on the ground",
+        "add a region for discrete editing",
+    ),
+    ("Space", "play / pause"),
+    ("Ctrl+Z", "undo (a drag is one step)"),
+    ("Ctrl+Shift+Z, Ctrl+Y", "redo"),
+    ("Ctrl+S", "save"),
+    ("F1", "this help"),
+];
 
 use crate::render3d::{OrbitCamera, Renderer3d};
 use crate::state::{Command, EditorState, Selection};
@@ -70,6 +115,8 @@ pub struct TroupeApp {
     pub closing: bool,
     /// The user chose to close without saving (the next close request goes through).
     close_anyway: bool,
+    /// The help window (F1) is open.
+    pub help: bool,
     last_autosave: f64,
 }
 
@@ -131,6 +178,7 @@ impl TroupeApp {
             last_tick: None,
             closing: false,
             close_anyway: false,
+            help: false,
         }
     }
 
@@ -142,6 +190,30 @@ impl TroupeApp {
             recovery,
             ..Self::new(state)
         }
+    }
+
+    /// The help window: every binding ([`BINDINGS`]).
+    fn help_window(&mut self, ctx: &egui::Context) {
+        let mut open = self.help;
+        egui::Window::new("Keys and mouse")
+            .open(&mut open)
+            .collapsible(false)
+            .resizable(false)
+            .anchor(egui::Align2::CENTER_CENTER, Vec2::ZERO)
+            .show(ctx, |ui| {
+                egui::Grid::new("bindings")
+                    .num_columns(2)
+                    .spacing([16.0, 4.0])
+                    .striped(true)
+                    .show(ui, |ui| {
+                        for (keys, action) in BINDINGS {
+                            ui.strong(*keys);
+                            ui.label(*action);
+                            ui.end_row();
+                        }
+                    });
+            });
+        self.help = open && self.help;
     }
 
     /// Closing with unsaved changes asks first: save (then close), close without saving, or stay.
@@ -281,6 +353,7 @@ impl TroupeApp {
         // every press counted (two quick Ctrl+Z in one frame undo twice).
         let (mut undo, mut redo, mut plays) = (0usize, 0usize, 0usize);
         let (mut save, mut frame_all, mut focus) = (false, false, false);
+        let mut help = false;
         ctx.input(|i| {
             for e in &i.events {
                 let egui::Event::Key {
@@ -300,12 +373,16 @@ impl TroupeApp {
                     egui::Key::Space => plays += 1,
                     egui::Key::F if !m.command => frame_all = true,
                     egui::Key::Period => focus = true,
+                    egui::Key::F1 => help = !help,
                     _ => {}
                 }
             }
         });
         if ctx.egui_wants_keyboard_input() {
             return;
+        }
+        if help {
+            self.help = !self.help;
         }
         for _ in 0..undo {
             self.send(Command::Undo);
@@ -378,6 +455,13 @@ impl TroupeApp {
                 .clicked()
             {
                 self.send(Command::Redo);
+            }
+            if ui
+                .button("Help")
+                .on_hover_text("Keys and mouse (F1)")
+                .clicked()
+            {
+                self.help = !self.help;
             }
             if ui.button("Frame all").clicked() {
                 let (min, max) = SceneView::bounds(&self.state);
@@ -1222,6 +1306,7 @@ impl eframe::App for TroupeApp {
         }
         self.recovery_prompt(&ctx);
         self.close_prompt(&ctx);
+        self.help_window(&ctx);
         self.autosave(&ctx);
         self.keys(&ctx);
         if self.state.playing {

@@ -488,3 +488,40 @@ fn dragging_where_a_character_stands_still_takes_its_pinned_frame() {
         "the stand moved"
     );
 }
+
+#[test]
+fn f1_lists_every_binding_and_the_readme_lists_them_too() {
+    // Issue 17: the bindings lived in a source comment only.
+    let mut h = harness();
+    settle(&mut h);
+    h.key_press(egui::Key::F1);
+    h.step();
+    h.step();
+    assert!(h.state().help, "F1 opens the help");
+    h.get_by_label("Keys and mouse");
+    for (keys, action) in troupe_editor::app::BINDINGS {
+        h.get_by_label(keys);
+        h.get_by_label(action);
+    }
+    for _ in 0..4 {
+        h.step();
+    }
+    std::fs::create_dir_all(concat!(env!("CARGO_TARGET_TMPDIR"), "/ui")).unwrap();
+    h.render()
+        .unwrap()
+        .save(concat!(env!("CARGO_TARGET_TMPDIR"), "/ui/editor_help.png"))
+        .unwrap();
+    h.key_press(egui::Key::F1);
+    h.step();
+    assert!(!h.state().help, "F1 again closes it");
+    let readme = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../README.md"),
+    )
+    .unwrap();
+    for (keys, action) in troupe_editor::app::BINDINGS {
+        assert!(
+            readme.contains(&format!("| {keys} | {action} |")),
+            "README lacks the binding {keys}: {action}"
+        );
+    }
+}
