@@ -23,6 +23,22 @@ use std::path::PathBuf;
 
 use egui::{Color32, Pos2, Rect, Sense, Stroke, Vec2};
 
+/// A dialog: a fixed window in the middle of the screen.
+fn dialog(title: &str) -> egui::Window<'_> {
+    egui::Window::new(title)
+        .collapsible(false)
+        .resizable(false)
+        .anchor(egui::Align2::CENTER_CENTER, Vec2::ZERO)
+}
+
+/// What the "save changes?" dialog was answered with.
+#[derive(Clone, Copy)]
+enum Close {
+    Save,
+    Discard,
+    Stay,
+}
+
 /// Every mouse and key binding of the editor, as the help window (F1) and the README list them:
 /// `(what to press, what it does)`.
 pub const BINDINGS: &[(&str, &str)] = &[
@@ -195,24 +211,19 @@ impl TroupeApp {
     /// The help window: every binding ([`BINDINGS`]).
     fn help_window(&mut self, ctx: &egui::Context) {
         let mut open = self.help;
-        egui::Window::new("Keys and mouse")
-            .open(&mut open)
-            .collapsible(false)
-            .resizable(false)
-            .anchor(egui::Align2::CENTER_CENTER, Vec2::ZERO)
-            .show(ctx, |ui| {
-                egui::Grid::new("bindings")
-                    .num_columns(2)
-                    .spacing([16.0, 4.0])
-                    .striped(true)
-                    .show(ui, |ui| {
-                        for (keys, action) in BINDINGS {
-                            ui.strong(*keys);
-                            ui.label(*action);
-                            ui.end_row();
-                        }
-                    });
-            });
+        dialog("Keys and mouse").open(&mut open).show(ctx, |ui| {
+            egui::Grid::new("bindings")
+                .num_columns(2)
+                .spacing([16.0, 4.0])
+                .striped(true)
+                .show(ui, |ui| {
+                    for (keys, action) in BINDINGS {
+                        ui.strong(*keys);
+                        ui.label(*action);
+                        ui.end_row();
+                    }
+                });
+        });
         self.help = open && self.help;
     }
 
@@ -229,49 +240,39 @@ impl TroupeApp {
             return;
         }
         let mut choice = None;
-        egui::Window::new("Save changes?")
-            .collapsible(false)
-            .resizable(false)
-            .anchor(egui::Align2::CENTER_CENTER, Vec2::ZERO)
-            .show(ctx, |ui| {
-                ui.label(format!(
-                    "{} has unsaved changes.",
-                    self.state
-                        .path
-                        .as_ref()
-                        .map_or_else(|| "The scene".to_owned(), |p| p.display().to_string())
-                ));
-                ui.horizontal(|ui| {
-                    if ui.button("Save and close").clicked() {
-                        choice = Some(0);
+        dialog("Save changes?").show(ctx, |ui| {
+            ui.label(format!(
+                "{} has unsaved changes.",
+                self.state
+                    .path
+                    .as_ref()
+                    .map_or_else(|| "The scene".to_owned(), |p| p.display().to_string())
+            ));
+            ui.horizontal(|ui| {
+                for (label, c) in [
+                    ("Save and close", Close::Save),
+                    ("Close without saving", Close::Discard),
+                    ("Cancel", Close::Stay),
+                ] {
+                    if ui.button(label).clicked() {
+                        choice = Some(c);
                     }
-                    if ui.button("Close without saving").clicked() {
-                        choice = Some(1);
-                    }
-                    if ui.button("Cancel").clicked() {
-                        choice = Some(2);
-                    }
-                });
+                }
             });
+        });
+        let Some(choice) = choice else { return };
+        self.closing = false;
         match choice {
-            Some(0) => match self.state.save(None) {
-                Ok(_) => {
-                    self.closing = false;
-                    ctx.send_viewport_cmd(egui::ViewportCommand::Close);
-                }
+            Close::Save => match self.state.save(None) {
+                Ok(_) => ctx.send_viewport_cmd(egui::ViewportCommand::Close),
                 // No file to save to, or it failed: stay open and say why.
-                Err(e) => {
-                    self.closing = false;
-                    self.state.status.message = Some(e.to_string());
-                }
+                Err(e) => self.state.status.message = Some(e.to_string()),
             },
-            Some(1) => {
-                self.closing = false;
+            Close::Discard => {
                 self.close_anyway = true;
                 ctx.send_viewport_cmd(egui::ViewportCommand::Close);
             }
-            Some(_) => self.closing = false,
-            None => {}
+            Close::Stay => {}
         }
     }
 
@@ -280,24 +281,20 @@ impl TroupeApp {
             return;
         };
         let mut choice = None;
-        egui::Window::new("Unsaved work found")
-            .collapsible(false)
-            .resizable(false)
-            .anchor(egui::Align2::CENTER_CENTER, Vec2::ZERO)
-            .show(ctx, |ui| {
-                ui.label(format!(
-                    "A previous session left unsaved changes in {}.",
-                    rec.display()
-                ));
-                ui.horizontal(|ui| {
-                    if ui.button("Restore").clicked() {
-                        choice = Some(true);
-                    }
-                    if ui.button("Discard").clicked() {
-                        choice = Some(false);
-                    }
-                });
+        dialog("Unsaved work found").show(ctx, |ui| {
+            ui.label(format!(
+                "A previous session left unsaved changes in {}.",
+                rec.display()
+            ));
+            ui.horizontal(|ui| {
+                if ui.button("Restore").clicked() {
+                    choice = Some(true);
+                }
+                if ui.button("Discard").clicked() {
+                    choice = Some(false);
+                }
             });
+        });
         match choice {
             Some(true) => {
                 if let Some(scene) = self.state.path.clone() {

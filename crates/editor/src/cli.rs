@@ -873,16 +873,7 @@ fn discrete_stage(
         "rank_correlation": outcome.rank.map(|(r, n)| serde_json::json!({"spearman": r, "candidates": n})),
         "total_ms": total_ms,
     });
-    let mut scene = outcome.scene;
-    for c in &mut scene.characters {
-        for seg in &mut c.segments {
-            let abs = loaded.base_dir.join(&seg.clip);
-            seg.clip = motion_core::scene::relative_path(&abs, out)
-                .to_string_lossy()
-                .replace('\\', "/");
-        }
-    }
-    Ok((scene, section))
+    Ok((outcome.scene.rebased(&loaded.base_dir, out), section))
 }
 
 fn edit(args: &EditArgs) -> anyhow::Result<()> {

@@ -164,6 +164,13 @@ fn chord_turns(old: &[DVec2], new: &[DVec2], masked: &[bool]) -> Vec<f64> {
     let n = old.len();
     let mut raw: Vec<Option<f64>> = vec![None; n];
     let mut prev = 0.0;
+    // Path length from frame 0 to every frame: the length along any window is a difference.
+    let along: Vec<f64> = std::iter::once(0.0)
+        .chain(old.windows(2).scan(0.0, |s, w| {
+            *s += (w[1] - w[0]).length();
+            Some(*s)
+        }))
+        .collect();
     for (i, slot) in raw.iter_mut().enumerate() {
         if masked.get(i).copied().unwrap_or(false) || n < 2 {
             continue;
@@ -184,11 +191,7 @@ fn chord_turns(old: &[DVec2], new: &[DVec2], masked: &[bool]) -> Vec<f64> {
         }
         // A chord across a reversal or a sharp corner points between the ways in and out, which a bend
         // turns differently from either: the frame takes the turn of the steps around it instead.
-        let arc: f64 = old[lo..=hi]
-            .windows(2)
-            .map(|w| (w[1] - w[0]).length())
-            .sum();
-        if a.length() < TURN_CHORD_STRAIGHTNESS * arc {
+        if a.length() < TURN_CHORD_STRAIGHTNESS * (along[hi] - along[lo]) {
             continue;
         }
         let t = unwrap_near(heading(b) - heading(a), prev);

@@ -242,6 +242,10 @@ fn retime_attachments(scene: &mut Scene, ed: &DiscreteEditor, held: &[HeldTime])
             .collect();
         for (j, a) in prop.attachments.iter_mut().enumerate() {
             for end in 0..2 {
+                // A hand-over's pick-up is the previous put-down (set below).
+                if end == 0 && j > 0 && hand_over(old[j - 1][1], old[j][0]) {
+                    continue;
+                }
                 let mine: Vec<&HeldTime> = held.iter().filter(|h| h.at == (i, j, end)).collect();
                 let Some(h) = mine
                     .iter()
@@ -276,10 +280,6 @@ fn retime_attachments(scene: &mut Scene, ed: &DiscreteEditor, held: &[HeldTime])
                     t
                 };
                 if end == 0 {
-                    // A hand-over: the previous put-down at the same moment is this pick-up.
-                    if j > 0 && hand_over(old[j - 1][1], old[j][0]) {
-                        continue;
-                    }
                     a.pick_up = t;
                 } else {
                     a.put_down = t;

@@ -923,7 +923,7 @@ const EASE_IN_RATIO: f64 = 6.0;
 
 /// Frames at the start of `clip` from which the body jumps or swings into the motion, counted from
 /// frame 0: each moves the pelvis, or some point of the body relative to the root
-/// ([`pose_step`]), more than [`EASE_IN_RATIO`] times the median of that step over the following
+/// ([`swing`]), more than [`EASE_IN_RATIO`] times the median of that step over the following
 /// frames (up to 240) and more than 1 % of the figure's height; at most [`EASE_IN_MAX_S`] of them.
 /// Converters that prepend a zero pose blend out of it so: the Daz-friendly CMU salsa files swing the
 /// arms 10° a frame for five frames at 60 fps (0.25° a frame after), another Daz file jumps the root
@@ -936,16 +936,16 @@ fn ease_in_frames(skel: &Skeleton, clip: &Clip) -> usize {
         return 0;
     }
     let pelvis = skel.pelvis();
-    let mut world = Vec::new();
     let end = n.min(most + 240);
-    let track: Vec<DVec3> = (0..end)
-        .map(|f| {
-            clip.world_positions(skel, f, &mut world);
-            world[pelvis]
-        })
+    // Forward kinematics once per frame: the pelvis's moves and the pose's swings both read it.
+    let points: Vec<Vec<DVec3>> = (0..end)
+        .map(|f| clip.world_points_with_end_sites(skel, f))
         .collect();
-    let moves: Vec<f64> = track.windows(2).map(|w| w[0].distance(w[1])).collect();
-    let swings: Vec<f64> = (0..end - 1).map(|f| pose_step(skel, clip, f)).collect();
+    let moves: Vec<f64> = points
+        .windows(2)
+        .map(|w| w[0][pelvis].distance(w[1][pelvis]))
+        .collect();
+    let swings: Vec<f64> = points.windows(2).map(|w| swing(&w[0], &w[1])).collect();
     let median = |v: &[f64]| {
         let mut rest = v[most..].to_vec();
         rest.sort_by(f64::total_cmp);
@@ -1015,11 +1015,17 @@ pub fn is_tpose(skeleton: &Skeleton, clip: &Clip, f: usize) -> bool {
 
 /// Largest displacement of any point relative to the root between frames `f` and `f + 1`.
 fn pose_step(skeleton: &Skeleton, clip: &Clip, f: usize) -> f64 {
-    let a = clip.world_points_with_end_sites(skeleton, f);
-    let b = clip.world_points_with_end_sites(skeleton, f + 1);
+    swing(
+        &clip.world_points_with_end_sites(skeleton, f),
+        &clip.world_points_with_end_sites(skeleton, f + 1),
+    )
+}
+
+/// Largest displacement of any point relative to the root (point 0) from the points `a` to `b`.
+fn swing(a: &[DVec3], b: &[DVec3]) -> f64 {
     let (ra, rb) = (a[0], b[0]);
     a.iter()
-        .zip(&b)
+        .zip(b)
         .map(|(p, q)| ((*q - rb) - (*p - ra)).length())
         .fold(0.0, f64::max)
 }
