@@ -3,7 +3,7 @@
 
 pub use motion_core;
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// The workspace root (where `Cargo.toml` and `assets/` are).
 #[must_use]
@@ -137,4 +137,78 @@ pub fn bench_sources(h: f64) -> Vec<Vec<glam::DVec2>> {
             Some(RootPath::extract(&imp.skeleton, &clip, &PathOptions::default()).points)
         })
         .collect()
+}
+
+/// Frame time (seconds) the real-capture tests edit at: 30 fps, the scenes' own.
+pub const TEST_FRAME_TIME: f64 = 1.0 / 30.0;
+
+/// A BVH file read as a scene reads it (`fps` overriding the header's rate when given: the salsa files
+/// say 120 and are 60) and resampled to [`TEST_FRAME_TIME`].
+///
+/// # Panics
+/// If the file does not read or resample: in a test, that is a failure.
+#[must_use]
+pub fn load_bvh(
+    path: &Path,
+    fps: Option<f64>,
+) -> (motion_core::skeleton::Skeleton, motion_core::Clip) {
+    use motion_core::io::bvh::{self, BvhOptions};
+    let options = BvhOptions {
+        fps,
+        ..BvhOptions::default()
+    };
+    let imp = bvh::read_file(path, &options).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let clip = imp
+        .clip
+        .resampled(TEST_FRAME_TIME)
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    (imp.skeleton, clip)
+}
+
+/// The CMU `18_01`/`19_01` handshake pair of `../shared/mocap`, loaded by [`load_bvh`].
+pub struct HandshakePair {
+    /// Subject A's file.
+    pub a: PathBuf,
+    /// Subject B's file.
+    pub b: PathBuf,
+    /// A's skeleton.
+    pub sa: motion_core::skeleton::Skeleton,
+    /// A's motion at 30 fps.
+    pub ca: motion_core::Clip,
+    /// B's skeleton.
+    pub sb: motion_core::skeleton::Skeleton,
+    /// B's motion at 30 fps.
+    pub cb: motion_core::Clip,
+    /// A's right hand joint.
+    pub ha: usize,
+    /// B's right hand joint.
+    pub hb: usize,
+    /// The handshake frame: the right hands closest ([`closest_frame`]).
+    pub shake: usize,
+}
+
+/// The handshake pair from the shared data folder `dir`.
+///
+/// # Panics
+/// If the files do not load or have no right hands.
+#[must_use]
+pub fn handshake_pair(dir: &Path) -> HandshakePair {
+    let mocap = dir.join("mocap");
+    let a = mocap.join("cmu_18_01_walk_shake_hands_subjA.bvh");
+    let b = mocap.join("cmu_19_01_walk_shake_hands_subjB.bvh");
+    let ((sa, ca), (sb, cb)) = (load_bvh(&a, None), load_bvh(&b, None));
+    let hand = |s: &motion_core::skeleton::Skeleton| s.find("RightHand").expect("a right hand");
+    let (ha, hb) = (hand(&sa), hand(&sb));
+    let shake = closest_frame((&sa, &ca, ha), (&sb, &cb, hb));
+    HandshakePair {
+        a,
+        b,
+        sa,
+        ca,
+        sb,
+        cb,
+        ha,
+        hb,
+        shake,
+    }
 }

@@ -10,7 +10,7 @@ use motion_core::laplacian::Options;
 use motion_core::path::{PathOptions, RootPath};
 use motion_core::skeleton::Skeleton;
 
-const H: f64 = 1.0 / 30.0;
+const H: f64 = troupe::TEST_FRAME_TIME;
 
 /// Body yaw per frame (degrees, unwrapped) from the hip joints' world positions: the direction
 /// `(left hip − right hip) × up` on the ground.
@@ -68,6 +68,27 @@ fn edit_scene(
     (loaded, edit, clips)
 }
 
+/// A scene of one character "W" playing `file` (read at `fps` when given), its frame 0 pinned hard
+/// at `start` and frame `last` at `end`, discrete editing on or off.
+fn pinned_clip(
+    file: &std::path::Path,
+    fps: Option<f64>,
+    start: DVec2,
+    (last, end): (usize, DVec2),
+    discrete: bool,
+) -> serde_json::Value {
+    let import = fps.map_or_else(|| serde_json::json!({}), |f| serde_json::json!({"fps": f}));
+    serde_json::json!({
+        "version": 1,
+        "characters": [{"name": "W", "segments": [{"clip": file.to_string_lossy(), "import": import}]}],
+        "constraints": [
+            {"type": "pin_position", "character": "W", "frame": 0, "target": [start.x, start.y], "hard": true},
+            {"type": "pin_position", "character": "W", "frame": last, "target": [end.x, end.y], "hard": true}
+        ],
+        "discrete": {"enabled": discrete}
+    })
+}
+
 /// Runs discrete editing on the scene `json` (written to a temporary `name`) as `troupe edit` does,
 /// loads the edited scene back and returns the outcome, the loaded edited scene, the edit, and every
 /// character's refined full-body clip on the output clock (what `troupe edit` writes).
@@ -104,16 +125,17 @@ fn a_partner_held_at_a_handshake_turns_with_its_standing_run_not_against_it() {
     let Some(dir) = troupe::shared_dir() else {
         return;
     };
-    let mocap = dir.join("mocap");
-    let a = mocap.join("cmu_18_01_walk_shake_hands_subjA.bvh");
-    let b = mocap.join("cmu_19_01_walk_shake_hands_subjB.bvh");
-    let load = |p: &std::path::Path| {
-        let imp = bvh::read_file(p, &BvhOptions::default()).unwrap();
-        (imp.skeleton, imp.clip.resampled(H).unwrap())
-    };
-    let ((sa, ca), (sb, cb)) = (load(&a), load(&b));
-    let (ha, hb) = (sa.find("RightHand").unwrap(), sb.find("RightHand").unwrap());
-    let shake = troupe::closest_frame((&sa, &ca, ha), (&sb, &cb, hb));
+    let troupe::HandshakePair {
+        a,
+        b,
+        sa,
+        ca,
+        sb,
+        cb,
+        ha: _,
+        hb: _,
+        shake,
+    } = troupe::handshake_pair(&dir);
     let last = ca.frame_count() - 1;
     let p0 = RootPath::extract(&sa, &ca, &PathOptions::default()).points;
     let t = (p0[1] - p0[0]).normalize();
@@ -211,8 +233,7 @@ fn a_splice_carries_a_root_above_the_hips_without_a_teleport() {
         "bandai1_walk-back_normal_001.bvh",
     ] {
         let file = dir.join("mocap").join(name);
-        let src = bvh::read_file(&file, &BvhOptions::default()).unwrap();
-        let (skel, clip) = (src.skeleton, src.clip.resampled(H).unwrap());
+        let (skel, clip) = troupe::load_bvh(&file, None);
         let n = clip.frame_count();
         let root = 0;
         let hips = skel.pelvis();
@@ -271,8 +292,7 @@ fn a_path_that_doubles_back_bends_without_a_full_body_spin() {
     let file = dir
         .join("mocap")
         .join("cmu_01_01_forward_jumps_turn_around.bvh");
-    let imp = bvh::read_file(&file, &BvhOptions::default()).unwrap();
-    let (skel, clip) = (imp.skeleton, imp.clip.resampled(H).unwrap());
+    let (skel, clip) = troupe::load_bvh(&file, None);
     let source = largest_yaw_step(&body_yaw(&skel, &clip));
     let p0 = RootPath::extract(&skel, &clip, &PathOptions::default()).points;
     let last = p0.len() - 1;
@@ -293,14 +313,7 @@ fn a_path_that_doubles_back_bends_without_a_full_body_spin() {
         ("left", 2.0, left),
     ] {
         let end = p0[last] + dir * d;
-        let scene = serde_json::json!({
-            "version": 1,
-            "characters": [{"name": "J", "segments": [{"clip": file.to_string_lossy()}]}],
-            "constraints": [
-                {"type": "pin_position", "character": "J", "frame": 0, "target": [p0[0].x, p0[0].y], "hard": true},
-                {"type": "pin_position", "character": "J", "frame": last, "target": [end.x, end.y], "hard": true}
-            ]
-        });
+        let scene = pinned_clip(&file, None, p0[0], (last, end), false);
         let (loaded, edit, clips) = edit_scene(&scene, "jumps.json");
         let flipped: usize = edit.editor.result().paths[0]
             .flipped
@@ -354,19 +367,11 @@ fn a_stretched_walk_keeps_its_feet_planted_on_every_stance() {
         ("bandai1_walk_normal_001.bvh", 1.3),
     ] {
         let file = dir.join("mocap").join(name);
-        let imp = bvh::read_file(&file, &BvhOptions::default()).unwrap();
-        let (skel, clip) = (imp.skeleton, imp.clip.resampled(H).unwrap());
+        let (skel, clip) = troupe::load_bvh(&file, None);
         let p0 = RootPath::extract(&skel, &clip, &PathOptions::default()).points;
         let last = p0.len() - 1;
         let end = p0[0] + (p0[last] - p0[0]) * factor;
-        let scene = serde_json::json!({
-            "version": 1,
-            "characters": [{"name": "W", "segments": [{"clip": file.to_string_lossy()}]}],
-            "constraints": [
-                {"type": "pin_position", "character": "W", "frame": 0, "target": [p0[0].x, p0[0].y], "hard": true},
-                {"type": "pin_position", "character": "W", "frame": last, "target": [end.x, end.y], "hard": true}
-            ]
-        });
+        let scene = pinned_clip(&file, None, p0[0], (last, end), false);
         let (loaded, _, clips) = edit_scene(&scene, "stretch.json");
         let (ws, wc) = written(&loaded.characters[0].skeleton, &clips[0], "stretch.bvh");
         assert_eq!(wc.frame_count(), clip.frame_count(), "no time change");
@@ -422,20 +427,11 @@ fn a_squeezed_walk_ends_at_its_pin_and_plays_nothing_after_it() {
         ("cmu_iclone_07_01_walk.bvh", 0.8, 0),
     ] {
         let file = dir.join("mocap").join(name);
-        let imp = bvh::read_file(&file, &BvhOptions::default()).unwrap();
-        let (skel, clip) = (imp.skeleton, imp.clip.resampled(H).unwrap());
+        let (skel, clip) = troupe::load_bvh(&file, None);
         let p0 = RootPath::extract(&skel, &clip, &PathOptions::default()).points;
         let last = p0.len() - 1 - before_end;
         let end = p0[0] + (p0[last] - p0[0]) * factor;
-        let scene = serde_json::json!({
-            "version": 1,
-            "characters": [{"name": "W", "segments": [{"clip": file.to_string_lossy()}]}],
-            "constraints": [
-                {"type": "pin_position", "character": "W", "frame": 0, "target": [p0[0].x, p0[0].y], "hard": true},
-                {"type": "pin_position", "character": "W", "frame": last, "target": [end.x, end.y], "hard": true}
-            ],
-            "discrete": {"enabled": true}
-        });
+        let scene = pinned_clip(&file, None, p0[0], (last, end), true);
         let (outcome, loaded, _, clips) = discrete_edit(&scene, "squeeze.json");
         for c in &outcome.changes {
             println!("{name}: {:?}", c.candidate.transformation);
@@ -475,20 +471,12 @@ fn an_edit_beyond_what_the_source_supports_is_warned_about() {
         return;
     };
     let file = dir.join("mocap").join("cmu_02_01_walk.bvh");
-    let imp = bvh::read_file(&file, &BvhOptions::default()).unwrap();
-    let (skel, clip) = (imp.skeleton, imp.clip.resampled(H).unwrap());
+    let (skel, clip) = troupe::load_bvh(&file, None);
     let p0 = RootPath::extract(&skel, &clip, &PathOptions::default()).points;
     let last = p0.len() - 1;
     for factor in [1.3, 2.0] {
         let end = p0[0] + (p0[last] - p0[0]) * factor;
-        let scene = serde_json::json!({
-            "version": 1,
-            "characters": [{"name": "W", "segments": [{"clip": file.to_string_lossy()}]}],
-            "constraints": [
-                {"type": "pin_position", "character": "W", "frame": 0, "target": [p0[0].x, p0[0].y], "hard": true},
-                {"type": "pin_position", "character": "W", "frame": last, "target": [end.x, end.y], "hard": true}
-            ]
-        });
+        let scene = pinned_clip(&file, None, p0[0], (last, end), false);
         let (loaded, edit, clips) = edit_scene(&scene, "far.json");
         let warnings = edit.report(&loaded).warnings;
         println!("stretched {factor}x: {warnings:#?}");
@@ -554,8 +542,7 @@ fn a_time_stretch_with_discrete_editing_repeats_standing_not_walking() {
         ("cmu_131_03_start_hop_stop.bvh", 2.5),
     ] {
         let file = dir.join("mocap").join(name);
-        let imp = bvh::read_file(&file, &BvhOptions::default()).unwrap();
-        let (skel, clip) = (imp.skeleton, imp.clip.resampled(H).unwrap());
+        let (skel, clip) = troupe::load_bvh(&file, None);
         let last = clip.frame_count() - 1;
         let scene = serde_json::json!({
             "version": 1,
@@ -679,16 +666,17 @@ fn an_end_effector_is_met_and_reported_on_the_written_frames() {
     let Some(dir) = troupe::shared_dir() else {
         return;
     };
-    let mocap = dir.join("mocap");
-    let a = mocap.join("cmu_18_01_walk_shake_hands_subjA.bvh");
-    let b = mocap.join("cmu_19_01_walk_shake_hands_subjB.bvh");
-    let load = |p: &std::path::Path| {
-        let imp = bvh::read_file(p, &BvhOptions::default()).unwrap();
-        (imp.skeleton, imp.clip.resampled(H).unwrap())
-    };
-    let ((sa, ca), (sb, cb)) = (load(&a), load(&b));
-    let (ha, hb) = (sa.find("RightHand").unwrap(), sb.find("RightHand").unwrap());
-    let shake = troupe::closest_frame((&sa, &ca, ha), (&sb, &cb, hb));
+    let troupe::HandshakePair {
+        a,
+        b,
+        sa,
+        ca,
+        sb,
+        cb,
+        ha,
+        hb,
+        shake,
+    } = troupe::handshake_pair(&dir);
     let last = ca.frame_count() - 1;
     // Where A's hand is in B's hand's frame at the handshake of the capture (the wrists of two people
     // shaking hands are centimetres apart): the target, so that it is as reachable as in the source.
@@ -756,8 +744,7 @@ fn sliding_in_the_source_is_the_source_files_and_a_splices_shows_as_the_edits() 
     };
     for name in ["cmu_02_01_walk.bvh", "bandai1_walk_normal_001.bvh"] {
         let file = dir.join("mocap").join(name);
-        let imp = bvh::read_file(&file, &BvhOptions::default()).unwrap();
-        let (skel, clip) = (imp.skeleton, imp.clip.resampled(H).unwrap());
+        let (skel, clip) = troupe::load_bvh(&file, None);
         let n = clip.frame_count();
         let opts = motion_core::contact::ContactOptions::default();
         let own = motion_core::refine::refine_feet(&skel, &clip, &clip, &opts)
@@ -840,14 +827,7 @@ fn a_dancing_couple_dragged_apart_turns_without_a_twitch_where_they_reverse() {
         return;
     };
     let mocap = dir.join("mocap");
-    let opts = BvhOptions {
-        fps: Some(60.0),
-        ..Default::default()
-    };
-    let load = |p: &std::path::Path| {
-        let imp = bvh::read_file(p, &opts).unwrap();
-        (imp.skeleton, imp.clip.resampled(H).unwrap())
-    };
+    let load = |p: &std::path::Path| troupe::load_bvh(p, Some(60.0));
     for take in ["t10", "t12"] {
         let a = mocap.join(format!("cmu_salsa_{take}_dancer1.bvh"));
         let b = mocap.join(format!("cmu_salsa_{take}_dancer2.bvh"));
@@ -933,12 +913,7 @@ fn every_shared_capture_bends_stretches_and_squeezes_within_the_targets() {
     let mut fails = Vec::new();
     for (name, fps) in clips {
         let file = dir.join("mocap").join(name);
-        let opts = BvhOptions {
-            fps,
-            ..Default::default()
-        };
-        let imp = bvh::read_file(&file, &opts).unwrap();
-        let (skel, clip) = (imp.skeleton, imp.clip.resampled(H).unwrap());
+        let (skel, clip) = troupe::load_bvh(&file, fps);
         let p0 = RootPath::extract(&skel, &clip, &PathOptions::default()).points;
         let last = p0.len() - 1;
         let d = p0[last] - p0[0];
@@ -954,19 +929,7 @@ fn every_shared_capture_bends_stretches_and_squeezes_within_the_targets() {
         ];
         for (label, end) in edits {
             for disc in [false, true] {
-                let mut fps_json = serde_json::json!({});
-                if let Some(f) = fps {
-                    fps_json = serde_json::json!({"fps": f});
-                }
-                let scene = serde_json::json!({
-                    "version": 1,
-                    "characters": [{"name": "W", "segments": [{"clip": file.to_string_lossy(), "import": fps_json}]}],
-                    "constraints": [
-                        {"type": "pin_position", "character": "W", "frame": 0, "target": [p0[0].x, p0[0].y], "hard": true},
-                        {"type": "pin_position", "character": "W", "frame": last, "target": [end.x, end.y], "hard": true}
-                    ],
-                    "discrete": {"enabled": disc}
-                });
+                let scene = pinned_clip(&file, fps, p0[0], (last, end), disc);
                 let tmp = tempfile::tempdir().unwrap();
                 let path = tmp.path().join("s.json");
                 std::fs::write(&path, serde_json::to_string(&scene).unwrap()).unwrap();

@@ -123,17 +123,18 @@ fn handshake_grip_is_kept_after_the_pair_is_dragged() {
     let Some(dir) = troupe::shared_dir() else {
         return;
     };
-    let mocap = dir.join("mocap");
-    let a = mocap.join("cmu_18_01_walk_shake_hands_subjA.bvh");
-    let b = mocap.join("cmu_19_01_walk_shake_hands_subjB.bvh");
-    // Find the handshake frame at 30 fps: right hands closest.
-    let load = |p: &std::path::Path| {
-        let imp = bvh::read_file(p, &BvhOptions::default()).unwrap();
-        (imp.skeleton, imp.clip.resampled(H).unwrap())
-    };
-    let ((sa, ca), (sb, cb)) = (load(&a), load(&b));
-    let (ha, hb) = (sa.find("RightHand").unwrap(), sb.find("RightHand").unwrap());
-    let shake = troupe::closest_frame((&sa, &ca, ha), (&sb, &cb, hb));
+    // The handshake frame at 30 fps: right hands closest.
+    let troupe::HandshakePair {
+        a,
+        b,
+        sa,
+        ca,
+        sb,
+        cb,
+        ha,
+        hb,
+        shake,
+    } = troupe::handshake_pair(&dir);
     let last = ca.frame_count() - 1;
     let p0 = RootPath::extract(&sa, &ca, &PathOptions::default()).points;
     // The captured grip: A's hand in B's hand frame at the handshake (the joints are centimetres apart,

@@ -15,10 +15,24 @@ fn demo() -> TroupeApp {
 }
 
 fn harness() -> Harness<'static, TroupeApp> {
+    harness_on(demo())
+}
+
+/// A 1280×800 window on the software wgpu device, showing `app`.
+fn harness_on(app: TroupeApp) -> Harness<'static, TroupeApp> {
     Harness::builder()
         .with_size((1280.0, 800.0))
         .wgpu()
-        .build_eframe(|_cc| demo())
+        .build_eframe(move |_cc| app)
+}
+
+/// Renders the window and keeps the picture as `target/tmp/ui/NAME` (to look at).
+fn screenshot(h: &mut Harness<'static, TroupeApp>, name: &str) -> image::RgbaImage {
+    let image = h.render().unwrap();
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("ui");
+    std::fs::create_dir_all(&dir).unwrap();
+    image.save(dir.join(name)).unwrap();
+    image
 }
 
 /// Steps the UI until the background refinement has reported (at most a minute), then lets it settle.
@@ -50,14 +64,10 @@ fn region_difference(a: &image::RgbaImage, b: &image::RgbaImage) -> f64 {
 fn dragging_a_path_handle_moves_the_partner_and_undo_restores_it() {
     let mut h = harness();
     settle(&mut h);
-    let before = h.render().unwrap();
+    let before = screenshot(&mut h, "editor_demo.png");
     // The viewport shows something: not one flat colour.
     let first = before.get_pixel(0, 0).0;
     assert!(before.pixels().any(|p| p.0 != first));
-    std::fs::create_dir_all(concat!(env!("CARGO_TARGET_TMPDIR"), "/ui")).unwrap();
-    before
-        .save(concat!(env!("CARGO_TARGET_TMPDIR"), "/ui/editor_demo.png"))
-        .unwrap();
 
     // A's last frame; B is held relative to A at its own last frame (constraint 2 of the demo).
     let a_end = h.state().state.edited_points(0).len() - 1;
@@ -83,13 +93,7 @@ fn dragging_a_path_handle_moves_the_partner_and_undo_restores_it() {
     );
     assert!((b1 - b0).length() > 0.2, "B did not follow A: {b0} -> {b1}");
     assert!(h.state().state.is_modified());
-    let after = h.render().unwrap();
-    after
-        .save(concat!(
-            env!("CARGO_TARGET_TMPDIR"),
-            "/ui/editor_dragged.png"
-        ))
-        .unwrap();
+    let after = screenshot(&mut h, "editor_dragged.png");
     assert!(
         region_difference(&before, &after) > 0.05,
         "the picture did not change"
@@ -127,10 +131,7 @@ fn play_advances_the_playhead_and_pause_stops_it() {
 fn stretching_a_walk_in_the_viewport_inserts_steps_shown_on_its_timeline() {
     let path =
         std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/scenes/stretch.json");
-    let mut h = Harness::builder()
-        .with_size((1280.0, 800.0))
-        .wgpu()
-        .build_eframe(|_cc| TroupeApp::new(EditorState::open(&path).unwrap()));
+    let mut h = harness_on(TroupeApp::new(EditorState::open(&path).unwrap()));
     settle(&mut h);
     let n = h.state().state.edited_points(0).len();
     let start = h.state().screen_of(0, n - 1).unwrap();
@@ -162,24 +163,14 @@ fn stretching_a_walk_in_the_viewport_inserts_steps_shown_on_its_timeline() {
     let m = h.state().state.edited_points(0).len();
     assert!(m > n, "no steps inserted ({n} -> {m} frames)");
     assert!(h.state().state.scene.scene.characters[0].segments.len() > 1);
-    let image = h.render().unwrap();
-    std::fs::create_dir_all(concat!(env!("CARGO_TARGET_TMPDIR"), "/ui")).unwrap();
-    image
-        .save(concat!(
-            env!("CARGO_TARGET_TMPDIR"),
-            "/ui/editor_stretch.png"
-        ))
-        .unwrap();
+    screenshot(&mut h, "editor_stretch.png");
 }
 
 #[test]
 fn shift_dragging_on_a_timeline_adds_a_time_zone_for_discrete_editing() {
     let path =
         std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/scenes/stretch.json");
-    let mut h = Harness::builder()
-        .with_size((1280.0, 800.0))
-        .wgpu()
-        .build_eframe(|_cc| TroupeApp::new(EditorState::open(&path).unwrap()));
+    let mut h = harness_on(TroupeApp::new(EditorState::open(&path).unwrap()));
     settle(&mut h);
     let rect = h.state().timeline_rect.unwrap();
     let end = h.state().state.end_time();
@@ -238,10 +229,7 @@ fn an_edit_beyond_the_source_shows_a_warning_in_the_status_bar() {
     let path = dir.path().join("far.json");
     std::fs::write(&path, serde_json::to_string(&scene).unwrap()).unwrap();
     let state = EditorState::open(&path).unwrap();
-    let mut h = Harness::builder()
-        .with_size((1280.0, 800.0))
-        .wgpu()
-        .build_eframe(move |_cc| TroupeApp::new(state));
+    let mut h = harness_on(TroupeApp::new(state));
     settle(&mut h);
     let warnings = h.state().state.status.warnings.clone();
     assert!(
@@ -251,14 +239,7 @@ fn an_edit_beyond_the_source_shows_a_warning_in_the_status_bar() {
         "{warnings:?}"
     );
     h.get_by_label_contains("beyond the source's");
-    std::fs::create_dir_all(concat!(env!("CARGO_TARGET_TMPDIR"), "/ui")).unwrap();
-    h.render()
-        .unwrap()
-        .save(concat!(
-            env!("CARGO_TARGET_TMPDIR"),
-            "/ui/editor_warning.png"
-        ))
-        .unwrap();
+    screenshot(&mut h, "editor_warning.png");
 }
 
 #[test]
@@ -350,10 +331,7 @@ fn a_timeline_of_many_characters_scrolls_and_keeps_its_controls() {
     let path = dir.path().join("crowd.json");
     std::fs::write(&path, serde_json::to_string(&scene).unwrap()).unwrap();
     let state = EditorState::open(&path).unwrap();
-    let mut h = Harness::builder()
-        .with_size((1280.0, 800.0))
-        .wgpu()
-        .build_eframe(move |_cc| TroupeApp::new(state));
+    let mut h = harness_on(TroupeApp::new(state));
     settle(&mut h);
     let screen = egui::Rect::from_min_size(egui::Pos2::ZERO, egui::vec2(1280.0, 800.0));
     let play = h.get_by_label("Play").rect();
@@ -368,14 +346,7 @@ fn a_timeline_of_many_characters_scrolls_and_keeps_its_controls() {
     h.step();
     h.step();
     assert!(h.state().state.playing, "the Play button works");
-    std::fs::create_dir_all(concat!(env!("CARGO_TARGET_TMPDIR"), "/ui")).unwrap();
-    h.render()
-        .unwrap()
-        .save(concat!(
-            env!("CARGO_TARGET_TMPDIR"),
-            "/ui/editor_crowd_timeline.png"
-        ))
-        .unwrap();
+    screenshot(&mut h, "editor_crowd_timeline.png");
 }
 
 #[test]
@@ -387,10 +358,7 @@ fn dragging_where_a_character_stands_still_takes_its_pinned_frame() {
         std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/scenes/relay.json");
     let state = EditorState::open(&path).unwrap();
     let pins = state.scene.scene.constraints.len();
-    let mut h = Harness::builder()
-        .with_size((1280.0, 800.0))
-        .wgpu()
-        .build_eframe(move |_cc| TroupeApp::new(state));
+    let mut h = harness_on(TroupeApp::new(state));
     settle(&mut h);
     let a = h.state().state.edited_points(0).to_vec();
     // The frames standing on A's pinned spot: the first is well before the pinned one.
@@ -506,11 +474,7 @@ fn f1_lists_every_binding_and_the_readme_lists_them_too() {
     for _ in 0..4 {
         h.step();
     }
-    std::fs::create_dir_all(concat!(env!("CARGO_TARGET_TMPDIR"), "/ui")).unwrap();
-    h.render()
-        .unwrap()
-        .save(concat!(env!("CARGO_TARGET_TMPDIR"), "/ui/editor_help.png"))
-        .unwrap();
+    screenshot(&mut h, "editor_help.png");
     h.key_press(egui::Key::F1);
     h.step();
     assert!(!h.state().help, "F1 again closes it");
