@@ -8,6 +8,7 @@
 pub mod app;
 pub mod cli;
 pub mod export;
+pub mod figure;
 pub mod headless;
 pub mod render3d;
 pub mod state;

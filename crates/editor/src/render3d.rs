@@ -21,7 +21,10 @@ const BLOCK_BYTES: u64 = 16 * 4 + MAX_JOINTS as u64 * 64;
 
 /// Colour target format (sRGB, so PNGs read back as they look).
 pub const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
-const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
+/// Depth and stencil (the stencil lets overlapping ground shadows darken once).
+const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth24PlusStencil8;
+/// Samples per pixel (4× MSAA, which every WebGPU device supports for these formats).
+pub const SAMPLES: u32 = 4;
 
 #[repr(C)]
 #[derive(Clone, Copy, Pod, Zeroable)]
@@ -58,6 +61,10 @@ pub struct DrawMesh {
     pub color: [f32; 3],
     /// Skinning matrix of every joint the mesh uses (`world · inverse_bind`), at most [`MAX_JOINTS`].
     pub joints: Vec<Mat4>,
+    /// Opacity: 1 draws a solid mesh; below 1 a ghost (onion skin), blended over the scene.
+    pub alpha: f32,
+    /// Whether the mesh casts a shadow on the ground (characters and props; not the ground itself).
+    pub shadow: bool,
 }
 
 /// What one frame shows.
@@ -79,14 +86,19 @@ struct GpuMesh {
 
 struct Target {
     size: [u32; 2],
+    /// The resolved, single-sample image (shown by egui, read back).
     color: wgpu::Texture,
     color_view: wgpu::TextureView,
+    /// The multisampled colour drawn into.
+    msaa_view: wgpu::TextureView,
     depth_view: wgpu::TextureView,
 }
 
 /// Pipelines, buffers and the offscreen target.
 pub struct Renderer3d {
     mesh_pipeline: wgpu::RenderPipeline,
+    ghost_pipeline: wgpu::RenderPipeline,
+    shadow_pipeline: wgpu::RenderPipeline,
     line_pipeline: wgpu::RenderPipeline,
     camera: wgpu::Buffer,
     camera_group: wgpu::BindGroup,
@@ -134,7 +146,24 @@ fn fs_mesh(i: MeshOut) -> @location(0) vec4<f32> {
     let n = normalize(i.normal);
     let l = max(dot(n, normalize(camera.light.xyz)), 0.0);
     let sky = 0.5 + 0.5 * n.y;
-    return vec4<f32>(i.color.rgb * (0.25 + 0.2 * sky + 0.6 * l), 1.0);
+    return vec4<f32>(i.color.rgb * (0.22 + 0.25 * sky + 0.65 * l), i.color.a);
+}
+
+// The ground shadow: every vertex projected along the light onto the floor (a planar shadow).
+@vertex
+fn vs_shadow(v: MeshIn) -> @builtin(position) vec4<f32> {
+    let m = skin.joints[v.joints.x] * v.weights.x + skin.joints[v.joints.y] * v.weights.y
+          + skin.joints[v.joints.z] * v.weights.z + skin.joints[v.joints.w] * v.weights.w;
+    let w = (m * vec4<f32>(v.position, 1.0)).xyz;
+    let l = normalize(camera.light.xyz);
+    var p = w - l * (max(w.y, 0.0) / l.y);
+    p.y = 0.003;
+    return camera.view_proj * vec4<f32>(p, 1.0);
+}
+
+@fragment
+fn fs_shadow() -> @location(0) vec4<f32> {
+    return vec4<f32>(0.0, 0.0, 0.0, 0.45);
 }
 
 struct LineIn { @location(0) position: vec3<f32>, @location(1) color: vec4<f32> };
@@ -237,35 +266,86 @@ impl Renderer3d {
                 write_mask: wgpu::ColorWrites::ALL,
             })]
         };
-        let mesh_targets = target(None);
-        let mesh_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("skinned meshes"),
-            layout: Some(&layout),
-            vertex: wgpu::VertexState {
-                module: &shader,
-                entry_point: Some("vs_mesh"),
-                compilation_options: wgpu::PipelineCompilationOptions::default(),
-                buffers: &[Some(wgpu::VertexBufferLayout {
-                    array_stride: std::mem::size_of::<MeshVertex>() as u64,
-                    step_mode: wgpu::VertexStepMode::Vertex,
-                    attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Uint16x4, 3 => Float32x4],
-                })],
+        let mesh_buffers = [Some(wgpu::VertexBufferLayout {
+            array_stride: std::mem::size_of::<MeshVertex>() as u64,
+            step_mode: wgpu::VertexStepMode::Vertex,
+            attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Uint16x4, 3 => Float32x4],
+        })];
+        let multisample = wgpu::MultisampleState {
+            count: SAMPLES,
+            ..wgpu::MultisampleState::default()
+        };
+        let mesh_pipeline_of = |label: &str,
+                                vs: &str,
+                                fs: &str,
+                                depth_stencil: wgpu::DepthStencilState,
+                                blend: Option<wgpu::BlendState>,
+                                cull: Option<wgpu::Face>| {
+            let targets = target(blend);
+            device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                label: Some(label),
+                layout: Some(&layout),
+                vertex: wgpu::VertexState {
+                    module: &shader,
+                    entry_point: Some(vs),
+                    compilation_options: wgpu::PipelineCompilationOptions::default(),
+                    buffers: &mesh_buffers,
+                },
+                primitive: wgpu::PrimitiveState {
+                    cull_mode: cull,
+                    ..wgpu::PrimitiveState::default()
+                },
+                depth_stencil: Some(depth_stencil),
+                multisample,
+                fragment: Some(wgpu::FragmentState {
+                    module: &shader,
+                    entry_point: Some(fs),
+                    compilation_options: wgpu::PipelineCompilationOptions::default(),
+                    targets: &targets,
+                }),
+                multiview_mask: None,
+                cache: None,
+            })
+        };
+        let mesh_pipeline = mesh_pipeline_of(
+            "skinned meshes",
+            "vs_mesh",
+            "fs_mesh",
+            depth(true),
+            None,
+            Some(wgpu::Face::Back),
+        );
+        let ghost_pipeline = mesh_pipeline_of(
+            "ghosts",
+            "vs_mesh",
+            "fs_mesh",
+            depth(false),
+            Some(wgpu::BlendState::ALPHA_BLENDING),
+            Some(wgpu::Face::Back),
+        );
+        // Shadows: blended once per pixel (the stencil counts), behind what stands on them.
+        let once = wgpu::StencilFaceState {
+            compare: wgpu::CompareFunction::Equal,
+            fail_op: wgpu::StencilOperation::Keep,
+            depth_fail_op: wgpu::StencilOperation::Keep,
+            pass_op: wgpu::StencilOperation::IncrementClamp,
+        };
+        let shadow_pipeline = mesh_pipeline_of(
+            "shadows",
+            "vs_shadow",
+            "fs_shadow",
+            wgpu::DepthStencilState {
+                stencil: wgpu::StencilState {
+                    front: once,
+                    back: once,
+                    read_mask: 0xff,
+                    write_mask: 0xff,
+                },
+                ..depth(false)
             },
-            primitive: wgpu::PrimitiveState {
-                cull_mode: Some(wgpu::Face::Back),
-                ..wgpu::PrimitiveState::default()
-            },
-            depth_stencil: Some(depth(true)),
-            multisample: wgpu::MultisampleState::default(),
-            fragment: Some(wgpu::FragmentState {
-                module: &shader,
-                entry_point: Some("fs_mesh"),
-                compilation_options: wgpu::PipelineCompilationOptions::default(),
-                targets: &mesh_targets,
-            }),
-            multiview_mask: None,
-            cache: None,
-        });
+            Some(wgpu::BlendState::ALPHA_BLENDING),
+            None,
+        );
         let line_targets = target(Some(wgpu::BlendState::ALPHA_BLENDING));
         let line_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
             label: Some("lines"),
@@ -285,7 +365,7 @@ impl Renderer3d {
                 ..wgpu::PrimitiveState::default()
             },
             depth_stencil: Some(depth(false)),
-            multisample: wgpu::MultisampleState::default(),
+            multisample,
             fragment: Some(wgpu::FragmentState {
                 module: &shader,
                 entry_point: Some("fs_line"),
@@ -315,6 +395,8 @@ impl Renderer3d {
         let lines = Self::line_buffer(device, line_capacity);
         Self {
             mesh_pipeline,
+            ghost_pipeline,
+            shadow_pipeline,
             line_pipeline,
             camera,
             camera_group,
@@ -377,7 +459,7 @@ impl Renderer3d {
         if self.target.as_ref().is_some_and(|t| t.size == size) {
             return false;
         }
-        let texture = |format, usage| {
+        let texture = |format, usage, sample_count| {
             device.create_texture(&wgpu::TextureDescriptor {
                 label: Some("troupe 3d target"),
                 size: wgpu::Extent3d {
@@ -386,7 +468,7 @@ impl Renderer3d {
                     depth_or_array_layers: 1,
                 },
                 mip_level_count: 1,
-                sample_count: 1,
+                sample_count,
                 dimension: wgpu::TextureDimension::D2,
                 format,
                 usage,
@@ -398,10 +480,21 @@ impl Renderer3d {
             wgpu::TextureUsages::RENDER_ATTACHMENT
                 | wgpu::TextureUsages::TEXTURE_BINDING
                 | wgpu::TextureUsages::COPY_SRC,
+            1,
         );
-        let depth = texture(DEPTH_FORMAT, wgpu::TextureUsages::RENDER_ATTACHMENT);
+        let msaa = texture(
+            COLOR_FORMAT,
+            wgpu::TextureUsages::RENDER_ATTACHMENT,
+            SAMPLES,
+        );
+        let depth = texture(
+            DEPTH_FORMAT,
+            wgpu::TextureUsages::RENDER_ATTACHMENT,
+            SAMPLES,
+        );
         self.target = Some(Target {
             size,
+            msaa_view: msaa.create_view(&wgpu::TextureViewDescriptor::default()),
             color_view: color.create_view(&wgpu::TextureViewDescriptor::default()),
             depth_view: depth.create_view(&wgpu::TextureViewDescriptor::default()),
             color,
@@ -439,7 +532,7 @@ impl Renderer3d {
         for (i, m) in drawn.iter().enumerate() {
             block.fill(0.0);
             block[..3].copy_from_slice(&m.color);
-            block[3] = 1.0;
+            block[3] = m.alpha.clamp(0.0, 1.0);
             for (j, mat) in m.joints.iter().take(MAX_JOINTS).enumerate() {
                 block[16 + 16 * j..32 + 16 * j].copy_from_slice(&mat.to_cols_array());
             }
@@ -471,46 +564,62 @@ impl Renderer3d {
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("troupe 3d"),
                 color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                    view: &target.color_view,
+                    view: &target.msaa_view,
                     depth_slice: None,
-                    resolve_target: None,
+                    resolve_target: Some(&target.color_view),
                     ops: wgpu::Operations {
                         load: wgpu::LoadOp::Clear(wgpu::Color {
-                            r: 0.16,
-                            g: 0.17,
-                            b: 0.19,
+                            r: 0.045,
+                            g: 0.05,
+                            b: 0.06,
                             a: 1.0,
                         }),
-                        store: wgpu::StoreOp::Store,
+                        store: wgpu::StoreOp::Discard,
                     },
                 })],
                 depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
                     view: &target.depth_view,
                     depth_ops: Some(wgpu::Operations {
                         load: wgpu::LoadOp::Clear(1.0),
-                        store: wgpu::StoreOp::Store,
+                        store: wgpu::StoreOp::Discard,
                     }),
-                    stencil_ops: None,
+                    stencil_ops: Some(wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(0),
+                        store: wgpu::StoreOp::Discard,
+                    }),
                 }),
                 timestamp_writes: None,
                 occlusion_query_set: None,
                 multiview_mask: None,
             });
-            pass.set_pipeline(&self.mesh_pipeline);
+            // Solid meshes, then their shadows on the floor, then the lines, then the ghosts.
+            let draw = |pass: &mut wgpu::RenderPass<'_>, which: &dyn Fn(&DrawMesh) -> bool| {
+                for (i, m) in drawn.iter().enumerate() {
+                    if !which(m) {
+                        continue;
+                    }
+                    let mesh = &self.meshes[m.mesh];
+                    pass.set_bind_group(1, &self.skin_group, &[(i as u64 * BLOCK_BYTES) as u32]);
+                    pass.set_vertex_buffer(0, mesh.vertices.slice(..));
+                    pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
+                    pass.draw_indexed(0..mesh.index_count, 0, 0..1);
+                }
+            };
             pass.set_bind_group(0, &self.camera_group, &[]);
-            for (i, m) in drawn.iter().enumerate() {
-                let mesh = &self.meshes[m.mesh];
-                pass.set_bind_group(1, &self.skin_group, &[(i as u64 * BLOCK_BYTES) as u32]);
-                pass.set_vertex_buffer(0, mesh.vertices.slice(..));
-                pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
-                pass.draw_indexed(0..mesh.index_count, 0, 0..1);
-            }
+            pass.set_pipeline(&self.mesh_pipeline);
+            draw(&mut pass, &|m| m.alpha >= 1.0);
+            pass.set_pipeline(&self.shadow_pipeline);
+            pass.set_stencil_reference(0);
+            draw(&mut pass, &|m| m.alpha >= 1.0 && m.shadow);
             if line_count > 0 {
                 pass.set_pipeline(&self.line_pipeline);
                 pass.set_bind_group(0, &self.camera_group, &[]);
                 pass.set_vertex_buffer(0, self.lines.slice(..));
                 pass.draw(0..line_count as u32, 0..1);
             }
+            pass.set_pipeline(&self.ghost_pipeline);
+            pass.set_bind_group(0, &self.camera_group, &[]);
+            draw(&mut pass, &|m| m.alpha < 1.0);
         }
         queue.submit([encoder.finish()]);
         recreated

@@ -307,6 +307,10 @@ pub struct EditorState {
         Option<std::sync::mpsc::Receiver<(u64, Result<Option<DiscreteResult>, String>, f64)>>,
     /// Timings and the last error.
     pub status: Status,
+    /// Every character's frame times when the props' attachment times were last set from them
+    /// (`None`: set them from the next solve as they are, after a load, an undo or a discrete change,
+    /// which bring their own).
+    attachment_clock: Option<Vec<Vec<f64>>>,
 }
 
 impl std::fmt::Debug for EditorState {
@@ -395,6 +399,7 @@ impl EditorState {
                 solve_ms,
                 ..Status::default()
             },
+            attachment_clock: None,
         };
         state.refine();
         Ok(state)
@@ -406,6 +411,7 @@ impl EditorState {
 
     /// Full-body refinement of every character along the current result.
     fn refine(&mut self) {
+        self.follow_attachments();
         if self.background && self.clips.len() == self.scene.characters.len() {
             self.refine_in_background();
             return;
@@ -417,6 +423,29 @@ impl EditorState {
         self.pending = None;
         self.status.refine_ms = start.elapsed().as_secs_f64() * 1e3;
         self.status.warnings = self.edit.range_warnings(&self.scene, &self.clips);
+    }
+
+    /// Prop attachment times follow their carriers' frames through the last change of timing
+    /// ([`motion_core::props::follow_carriers`]): a sync or a time handle that retimes a carrier moves
+    /// its pick-up and put-down with it, so the box is not left in mid-air while the carrier walks on.
+    fn follow_attachments(&mut self) {
+        let now: Vec<Vec<f64>> = (0..self.scene.characters.len())
+            .map(|k| self.times(k).to_vec())
+            .collect();
+        if let Some(old) = self.attachment_clock.take()
+            && old.len() == now.len()
+        {
+            let names: Vec<String> = self
+                .scene
+                .scene
+                .characters
+                .iter()
+                .map(|c| c.name.clone())
+                .collect();
+            let index = |c: &str| names.iter().position(|n| n == c);
+            motion_core::props::follow_carriers(&mut self.scene.scene.props, &index, &old, &now);
+        }
+        self.attachment_clock = Some(now);
     }
 
     /// Full-body refinement on a worker thread (a solver of its own over a copy of the scene): until it
@@ -490,6 +519,7 @@ impl EditorState {
                 }
                 match result {
                     Ok(Some(r)) => {
+                        self.attachment_clock = None;
                         self.scene = r.scene;
                         self.edit = r.edit;
                         self.clips = r.clips;
@@ -599,6 +629,8 @@ impl EditorState {
 
     /// Puts a snapshot back: a constraint change rebuilds the solver, a segment change reloads the scene.
     fn restore(&mut self, s: Snapshot) -> Result<(), String> {
+        // The snapshot's attachment times belong to its timing.
+        self.attachment_clock = None;
         if s.characters == self.scene.scene.characters && s.props == self.scene.scene.props {
             let previous = std::mem::replace(&mut self.scene.scene.constraints, s.constraints);
             return self.rebuild(previous);
@@ -1105,6 +1137,7 @@ impl EditorState {
                 return Ok(0);
             }
         };
+        self.attachment_clock = None;
         self.scene = loaded;
         self.edit = edit;
         self.status.solve_ms = start.elapsed().as_secs_f64() * 1e3;
@@ -1333,7 +1366,9 @@ impl EditorState {
                     if let scene::Constraint::AbsoluteTime { time: t, .. } = c {
                         *t = time;
                     }
-                })
+                })?;
+                self.follow_attachments();
+                Ok(())
             }
             Command::DragTo { target } => {
                 if !target.iter().all(|x| x.is_finite()) {

@@ -4,7 +4,7 @@
 
 use glam::{DAffine3, DMat4, DVec2, DVec3, Mat4, Vec3};
 use motion_core::constraints::Frames;
-use motion_core::io::gltf::{DEFAULT_MANNEQUIN_RADIUS, SkinnedMesh, mannequin_mesh};
+use motion_core::io::gltf::SkinnedMesh;
 use motion_core::props::PropMotion;
 use motion_core::scene;
 
@@ -24,7 +24,8 @@ pub const PALETTE: [[f32; 3]; 8] = [
 ];
 
 /// Meshes of a scene (each character's own skinned meshes when its clip is a glTF/GLB file with
-/// them, a mannequin generated from the skeleton otherwise; then a box for props) and how to draw them.
+/// them, a humanoid figure built from the skeleton otherwise ([`crate::figure`]); then a box for props and
+/// the floor) and how to draw them.
 #[derive(Clone, Debug)]
 pub struct SceneView {
     /// The meshes, for [`crate::render3d::Renderer3d::new`].
@@ -78,15 +79,14 @@ fn ground(p: DVec2, y: f32) -> Vec3 {
 }
 
 impl SceneView {
-    /// Meshes for the characters of `state` (a mannequin generated from each skeleton).
+    /// Meshes for the characters of `state` (their own, or a figure built from each skeleton).
     #[must_use]
     pub fn new(state: &EditorState) -> Self {
         let mut meshes: Vec<SkinnedMesh> = Vec::new();
         let mut character_meshes = Vec::new();
         for (k, c) in state.scene.characters.iter().enumerate() {
-            let own = own_meshes(state, k).unwrap_or_else(|| {
-                vec![mannequin_mesh(&c.skeleton, DEFAULT_MANNEQUIN_RADIUS * 1.6)]
-            });
+            let own = own_meshes(state, k)
+                .unwrap_or_else(|| vec![crate::figure::humanoid_mesh(&c.skeleton)]);
             character_meshes.push((meshes.len()..meshes.len() + own.len()).collect());
             meshes.extend(own);
         }
@@ -128,6 +128,25 @@ impl SceneView {
             view_proj: camera.view_proj(aspect),
             ..Frame::default()
         };
+        // The floor: a slab whose top lies just below the grid, three metres past everything.
+        let (min, max) = Self::bounds(state);
+        let (lo, hi) = (min - Vec3::splat(3.0), max + Vec3::splat(3.0));
+        let floor = DMat4::from_translation(glam::DVec3::new(
+            0.5 * f64::from(lo.x + hi.x),
+            -0.012,
+            0.5 * f64::from(lo.z + hi.z),
+        )) * DMat4::from_scale(glam::DVec3::new(
+            f64::from(hi.x - lo.x),
+            0.02,
+            f64::from(hi.z - lo.z),
+        ));
+        frame.meshes.push(DrawMesh {
+            mesh: self.box_index,
+            color: [0.15, 0.155, 0.165],
+            joints: vec![floor.as_mat4()],
+            alpha: 1.0,
+            shadow: false,
+        });
         let poses: Vec<Vec<DAffine3>> = (0..state.scene.characters.len())
             .map(|k| state.pose_at(k, t))
             .collect();
@@ -143,6 +162,8 @@ impl SceneView {
                     mesh: m,
                     color: color_of(state, k),
                     joints,
+                    alpha: 1.0,
+                    shadow: true,
                 });
             }
         }
@@ -158,6 +179,8 @@ impl SceneView {
                     mesh: self.box_index,
                     color: [0.62, 0.47, 0.30],
                     joints: vec![m.as_mat4()],
+                    alpha: 1.0,
+                    shadow: true,
                 });
             }
         }

@@ -489,3 +489,81 @@ fn f1_lists_every_binding_and_the_readme_lists_them_too() {
         );
     }
 }
+
+/// A click at `pos` with `modifiers` held (Shift-click, Ctrl-click).
+fn click_with(h: &mut Harness<'static, TroupeApp>, pos: egui::Pos2, modifiers: egui::Modifiers) {
+    h.hover_at(pos);
+    h.step();
+    h.input_mut()
+        .events
+        .push(egui::Event::ModifiersChanged(modifiers));
+    for pressed in [true, false] {
+        h.input_mut().events.push(egui::Event::PointerButton {
+            pos,
+            button: egui::PointerButton::Primary,
+            pressed,
+            modifiers,
+        });
+        h.step();
+    }
+    h.input_mut()
+        .events
+        .push(egui::Event::ModifiersChanged(egui::Modifiers::NONE));
+    h.step();
+}
+
+#[test]
+fn shift_click_linking_keeps_the_carried_crate_in_the_carriers_hands() {
+    // Issue 17: selecting A at frame 135 and Shift-clicking C's frame 30 holds C there and synchronises
+    // it with A, which delays and slows C by seconds; the crate's put-down stayed at 8.5 s, so it was
+    // left in mid-air while C walked on reaching back for it. The put-down follows C's frames now.
+    let mut h = harness();
+    settle(&mut h);
+    let n = h.state().state.scene.scene.constraints.len();
+    let a = h.state().screen_of(0, 135).unwrap();
+    click_with(&mut h, a, egui::Modifiers::NONE);
+    settle(&mut h);
+    let sel = h.state().state.selection.unwrap();
+    assert!(
+        sel.character == 0 && sel.frame.abs_diff(135) <= 2,
+        "{sel:?}"
+    );
+    let c = h.state().screen_of(2, 30).unwrap();
+    click_with(&mut h, c, egui::Modifiers::SHIFT);
+    settle(&mut h);
+    let s = &h.state().state;
+    assert_eq!(
+        s.scene.scene.constraints.len(),
+        n + 2,
+        "{:?}",
+        s.status.message
+    );
+    let times = s.times(2).to_vec();
+    let (t0, t1) = (times[0], *times.last().unwrap());
+    assert!(t1 > 10.0, "C is retimed: ends at {t1}");
+    let attachment = &s.scene.scene.props[0].attachments[0];
+    assert!(
+        (attachment.put_down - (t1 - 0.03)).abs() < 0.05,
+        "the put-down follows C's frames: {} against C's end {t1}",
+        attachment.put_down
+    );
+    // Over C's whole motion the crate stays between C's hands, in front of C.
+    let root_at = |k: usize, t: f64| s.root_at(k, t);
+    let hands_at = |k: usize, t: f64| s.hands_at(k, t);
+    let motion =
+        motion_core::props::PropMotion::new(&s.scene.scene.props[0], &s.scene, &root_at, &hands_at);
+    let mut worst = 0.0f64;
+    let steps = 200;
+    for i in 0..=steps {
+        let t = t0 + (t1 - t0) * f64::from(i) / f64::from(steps);
+        let centre = motion.pose(t, &root_at, &hands_at).translation;
+        let [l, r] = s.hands_at(2, t).unwrap();
+        worst = worst.max(centre.distance(0.5 * (l + r)));
+        let root = s.root_at(2, t);
+        let ahead = root
+            .transform_vector3(glam::DVec3::Z)
+            .dot(centre - root.translation);
+        assert!(ahead > 0.0, "the crate is behind C at {t:.2} s");
+    }
+    assert!(worst < 0.35, "the crate leaves C's hands by {worst:.2} m");
+}

@@ -238,6 +238,68 @@ pub fn prop_parts(spec: &crate::scene::PropSpec) -> Vec<(DVec3, DVec3)> {
     }
 }
 
+/// Scene time `t` of a character whose frames played at times `old` moved to where the same fractional
+/// frame plays at `new` (both increasing, one per frame); before the first frame or after the last, the
+/// offset of that end carries over. With frame counts that differ (a discrete change, which
+/// renumbers frames itself) or fewer than two frames, `t` is returned as it is.
+#[must_use]
+pub fn retime(t: f64, old: &[f64], new: &[f64]) -> f64 {
+    let n = old.len();
+    if n != new.len() || n < 2 || !t.is_finite() {
+        return t;
+    }
+    if t <= old[0] {
+        return t - old[0] + new[0];
+    }
+    if t >= old[n - 1] {
+        return t - old[n - 1] + new[n - 1];
+    }
+    let u = crate::reconstruct::frame_at_time(old, t);
+    let i = (u.floor() as usize).min(n - 2);
+    new[i] + (u - i as f64) * (new[i + 1] - new[i])
+}
+
+/// Whether a put-down at `a` and a pick-up at `b` are one hand-over (the same moment, to round-off).
+#[must_use]
+pub fn is_hand_over(a: f64, b: f64) -> bool {
+    (a - b).abs() <= 1e-9 * a.abs().max(1.0)
+}
+
+/// Prop attachment times follow their carriers through a change of timing: each pick-up and put-down
+/// moves with the frame of its first carrier that played at it ([`retime`]; `old[k]` and `new[k]` are
+/// character `k`'s frame times before and after, `index` a carrier's character index), and a hand-over
+/// (a put-down at the next pick-up's time) stays one moment. So a box is put down on the frame the
+/// carrier lowered it on however the carrier was retimed, and hands never reach for a box left behind.
+pub fn follow_carriers(
+    props: &mut [PropSpec],
+    index: &dyn Fn(&str) -> Option<usize>,
+    old: &[Vec<f64>],
+    new: &[Vec<f64>],
+) {
+    for prop in props {
+        let before: Vec<[f64; 2]> = prop
+            .attachments
+            .iter()
+            .map(|a| [a.pick_up, a.put_down])
+            .collect();
+        let mut previous_put_down = None;
+        for (j, a) in prop.attachments.iter_mut().enumerate() {
+            let clock = a
+                .characters
+                .first()
+                .and_then(|c| index(c))
+                .and_then(|k| Some((old.get(k)?, new.get(k)?)));
+            let map = |t: f64| clock.map_or(t, |(o, n)| retime(t, o, n));
+            a.pick_up = match previous_put_down {
+                Some(t) if j > 0 && is_hand_over(before[j - 1][1], before[j][0]) => t,
+                _ => map(a.pick_up),
+            };
+            a.put_down = map(a.put_down).max(a.pick_up);
+            previous_put_down = Some(a.put_down);
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -253,5 +315,51 @@ mod tests {
         assert!(f.y.abs() < 1e-12);
         assert!((f.x.atan2(f.z) - 0.7).abs() < 1e-12);
         assert_eq!(g.translation, t.translation);
+    }
+
+    #[test]
+    fn attachment_times_follow_their_carriers_frames() {
+        use crate::scene::{Attachment, Hold, Placement, PropKind};
+        let old: Vec<f64> = (0..11).map(|i| f64::from(i) * 0.1).collect();
+        // Carrier 0 slowed to half speed after a 2 s delay; carrier 1 unchanged.
+        let slow: Vec<f64> = old.iter().map(|t| 2.0 + 2.0 * t).collect();
+        let mut props = vec![PropSpec {
+            name: "box".into(),
+            kind: PropKind::Box,
+            size: [0.4, 0.3, 0.3],
+            placement: Placement {
+                position: [0.0, 0.0],
+                heading_deg: 0.0,
+            },
+            height: 0.0,
+            attachments: vec![
+                Attachment {
+                    characters: vec!["A".into()],
+                    pick_up: 0.25,
+                    put_down: 0.5,
+                    hold: Hold::Hands,
+                },
+                Attachment {
+                    characters: vec!["B".into()],
+                    pick_up: 0.5,
+                    put_down: 4.0,
+                    hold: Hold::Hands,
+                },
+            ],
+        }];
+        let index = |c: &str| ["A", "B"].iter().position(|n| *n == c);
+        follow_carriers(
+            &mut props,
+            &index,
+            &[old.clone(), old.clone()],
+            &[slow, old.clone()],
+        );
+        let a = &props[0].attachments;
+        assert!((a[0].pick_up - 2.5).abs() < 1e-12, "{}", a[0].pick_up);
+        assert!((a[0].put_down - 3.0).abs() < 1e-12, "{}", a[0].put_down);
+        // The hand-over stays one moment; B's put-down past its last frame keeps its offset.
+        assert_eq!(a[1].pick_up, a[0].put_down);
+        assert!((a[1].put_down - 4.0).abs() < 1e-12);
+        assert_eq!(retime(0.37, &old, &old[..5]), 0.37);
     }
 }

@@ -217,11 +217,6 @@ fn hold_attachment_frames(loaded: &LoadedScene, ed: &mut DiscreteEditor) -> Vec<
     held
 }
 
-/// Whether a put-down at `a` and a pick-up at `b` are one hand-over (the same moment, to round-off).
-fn hand_over(a: f64, b: f64) -> bool {
-    (a - b).abs() <= 1e-9 * a.abs().max(1.0)
-}
-
 /// Prop attachment times follow their carriers' frames through the discrete changes: a time that fell
 /// a fraction of the way from frame `f` to `f + 1` falls as far from where those frames play after the
 /// changes. The carrier whose motion changed decides (the first carrier when none did, or several did);
@@ -243,7 +238,7 @@ fn retime_attachments(scene: &mut Scene, ed: &DiscreteEditor, held: &[HeldTime])
         for (j, a) in prop.attachments.iter_mut().enumerate() {
             for end in 0..2 {
                 // A hand-over's pick-up is the previous put-down (set below).
-                if end == 0 && j > 0 && hand_over(old[j - 1][1], old[j][0]) {
+                if end == 0 && j > 0 && motion_core::props::is_hand_over(old[j - 1][1], old[j][0]) {
                     continue;
                 }
                 let mine: Vec<&HeldTime> = held.iter().filter(|h| h.at == (i, j, end)).collect();
@@ -287,7 +282,7 @@ fn retime_attachments(scene: &mut Scene, ed: &DiscreteEditor, held: &[HeldTime])
             }
         }
         for j in 1..prop.attachments.len() {
-            if hand_over(old[j - 1][1], old[j][0]) {
+            if motion_core::props::is_hand_over(old[j - 1][1], old[j][0]) {
                 prop.attachments[j].pick_up = prop.attachments[j - 1].put_down;
             }
         }
