@@ -47,7 +47,7 @@ pub const BINDINGS: &[(&str, &str)] = &[
         "orbit the camera",
     ),
     ("Shift + middle-drag, right-drag", "pan"),
-    ("Wheel", "zoom"),
+    ("Wheel", "zoom towards the pointer"),
     ("F", "frame everything"),
     (".", "focus the selection"),
     (
@@ -77,6 +77,13 @@ pub const BINDINGS: &[(&str, &str)] = &[
         "add a region for discrete editing",
     ),
     ("Space", "play / pause"),
+    ("Left / Right (Shift: ten)", "step a frame back / forward"),
+    ("Home / End", "to the start / end of the play range"),
+    ("Click a body", "select the character: the gizmo appears"),
+    (
+        "Drag the gizmo's centre / ring",
+        "move / turn the selected characters (a group from the outliner)",
+    ),
     ("Ctrl+Z", "undo (a drag is one step)"),
     ("Ctrl+Shift+Z, Ctrl+Y", "redo"),
     ("Ctrl+S", "save"),
@@ -134,6 +141,130 @@ pub struct TroupeApp {
     /// The help window (F1) is open.
     pub help: bool,
     last_autosave: f64,
+    /// The character under the pointer in the viewport.
+    pub hovered: Option<usize>,
+    /// Characters selected as a whole (a click on a body, a group or character in the outliner):
+    /// the move gizmo moves them.
+    pub picked: Vec<usize>,
+    /// Constraints the problems panel or the outliner points at (drawn red in the viewport).
+    pub highlighted: Vec<usize>,
+    /// Onion skin: the picked characters drawn faint every `ghost_step` seconds around the playhead.
+    ghosts: bool,
+    ghost_step: f64,
+    gizmo_drag: Option<GizmoDrag>,
+    /// The outliner's filter text.
+    pub filter: String,
+    /// The timeline shows its tracks (collapsed: the transport row only).
+    timeline_open: bool,
+    /// Orbiting turns about the picked characters.
+    orbit_selection: bool,
+    /// The selection changed in the viewport: the outliner opens and scrolls to it once.
+    reveal: bool,
+    /// The last error that named constraints, and those constraints (the problems panel).
+    pub fault: Option<(String, Vec<usize>)>,
+}
+
+/// A drag of the move gizmo: from which ground point, about which centre, moving or turning.
+#[derive(Clone, Debug)]
+struct GizmoDrag {
+    turning: bool,
+    centre: glam::DVec2,
+    start: glam::DVec2,
+    now: glam::DVec2,
+    characters: Vec<usize>,
+}
+
+impl GizmoDrag {
+    /// The move so far: offset and turn (degrees, as placements turn).
+    fn motion(&self) -> ([f64; 2], f64) {
+        if self.turning {
+            let (a, b) = (self.start - self.centre, self.now - self.centre);
+            // Headings turn +Z towards +X: the angle from a to b that way.
+            let turn = (a.x * b.y - a.y * b.x).atan2(a.dot(b));
+            ([0.0, 0.0], -turn.to_degrees())
+        } else {
+            let d = self.now - self.start;
+            ([d.x, d.y], 0.0)
+        }
+    }
+}
+
+/// The characters tied together by constraints (relative, sync, a hand on another's joint) or by a
+/// prop they carry in turn: the groups the outliner lists, in order of their first character.
+#[must_use]
+pub fn groups(state: &EditorState) -> Vec<Vec<usize>> {
+    let n = state.scene.characters.len();
+    let mut parent: Vec<usize> = (0..n).collect();
+    fn root(parent: &mut [usize], mut i: usize) -> usize {
+        while parent[i] != i {
+            parent[i] = parent[parent[i]];
+            i = parent[i];
+        }
+        i
+    }
+    let mut join = |a: Option<usize>, b: Option<usize>| {
+        if let (Some(a), Some(b)) = (a, b) {
+            let (ra, rb) = (root(&mut parent, a), root(&mut parent, b));
+            parent[ra.max(rb)] = ra.min(rb);
+        }
+    };
+    let index = |name: &str| state.scene.character_index(name);
+    for c in &state.scene.scene.constraints {
+        for (name, _) in crate::view::constraint_frames(c) {
+            join(index(c.character()), index(name));
+        }
+        if let motion_core::scene::Constraint::EndEffector {
+            target: motion_core::scene::EffectorTarget::Joint { character, .. },
+            ..
+        } = c
+        {
+            join(index(c.character()), index(character));
+        }
+    }
+    for p in &state.scene.scene.props {
+        let carriers: Vec<Option<usize>> = p
+            .attachments
+            .iter()
+            .flat_map(|a| a.characters.iter().map(|c| index(c)))
+            .collect();
+        for w in carriers.windows(2) {
+            join(w[0], w[1]);
+        }
+    }
+    let mut out: Vec<Vec<usize>> = Vec::new();
+    let mut slot = vec![usize::MAX; n];
+    for k in 0..n {
+        let r = root(&mut parent, k);
+        if slot[r] == usize::MAX {
+            slot[r] = out.len();
+            out.push(Vec::new());
+        }
+        out[slot[r]].push(k);
+    }
+    out
+}
+
+/// `text` with the arrows the editor's font lacks written in ASCII.
+fn plain(text: &str) -> String {
+    text.replace('\u{2194}', "<->").replace('\u{2192}', "->")
+}
+
+/// The scene constraints an error message names (`constraints[3]`), in order, without repeats.
+#[must_use]
+pub fn constraints_named(message: &str) -> Vec<usize> {
+    let mut out = Vec::new();
+    let mut rest = message;
+    while let Some(i) = rest.find("constraints[") {
+        rest = &rest[i + "constraints[".len()..];
+        let digits: String = rest.chars().take_while(char::is_ascii_digit).collect();
+        if rest[digits.len()..].starts_with(']')
+            && let Ok(k) = digits.parse::<usize>()
+            && !out.contains(&k)
+        {
+            out.push(k);
+        }
+    }
+    out
 }
 
 /// Seconds of unsaved work between autosaves to the recovery file.
@@ -195,6 +326,17 @@ impl TroupeApp {
             closing: false,
             close_anyway: false,
             help: false,
+            hovered: None,
+            picked: Vec::new(),
+            highlighted: Vec::new(),
+            ghosts: false,
+            ghost_step: 0.5,
+            gizmo_drag: None,
+            filter: String::new(),
+            timeline_open: true,
+            orbit_selection: false,
+            reveal: false,
+            fault: None,
         }
     }
 
@@ -287,10 +429,18 @@ impl TroupeApp {
                 rec.display()
             ));
             ui.horizontal(|ui| {
-                if ui.button("Restore").clicked() {
+                if ui
+                    .button("Restore")
+                    .on_hover_text("open the recovered work")
+                    .clicked()
+                {
                     choice = Some(true);
                 }
-                if ui.button("Discard").clicked() {
+                if ui
+                    .button("Discard")
+                    .on_hover_text("delete the recovery file and go on with the scene as saved")
+                    .clicked()
+                {
                     choice = Some(false);
                 }
             });
@@ -310,6 +460,88 @@ impl TroupeApp {
                 self.recovery = None;
             }
             None => {}
+        }
+    }
+
+    /// The problems panel: the constraints the last error names, by description, each pointing at
+    /// itself in the viewport (red) and the outliner, and the warnings of the last refinement.
+    fn problems(&mut self, ctx: &egui::Context) {
+        if let Some(m) = &self.state.status.message {
+            let named = constraints_named(m);
+            if !named.is_empty() && self.fault.as_ref().is_none_or(|f| f.0 != *m) {
+                // A new error: point at everything it names (it stays until dismissed or replaced).
+                self.highlighted.clone_from(&named);
+                self.fault = Some((m.clone(), named));
+            }
+        }
+        let warnings = self.state.status.warnings.clone();
+        let Some((message, faults)) = self
+            .fault
+            .clone()
+            .or_else(|| (!warnings.is_empty()).then(|| (String::new(), Vec::new())))
+        else {
+            return;
+        };
+        let mut show = None;
+        let mut dismiss = false;
+        egui::Window::new("Problems")
+            .anchor(egui::Align2::RIGHT_TOP, Vec2::new(-8.0, 40.0))
+            .resizable(false)
+            .max_width(380.0)
+            .show(ctx, |ui| {
+                if !faults.is_empty() {
+                    ui.horizontal(|ui| {
+                        ui.label(egui::RichText::new("The last change failed:").strong());
+                        if ui
+                            .small_button("dismiss")
+                            .on_hover_text("hide this list")
+                            .clicked()
+                        {
+                            dismiss = true;
+                        }
+                    });
+                    ui.add(egui::Label::new(plain(&message)).wrap());
+                    for &i in &faults {
+                        let Some(c) = self.state.scene.scene.constraints.get(i) else {
+                            continue;
+                        };
+                        let text = format!(
+                            "constraints[{i}]: {}",
+                            plain(&motion_core::solve_format::describe_constraint(c))
+                        );
+                        if ui
+                            .link(text)
+                            .on_hover_text("show it in the viewport and select its frame")
+                            .clicked()
+                        {
+                            show = Some(i);
+                        }
+                    }
+                }
+                if !warnings.is_empty() {
+                    ui.label(egui::RichText::new("Beyond the source's range:").strong());
+                    for w in &warnings {
+                        ui.label(w);
+                    }
+                }
+            });
+        if dismiss {
+            self.fault = None;
+            self.highlighted.clear();
+        }
+        if let Some(i) = show {
+            self.highlighted = vec![i];
+            self.filter.clear();
+            if let Some(c) = self.state.scene.scene.constraints.get(i)
+                && let Some((name, frame)) = crate::view::constraint_frames(c).first().copied()
+                && let Some(k) = self.state.scene.character_index(name)
+            {
+                self.reveal = true;
+                self.send(Command::Select(Some(Selection {
+                    character: k,
+                    frame,
+                })));
+            }
         }
     }
 
@@ -351,6 +583,8 @@ impl TroupeApp {
         let (mut undo, mut redo, mut plays) = (0usize, 0usize, 0usize);
         let (mut save, mut frame_all, mut focus) = (false, false, false);
         let mut help = false;
+        let mut step = 0i64;
+        let (mut home, mut end) = (false, false);
         ctx.input(|i| {
             for e in &i.events {
                 let egui::Event::Key {
@@ -371,6 +605,10 @@ impl TroupeApp {
                     egui::Key::F if !m.command => frame_all = true,
                     egui::Key::Period => focus = true,
                     egui::Key::F1 => help = !help,
+                    egui::Key::ArrowLeft => step -= if m.shift { 10 } else { 1 },
+                    egui::Key::ArrowRight => step += if m.shift { 10 } else { 1 },
+                    egui::Key::Home => home = true,
+                    egui::Key::End => end = true,
                     _ => {}
                 }
             }
@@ -393,6 +631,17 @@ impl TroupeApp {
         if plays % 2 == 1 {
             let p = !self.state.playing;
             self.send(Command::Play(p));
+        }
+        if step != 0 {
+            self.step_frames(step as f64);
+        }
+        if home {
+            let t = self.state.play_span()[0];
+            self.send(Command::Seek(t));
+        }
+        if end {
+            let t = self.state.play_span()[1];
+            self.send(Command::Seek(t));
         }
         if frame_all {
             let (min, max) = SceneView::bounds(&self.state);
@@ -424,18 +673,32 @@ impl TroupeApp {
             let label = ui.label("Scene:");
             ui.add(egui::TextEdit::singleline(&mut self.open_path).desired_width(260.0))
                 .labelled_by(label.id);
-            if ui.button("Open").clicked() {
+            if ui
+                .button("Open")
+                .on_hover_text("open the scene file named on the left")
+                .clicked()
+            {
                 let p = PathBuf::from(self.open_path.trim());
                 self.open(&p);
             }
             ui.separator();
-            if ui.button("Save").clicked() {
+            if ui
+                .button("Save")
+                .on_hover_text("write the scene to its file (Ctrl+S)")
+                .clicked()
+            {
                 self.save(None);
             }
             let label = ui.label("as:");
             ui.add(egui::TextEdit::singleline(&mut self.save_as).desired_width(200.0))
                 .labelled_by(label.id);
-            if ui.button("Save as").clicked() {
+            if ui
+                .button("Save as")
+                .on_hover_text(
+                    "write the scene to the file named on the left and go on with that file",
+                )
+                .clicked()
+            {
                 let p = PathBuf::from(self.save_as.trim());
                 self.save(Some(&p));
             }
@@ -443,12 +706,14 @@ impl TroupeApp {
             let (can_undo, can_redo) = self.state.can_undo();
             if ui
                 .add_enabled(can_undo, egui::Button::new("Undo"))
+                .on_hover_text("undo the last change (Ctrl+Z; a drag is one step)")
                 .clicked()
             {
                 self.send(Command::Undo);
             }
             if ui
                 .add_enabled(can_redo, egui::Button::new("Redo"))
+                .on_hover_text("redo (Ctrl+Shift+Z or Ctrl+Y)")
                 .clicked()
             {
                 self.send(Command::Redo);
@@ -460,7 +725,13 @@ impl TroupeApp {
             {
                 self.help = !self.help;
             }
-            if ui.button("Frame all").clicked() {
+            ui.checkbox(&mut self.orbit_selection, "orbit selection")
+                .on_hover_text("orbiting turns about the selected characters");
+            if ui
+                .button("Frame all")
+                .on_hover_text("fit every path in the view (F)")
+                .clicked()
+            {
                 let (min, max) = SceneView::bounds(&self.state);
                 self.camera.frame_box(min, max);
             }
@@ -485,9 +756,12 @@ impl TroupeApp {
             if self.state.discrete {
                 // Locality, stored in the scene's discrete block.
                 let d = &mut self.state.scene.scene.discrete;
-                ui.checkbox(&mut d.insertion, "insert");
-                ui.checkbox(&mut d.deletion, "delete");
-                ui.checkbox(&mut d.replacement, "replace");
+                ui.checkbox(&mut d.insertion, "insert")
+                    .on_hover_text("steps may be inserted (copies of the clip's own cycles)");
+                ui.checkbox(&mut d.deletion, "delete")
+                    .on_hover_text("steps may be removed");
+                ui.checkbox(&mut d.replacement, "replace")
+                    .on_hover_text("a stretch may be replaced by another clip's");
                 if (!d.time_zones.is_empty() || !d.regions.is_empty())
                     && ui
                         .button("anywhere")
@@ -517,7 +791,7 @@ impl TroupeApp {
                 if self.state.is_modified() { " · modified" } else { "" }
             ));
             if let Some(m) = &s.message {
-                ui.colored_label(Color32::from_rgb(240, 170, 90), m);
+                ui.colored_label(Color32::from_rgb(240, 170, 90), plain(m));
             }
             if let Some(first) = s.warnings.first() {
                 let more = match s.warnings.len() {
@@ -564,10 +838,12 @@ impl TroupeApp {
                     }
                 });
             if !others.is_empty() {
-                ui.checkbox(&mut self.with_partner, "partner");
+                ui.checkbox(&mut self.with_partner, "partner")
+                    .on_hover_text("the partner chosen above takes part in the event");
             }
             if props > 0 {
-                ui.checkbox(&mut self.with_prop, "prop");
+                ui.checkbox(&mut self.with_prop, "prop")
+                    .on_hover_text("the prop chosen above takes part in the event");
             }
         });
         let partner = (self.with_partner && !others.is_empty())
@@ -623,21 +899,6 @@ impl TroupeApp {
                 });
             }
         });
-        let mut pick = None;
-        for (k, c) in self.state.scene.characters.iter().enumerate() {
-            let selected = self.state.selection.is_some_and(|s| s.character == k);
-            let text =
-                egui::RichText::new(c.name.clone()).color(color32(color_of(&self.state, k), 255));
-            if ui.selectable_label(selected, text).clicked() {
-                pick = Some(k);
-            }
-        }
-        if let Some(k) = pick {
-            self.send(Command::Select(Some(Selection {
-                character: k,
-                frame: 0,
-            })));
-        }
         if ui
             .button("Duplicate all")
             .on_hover_text(
@@ -680,8 +941,9 @@ impl TroupeApp {
                                 ui.selectable_value(&mut self.partner_choice, i, name);
                             }
                         });
-                    ui.checkbox(&mut self.right_hand, "right hand");
-                    if ui.button("Hand to hand").clicked() {
+                    ui.checkbox(&mut self.right_hand, "right hand")
+                        .on_hover_text("the right hand (else the left) reaches the partner's");
+                    if ui.button("Hand to hand").on_hover_text("put the selected character's hand on the partner's over the selected range").clicked() {
                         let to = self.state.selection_end.unwrap_or(sel.frame + 10);
                         let cmd = Command::HandToHand {
                             character: sel.character,
@@ -711,7 +973,11 @@ impl TroupeApp {
                                 ui.selectable_value(&mut self.prop_choice, i, p);
                             }
                         });
-                    if ui.button("Hands on prop").clicked() {
+                    if ui
+                        .button("Hands on prop")
+                        .on_hover_text("put both hands on the prop over the selected range")
+                        .clicked()
+                    {
                         let to = self.state.selection_end.unwrap_or(sel.frame);
                         let cmd = Command::HandsOn {
                             character: sel.character,
@@ -725,115 +991,273 @@ impl TroupeApp {
             self.annotation_row(ui, sel, &others, props.len());
         }
         ui.separator();
-        ui.heading("Constraints");
-        let mut commands = Vec::new();
-        egui::ScrollArea::vertical().show(ui, |ui| {
-            for (i, c) in self.state.scene.scene.constraints.iter().enumerate() {
-                ui.horizontal(|ui| {
-                    let frames = match c {
-                        motion_core::scene::Constraint::PinPosition { frames, .. }
-                        | motion_core::scene::Constraint::PinDirection { frames, .. }
-                        | motion_core::scene::Constraint::RelativePosition { frames, .. }
-                        | motion_core::scene::Constraint::RelativeDirection { frames, .. }
-                        | motion_core::scene::Constraint::PropRelative { frames, .. }
-                        | motion_core::scene::Constraint::EndEffector { frames, .. } => {
-                            let (a, b) = frames.bounds();
-                            if a == b {
-                                format!("{a}")
-                            } else {
-                                format!("{a}–{b}")
-                            }
-                        }
-                        motion_core::scene::Constraint::AbsoluteTime { frame, .. }
-                        | motion_core::scene::Constraint::Sync { frame, .. } => format!("{frame}"),
-                        motion_core::scene::Constraint::Duration { from, to, .. } => {
-                            format!("{from}–{to}")
-                        }
-                    };
-                    ui.label(format!("{i}:"));
-                    let switchable = !matches!(
-                        c,
-                        motion_core::scene::Constraint::Duration { .. }
-                            | motion_core::scene::Constraint::PropRelative { .. }
-                            | motion_core::scene::Constraint::EndEffector { .. }
-                    );
-                    if switchable {
-                        if ui
-                            .small_button(c.kind())
-                            .on_hover_text("change to the other kind (position ↔ direction, sync ↔ absolute time)")
-                            .clicked()
-                        {
-                            commands.push(Command::ToggleType { index: i });
-                        }
-                    } else {
-                        ui.label(c.kind());
-                    }
-                    ui.label(format!("{} @{frames}", c.character()));
-                    let instant = match c {
-                        motion_core::scene::Constraint::PinPosition { frames, .. }
-                        | motion_core::scene::Constraint::PinDirection { frames, .. }
-                        | motion_core::scene::Constraint::RelativePosition { frames, .. }
-                        | motion_core::scene::Constraint::RelativeDirection { frames, .. } => {
-                            match frames {
-                                motion_core::constraints::Frames::Instant { frame } => Some(*frame),
-                                motion_core::constraints::Frames::Range { .. } => None,
-                            }
-                        }
-                        motion_core::scene::Constraint::AbsoluteTime { frame, .. }
-                        | motion_core::scene::Constraint::Sync { frame, .. } => Some(*frame),
-                        _ => None,
-                    };
-                    if let Some(mut f) = instant {
-                        let label = ui.label("frame");
-                        if ui
-                            .add(egui::DragValue::new(&mut f).speed(0.3))
-                            .labelled_by(label.id)
-                            .changed()
-                        {
-                            commands.push(Command::SetFrame { index: i, frame: f });
-                        }
-                    }
-                    let mut hard = c.strength().hard;
-                    if ui.checkbox(&mut hard, "hard").changed() {
-                        commands.push(Command::SetHard { index: i, hard });
-                    }
-                    if !hard {
-                        let mut w = c.strength().weight;
-                        let label = ui.label("weight");
-                        if ui
-                            .add(
-                                egui::DragValue::new(&mut w)
-                                    .range(0.01..=10_000.0)
-                                    .speed(0.1),
-                            )
-                            .labelled_by(label.id)
-                            .changed()
-                        {
-                            commands.push(Command::SetWeight {
-                                index: i,
-                                weight: w,
-                            });
-                        }
-                    }
-                    if ui.small_button("x").on_hover_text("delete").clicked() {
-                        commands.push(Command::Delete { index: i });
-                    }
-                });
+        self.outliner(ui);
+    }
+
+    /// The outliner: groups (characters tied by constraints or a carried prop), their characters and
+    /// each character's constraints, then the props; filtered by name or description. Selecting here
+    /// selects in the viewport and back.
+    fn outliner(&mut self, ui: &mut egui::Ui) {
+        ui.heading("Outliner");
+        ui.horizontal(|ui| {
+            let label = ui.label("filter:");
+            ui.add(
+                egui::TextEdit::singleline(&mut self.filter)
+                    .desired_width(180.0)
+                    .hint_text("character or constraint"),
+            )
+            .labelled_by(label.id)
+            .on_hover_text(
+                "show only characters and constraints whose name or description contains this",
+            );
+            if !self.filter.is_empty()
+                && ui
+                    .small_button("clear")
+                    .on_hover_text("show everything")
+                    .clicked()
+            {
+                self.filter.clear();
             }
         });
+        let filter = self.filter.to_lowercase();
+        let descriptions: Vec<String> = self
+            .state
+            .scene
+            .scene
+            .constraints
+            .iter()
+            .map(|c| plain(&motion_core::solve_format::describe_constraint(c)))
+            .collect();
+        let matches = |text: &str| filter.is_empty() || text.to_lowercase().contains(&filter);
+        let groups = groups(&self.state);
+        let mut by_character = vec![Vec::new(); self.state.scene.characters.len()];
+        for (i, c) in self.state.scene.scene.constraints.iter().enumerate() {
+            if let Some(k) = self.state.scene.character_index(c.character()) {
+                by_character[k].push(i);
+            }
+        }
+        let selected_character = self.state.selection.map(|s| s.character);
+        let mut commands = Vec::new();
+        let mut pick: Option<Vec<usize>> = None;
+        let mut highlight: Option<usize> = None;
+        egui::ScrollArea::vertical()
+            .id_salt("outliner")
+            .show(ui, |ui| {
+                for (g, members) in groups.iter().enumerate() {
+                    let names: Vec<&str> = members
+                        .iter()
+                        .map(|&k| self.state.scene.characters[k].name.as_str())
+                        .collect();
+                    let shown: Vec<usize> = members
+                        .iter()
+                        .copied()
+                        .filter(|&k| {
+                            matches(&self.state.scene.characters[k].name)
+                                || by_character[k].iter().any(|&i| matches(&descriptions[i]))
+                        })
+                        .collect();
+                    if shown.is_empty() {
+                        continue;
+                    }
+                    let title = if names.len() > 4 {
+                        format!("group {} · {} characters", g + 1, names.len())
+                    } else {
+                        format!("group {} · {}", g + 1, names.join(", "))
+                    };
+                    let open = (!filter.is_empty()
+                        || selected_character.is_some_and(|k| members.contains(&k)))
+                    .then_some(true);
+                    let header = egui::CollapsingHeader::new(title)
+                        .id_salt(("group", g))
+                        .default_open(groups.len() <= 3)
+                        .open(if filter.is_empty() {
+                            open.filter(|_| self.reveal)
+                        } else {
+                            Some(true)
+                        })
+                        .show(ui, |ui| {
+                            for &k in &shown {
+                                let c = &self.state.scene.characters[k];
+                                let selected =
+                                    self.picked.contains(&k) || selected_character == Some(k);
+                                let text = egui::RichText::new(c.name.clone())
+                                    .color(color32(color_of(&self.state, k), 255));
+                                let r = ui
+                                    .selectable_label(selected, text)
+                                    .on_hover_text("select this character (the gizmo moves it)");
+                                if r.clicked() {
+                                    pick = Some(vec![k]);
+                                }
+                                if selected && self.reveal {
+                                    r.scroll_to_me(Some(egui::Align::Center));
+                                }
+                                let own: Vec<usize> = by_character[k]
+                                    .iter()
+                                    .copied()
+                                    .filter(|&i| matches(&c.name) || matches(&descriptions[i]))
+                                    .collect();
+                                if own.is_empty() {
+                                    continue;
+                                }
+                                egui::CollapsingHeader::new(format!("{} constraints", own.len()))
+                                    .id_salt(("constraints", k))
+                                    .default_open(self.state.scene.scene.constraints.len() <= 24)
+                                    .open((!filter.is_empty()).then_some(true))
+                                    .show(ui, |ui| {
+                                        for i in own {
+                                            constraint_row(
+                                                ui,
+                                                i,
+                                                &self.state.scene.scene.constraints[i],
+                                                &descriptions[i],
+                                                self.highlighted.contains(&i),
+                                                &mut commands,
+                                                &mut highlight,
+                                            );
+                                        }
+                                    });
+                            }
+                        });
+                    header.header_response.on_hover_text(
+                        "the characters held together by constraints or a carried prop",
+                    );
+                    if members.len() > 1
+                        && ui
+                            .small_button(format!("select group {}", g + 1))
+                            .on_hover_text("pick the whole group: the gizmo moves and turns it")
+                            .clicked()
+                    {
+                        pick = Some(members.clone());
+                    }
+                }
+                let props: Vec<&motion_core::scene::PropSpec> = self
+                    .state
+                    .scene
+                    .scene
+                    .props
+                    .iter()
+                    .filter(|p| matches(&p.name))
+                    .collect();
+                if !props.is_empty() {
+                    egui::CollapsingHeader::new(format!("props · {}", props.len()))
+                        .id_salt("props")
+                        .show(ui, |ui| {
+                            for p in props {
+                                let carriers: Vec<&str> = p
+                                    .attachments
+                                    .iter()
+                                    .flat_map(|a| a.characters.iter().map(String::as_str))
+                                    .collect();
+                                ui.label(format!(
+                                    "{} ({:?}) · carried by {}",
+                                    p.name,
+                                    p.kind,
+                                    carriers.join(", ")
+                                ));
+                            }
+                        });
+                }
+            });
+        self.reveal = false;
         for c in commands {
             self.send(c);
         }
+        if let Some(i) = highlight {
+            self.highlighted = vec![i];
+            if let Some(c) = self.state.scene.scene.constraints.get(i)
+                && let Some((name, frame)) = crate::view::constraint_frames(c).first().copied()
+                && let Some(k) = self.state.scene.character_index(name)
+            {
+                self.send(Command::Select(Some(Selection {
+                    character: k,
+                    frame,
+                })));
+            }
+        }
+        if let Some(ks) = pick {
+            let k = ks[0];
+            let frame = (self.state.frame_at(k, self.state.playhead).round() as usize)
+                .min(self.state.times(k).len().saturating_sub(1));
+            self.picked = ks;
+            self.send(Command::Select(Some(Selection {
+                character: k,
+                frame,
+            })));
+        }
+    }
+
+    /// Steps the playhead by `frames` frames of the scene's frame rate.
+    fn step_frames(&mut self, frames: f64) {
+        let dt = 1.0 / self.state.scene.scene.frame_rate.max(1.0);
+        let t = (self.state.playhead / dt).round() * dt + frames * dt;
+        self.send(Command::Seek(t));
     }
 
     fn timeline(&mut self, ui: &mut egui::Ui) {
+        let rate = self.state.scene.scene.frame_rate.max(1.0);
         ui.horizontal(|ui| {
+            let arrow = if self.timeline_open { "v" } else { ">" };
+            if ui
+                .small_button(arrow)
+                .on_hover_text("show or hide the tracks")
+                .clicked()
+            {
+                self.timeline_open = !self.timeline_open;
+            }
+            if ui
+                .button("|<")
+                .on_hover_text("to the start (Home)")
+                .clicked()
+            {
+                let start = self.state.play_span()[0];
+                self.send(Command::Seek(start));
+            }
+            if ui
+                .button("<")
+                .on_hover_text("back one frame (Left)")
+                .clicked()
+            {
+                self.step_frames(-1.0);
+            }
             let label = if self.state.playing { "Pause" } else { "Play" };
-            if ui.button(label).clicked() {
+            if ui
+                .button(label)
+                .on_hover_text("play or pause (Space)")
+                .clicked()
+            {
                 let p = !self.state.playing;
                 self.send(Command::Play(p));
             }
-            ui.checkbox(&mut self.state.looping, "loop");
+            if ui
+                .button(">")
+                .on_hover_text("forward one frame (Right)")
+                .clicked()
+            {
+                self.step_frames(1.0);
+            }
+            if ui.button(">|").on_hover_text("to the end (End)").clicked() {
+                let end = self.state.play_span()[1];
+                self.send(Command::Seek(end));
+            }
+            let label = ui.label("frame");
+            let mut frame = (self.state.playhead * rate).round() as i64;
+            if ui
+                .add(
+                    egui::DragValue::new(&mut frame)
+                        .range(0..=(self.state.end_time() * rate).ceil() as i64),
+                )
+                .labelled_by(label.id)
+                .on_hover_text(format!(
+                    "the current frame at the scene's {rate} frames per second (drag or type)"
+                ))
+                .changed()
+            {
+                self.send(Command::Seek(frame as f64 / rate));
+            }
+            ui.label(format!("{:.2} s", self.state.playhead));
+            ui.separator();
+            ui.checkbox(&mut self.state.looping, "loop")
+                .on_hover_text("play the range over and over");
             let label = ui.label("speed");
             ui.add(
                 egui::DragValue::new(&mut self.state.speed)
@@ -841,12 +1265,128 @@ impl TroupeApp {
                     .speed(0.02)
                     .prefix("×"),
             )
-            .labelled_by(label.id);
+            .labelled_by(label.id)
+            .on_hover_text("playback speed");
+            ui.separator();
+            let t = self.state.playhead;
+            let [a, b] = self.state.play_span();
+            if ui
+                .button("in")
+                .on_hover_text("start the play range here")
+                .clicked()
+            {
+                self.state.play_range = Some([t, b.max(t + 1.0 / rate)]);
+            }
+            if ui
+                .button("out")
+                .on_hover_text("end the play range here")
+                .clicked()
+            {
+                self.state.play_range = Some([a.min(t - 1.0 / rate).max(0.0), t]);
+            }
+            if self.state.play_range.is_some() {
+                ui.label(format!("range {a:.2}–{b:.2} s"));
+                if ui
+                    .small_button("x")
+                    .on_hover_text("play the whole scene")
+                    .clicked()
+                {
+                    self.state.play_range = None;
+                }
+            }
+            ui.separator();
+            ui.checkbox(&mut self.ghosts, "ghosts").on_hover_text(
+                "onion skin: the selected characters also drawn faint around the playhead",
+            );
+            if self.ghosts {
+                ui.add(
+                    egui::DragValue::new(&mut self.ghost_step)
+                        .range(0.05..=5.0)
+                        .speed(0.01)
+                        .suffix(" s"),
+                )
+                .on_hover_text("time between ghosts (three before, three after)");
+            }
         });
+        if !self.timeline_open {
+            self.timeline_rect = None;
+            return;
+        }
+        self.ruler(ui);
         // The tracks scroll: a 78-character scene's do not fit, and the controls above stay put.
         egui::ScrollArea::vertical()
             .auto_shrink([false, true])
             .show(ui, |ui| self.timeline_tracks(ui));
+    }
+
+    /// The time ruler above the tracks: seconds labelled, frames ticked where they fit, the play range
+    /// shaded, the playhead; click or drag on it to scrub.
+    fn ruler(&mut self, ui: &mut egui::Ui) {
+        let (rect, response) = ui.allocate_exact_size(
+            Vec2::new(ui.available_width() - 12.0, 18.0),
+            Sense::click_and_drag(),
+        );
+        let painter = ui.painter_at(rect);
+        painter.rect_filled(rect, 0.0, Color32::from_gray(45));
+        let end = self.state.end_time().max(1e-3);
+        let x_of = |t: f64| rect.left() + (t / end) as f32 * rect.width();
+        let rate = self.state.scene.scene.frame_rate.max(1.0);
+        if let Some([a, b]) = self.state.play_range {
+            painter.rect_filled(
+                Rect::from_min_max(
+                    Pos2::new(x_of(a), rect.top()),
+                    Pos2::new(x_of(b), rect.bottom()),
+                ),
+                0.0,
+                Color32::from_rgba_unmultiplied(90, 160, 255, 70),
+            );
+        }
+        // Labels every 1, 2, 5 or 10 s: about one per 80 points.
+        let per = f64::from(rect.width() / 80.0).max(1.0);
+        let step = [1.0, 2.0, 5.0, 10.0, 20.0, 60.0]
+            .into_iter()
+            .find(|s| end / s <= per)
+            .unwrap_or(60.0);
+        let frame_px = rect.width() / (end * rate) as f32;
+        if frame_px >= 4.0 {
+            for f in 0..=(end * rate) as usize {
+                let x = x_of(f as f64 / rate);
+                painter.line_segment(
+                    [
+                        Pos2::new(x, rect.bottom() - 3.0),
+                        Pos2::new(x, rect.bottom()),
+                    ],
+                    Stroke::new(1.0, Color32::from_gray(110)),
+                );
+            }
+        }
+        let mut t = 0.0;
+        while t <= end + 1e-9 {
+            let x = x_of(t);
+            painter.line_segment(
+                [Pos2::new(x, rect.top() + 9.0), Pos2::new(x, rect.bottom())],
+                Stroke::new(1.0, Color32::from_gray(170)),
+            );
+            painter.text(
+                Pos2::new(x + 2.0, rect.top()),
+                egui::Align2::LEFT_TOP,
+                format!("{t:.0}s·{}", (t * rate).round()),
+                egui::FontId::proportional(10.0),
+                Color32::from_gray(200),
+            );
+            t += step;
+        }
+        let x = x_of(self.state.playhead);
+        painter.line_segment(
+            [Pos2::new(x, rect.top()), Pos2::new(x, rect.bottom())],
+            Stroke::new(2.0, Color32::from_rgb(255, 140, 30)),
+        );
+        if (response.clicked() || response.dragged())
+            && let Some(p) = response.interact_pointer_pos()
+        {
+            let t = f64::from((p.x - rect.left()) / rect.width().max(1.0)) * end;
+            self.send(Command::Seek(t));
+        }
     }
 
     /// One track per character: its warped span, clip segments, sync links, the playhead.
@@ -1099,6 +1639,96 @@ impl TroupeApp {
             .map(|(_, k, f)| (k, f))
     }
 
+    /// The move gizmo of the picked characters: its ground centre (their roots' mean at the playhead)
+    /// and radius (around all of them).
+    #[must_use]
+    pub fn gizmo(&self) -> Option<(glam::DVec2, f64)> {
+        let roots: Vec<glam::DVec2> = self
+            .picked
+            .iter()
+            .filter(|&&k| k < self.state.scene.characters.len())
+            .map(|&k| {
+                let r = self.state.root_at(k, self.state.playhead).translation;
+                glam::DVec2::new(r.x, r.z)
+            })
+            .collect();
+        if roots.is_empty() {
+            return None;
+        }
+        let centre = roots.iter().copied().sum::<glam::DVec2>() / roots.len() as f64;
+        let spread = roots.iter().map(|r| r.distance(centre)).fold(0.0, f64::max);
+        Some((centre, (spread + 0.6).max(0.8)))
+    }
+
+    /// The character whose body (a joint of its pose at the playhead) is within 18 pixels of `pos`.
+    fn pick_body(&self, view_proj: &glam::Mat4, rect: Rect, pos: Pos2) -> Option<usize> {
+        let size = [rect.width(), rect.height()];
+        let local = [pos.x - rect.left(), pos.y - rect.top()];
+        let mut best: Option<(f32, usize)> = None;
+        for k in 0..self.state.scene.characters.len() {
+            for w in self.state.pose_at(k, self.state.playhead) {
+                if let Some(s) = project(view_proj, w.translation.as_vec3(), size) {
+                    let d = (s[0] - local[0]).hypot(s[1] - local[1]);
+                    if d < 18.0 && best.is_none_or(|b| d < b.0) {
+                        best = Some((d, k));
+                    }
+                }
+            }
+        }
+        best.map(|b| b.1)
+    }
+
+    /// Which gizmo handle the ground point `g` is on: `Some(false)` the centre (move), `Some(true)` the
+    /// ring (turn).
+    fn gizmo_handle(&self, g: glam::DVec2) -> Option<bool> {
+        let (c, r) = self.gizmo()?;
+        let d = g.distance(c);
+        if d < 0.35 * r {
+            Some(false)
+        } else if (d - r).abs() < 0.15 * r {
+            Some(true)
+        } else {
+            None
+        }
+    }
+
+    /// What the viewport draws over the scene (see [`crate::view::Overlay`]).
+    fn overlay(&self) -> crate::view::Overlay {
+        let selected = if self.picked.is_empty() {
+            self.state
+                .selection
+                .map(|s| vec![s.character])
+                .unwrap_or_default()
+        } else {
+            self.picked.clone()
+        };
+        let t = self.state.playhead;
+        let ghosts = if self.ghosts {
+            (1..=3)
+                .flat_map(|i| {
+                    [
+                        t - f64::from(i) * self.ghost_step,
+                        t + f64::from(i) * self.ghost_step,
+                    ]
+                })
+                .filter(|g| (0.0..=self.state.end_time()).contains(g))
+                .collect()
+        } else {
+            Vec::new()
+        };
+        let gizmo = self.gizmo().map(|(c, r)| match &self.gizmo_drag {
+            Some(d) if !d.turning => (c + (d.now - d.start), r),
+            _ => (c, r),
+        });
+        crate::view::Overlay {
+            hovered: self.hovered,
+            selected,
+            highlighted: self.highlighted.clone(),
+            ghosts,
+            gizmo,
+        }
+    }
+
     fn viewport(&mut self, ui: &mut egui::Ui, render_state: Option<&egui_wgpu::RenderState>) {
         let rect = ui.available_rect_before_wrap();
         self.viewport_rect = Some(rect);
@@ -1107,13 +1737,85 @@ impl TroupeApp {
         let view_proj = self.camera.view_proj(size[0] / size[1]);
         // Interaction.
         let (modifiers, scroll) = ui.input(|i| (i.modifiers, i.smooth_scroll_delta.y));
-        if response.hovered() && scroll != 0.0 {
-            self.camera.zoom(scroll / 50.0);
-        }
         let local = |p: Pos2| [p.x - rect.left(), p.y - rect.top()];
+        let hover = ui
+            .input(|i| i.pointer.hover_pos())
+            .filter(|p| rect.contains(*p));
+        if response.hovered() && scroll != 0.0 {
+            // Zoom towards the ground point under the pointer (it stays under the pointer).
+            let steps = scroll / 100.0;
+            let before = self.camera.distance;
+            self.camera.zoom(steps);
+            let ratio = self.camera.distance / before;
+            if let Some(g) = hover.and_then(|p| ground_under(&view_proj, local(p), size)) {
+                let g = glam::Vec3::new(g.x as f32, 0.0, g.y as f32);
+                self.camera.target = g + (self.camera.target - g) * ratio;
+            }
+        }
         let press = ui.input(|i| i.pointer.press_origin());
         let turning = ui.input(|i| i.key_down(egui::Key::R));
+        // Hover: what a press would take, said by the cursor; the body under the pointer lights up.
+        self.hovered = None;
+        if let Some(p) = hover
+            && !self.dragging_pin
+            && self.gizmo_drag.is_none()
+        {
+            let on_gizmo =
+                ground_under(&view_proj, local(p), size).and_then(|g| self.gizmo_handle(g));
+            if let Some(turn) = on_gizmo {
+                ui.ctx().set_cursor_icon(if turn {
+                    egui::CursorIcon::Alias
+                } else {
+                    egui::CursorIcon::Move
+                });
+            } else if self.pick(&view_proj, rect, p, 10.0).is_some() {
+                ui.ctx().set_cursor_icon(if turning {
+                    egui::CursorIcon::Alias
+                } else {
+                    egui::CursorIcon::Grab
+                });
+            } else if let Some(k) = self.pick_body(&view_proj, rect, p) {
+                self.hovered = Some(k);
+                ui.ctx().set_cursor_icon(egui::CursorIcon::PointingHand);
+            }
+        }
+        if self.dragging_pin {
+            ui.ctx().set_cursor_icon(egui::CursorIcon::Grabbing);
+        }
+        // The move gizmo: drag its centre to move the picked characters, its ring to turn them.
         if response.drag_started_by(egui::PointerButton::Primary)
+            && !modifiers.alt
+            && let Some(p) = press.or_else(|| response.interact_pointer_pos())
+            && let Some(g) = ground_under(&view_proj, local(p), size)
+            && let Some(turn) = self.gizmo_handle(g)
+            && let Some((centre, _)) = self.gizmo()
+        {
+            self.gizmo_drag = Some(GizmoDrag {
+                turning: turn,
+                centre,
+                start: g,
+                now: g,
+                characters: self.picked.clone(),
+            });
+        }
+        if let Some(drag) = &mut self.gizmo_drag {
+            if let Some(p) = response.interact_pointer_pos()
+                && let Some(g) = ground_under(&view_proj, local(p), size)
+            {
+                drag.now = g;
+            }
+            if response.drag_stopped() {
+                let (offset, turn_deg) = drag.motion();
+                let cmd = Command::Move {
+                    characters: drag.characters.clone(),
+                    offset,
+                    turn_deg,
+                    about: [drag.centre.x, drag.centre.y],
+                };
+                self.gizmo_drag = None;
+                self.send(cmd);
+            }
+        } else if response.drag_started_by(egui::PointerButton::Primary)
             && !modifiers.alt
             && let Some(p) = press.or_else(|| response.interact_pointer_pos())
             && let Some((k, f)) = self.pick(&view_proj, rect, p, 10.0)
@@ -1190,12 +1892,20 @@ impl TroupeApp {
             {
                 self.camera.pan(d.x, d.y, size[1]);
             } else if middle || response.dragged_by(egui::PointerButton::Primary) {
+                if self.orbit_selection
+                    && (response.drag_started_by(egui::PointerButton::Primary)
+                        || response.drag_started_by(egui::PointerButton::Middle))
+                    && let Some((c, _)) = self.gizmo()
+                {
+                    self.camera.target = glam::Vec3::new(c.x as f32, 0.9, c.y as f32);
+                }
                 self.camera.orbit(d.x, d.y);
             }
         }
         if response.clicked()
             && let Some(p) = response.interact_pointer_pos()
         {
+            self.reveal = true;
             let s = self
                 .pick(&view_proj, rect, p, 10.0)
                 .map(|(character, frame)| Selection { character, frame });
@@ -1224,8 +1934,22 @@ impl TroupeApp {
                         }),
                     }
                 }
-                _ => {
+                (_, Some(_)) => {
                     self.state.selection_end = None;
+                    self.picked.clear();
+                    self.send(Command::Select(s));
+                }
+                // Not on a path: a click on a body picks the character (the gizmo appears), on
+                // empty ground clears the selection.
+                (_, None) => {
+                    self.state.selection_end = None;
+                    let body = self.pick_body(&view_proj, rect, p);
+                    self.picked = body.into_iter().collect();
+                    let s = body.map(|k| Selection {
+                        character: k,
+                        frame: (self.state.frame_at(k, self.state.playhead).round() as usize)
+                            .min(self.state.times(k).len().saturating_sub(1)),
+                    });
                     self.send(Command::Select(s));
                 }
             }
@@ -1256,13 +1980,14 @@ impl TroupeApp {
             (size[0] * ppp).round() as u32,
             (size[1] * ppp).round() as u32,
         ];
+        let overlay = self.overlay();
         let viewport = self.viewport.get_or_insert_with(|| Viewport {
             renderer: Renderer3d::new(&rs.device, &self.view.meshes),
             texture: None,
         });
         let frame = self
             .view
-            .frame(&self.state, &self.camera, size[0] / size[1]);
+            .frame(&self.state, &self.camera, size[0] / size[1], &overlay);
         let recreated = viewport.renderer.render(&rs.device, &rs.queue, px, &frame);
         if let Some(view) = viewport.renderer.color_view() {
             let mut renderer = rs.renderer.write();
@@ -1304,6 +2029,7 @@ impl eframe::App for TroupeApp {
         self.recovery_prompt(&ctx);
         self.close_prompt(&ctx);
         self.help_window(&ctx);
+        self.problems(&ctx);
         self.autosave(&ctx);
         self.keys(&ctx);
         if self.state.playing {
@@ -1347,4 +2073,101 @@ pub fn run(state: EditorState) -> Result<(), String> {
         Box::new(move |_cc| Ok(Box::new(TroupeApp::with_recovery_check(state)))),
     )
     .map_err(|e| format!("the editor window failed: {e}"))
+}
+
+/// One constraint of the outliner: its kind (a button switching it to its counterpart where there is
+/// one), what it holds, its frame, hard or soft and weight, delete; clicking the description points at
+/// it in the viewport.
+#[allow(clippy::too_many_arguments)]
+fn constraint_row(
+    ui: &mut egui::Ui,
+    i: usize,
+    c: &motion_core::scene::Constraint,
+    description: &str,
+    highlighted: bool,
+    commands: &mut Vec<Command>,
+    highlight: &mut Option<usize>,
+) {
+    use motion_core::scene::Constraint as C;
+    ui.horizontal(|ui| {
+        let text = egui::RichText::new(format!("{i}: {description}"));
+        let text = if highlighted {
+            text.color(Color32::from_rgb(255, 90, 70))
+        } else {
+            text
+        };
+        if ui
+            .selectable_label(highlighted, text)
+            .on_hover_text("show it in the viewport (red) and select its frame")
+            .clicked()
+        {
+            *highlight = Some(i);
+        }
+        let switchable = !matches!(
+            c,
+            C::Duration { .. } | C::PropRelative { .. } | C::EndEffector { .. }
+        );
+        if switchable
+            && ui
+                .small_button("switch")
+                .on_hover_text(
+                    "change to the other kind (position / direction, sync / absolute time)",
+                )
+                .clicked()
+        {
+            commands.push(Command::ToggleType { index: i });
+        }
+        let instant = match c {
+            C::PinPosition { frames, .. }
+            | C::PinDirection { frames, .. }
+            | C::RelativePosition { frames, .. }
+            | C::RelativeDirection { frames, .. } => match frames {
+                motion_core::constraints::Frames::Instant { frame } => Some(*frame),
+                motion_core::constraints::Frames::Range { .. } => None,
+            },
+            C::AbsoluteTime { frame, .. } | C::Sync { frame, .. } => Some(*frame),
+            _ => None,
+        };
+        if let Some(mut f) = instant {
+            let label = ui.label("frame");
+            if ui
+                .add(egui::DragValue::new(&mut f).speed(0.3))
+                .labelled_by(label.id)
+                .on_hover_text("the constrained frame (drag or type)")
+                .changed()
+            {
+                commands.push(Command::SetFrame { index: i, frame: f });
+            }
+        }
+        let mut hard = c.strength().hard;
+        if ui
+            .checkbox(&mut hard, "hard")
+            .on_hover_text("hard: met exactly; soft: weighed against the shape of the motion")
+            .changed()
+        {
+            commands.push(Command::SetHard { index: i, hard });
+        }
+        if !hard {
+            let mut w = c.strength().weight;
+            let label = ui.label("weight");
+            if ui
+                .add(
+                    egui::DragValue::new(&mut w)
+                        .range(0.01..=10_000.0)
+                        .speed(0.1),
+                )
+                .labelled_by(label.id)
+                .on_hover_text("how strongly a soft constraint pulls")
+                .changed()
+            {
+                commands.push(Command::SetWeight {
+                    index: i,
+                    weight: w,
+                });
+            }
+        }
+        if ui.small_button("x").on_hover_text("delete").clicked() {
+            commands.push(Command::Delete { index: i });
+        }
+    });
 }

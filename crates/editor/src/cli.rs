@@ -1444,7 +1444,12 @@ fn bench_editor(args: &BenchArgs) -> anyhow::Result<()> {
                 })
                 .map_err(|e| anyhow::anyhow!(e))?;
             let t1 = Instant::now();
-            let frame = view.frame(&state, &camera, 16.0 / 9.0);
+            let frame = view.frame(
+                &state,
+                &camera,
+                16.0 / 9.0,
+                &crate::view::Overlay::default(),
+            );
             let t2 = Instant::now();
             let mut t2b = t2;
             if let (Some(g), Some(rd)) = (&gpu, renderer.as_mut()) {

@@ -83,7 +83,12 @@ pub fn render_rgba(
         c
     });
     let mut renderer = Renderer3d::new(&gpu.device, &view.meshes);
-    let frame = view.frame(state, &camera, size[0] as f32 / size[1].max(1) as f32);
+    let frame = view.frame(
+        state,
+        &camera,
+        size[0] as f32 / size[1].max(1) as f32,
+        &crate::view::Overlay::default(),
+    );
     renderer.render(&gpu.device, &gpu.queue, size, &frame);
     renderer
         .read_back(&gpu.device, &gpu.queue)

@@ -178,6 +178,20 @@ pub enum Command {
         /// Ground offset `(x, z)` of the copy.
         offset: [f64; 2],
     },
+    /// Moves characters rigidly on the ground (the move gizmo): turned by `turn_deg` about `about`,
+    /// then moved by `offset`, with their placements, the absolute targets of their constraints (pins,
+    /// directions, world end-effector targets) and the props only they carry; constraints to
+    /// characters outside the group stay, so partners follow or pull back as the solver decides.
+    Move {
+        /// The characters moved.
+        characters: Vec<usize>,
+        /// Ground offset `(x, z)`, metres.
+        offset: [f64; 2],
+        /// Turn about +Y, degrees (counter-clockwise seen from above, as placements' headings).
+        turn_deg: f64,
+        /// The ground point `(x, z)` turned about.
+        about: [f64; 2],
+    },
     /// Deletes constraint `index`.
     Delete {
         /// Constraint index.
@@ -307,6 +321,8 @@ pub struct EditorState {
         Option<std::sync::mpsc::Receiver<(u64, Result<Option<DiscreteResult>, String>, f64)>>,
     /// Timings and the last error.
     pub status: Status,
+    /// Playback's range on the scene clock, seconds (`None`: the whole scene).
+    pub play_range: Option<[f64; 2]>,
     /// Every character's frame times when the props' attachment times were last set from them
     /// (`None`: set them from the next solve as they are, after a load, an undo or a discrete change,
     /// which bring their own).
@@ -400,6 +416,7 @@ impl EditorState {
                 ..Status::default()
             },
             attachment_clock: None,
+            play_range: None,
         };
         state.refine();
         Ok(state)
@@ -1464,6 +1481,12 @@ impl EditorState {
                 partner,
                 prop,
             } => self.use_annotation(character, &event, partner, prop),
+            Command::Move {
+                characters,
+                offset,
+                turn_deg,
+                about,
+            } => self.move_characters(&characters, offset, turn_deg, about),
             Command::Duplicate { characters, offset } => {
                 if !offset.iter().all(|x| x.is_finite()) {
                     return Err("the offset is not a finite vector".into());
@@ -1837,6 +1860,98 @@ impl EditorState {
         }
     }
 
+    /// [`Command::Move`]: one undo step; the scene is resolved again (placements move the clips).
+    fn move_characters(
+        &mut self,
+        characters: &[usize],
+        offset: [f64; 2],
+        turn_deg: f64,
+        about: [f64; 2],
+    ) -> Result<(), String> {
+        if !(offset.iter().chain(&about).all(|x| x.is_finite()) && turn_deg.is_finite()) {
+            return Err("the move is not finite".into());
+        }
+        let before = self.snapshot();
+        let mut after = before.clone();
+        let turn = turn_deg.to_radians();
+        let (sin, cos) = turn.sin_cos();
+        let centre = DVec2::from(about);
+        // Headings turn +Z towards +X: a point turns the same way.
+        let point = |p: [f64; 2]| -> [f64; 2] {
+            let d = DVec2::from(p) - centre;
+            let q = centre
+                + DVec2::new(d.x * cos + d.y * sin, -d.x * sin + d.y * cos)
+                + DVec2::from(offset);
+            [q.x, q.y]
+        };
+        let vector =
+            |v: [f64; 2]| -> [f64; 2] { [v[0] * cos + v[1] * sin, -v[0] * sin + v[1] * cos] };
+        let mut names = Vec::new();
+        for &k in characters {
+            let spec = after
+                .characters
+                .get_mut(k)
+                .ok_or_else(|| format!("no character {k}"))?;
+            names.push(spec.name.clone());
+            let placement = match &spec.placement {
+                Some(p) => p.clone(),
+                None => {
+                    // Where frame 0 stands and faces now.
+                    let c = &self.scene.characters[k];
+                    let path = motion_core::path::RootPath::extract(
+                        &c.skeleton,
+                        &c.clip,
+                        &motion_core::path::PathOptions::default(),
+                    );
+                    let g = motion_core::splice::ground_frame(&path, 0);
+                    let f = g.transform_vector3(glam::DVec3::Z);
+                    scene::Placement {
+                        position: [g.translation.x, g.translation.z],
+                        heading_deg: f.x.atan2(f.z).to_degrees(),
+                    }
+                }
+            };
+            spec.placement = Some(scene::Placement {
+                position: point(placement.position),
+                heading_deg: placement.heading_deg + turn_deg,
+            });
+        }
+        let ours = |c: &str| names.iter().any(|n| n == c);
+        for p in &mut after.props {
+            let carriers: Vec<&String> = p.attachments.iter().flat_map(|a| &a.characters).collect();
+            if !carriers.is_empty() && carriers.iter().all(|c| ours(c)) {
+                p.placement.position = point(p.placement.position);
+                p.placement.heading_deg += turn_deg;
+            }
+        }
+        for c in &mut after.constraints {
+            if !ours(c.character()) {
+                continue;
+            }
+            match c {
+                scene::Constraint::PinPosition { target, .. } => *target = point(*target),
+                scene::Constraint::PinDirection { direction, .. } => {
+                    *direction = vector(*direction)
+                }
+                scene::Constraint::EndEffector {
+                    target: scene::EffectorTarget::World(p),
+                    ..
+                } => {
+                    let q = point([p[0], p[2]]);
+                    (p[0], p[2]) = (q[0], q[1]);
+                }
+                _ => {}
+            }
+        }
+        if after == before {
+            return Ok(());
+        }
+        self.restore(after)?;
+        self.undo.push(before);
+        self.redo.clear();
+        Ok(())
+    }
+
     /// Starts dragging the constraint of `character` that `find` recognises, first creating it with
     /// `make` if there is none (rebuilding the solver once); the drag is one undo step.
     fn begin_drag_of(
@@ -1924,15 +2039,32 @@ impl EditorState {
         if !self.playing || !dt.is_finite() {
             return;
         }
-        let end = self.end_time();
+        let [start, end] = self.play_span();
+        if self.playhead < start || self.playhead > end {
+            self.playhead = start;
+        }
         self.playhead += dt * self.speed;
         if self.playhead > end {
-            if self.looping && end > 0.0 {
-                self.playhead %= end;
+            let length = end - start;
+            if self.looping && length > 0.0 {
+                self.playhead = start + (self.playhead - start) % length;
             } else {
                 self.playhead = end;
                 self.playing = false;
             }
+        }
+    }
+
+    /// The span playback runs over: the play range when one is set (clamped to the scene), else the
+    /// whole scene.
+    #[must_use]
+    pub fn play_span(&self) -> [f64; 2] {
+        let end = self.end_time();
+        match self.play_range {
+            Some([a, b]) if a.is_finite() && b.is_finite() && b > a => {
+                [a.clamp(0.0, end), b.clamp(0.0, end)]
+            }
+            _ => [0.0, end],
         }
     }
 
@@ -2516,6 +2648,50 @@ mod tests {
         assert!(!rec.exists());
         assert_eq!(std::fs::read_to_string(&src).unwrap(), before);
         assert!(Scene::load(&target).is_ok());
+    }
+
+    #[test]
+    fn moving_a_character_turns_and_moves_its_path_pins_and_crate_and_undoes() {
+        let mut s = demo();
+        let original = s.scene_text().unwrap();
+        let (p0, pin) = (s.edited_points(2)[0], s.edited_points(2)[120]);
+        let crate_at = s.scene.scene.props[0].placement.position;
+        s.apply(Command::Move {
+            characters: vec![2],
+            offset: [1.0, -2.0],
+            turn_deg: 90.0,
+            about: [p0.x, p0.y],
+        })
+        .unwrap();
+        // Frame 0 moves by the offset; a quarter turn takes +X to -Z about it.
+        let q0 = s.edited_points(2)[0];
+        assert!(
+            (q0 - p0 - DVec2::new(1.0, -2.0)).length() < 1e-6,
+            "{p0} -> {q0}"
+        );
+        let d = pin - p0;
+        let expected = p0 + DVec2::new(d.y, -d.x) + DVec2::new(1.0, -2.0);
+        let q = s.edited_points(2)[120];
+        assert!((q - expected).length() < 0.05, "{q} against {expected}");
+        let c = s.scene.scene.props[0].placement.position;
+        let dc = DVec2::from(crate_at) - p0;
+        let ec = p0 + DVec2::new(dc.y, -dc.x) + DVec2::new(1.0, -2.0);
+        assert!(
+            (DVec2::from(c) - ec).length() < 1e-9,
+            "the crate moves with C"
+        );
+        // A and B stay.
+        assert!(
+            s.scene.scene.characters[0]
+                .placement
+                .as_ref()
+                .unwrap()
+                .position
+                == [0.0, 0.0]
+        );
+        s.apply(Command::Undo).unwrap();
+        assert_eq!(s.scene_text().unwrap(), original);
+        assert!(s.edited_points(2)[0].distance(p0) < 1e-9);
     }
 
     #[test]

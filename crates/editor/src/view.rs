@@ -78,6 +78,94 @@ fn ground(p: DVec2, y: f32) -> Vec3 {
     Vec3::new(p.x as f32, y, p.y as f32)
 }
 
+/// What the viewport shows beyond the scene itself: hover and selection highlights, the constraints
+/// the fault panel points at, onion-skin ghosts and the move gizmo.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Overlay {
+    /// The character under the pointer (drawn brighter, its path thicker).
+    pub hovered: Option<usize>,
+    /// The selected characters (a ring on the ground under each).
+    pub selected: Vec<usize>,
+    /// Constraints (scene indices) to point at: a red marker on every frame they hold.
+    pub highlighted: Vec<usize>,
+    /// Scene times at which the selected characters are also drawn as ghosts (onion skin).
+    pub ghosts: Vec<f64>,
+    /// The move gizmo: its ground centre and radius (metres).
+    pub gizmo: Option<(DVec2, f64)>,
+}
+
+/// The frames constraint `c` holds, as (character name, frame): every instant, a range's ends, the
+/// partner's frame.
+#[must_use]
+pub fn constraint_frames(c: &scene::Constraint) -> Vec<(&str, usize)> {
+    use scene::Constraint as C;
+    let ends = |f: &Frames| match f {
+        Frames::Instant { frame } => vec![*frame],
+        Frames::Range { frames, .. } => vec![frames[0], frames[1]],
+    };
+    let mut out: Vec<(&str, usize)> = Vec::new();
+    match c {
+        C::PinPosition {
+            character, frames, ..
+        }
+        | C::PinDirection {
+            character, frames, ..
+        }
+        | C::PropRelative {
+            character, frames, ..
+        }
+        | C::EndEffector {
+            character, frames, ..
+        } => out.extend(ends(frames).into_iter().map(|f| (character.as_str(), f))),
+        C::RelativePosition {
+            character,
+            frames,
+            other,
+            other_frame,
+            ..
+        }
+        | C::RelativeDirection {
+            character,
+            frames,
+            other,
+            other_frame,
+            ..
+        } => {
+            out.extend(ends(frames).into_iter().map(|f| (character.as_str(), f)));
+            out.push((other.as_str(), *other_frame));
+        }
+        C::AbsoluteTime {
+            character, frame, ..
+        } => out.push((character.as_str(), *frame)),
+        C::Duration {
+            character,
+            from,
+            to,
+            ..
+        } => out.extend([(character.as_str(), *from), (character.as_str(), *to)]),
+        C::Sync {
+            character,
+            frame,
+            other,
+            other_frame,
+            ..
+        } => out.extend([(character.as_str(), *frame), (other.as_str(), *other_frame)]),
+    }
+    out
+}
+
+/// A circle of `radius` on the ground at `centre`, height `y`.
+fn push_circle(out: &mut Vec<LineVertex>, centre: DVec2, radius: f64, y: f32, color: [f32; 4]) {
+    let n = 32;
+    for i in 0..n {
+        let a = |i: usize| {
+            let t = i as f64 * std::f64::consts::TAU / n as f64;
+            centre + DVec2::new(t.cos(), t.sin()) * radius
+        };
+        push_line(out, ground(a(i), y), ground(a(i + 1), y), color);
+    }
+}
+
 impl SceneView {
     /// Meshes for the characters of `state` (their own, or a figure built from each skeleton).
     #[must_use]
@@ -122,7 +210,13 @@ impl SceneView {
 
     /// The frame to draw at the playhead, seen by `camera` in an image of `aspect`.
     #[must_use]
-    pub fn frame(&self, state: &EditorState, camera: &OrbitCamera, aspect: f32) -> Frame {
+    pub fn frame(
+        &self,
+        state: &EditorState,
+        camera: &OrbitCamera,
+        aspect: f32,
+        overlay: &Overlay,
+    ) -> Frame {
         let t = state.playhead;
         let mut frame = Frame {
             view_proj: camera.view_proj(aspect),
@@ -150,7 +244,7 @@ impl SceneView {
         let poses: Vec<Vec<DAffine3>> = (0..state.scene.characters.len())
             .map(|k| state.pose_at(k, t))
             .collect();
-        for (k, pose) in poses.iter().enumerate() {
+        let mut push_character = |k: usize, pose: &[DAffine3], color: [f32; 3], alpha: f32| {
             for &m in &self.character_meshes[k] {
                 let mesh = &self.meshes[m];
                 let joints = pose
@@ -160,11 +254,28 @@ impl SceneView {
                     .collect();
                 frame.meshes.push(DrawMesh {
                     mesh: m,
-                    color: color_of(state, k),
+                    color,
                     joints,
-                    alpha: 1.0,
-                    shadow: true,
+                    alpha,
+                    shadow: alpha >= 1.0,
                 });
+            }
+        };
+        for (k, pose) in poses.iter().enumerate() {
+            let c = color_of(state, k);
+            let c = if overlay.hovered == Some(k) {
+                c.map(|x| (x * 1.3 + 0.12).min(1.0))
+            } else {
+                c
+            };
+            push_character(k, pose, c, 1.0);
+        }
+        // Onion skin: the selected characters at the ghost times, faint.
+        for &k in &overlay.selected {
+            for &g in &overlay.ghosts {
+                if k < poses.len() && (g - t).abs() > 1e-6 {
+                    push_character(k, &state.pose_at(k, g), color_of(state, k), 0.28);
+                }
             }
         }
         // Props at the playhead.
@@ -186,6 +297,7 @@ impl SceneView {
         }
         Self::lines(state, &mut frame.lines);
         Self::effector_lines(state, &poses, &mut frame.lines);
+        Self::overlay_lines(state, &poses, overlay, &mut frame.lines);
         frame
     }
 
@@ -231,6 +343,49 @@ impl SceneView {
                     ground(*p - n, 0.02),
                     ground(*p + n, 0.02),
                     [r, g, b, 0.9],
+                );
+            }
+            // Which way the path runs: an arrowhead every 30 frames, a ring at the start, a square at the end.
+            for i in (15..edited.len().saturating_sub(5)).step_by(30) {
+                let d = (edited[(i + 2).min(edited.len() - 1)] - edited[i.saturating_sub(2)])
+                    .normalize_or_zero();
+                if d == DVec2::ZERO {
+                    continue;
+                }
+                let side = DVec2::new(-d.y, d.x) * 0.08;
+                let tip = edited[i] + d * 0.08;
+                for s in [side, -side] {
+                    push_line(
+                        out,
+                        ground(tip, 0.025),
+                        ground(tip - d * 0.16 + s, 0.025),
+                        [r, g, b, 1.0],
+                    );
+                }
+            }
+            if let (Some(first), Some(last)) = (edited.first(), edited.last()) {
+                push_circle(out, *first, 0.15, 0.02, [r, g, b, 1.0]);
+                let e = 0.13;
+                let corners = [
+                    DVec2::new(-e, -e),
+                    DVec2::new(e, -e),
+                    DVec2::new(e, e),
+                    DVec2::new(-e, e),
+                    DVec2::new(-e, -e),
+                ];
+                for w in corners.windows(2) {
+                    push_line(
+                        out,
+                        ground(*last + w[0], 0.02),
+                        ground(*last + w[1], 0.02),
+                        [r, g, b, 1.0],
+                    );
+                }
+                push_line(
+                    out,
+                    ground(*last + corners[0], 0.02),
+                    ground(*last + corners[2], 0.02),
+                    [r, g, b, 1.0],
                 );
             }
             // The character's own point at the playhead.
@@ -321,6 +476,67 @@ impl SceneView {
                         [0.9, 0.3, 0.9, 0.9],
                     );
                 }
+            }
+        }
+    }
+
+    /// Selection rings, highlighted constraints and the gizmo.
+    fn overlay_lines(
+        state: &EditorState,
+        poses: &[Vec<DAffine3>],
+        overlay: &Overlay,
+        out: &mut Vec<LineVertex>,
+    ) {
+        for &k in &overlay.selected {
+            if let Some(root) = poses.get(k).and_then(|p| p.first()) {
+                let c = DVec2::new(root.translation.x, root.translation.z);
+                push_circle(out, c, 0.45, 0.03, [1.0, 0.55, 0.1, 1.0]);
+                push_circle(out, c, 0.47, 0.03, [1.0, 0.55, 0.1, 1.0]);
+            }
+        }
+        if let Some(k) = overlay.hovered
+            && let Some(root) = poses.get(k).and_then(|p| p.first())
+        {
+            let c = DVec2::new(root.translation.x, root.translation.z);
+            push_circle(out, c, 0.4, 0.03, [1.0, 1.0, 1.0, 0.7]);
+        }
+        let red = [1.0, 0.2, 0.15, 1.0];
+        for &i in &overlay.highlighted {
+            let Some(c) = state.scene.scene.constraints.get(i) else {
+                continue;
+            };
+            for (name, f) in constraint_frames(c) {
+                if let Some(k) = state.scene.character_index(name)
+                    && let Some(p) = state.edited_points(k).get(f)
+                {
+                    push_line(out, ground(*p, 0.0), ground(*p, 2.2), red);
+                    push_circle(out, *p, 0.25, 0.04, red);
+                    push_circle(out, *p, 0.27, 0.04, red);
+                }
+            }
+        }
+        if let Some((c, r)) = overlay.gizmo {
+            let ring = [0.95, 0.85, 0.2, 1.0];
+            push_circle(out, c, r, 0.05, ring);
+            push_circle(out, c, r * 1.03, 0.05, ring);
+            // The move handle: a cross with arrowheads at its centre.
+            let h = r * 0.3;
+            for d in [DVec2::X, DVec2::Y, -DVec2::X, -DVec2::Y] {
+                let tip = c + d * h;
+                push_line(out, ground(c, 0.05), ground(tip, 0.05), ring);
+                let side = DVec2::new(-d.y, d.x) * (0.3 * h);
+                push_line(
+                    out,
+                    ground(tip, 0.05),
+                    ground(tip - d * 0.3 * h + side, 0.05),
+                    ring,
+                );
+                push_line(
+                    out,
+                    ground(tip, 0.05),
+                    ground(tip - d * 0.3 * h - side, 0.05),
+                    ring,
+                );
             }
         }
     }

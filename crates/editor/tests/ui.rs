@@ -238,7 +238,12 @@ fn an_edit_beyond_the_source_shows_a_warning_in_the_status_bar() {
             .any(|w| w.contains("walker") && w.contains("m/s")),
         "{warnings:?}"
     );
-    h.get_by_label_contains("beyond the source's");
+    // In the status bar and in the problems panel.
+    assert_eq!(
+        h.query_all_by_label_contains("beyond the source's").count(),
+        2
+    );
+    h.get_by_label_contains("Beyond the source's range");
     screenshot(&mut h, "editor_warning.png");
 }
 
@@ -566,4 +571,163 @@ fn shift_click_linking_keeps_the_carried_crate_in_the_carriers_hands() {
         assert!(ahead > 0.0, "the crate is behind C at {t:.2} s");
     }
     assert!(worst < 0.35, "the crate leaves C's hands by {worst:.2} m");
+}
+
+#[test]
+fn clicking_a_body_picks_the_character_and_its_gizmo_moves_it_in_one_undo_step() {
+    let mut h = harness();
+    settle(&mut h);
+    // C's body: its pelvis on screen at the playhead.
+    let app = h.state();
+    let rect = app.viewport_rect.unwrap();
+    let size = [rect.width(), rect.height()];
+    let vp = app.camera.view_proj(size[0] / size[1]);
+    let pelvis = app.state.pose_at(2, app.state.playhead)[0]
+        .translation
+        .as_vec3();
+    let s = troupe_editor::view::project(&vp, pelvis, size).unwrap();
+    let body = egui::pos2(rect.left() + s[0], rect.top() + s[1]);
+    let before = app.state.edited_points(2).to_vec();
+    click_with(&mut h, body, egui::Modifiers::NONE);
+    settle(&mut h);
+    assert_eq!(h.state().picked, vec![2], "the click picks C");
+    assert_eq!(h.state().state.selection.map(|s| s.character), Some(2));
+    let (centre, _) = h.state().gizmo().unwrap();
+    // Drag the gizmo's centre 60 px to the right: C moves on the ground, partners stay.
+    let rect = h.state().viewport_rect.unwrap();
+    let vp = h.state().camera.view_proj(rect.width() / rect.height());
+    let c = troupe_editor::view::project(
+        &vp,
+        glam::Vec3::new(centre.x as f32, 0.0, centre.y as f32),
+        [rect.width(), rect.height()],
+    )
+    .unwrap();
+    let start = egui::pos2(rect.left() + c[0], rect.top() + c[1]);
+    let a_before = h.state().state.edited_points(0).to_vec();
+    h.hover_at(start);
+    h.step();
+    h.drag_at(start);
+    h.step();
+    for k in 1..=6 {
+        h.hover_at(start + egui::vec2(10.0 * k as f32, 0.0));
+        h.step();
+    }
+    h.drop_at(start + egui::vec2(60.0, 0.0));
+    settle(&mut h);
+    let after = h.state().state.edited_points(2).to_vec();
+    let moved = after[0].distance(before[0]);
+    assert!(
+        moved > 0.2,
+        "C moved {moved} m: {:?}",
+        h.state().state.status.message
+    );
+    assert!(
+        h.state().state.edited_points(0)[0].distance(a_before[0]) < 1e-9,
+        "A stays"
+    );
+    h.state_mut()
+        .state
+        .apply(troupe_editor::state::Command::Undo)
+        .unwrap();
+    assert!(h.state().state.edited_points(2)[0].distance(before[0]) < 1e-9);
+}
+
+#[test]
+fn arrow_keys_step_one_frame_and_the_frame_field_shows_it() {
+    let mut h = harness();
+    settle(&mut h);
+    let rate = h.state().state.scene.scene.frame_rate;
+    h.key_press(egui::Key::ArrowRight);
+    h.step();
+    h.key_press(egui::Key::ArrowRight);
+    h.step();
+    assert!((h.state().state.playhead - 2.0 / rate).abs() < 1e-9);
+    h.key_press_modifiers(egui::Modifiers::SHIFT, egui::Key::ArrowRight);
+    h.step();
+    assert!((h.state().state.playhead - 12.0 / rate).abs() < 1e-9);
+    h.key_press(egui::Key::ArrowLeft);
+    h.step();
+    assert!((h.state().state.playhead - 11.0 / rate).abs() < 1e-9);
+    h.key_press(egui::Key::End);
+    h.step();
+    assert!((h.state().state.playhead - h.state().state.end_time()).abs() < 1e-9);
+    // A play range: playback loops inside it.
+    h.state_mut().state.play_range = Some([1.0, 1.5]);
+    h.key_press(egui::Key::Home);
+    h.step();
+    assert!((h.state().state.playhead - 1.0).abs() < 1e-9);
+    h.state_mut().state.playing = true;
+    h.state_mut().state.tick(0.7);
+    let t = h.state().state.playhead;
+    assert!((t - 1.2).abs() < 1e-9, "looped inside the range: {t}");
+}
+
+#[test]
+fn a_conflict_lists_its_constraints_in_the_problems_panel_and_the_outliner_filters() {
+    // The relay: A stands still around its pinned hand-over frame 354; a hard pin on another frame
+    // of the stand, a metre away, contradicts it.
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/scenes/relay.json");
+    let state = EditorState::open(&path).unwrap();
+    let mut h = harness_on(TroupeApp::new(state));
+    settle(&mut h);
+    let a = h.state().state.edited_points(0).to_vec();
+    let other = (300..354).find(|&f| a[f].distance(a[354]) < 0.02).unwrap();
+    let r = h
+        .state_mut()
+        .state
+        .apply(troupe_editor::state::Command::SetPin {
+            character: 0,
+            frame: other,
+            target: [a[354].x + 1.0, a[354].y],
+        });
+    assert!(r.is_err(), "a second pin on the stand conflicts");
+    settle(&mut h);
+    let (message, faults) = h.state().fault.clone().expect("the problems panel is up");
+    assert!(!faults.is_empty(), "{message}");
+    let pinned = h
+        .state()
+        .state
+        .scene
+        .scene
+        .constraints
+        .iter()
+        .position(|c| {
+            matches!(c, motion_core::scene::Constraint::PinPosition { character, frames: motion_core::constraints::Frames::Instant { frame: 354 }, .. } if character == "A")
+        })
+        .unwrap();
+    assert!(faults.contains(&pinned), "{message}: {faults:?}");
+    assert_eq!(h.state().highlighted, faults, "the viewport points at them");
+    h.get_by_label_contains("The last change failed");
+    // The outliner lists the pin as a row; its filter keeps only what matches.
+    let row = |h: &Harness<'static, TroupeApp>, i: usize| {
+        let c = &h.state().state.scene.scene.constraints[i];
+        format!(
+            "{i}: {}",
+            motion_core::solve_format::describe_constraint(c).replace('\u{2194}', "<->")
+        )
+    };
+    let label = row(&h, pinned);
+    h.state_mut().filter = "pin_position".into();
+    settle(&mut h);
+    assert!(h.query_by_label(&label).is_some(), "no row {label}");
+    let other = (0..h.state().state.scene.scene.constraints.len())
+        .find(|&i| i != pinned && !row(&h, i).contains("pin_position A @354"))
+        .unwrap();
+    let other_label = row(&h, other);
+    h.state_mut().filter = String::new();
+    h.state_mut().filter = other_label[other_label.find(": ").unwrap() + 2..].to_owned();
+    settle(&mut h);
+    assert!(
+        h.query_by_label(&other_label).is_some(),
+        "no row {other_label}"
+    );
+    h.state_mut().filter = "pin_position A @354".into();
+    settle(&mut h);
+    assert!(h.query_by_label(&label).is_some(), "no row {label}");
+    assert!(
+        h.query_by_label(&other_label).is_none(),
+        "{other_label} is filtered out"
+    );
+    screenshot(&mut h, "problems.png");
 }
