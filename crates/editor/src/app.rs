@@ -193,8 +193,6 @@ impl GizmoDrag {
 /// prop they carry in turn: the groups the outliner lists, in order of their first character.
 #[must_use]
 pub fn groups(state: &EditorState) -> Vec<Vec<usize>> {
-    let n = state.scene.characters.len();
-    let mut parent: Vec<usize> = (0..n).collect();
     fn root(parent: &mut [usize], mut i: usize) -> usize {
         while parent[i] != i {
             parent[i] = parent[parent[i]];
@@ -202,6 +200,8 @@ pub fn groups(state: &EditorState) -> Vec<Vec<usize>> {
         }
         i
     }
+    let n = state.scene.characters.len();
+    let mut parent: Vec<usize> = (0..n).collect();
     let mut join = |a: Option<usize>, b: Option<usize>| {
         if let (Some(a), Some(b)) = (a, b) {
             let (ra, rb) = (root(&mut parent, a), root(&mut parent, b));

@@ -1893,22 +1893,21 @@ impl EditorState {
                 .get_mut(k)
                 .ok_or_else(|| format!("no character {k}"))?;
             names.push(spec.name.clone());
-            let placement = match &spec.placement {
-                Some(p) => p.clone(),
-                None => {
-                    // Where frame 0 stands and faces now.
-                    let c = &self.scene.characters[k];
-                    let path = motion_core::path::RootPath::extract(
-                        &c.skeleton,
-                        &c.clip,
-                        &motion_core::path::PathOptions::default(),
-                    );
-                    let g = motion_core::splice::ground_frame(&path, 0);
-                    let f = g.transform_vector3(glam::DVec3::Z);
-                    scene::Placement {
-                        position: [g.translation.x, g.translation.z],
-                        heading_deg: f.x.atan2(f.z).to_degrees(),
-                    }
+            let placement = if let Some(p) = &spec.placement {
+                p.clone()
+            } else {
+                // Where frame 0 stands and faces now.
+                let c = &self.scene.characters[k];
+                let path = motion_core::path::RootPath::extract(
+                    &c.skeleton,
+                    &c.clip,
+                    &motion_core::path::PathOptions::default(),
+                );
+                let g = motion_core::splice::ground_frame(&path, 0);
+                let f = g.transform_vector3(glam::DVec3::Z);
+                scene::Placement {
+                    position: [g.translation.x, g.translation.z],
+                    heading_deg: f.x.atan2(f.z).to_degrees(),
                 }
             };
             spec.placement = Some(scene::Placement {
@@ -1931,7 +1930,7 @@ impl EditorState {
             match c {
                 scene::Constraint::PinPosition { target, .. } => *target = point(*target),
                 scene::Constraint::PinDirection { direction, .. } => {
-                    *direction = vector(*direction)
+                    *direction = vector(*direction);
                 }
                 scene::Constraint::EndEffector {
                     target: scene::EffectorTarget::World(p),

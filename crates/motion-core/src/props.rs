@@ -358,8 +358,8 @@ mod tests {
         assert!((a[0].pick_up - 2.5).abs() < 1e-12, "{}", a[0].pick_up);
         assert!((a[0].put_down - 3.0).abs() < 1e-12, "{}", a[0].put_down);
         // The hand-over stays one moment; B's put-down past its last frame keeps its offset.
-        assert_eq!(a[1].pick_up, a[0].put_down);
+        assert!(a[1].pick_up.to_bits() == a[0].put_down.to_bits());
         assert!((a[1].put_down - 4.0).abs() < 1e-12);
-        assert_eq!(retime(0.37, &old, &old[..5]), 0.37);
+        assert!(retime(0.37, &old, &old[..5]).to_bits() == 0.37_f64.to_bits());
     }
 }
