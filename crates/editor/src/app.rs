@@ -160,6 +160,11 @@ pub struct TroupeApp {
     orbit_selection: bool,
     /// The selection changed in the viewport: the outliner opens and scrolls to it once.
     reveal: bool,
+    /// The constraints' descriptions for the outliner, and the state revision they were made at.
+    descriptions: (u64, Vec<String>),
+    /// The outliner's groups and each character's constraints, and the revision they were made at.
+    #[allow(clippy::type_complexity)]
+    outline: (u64, Vec<Vec<usize>>, Vec<Vec<usize>>),
     /// The last error that named constraints, and those constraints (the problems panel).
     pub fault: Option<(String, Vec<usize>)>,
 }
@@ -208,7 +213,14 @@ pub fn groups(state: &EditorState) -> Vec<Vec<usize>> {
             parent[ra.max(rb)] = ra.min(rb);
         }
     };
-    let index = |name: &str| state.scene.character_index(name);
+    let names: std::collections::HashMap<&str, usize> = state
+        .scene
+        .characters
+        .iter()
+        .enumerate()
+        .map(|(k, c)| (c.name.as_str(), k))
+        .collect();
+    let index = |name: &str| names.get(name).copied();
     for c in &state.scene.scene.constraints {
         for (name, _) in crate::view::constraint_frames(c) {
             join(index(c.character()), index(name));
@@ -337,6 +349,8 @@ impl TroupeApp {
             orbit_selection: false,
             reveal: false,
             fault: None,
+            descriptions: (u64::MAX, Vec::new()),
+            outline: (u64::MAX, Vec::new(), Vec::new()),
         }
     }
 
@@ -1020,22 +1034,42 @@ impl TroupeApp {
             }
         });
         let filter = self.filter.to_lowercase();
-        let descriptions: Vec<String> = self
-            .state
-            .scene
-            .scene
-            .constraints
-            .iter()
-            .map(|c| plain(&motion_core::solve_format::describe_constraint(c)))
-            .collect();
-        let matches = |text: &str| filter.is_empty() || text.to_lowercase().contains(&filter);
-        let groups = groups(&self.state);
-        let mut by_character = vec![Vec::new(); self.state.scene.characters.len()];
-        for (i, c) in self.state.scene.scene.constraints.iter().enumerate() {
-            if let Some(k) = self.state.scene.character_index(c.character()) {
-                by_character[k].push(i);
-            }
+        if self.descriptions.0 != self.state.revision()
+            || self.descriptions.1.len() != self.state.scene.scene.constraints.len()
+        {
+            self.descriptions = (
+                self.state.revision(),
+                self.state
+                    .scene
+                    .scene
+                    .constraints
+                    .iter()
+                    .map(|c| plain(&motion_core::solve_format::describe_constraint(c)))
+                    .collect(),
+            );
         }
+        let descriptions = std::mem::take(&mut self.descriptions.1);
+        let matches = |text: &str| filter.is_empty() || text.to_lowercase().contains(&filter);
+        if self.outline.0 != self.state.revision()
+            || self.outline.2.len() != self.state.scene.characters.len()
+        {
+            let names: std::collections::HashMap<&str, usize> = self
+                .state
+                .scene
+                .characters
+                .iter()
+                .enumerate()
+                .map(|(k, c)| (c.name.as_str(), k))
+                .collect();
+            let mut by_character = vec![Vec::new(); self.state.scene.characters.len()];
+            for (i, c) in self.state.scene.scene.constraints.iter().enumerate() {
+                if let Some(&k) = names.get(c.character()) {
+                    by_character[k].push(i);
+                }
+            }
+            self.outline = (self.state.revision(), groups(&self.state), by_character);
+        }
+        let (_, groups, by_character) = std::mem::take(&mut self.outline);
         let selected_character = self.state.selection.map(|s| s.character);
         let mut commands = Vec::new();
         let mut pick: Option<Vec<usize>> = None;
@@ -1069,13 +1103,61 @@ impl TroupeApp {
                     .then_some(true);
                     let header = egui::CollapsingHeader::new(title)
                         .id_salt(("group", g))
-                        .default_open(groups.len() <= 3)
+                        .default_open(groups.len() <= 3 && members.len() <= 24)
                         .open(if filter.is_empty() {
                             open.filter(|_| self.reveal)
                         } else {
                             Some(true)
                         })
                         .show(ui, |ui| {
+                            // A big group lists its characters in a scroll area of their own, laying
+                            // out only the rows it shows; each character's constraints open from the
+                            // selection (below the list).
+                            if shown.len() > 24 {
+                                let row = ui.spacing().interact_size.y;
+                                egui::ScrollArea::vertical()
+                                    .id_salt(("members", g))
+                                    .max_height(12.0 * row)
+                                    .show_rows(ui, row, shown.len(), |ui, range| {
+                                        for &k in &shown[range] {
+                                            let c = &self.state.scene.characters[k];
+                                            let selected = self.picked.contains(&k)
+                                                || selected_character == Some(k);
+                                            let text = egui::RichText::new(c.name.clone())
+                                                .color(color32(color_of(&self.state, k), 255));
+                                            if ui
+                                                .selectable_label(selected, text)
+                                                .on_hover_text(
+                                                    "select this character (the gizmo moves it)",
+                                                )
+                                                .clicked()
+                                            {
+                                                pick = Some(vec![k]);
+                                            }
+                                        }
+                                    });
+                                if let Some(k) = selected_character.filter(|k| shown.contains(k)) {
+                                    let c = &self.state.scene.characters[k];
+                                    let own: Vec<usize> = by_character[k]
+                                        .iter()
+                                        .copied()
+                                        .filter(|&i| matches(&c.name) || matches(&descriptions[i]))
+                                        .collect();
+                                    ui.label(format!("{}: {} constraints", c.name, own.len()));
+                                    for i in own {
+                                        constraint_row(
+                                            ui,
+                                            i,
+                                            &self.state.scene.scene.constraints[i],
+                                            &descriptions[i],
+                                            self.highlighted.contains(&i),
+                                            &mut commands,
+                                            &mut highlight,
+                                        );
+                                    }
+                                }
+                                return;
+                            }
                             for &k in &shown {
                                 let c = &self.state.scene.characters[k];
                                 let selected =
@@ -1159,6 +1241,8 @@ impl TroupeApp {
                 }
             });
         self.reveal = false;
+        self.descriptions.1 = descriptions;
+        self.outline = (self.state.revision(), groups, by_character);
         for c in commands {
             self.send(c);
         }
@@ -1402,7 +1486,20 @@ impl TroupeApp {
         painter.rect_filled(rect, 2.0, Color32::from_gray(30));
         let end = self.state.end_time().max(1e-3);
         let x_of = |t: f64| rect.left() + (t / end) as f32 * rect.width();
-        for k in 0..n {
+        let names: std::collections::HashMap<&str, usize> = self
+            .state
+            .scene
+            .characters
+            .iter()
+            .enumerate()
+            .map(|(k, c)| (c.name.as_str(), k))
+            .collect();
+        // Only the tracks the scroll area shows are drawn (a 500-character scene has 500).
+        let clip = ui.clip_rect();
+        let first = (((clip.top() - rect.top() - 5.0) / track).floor().max(0.0) as usize).min(n);
+        let last =
+            ((((clip.bottom() - rect.top() - 5.0) / track).ceil().max(0.0)) as usize + 1).min(n);
+        for k in first..last {
             let times = self.state.times(k);
             let (Some(&t0), Some(&t1)) = (times.first(), times.last()) else {
                 continue;
@@ -1465,10 +1562,8 @@ impl TroupeApp {
                 other_frame,
                 ..
             } = c
-                && let (Some(a), Some(b)) = (
-                    self.state.scene.character_index(character),
-                    self.state.scene.character_index(other),
-                )
+                && let (Some(&a), Some(&b)) =
+                    (names.get(character.as_str()), names.get(other.as_str()))
                 && let (Some(ta), Some(tb)) = (
                     self.state.times(a).get(*frame),
                     self.state.times(b).get(*other_frame),
@@ -1487,7 +1582,7 @@ impl TroupeApp {
             if let motion_core::scene::Constraint::AbsoluteTime {
                 character, time, ..
             } = c
-                && let Some(k) = self.state.scene.character_index(character)
+                && let Some(&k) = names.get(character.as_str())
             {
                 let y = rect.top() + 5.0 + k as f32 * track + (track - 4.0) * 0.5;
                 let x = x_of(*time);
@@ -2020,6 +2115,23 @@ impl TroupeApp {
     }
 }
 
+impl TroupeApp {
+    /// Everything around the viewport: the top bar, the status bar, the timeline and the outliner
+    /// (what `troupe bench editor` lays out to measure the interface's own cost).
+    pub fn panels(&mut self, ui: &mut egui::Ui) {
+        egui::Panel::top("top").show(ui, |ui| self.top_bar(ui));
+        egui::Panel::bottom("status").show(ui, |ui| self.status_bar(ui));
+        egui::Panel::bottom("timeline")
+            .resizable(true)
+            .default_size(140.0)
+            .show(ui, |ui| self.timeline(ui));
+        egui::Panel::left("constraints")
+            .resizable(true)
+            .default_size(330.0)
+            .show(ui, |ui| self.side_panel(ui));
+    }
+}
+
 impl eframe::App for TroupeApp {
     fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
         let ctx = ui.ctx().clone();
@@ -2043,16 +2155,7 @@ impl eframe::App for TroupeApp {
         } else {
             self.last_tick = None;
         }
-        egui::Panel::top("top").show(ui, |ui| self.top_bar(ui));
-        egui::Panel::bottom("status").show(ui, |ui| self.status_bar(ui));
-        egui::Panel::bottom("timeline")
-            .resizable(true)
-            .default_size(140.0)
-            .show(ui, |ui| self.timeline(ui));
-        egui::Panel::left("constraints")
-            .resizable(true)
-            .default_size(330.0)
-            .show(ui, |ui| self.side_panel(ui));
+        self.panels(ui);
         let render_state = frame.wgpu_render_state().cloned();
         egui::CentralPanel::no_frame().show(ui, |ui| self.viewport(ui, render_state.as_ref()));
     }

@@ -344,11 +344,20 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
 /// else beside the sources this binary was built from.
 #[must_use]
 pub fn demo_scene() -> PathBuf {
-    let here = PathBuf::from("assets/scenes/demo.json");
+    workspace_file("assets/scenes/demo.json")
+}
+
+/// A file the project ships, `relative` to the checkout: under the working directory, else beside the
+/// sources this binary was built from.
+#[must_use]
+pub fn workspace_file(relative: &str) -> PathBuf {
+    let here = PathBuf::from(relative);
     if here.is_file() {
         return here;
     }
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/scenes/demo.json")
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../..")
+        .join(relative)
 }
 
 fn editor(args: &EditorArgs) -> anyhow::Result<()> {
@@ -1401,6 +1410,40 @@ pub fn crowd_scene(dir: &Path, characters: usize) -> anyhow::Result<PathBuf> {
     Ok(path)
 }
 
+/// Median and 95th percentile of `v` (sorted in place).
+fn median_p95(v: &mut [f64]) -> (f64, f64) {
+    if v.is_empty() {
+        return (f64::NAN, f64::NAN);
+    }
+    v.sort_by(f64::total_cmp);
+    let p95 = ((v.len() as f64 * 0.95) as usize).min(v.len() - 1);
+    (v[v.len() / 2], v[p95])
+}
+
+/// Milliseconds egui takes to lay out everything around the viewport (top bar, outliner, timeline,
+/// status bar) for `state` in a 1440×900 window: the median of `runs` frames after three to settle.
+#[must_use]
+pub fn layout_ms(state: crate::state::EditorState, runs: usize) -> f64 {
+    let mut app = crate::app::TroupeApp::new(state);
+    let ctx = egui::Context::default();
+    let input = || egui::RawInput {
+        screen_rect: Some(egui::Rect::from_min_size(
+            egui::Pos2::ZERO,
+            egui::vec2(1440.0, 900.0),
+        )),
+        ..egui::RawInput::default()
+    };
+    let mut times = Vec::new();
+    for r in 0..runs + 3 {
+        let start = std::time::Instant::now();
+        let _ = ctx.run_ui(input(), |ui| app.panels(ui));
+        if r >= 3 {
+            times.push(start.elapsed().as_secs_f64() * 1e3);
+        }
+    }
+    median_p95(&mut times).0
+}
+
 fn bench_editor(args: &BenchArgs) -> anyhow::Result<()> {
     use crate::render3d::{OrbitCamera, Renderer3d};
     use crate::state::{Command as C, EditorState};
@@ -1411,12 +1454,26 @@ fn bench_editor(args: &BenchArgs) -> anyhow::Result<()> {
     let gpu = crate::headless::gpu().ok();
     let runs = args.runs.max(3);
     let mut rows = Vec::new();
-    for characters in [10usize, 78] {
-        if !args.scene.is_empty() && !args.scene.contains(&format!("{characters}")) {
-            continue;
+    // Generated crowds (one chained group), then the spiral relay with discrete editing at release.
+    let spiral = workspace_file("assets/scenes/spiral-relay.json");
+    let mut scenes: Vec<(String, PathBuf, bool)> = Vec::new();
+    for characters in [10usize, 78, 500] {
+        let name = format!("crowd{characters}");
+        if args.scene.is_empty() || args.scene.iter().any(|s| name.contains(s.as_str())) {
+            scenes.push((name, crowd_scene(dir.path(), characters)?, false));
         }
-        let path = crowd_scene(dir.path(), characters)?;
+    }
+    if args.scene.is_empty()
+        || args
+            .scene
+            .iter()
+            .any(|s| "spiral-relay".contains(s.as_str()))
+    {
+        scenes.push(("spiral-relay".into(), spiral, true));
+    }
+    for (name, path, discrete) in scenes {
         let mut state = EditorState::open(&path)?;
+        let characters = state.scene.characters.len();
         let view = SceneView::new(&state);
         let mut camera = OrbitCamera::default();
         let (min, max) = SceneView::bounds(&state);
@@ -1424,94 +1481,115 @@ fn bench_editor(args: &BenchArgs) -> anyhow::Result<()> {
         let mut renderer = gpu
             .as_ref()
             .map(|g| Renderer3d::new(&g.device, &view.meshes));
-        let last = state.edited_points(0).len() - 1;
-        let end = state.edited_points(0)[last];
+        let overlay = crate::view::Overlay::default();
+        // The drag handle: the scene's scripted one, else the first character's last frame.
+        let (character, frame) = match state.scene.scene.script.first() {
+            Some(s) => {
+                let c = &state.scene.scene.constraints[s.constraint];
+                let (who, f) = crate::view::constraint_frames(c)[0];
+                (state.scene.character_index(who).unwrap_or(0), f)
+            }
+            None => (0, state.edited_points(0).len() - 1),
+        };
+        let origin = state.edited_points(character)[frame];
         state
-            .apply(C::BeginDrag {
-                character: 0,
-                frame: last,
-            })
+            .apply(C::BeginDrag { character, frame })
             .map_err(|e| anyhow::anyhow!(e))?;
         let _ = state.apply(C::Seek(state.end_time() * 0.5));
+        let mut draw = |state: &EditorState| -> (f64, f64, f64) {
+            let t0 = Instant::now();
+            let frame = view.frame(state, &camera, 16.0 / 9.0, &overlay);
+            let t1 = Instant::now();
+            let mut t2 = t1;
+            let mut t3 = t1;
+            if let (Some(g), Some(rd)) = (&gpu, renderer.as_mut()) {
+                rd.render(&g.device, &g.queue, [1280, 720], &frame);
+                t2 = Instant::now();
+                let _ = g.device.poll(wgpu::PollType::Wait {
+                    submission_index: None,
+                    timeout: None,
+                });
+                t3 = Instant::now();
+            }
+            let ms = |a: Instant, b: Instant| (b - a).as_secs_f64() * 1e3;
+            (ms(t0, t1), ms(t1, t2), ms(t2, t3))
+        };
         let (mut solve, mut poses, mut upload, mut gpu_ms, mut total) =
             (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
         for r in 0..runs {
             let t0 = Instant::now();
-            let target = end + glam::DVec2::new(0.02 * (r % 20) as f64, 0.0);
+            let target = origin + glam::DVec2::new(0.02 * (r % 20) as f64, 0.0);
             state
                 .apply(C::DragTo {
                     target: [target.x, target.y],
                 })
                 .map_err(|e| anyhow::anyhow!(e))?;
-            let t1 = Instant::now();
-            let frame = view.frame(
-                &state,
-                &camera,
-                16.0 / 9.0,
-                &crate::view::Overlay::default(),
-            );
-            let t2 = Instant::now();
-            let mut t2b = t2;
-            if let (Some(g), Some(rd)) = (&gpu, renderer.as_mut()) {
-                rd.render(&g.device, &g.queue, [1280, 720], &frame);
-                t2b = Instant::now();
-                let _ = g.device.poll(wgpu::PollType::Wait {
-                    submission_index: None,
-                    timeout: None,
-                });
-            }
-            let t3 = Instant::now();
-            solve.push((t1 - t0).as_secs_f64() * 1e3);
-            poses.push((t2 - t1).as_secs_f64() * 1e3);
-            upload.push((t2b - t2).as_secs_f64() * 1e3);
-            gpu_ms.push((t3 - t2b).as_secs_f64() * 1e3);
-            total.push((t2b - t0).as_secs_f64() * 1e3);
+            let s = t0.elapsed().as_secs_f64() * 1e3;
+            let (p, u, g) = draw(&state);
+            solve.push(s);
+            poses.push(p);
+            upload.push(u);
+            gpu_ms.push(g);
+            total.push(s + p + u);
         }
+        state.discrete = discrete;
         let t = Instant::now();
         state.apply(C::EndDrag).map_err(|e| anyhow::anyhow!(e))?;
         let release = t.elapsed().as_secs_f64() * 1e3;
+        // Playback: the clock, the poses and the upload of one frame.
+        let _ = state.apply(C::Play(true));
+        let mut play = Vec::new();
+        for _ in 0..runs {
+            let t0 = Instant::now();
+            state.tick(1.0 / 60.0);
+            let tick = t0.elapsed().as_secs_f64() * 1e3;
+            let (p, u, _) = draw(&state);
+            play.push(tick + p + u);
+        }
         let frames: usize = (0..characters).map(|k| state.edited_points(k).len()).sum();
-        let med = |v: &mut Vec<f64>| {
-            v.sort_by(f64::total_cmp);
-            v[v.len() / 2]
-        };
-        let p95 = |v: &Vec<f64>| v[((v.len() as f64 * 0.95) as usize).min(v.len() - 1)];
-        let (ms, mp, mu, mg, mt) = (
-            med(&mut solve),
-            med(&mut poses),
-            med(&mut upload),
-            med(&mut gpu_ms),
-            med(&mut total),
-        );
-        rows.push(
-            serde_json::json!({"characters": characters, "frames": frames,
-            "solve_ms": ms, "poses_and_skinning_ms": mp, "upload_and_submit_ms": mu,
-            "cpu_per_frame_ms": mt, "cpu_per_frame_p95_ms": p95(&total), "gpu_wait_ms": mg,
-            "release_refine_ms": release, "gpu": gpu.as_ref().map(|g| g.adapter.clone())}),
-        );
+        let layout = layout_ms(EditorState::open(&path)?, runs.min(20));
+        let (cpu, cpu_p95) = median_p95(&mut total);
+        let (play_ms, play_p95) = median_p95(&mut play);
+        rows.push(serde_json::json!({
+            "scene": name, "characters": characters, "frames": frames,
+            "cpu_ms": cpu, "cpu_p95_ms": cpu_p95,
+            "solve_ms": median_p95(&mut solve).0, "poses_ms": median_p95(&mut poses).0,
+            "upload_ms": median_p95(&mut upload).0, "gpu_wait_ms": median_p95(&mut gpu_ms).0,
+            "play_cpu_ms": play_ms, "play_cpu_p95_ms": play_p95,
+            "layout_ms": layout,
+            "release_ms": release, "release_discrete": discrete,
+            "gpu": gpu.as_ref().map(|g| g.adapter.clone())}));
     }
     if args.json {
         println!("{}", serde_json::to_string_pretty(&rows)?);
         return Ok(());
     }
     say!(
-        "editor drag, CPU per frame (medians over {runs} drag steps): solve, poses and skinning matrices, \
-         uploads and submit; the GPU's own drawing (wait) apart; release = end of the drag, with refinement"
+        "editor, CPU per frame (medians over {runs} frames): dragging = solve + poses and skinning \
+         matrices + uploads and submit; playing = clock + poses + uploads; the GPU's own drawing (wait) \
+         apart; layout = egui's outliner, timeline and bars; release = end of the drag with refinement \
+         (and discrete editing on the spiral)"
     );
-    say!("chars  frames     solve  poses+skin  upload  CPU/frame (p95)  GPU wait  release");
+    say!(
+        "scene          chars  frames   drag CPU (p95)      solve   poses  upload  GPU wait   play CPU (p95)    layout  release"
+    );
     for r in &rows {
-        let f = |k: &str| r[k].as_f64().unwrap_or(0.0);
+        let f = |k: &str| r[k].as_f64().unwrap_or(f64::NAN);
         say!(
-            "{:>5}  {:>6}  {:>6.2} ms  {:>7.2} ms  {:>4.2} ms  {:>6.2} ms ({:.2})  {:>5.1} ms  {:>5.1} ms",
+            "{:<13} {:>5}  {:>6}  {:>6.2} ms ({:>6.2})  {:>6.2}  {:>6.2}  {:>6.2}  {:>6.1} ms  {:>6.2} ms ({:>5.2})  {:>5.2} ms  {:>6.1} ms",
+            r["scene"].as_str().unwrap_or(""),
             r["characters"],
             r["frames"],
+            f("cpu_ms"),
+            f("cpu_p95_ms"),
             f("solve_ms"),
-            f("poses_and_skinning_ms"),
-            f("upload_and_submit_ms"),
-            f("cpu_per_frame_ms"),
-            f("cpu_per_frame_p95_ms"),
+            f("poses_ms"),
+            f("upload_ms"),
             f("gpu_wait_ms"),
-            f("release_refine_ms")
+            f("play_cpu_ms"),
+            f("play_cpu_p95_ms"),
+            f("layout_ms"),
+            f("release_ms")
         );
     }
     if let Some(g) = &gpu {

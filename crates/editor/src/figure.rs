@@ -12,10 +12,12 @@ use glam::{DMat4, DVec3};
 use motion_core::Skeleton;
 use motion_core::io::gltf::SkinnedMesh;
 
-/// Sides of a limb's cross-section.
-const SIDES: usize = 12;
-/// Rings of a sphere or an ellipsoid, pole to pole.
+/// Sides of a limb's cross-section (and of the head's ellipsoid).
+const SIDES: usize = 10;
+/// Rings of the head's ellipsoid, pole to pole.
 const RINGS: usize = 8;
+/// Sides and rings of a joint's ball (small on screen: fewer triangles for crowds).
+const BALL: (usize, usize) = (8, 5);
 
 /// What a bone is part of, which sets its thickness.
 #[derive(Clone, Copy, PartialEq)]
@@ -151,7 +153,7 @@ pub fn humanoid_mesh(skeleton: &Skeleton) -> SkinnedMesh {
         }
         add_limb(&mut mesh, world[p], world[j], ra, rb, p);
         if !matches!(part, Part::Finger) {
-            add_ellipsoid(&mut mesh, world[j], DVec3::splat(rb), j);
+            add_ball(&mut mesh, world[j], rb, j);
         }
     }
     // End sites below the head and the feet are covered by the head and the feet; others (fingers,
@@ -290,11 +292,27 @@ fn add_limb(mesh: &mut SkinnedMesh, a: DVec3, b: DVec3, ra: f64, rb: f64, joint:
 
 /// An ellipsoid at `centre` with half-axes `radii` along x, y and z.
 fn add_ellipsoid(mesh: &mut SkinnedMesh, centre: DVec3, radii: DVec3, joint: usize) {
+    add_ellipsoid_with(mesh, centre, radii, joint, (SIDES, RINGS));
+}
+
+/// A joint's ball.
+fn add_ball(mesh: &mut SkinnedMesh, centre: DVec3, radius: f64, joint: usize) {
+    add_ellipsoid_with(mesh, centre, DVec3::splat(radius), joint, BALL);
+}
+
+/// An ellipsoid of `sides` around and `rings` pole to pole.
+fn add_ellipsoid_with(
+    mesh: &mut SkinnedMesh,
+    centre: DVec3,
+    radii: DVec3,
+    joint: usize,
+    (sides, rings): (usize, usize),
+) {
     let first = mesh.positions.len() as u32;
-    for i in 0..=RINGS {
-        let theta = i as f64 * std::f64::consts::PI / RINGS as f64;
-        for k in 0..=SIDES {
-            let phi = k as f64 * std::f64::consts::TAU / SIDES as f64;
+    for i in 0..=rings {
+        let theta = i as f64 * std::f64::consts::PI / rings as f64;
+        for k in 0..=sides {
+            let phi = k as f64 * std::f64::consts::TAU / sides as f64;
             let unit = DVec3::new(
                 theta.sin() * phi.cos(),
                 theta.cos(),
@@ -304,9 +322,9 @@ fn add_ellipsoid(mesh: &mut SkinnedMesh, centre: DVec3, radii: DVec3, joint: usi
             push_vertex(mesh, centre + unit * radii, normal, joint);
         }
     }
-    let row = SIDES as u32 + 1;
-    for i in 0..RINGS as u32 {
-        for k in 0..SIDES as u32 {
+    let row = sides as u32 + 1;
+    for i in 0..rings as u32 {
+        for k in 0..sides as u32 {
             let a = first + i * row + k;
             let b = a + row;
             mesh.indices.extend([a, a + 1, b + 1, a, b + 1, b]);

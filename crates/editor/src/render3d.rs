@@ -76,7 +76,14 @@ pub struct Frame {
     pub meshes: Vec<DrawMesh>,
     /// Line segments (pairs of vertices).
     pub lines: Vec<LineVertex>,
+    /// Layers of line segments that change less often than every frame (the original paths, the
+    /// edited paths), each with a key identifying its content: a layer is uploaded again only when
+    /// its key changes.
+    pub layers: [(u64, std::sync::Arc<Vec<LineVertex>>); 2],
 }
+
+/// A line layer on the GPU: buffer, capacity (vertices), and the key and vertex count uploaded last.
+type LineLayer = (wgpu::Buffer, u64, Option<(u64, u32)>);
 
 struct GpuMesh {
     vertices: wgpu::Buffer,
@@ -105,9 +112,12 @@ pub struct Renderer3d {
     skin_layout: wgpu::BindGroupLayout,
     skins: wgpu::Buffer,
     skin_group: wgpu::BindGroup,
+    /// Bytes of the skinning buffer.
     skin_capacity: u64,
     lines: wgpu::Buffer,
     line_capacity: u64,
+    /// Per line layer: its buffer, capacity (vertices), and the key and vertex count uploaded last.
+    layers: Vec<LineLayer>,
     meshes: Vec<GpuMesh>,
     target: Option<Target>,
 }
@@ -240,7 +250,7 @@ impl Renderer3d {
                 resource: camera.as_entire_binding(),
             }],
         });
-        let skin_capacity = 8;
+        let skin_capacity = 8 * BLOCK_BYTES;
         let (skins, skin_group) = Self::skin_buffer(device, &skin_layout, skin_capacity);
         let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some("troupe 3d"),
@@ -393,7 +403,11 @@ impl Renderer3d {
             .collect();
         let line_capacity = 1 << 14;
         let lines = Self::line_buffer(device, line_capacity);
+        let layers = (0..2)
+            .map(|_| (Self::line_buffer(device, 1 << 14), 1 << 14, None))
+            .collect();
         Self {
+            layers,
             mesh_pipeline,
             ghost_pipeline,
             shadow_pipeline,
@@ -414,11 +428,11 @@ impl Renderer3d {
     fn skin_buffer(
         device: &wgpu::Device,
         layout: &wgpu::BindGroupLayout,
-        blocks: u64,
+        bytes: u64,
     ) -> (wgpu::Buffer, wgpu::BindGroup) {
         let buffer = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("skins"),
-            size: blocks * BLOCK_BYTES,
+            size: bytes,
             usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
@@ -522,25 +536,35 @@ impl Renderer3d {
             .iter()
             .filter(|m| m.mesh < self.meshes.len())
             .collect();
-        if drawn.len() as u64 > self.skin_capacity {
-            self.skin_capacity = (drawn.len() as u64).next_power_of_two();
+        // Skinning blocks packed: each mesh's colour row and its own joints only, at the next offset
+        // the device allows; a binding reads a whole block's size from there, past which the mesh's
+        // vertices never look. One upload for all.
+        let align = u64::from(device.limits().min_uniform_buffer_offset_alignment).max(16);
+        let mut offsets = Vec::with_capacity(drawn.len());
+        let mut used = 0u64;
+        for m in &drawn {
+            offsets.push(used);
+            let bytes = 64 + 64 * m.joints.len().min(MAX_JOINTS) as u64;
+            used += bytes.div_ceil(align) * align;
+        }
+        let needed = offsets.last().map_or(BLOCK_BYTES, |o| o + BLOCK_BYTES);
+        if needed > self.skin_capacity {
+            self.skin_capacity = needed.next_power_of_two();
             let (b, g) = Self::skin_buffer(device, &self.skin_layout, self.skin_capacity);
             self.skins = b;
             self.skin_group = g;
         }
-        let mut block = vec![0.0f32; BLOCK_BYTES as usize / 4];
-        for (i, m) in drawn.iter().enumerate() {
-            block.fill(0.0);
+        let mut packed = vec![0.0f32; used as usize / 4];
+        for (m, &offset) in drawn.iter().zip(&offsets) {
+            let block = &mut packed[offset as usize / 4..];
             block[..3].copy_from_slice(&m.color);
             block[3] = m.alpha.clamp(0.0, 1.0);
             for (j, mat) in m.joints.iter().take(MAX_JOINTS).enumerate() {
                 block[16 + 16 * j..32 + 16 * j].copy_from_slice(&mat.to_cols_array());
             }
-            queue.write_buffer(
-                &self.skins,
-                i as u64 * BLOCK_BYTES,
-                bytemuck::cast_slice(&block),
-            );
+        }
+        if !packed.is_empty() {
+            queue.write_buffer(&self.skins, 0, bytemuck::cast_slice(&packed));
         }
         let line_count = frame.lines.len() as u64 & !1;
         if line_count > self.line_capacity {
@@ -553,6 +577,22 @@ impl Renderer3d {
                 0,
                 bytemuck::cast_slice(&frame.lines[..line_count as usize]),
             );
+        }
+        for ((key, lines), (buffer, capacity, uploaded)) in
+            frame.layers.iter().zip(&mut self.layers)
+        {
+            if uploaded.map(|u| u.0) == Some(*key) {
+                continue;
+            }
+            let count = lines.len() as u64 & !1;
+            if count > *capacity {
+                *capacity = count.next_power_of_two();
+                *buffer = Self::line_buffer(device, *capacity);
+            }
+            if count > 0 {
+                queue.write_buffer(buffer, 0, bytemuck::cast_slice(&lines[..count as usize]));
+            }
+            *uploaded = Some((*key, count as u32));
         }
         let Some(target) = &self.target else {
             return recreated;
@@ -599,7 +639,7 @@ impl Renderer3d {
                         continue;
                     }
                     let mesh = &self.meshes[m.mesh];
-                    pass.set_bind_group(1, &self.skin_group, &[(i as u64 * BLOCK_BYTES) as u32]);
+                    pass.set_bind_group(1, &self.skin_group, &[offsets[i] as u32]);
                     pass.set_vertex_buffer(0, mesh.vertices.slice(..));
                     pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
                     pass.draw_indexed(0..mesh.index_count, 0, 0..1);
@@ -611,9 +651,17 @@ impl Renderer3d {
             pass.set_pipeline(&self.shadow_pipeline);
             pass.set_stencil_reference(0);
             draw(&mut pass, &|m| m.alpha >= 1.0 && m.shadow);
+            pass.set_pipeline(&self.line_pipeline);
+            pass.set_bind_group(0, &self.camera_group, &[]);
+            for (buffer, _, uploaded) in &self.layers {
+                if let Some((_, count)) = uploaded
+                    && *count > 0
+                {
+                    pass.set_vertex_buffer(0, buffer.slice(..));
+                    pass.draw(0..*count, 0..1);
+                }
+            }
             if line_count > 0 {
-                pass.set_pipeline(&self.line_pipeline);
-                pass.set_bind_group(0, &self.camera_group, &[]);
                 pass.set_vertex_buffer(0, self.lines.slice(..));
                 pass.draw(0..line_count as u32, 0..1);
             }

@@ -33,6 +33,15 @@ pub struct Status {
     pub warnings: Vec<String>,
 }
 
+/// One character's roots recomposed on its edited path (see `EditorState::stale_roots`).
+#[derive(Clone, Debug, Default)]
+struct StaleRoots {
+    points: Vec<DVec2>,
+    flipped: Vec<bool>,
+    rotation: Vec<Option<f64>>,
+    roots: Vec<DAffine3>,
+}
+
 /// A selected frame of a character.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Selection {
@@ -323,6 +332,12 @@ pub struct EditorState {
     pub status: Status,
     /// Playback's range on the scene clock, seconds (`None`: the whole scene).
     pub play_range: Option<[f64; 2]>,
+    /// While the shown clips' roots lag the edited paths (mid-drag, or until a refinement reports):
+    /// each character's root transforms recomposed on its edited path, with the path output they
+    /// came from, so that drawing, picking and props recompose a path once per change, not per call.
+    stale_roots: Vec<StaleRoots>,
+    /// Counts the commands that may have changed the constraints (see [`EditorState::revision`]).
+    revision: u64,
     /// Every character's frame times when the props' attachment times were last set from them
     /// (`None`: set them from the next solve as they are, after a load, an undo or a discrete change,
     /// which bring their own).
@@ -417,6 +432,8 @@ impl EditorState {
             },
             attachment_clock: None,
             play_range: None,
+            stale_roots: Vec::new(),
+            revision: 0,
         };
         state.refine();
         Ok(state)
@@ -537,6 +554,7 @@ impl EditorState {
                 match result {
                     Ok(Some(r)) => {
                         self.attachment_clock = None;
+                        self.revision += 1;
                         self.scene = r.scene;
                         self.edit = r.edit;
                         self.clips = r.clips;
@@ -631,9 +649,77 @@ impl EditorState {
 
     /// Applies a command; on error the scene is as before and the reason is in [`Status::message`].
     pub fn apply(&mut self, command: Command) -> Result<(), String> {
+        // What the outliner shows of the constraints changes with every command but these.
+        if !matches!(
+            command,
+            Command::Seek(_)
+                | Command::Select(_)
+                | Command::Play(_)
+                | Command::DragTo { .. }
+                | Command::TimeTo { .. }
+                | Command::DirectionTo { .. }
+        ) {
+            self.revision += 1;
+        }
         let result = self.apply_inner(command);
         self.status.message = result.as_ref().err().cloned();
+        self.refresh_stale_roots();
         result
+    }
+
+    /// A number that changes whenever the constraints may have (every command but seeking, selecting,
+    /// playing and the steps of a drag; a discrete result arriving), for views that cache what they
+    /// show of them.
+    #[must_use]
+    pub fn revision(&self) -> u64 {
+        self.revision
+    }
+
+    /// Recomposes the roots of the characters whose edited path changed since the last call, while
+    /// the shown clips lag the paths (a drag touches one group: the others keep theirs).
+    fn refresh_stale_roots(&mut self) {
+        if !self.roots_stale {
+            return;
+        }
+        let n = self.scene.characters.len();
+        self.stale_roots.resize_with(n, StaleRoots::default);
+        self.stale_roots.truncate(n);
+        let paths = &self.edit.editor.result().paths;
+        for (k, entry) in self.stale_roots.iter_mut().enumerate() {
+            let (Some(out), Some(root_path)) = (paths.get(k), self.edit.paths.root_paths.get(k))
+            else {
+                continue;
+            };
+            if entry.points == out.points
+                && entry.flipped == out.flipped
+                && entry.rotation == out.rigid_rotation
+                && entry.roots.len() == out.points.len()
+            {
+                continue;
+            }
+            entry.roots = root_path.recompose_with(&out.points, &out.flipped, &out.rigid_rotation);
+            entry.points.clone_from(&out.points);
+            entry.flipped.clone_from(&out.flipped);
+            entry.rotation.clone_from(&out.rigid_rotation);
+        }
+    }
+
+    /// Character `k`'s roots on its edited path, from the cache when it is current (its points as the
+    /// path's, compared at both ends), else recomposed now.
+    fn edited_roots(&self, k: usize) -> std::borrow::Cow<'_, [DAffine3]> {
+        let out = &self.edit.editor.result().paths[k];
+        if let Some(e) = self.stale_roots.get(k)
+            && e.roots.len() == out.points.len()
+            && e.points.first() == out.points.first()
+            && e.points.last() == out.points.last()
+        {
+            return std::borrow::Cow::Borrowed(&e.roots);
+        }
+        std::borrow::Cow::Owned(self.edit.paths.root_paths[k].recompose_with(
+            &out.points,
+            &out.flipped,
+            &out.rigid_rotation,
+        ))
     }
 
     fn snapshot(&self) -> Snapshot {
@@ -2141,12 +2227,7 @@ impl EditorState {
         let f1 = (f0 + 1).min(n - 1);
         let s = u - f0 as f64;
         let (a, b) = if self.roots_stale {
-            let out = &self.edit.editor.result().paths[k];
-            let roots = self.edit.paths.root_paths[k].recompose_with(
-                &out.points,
-                &out.flipped,
-                &out.rigid_rotation,
-            );
+            let roots = self.edited_roots(k);
             (roots[f0], roots[f1])
         } else {
             (clip.local(f0, 0), clip.local(f1, 0))
@@ -2175,12 +2256,7 @@ impl EditorState {
         let n = clip.frame_count();
         let f0 = (u.max(0.0).floor() as usize).min(n.saturating_sub(1));
         let f1 = (f0 + 1).min(n.saturating_sub(1));
-        let out = &self.edit.editor.result().paths[k];
-        let roots = self.edit.paths.root_paths[k].recompose_with(
-            &out.points,
-            &out.flipped,
-            &out.rigid_rotation,
-        );
+        let roots = self.edited_roots(k);
         let Ok(two) = clip.trimmed(f0..f1 + 1) else {
             return pose_at(skeleton, clip, u);
         };

@@ -26,13 +26,17 @@ pub const PALETTE: [[f32; 3]; 8] = [
 /// Meshes of a scene (each character's own skinned meshes when its clip is a glTF/GLB file with
 /// them, a humanoid figure built from the skeleton otherwise ([`crate::figure`]); then a box for props and
 /// the floor) and how to draw them.
-#[derive(Clone, Debug)]
+#[derive(Debug)]
 pub struct SceneView {
     /// The meshes, for [`crate::render3d::Renderer3d::new`].
     pub meshes: Vec<SkinnedMesh>,
     /// Per character, the indices of its meshes.
     pub character_meshes: Vec<Vec<usize>>,
     box_index: usize,
+    /// The original paths' lines and the key of the paths they were drawn from.
+    static_lines: std::sync::Mutex<Option<(u64, std::sync::Arc<Vec<LineVertex>>)>>,
+    /// The edited paths' lines and the key of the paths they were drawn from.
+    edited_cache: std::sync::Mutex<Option<(u64, std::sync::Arc<Vec<LineVertex>>)>>,
 }
 
 /// The skinned meshes of a character whose first segment is a glTF/GLB file, if it has any
@@ -183,6 +187,8 @@ impl SceneView {
             box_index: meshes.len() - 1,
             meshes,
             character_meshes,
+            static_lines: std::sync::Mutex::new(None),
+            edited_cache: std::sync::Mutex::new(None),
         }
     }
 
@@ -295,10 +301,151 @@ impl SceneView {
                 });
             }
         }
+        frame.layers = [self.original_lines(state), self.edited_lines(state)];
         Self::lines(state, &mut frame.lines);
         Self::effector_lines(state, &poses, &mut frame.lines);
         Self::overlay_lines(state, &poses, overlay, &mut frame.lines);
         frame
+    }
+
+    /// The original paths, faint: built and uploaded again only when they change (a new scene, a
+    /// discrete change), keyed by every path's length and its points at both ends and the middle.
+    fn original_lines(&self, state: &EditorState) -> (u64, std::sync::Arc<Vec<LineVertex>>) {
+        use std::hash::{Hash, Hasher};
+        let mut h = std::collections::hash_map::DefaultHasher::new();
+        for k in 0..state.scene.characters.len() {
+            let p = state.original_points(k);
+            p.len().hash(&mut h);
+            for q in [p.first(), p.get(p.len() / 2), p.last()]
+                .into_iter()
+                .flatten()
+            {
+                q.x.to_bits().hash(&mut h);
+                q.y.to_bits().hash(&mut h);
+            }
+            color_of(state, k).map(f32::to_bits).hash(&mut h);
+        }
+        let key = h.finish();
+        let mut cache = self
+            .static_lines
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        if let Some((k, lines)) = cache.as_ref()
+            && *k == key
+        {
+            return (key, lines.clone());
+        }
+        let mut out = Vec::new();
+        for k in 0..state.scene.characters.len() {
+            let [r, g, b] = color_of(state, k);
+            for w in state.original_points(k).windows(2) {
+                push_line(
+                    &mut out,
+                    ground(w[0], 0.01),
+                    ground(w[1], 0.01),
+                    [r, g, b, 0.3],
+                );
+            }
+        }
+        let lines = std::sync::Arc::new(out);
+        *cache = Some((key, lines.clone()));
+        (key, lines)
+    }
+
+    /// The edited paths (bold, a tick every ten frames, arrowheads, start and end marks): built and
+    /// uploaded again only when a path changed (a drag step, not a frame of playback), keyed by a hash
+    /// of every edited point.
+    fn edited_lines(&self, state: &EditorState) -> (u64, std::sync::Arc<Vec<LineVertex>>) {
+        use std::hash::{Hash, Hasher};
+        let mut h = std::collections::hash_map::DefaultHasher::new();
+        for k in 0..state.scene.characters.len() {
+            let p = state.edited_points(k);
+            p.len().hash(&mut h);
+            for q in p {
+                q.x.to_bits().hash(&mut h);
+                q.y.to_bits().hash(&mut h);
+            }
+            color_of(state, k).map(f32::to_bits).hash(&mut h);
+        }
+        let key = h.finish();
+        let mut cache = self
+            .edited_cache
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        if let Some((k, lines)) = cache.as_ref()
+            && *k == key
+        {
+            return (key, lines.clone());
+        }
+        let mut out = Vec::new();
+        for k in 0..state.scene.characters.len() {
+            let [r, g, b] = color_of(state, k);
+            let edited = state.edited_points(k);
+            for w in edited.windows(2) {
+                push_line(
+                    &mut out,
+                    ground(w[0], 0.02),
+                    ground(w[1], 0.02),
+                    [r, g, b, 1.0],
+                );
+            }
+            for (i, p) in edited.iter().enumerate().step_by(10) {
+                let tangent = edited[(i + 1).min(edited.len() - 1)] - edited[i.saturating_sub(1)];
+                let n = DVec2::new(tangent.y, -tangent.x).normalize_or_zero() * 0.06;
+                push_line(
+                    &mut out,
+                    ground(*p - n, 0.02),
+                    ground(*p + n, 0.02),
+                    [r, g, b, 0.9],
+                );
+            }
+            // Which way the path runs: an arrowhead every 30 frames, a ring at the start, a square at the end.
+            for i in (15..edited.len().saturating_sub(5)).step_by(30) {
+                let d = (edited[(i + 2).min(edited.len() - 1)] - edited[i.saturating_sub(2)])
+                    .normalize_or_zero();
+                if d == DVec2::ZERO {
+                    continue;
+                }
+                let side = DVec2::new(-d.y, d.x) * 0.08;
+                let tip = edited[i] + d * 0.08;
+                for s in [side, -side] {
+                    push_line(
+                        &mut out,
+                        ground(tip, 0.025),
+                        ground(tip - d * 0.16 + s, 0.025),
+                        [r, g, b, 1.0],
+                    );
+                }
+            }
+            if let (Some(first), Some(last)) = (edited.first(), edited.last()) {
+                push_circle(&mut out, *first, 0.15, 0.02, [r, g, b, 1.0]);
+                let e = 0.13;
+                let corners = [
+                    DVec2::new(-e, -e),
+                    DVec2::new(e, -e),
+                    DVec2::new(e, e),
+                    DVec2::new(-e, e),
+                    DVec2::new(-e, -e),
+                ];
+                for w in corners.windows(2) {
+                    push_line(
+                        &mut out,
+                        ground(*last + w[0], 0.02),
+                        ground(*last + w[1], 0.02),
+                        [r, g, b, 1.0],
+                    );
+                }
+                push_line(
+                    &mut out,
+                    ground(*last + corners[0], 0.02),
+                    ground(*last + corners[2], 0.02),
+                    [r, g, b, 1.0],
+                );
+            }
+        }
+        let lines = std::sync::Arc::new(out);
+        *cache = Some((key, lines.clone()));
+        (key, lines)
     }
 
     fn lines(state: &EditorState, out: &mut Vec<LineVertex>) {
@@ -325,70 +472,10 @@ impl SceneView {
                 c,
             );
         }
-        // Paths.
+        // Every character's own point at the playhead (its edited path is a cached layer).
         for k in 0..state.scene.characters.len() {
             let [r, g, b] = color_of(state, k);
-            for w in state.original_points(k).windows(2) {
-                push_line(out, ground(w[0], 0.01), ground(w[1], 0.01), [r, g, b, 0.3]);
-            }
             let edited = state.edited_points(k);
-            for w in edited.windows(2) {
-                push_line(out, ground(w[0], 0.02), ground(w[1], 0.02), [r, g, b, 1.0]);
-            }
-            for (i, p) in edited.iter().enumerate().step_by(10) {
-                let tangent = edited[(i + 1).min(edited.len() - 1)] - edited[i.saturating_sub(1)];
-                let n = DVec2::new(tangent.y, -tangent.x).normalize_or_zero() * 0.06;
-                push_line(
-                    out,
-                    ground(*p - n, 0.02),
-                    ground(*p + n, 0.02),
-                    [r, g, b, 0.9],
-                );
-            }
-            // Which way the path runs: an arrowhead every 30 frames, a ring at the start, a square at the end.
-            for i in (15..edited.len().saturating_sub(5)).step_by(30) {
-                let d = (edited[(i + 2).min(edited.len() - 1)] - edited[i.saturating_sub(2)])
-                    .normalize_or_zero();
-                if d == DVec2::ZERO {
-                    continue;
-                }
-                let side = DVec2::new(-d.y, d.x) * 0.08;
-                let tip = edited[i] + d * 0.08;
-                for s in [side, -side] {
-                    push_line(
-                        out,
-                        ground(tip, 0.025),
-                        ground(tip - d * 0.16 + s, 0.025),
-                        [r, g, b, 1.0],
-                    );
-                }
-            }
-            if let (Some(first), Some(last)) = (edited.first(), edited.last()) {
-                push_circle(out, *first, 0.15, 0.02, [r, g, b, 1.0]);
-                let e = 0.13;
-                let corners = [
-                    DVec2::new(-e, -e),
-                    DVec2::new(e, -e),
-                    DVec2::new(e, e),
-                    DVec2::new(-e, e),
-                    DVec2::new(-e, -e),
-                ];
-                for w in corners.windows(2) {
-                    push_line(
-                        out,
-                        ground(*last + w[0], 0.02),
-                        ground(*last + w[1], 0.02),
-                        [r, g, b, 1.0],
-                    );
-                }
-                push_line(
-                    out,
-                    ground(*last + corners[0], 0.02),
-                    ground(*last + corners[2], 0.02),
-                    [r, g, b, 1.0],
-                );
-            }
-            // The character's own point at the playhead.
             let u = state.frame_at(k, state.playhead);
             if let Some(p) = edited.get(u.round() as usize) {
                 push_line(out, ground(*p, 0.0), ground(*p, 0.25), [r, g, b, 1.0]);
