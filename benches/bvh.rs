@@ -1,4 +1,5 @@
-//! BVH parsing throughput (MB/s) on the shared mocap files, and on the project's own clips.
+//! BVH parsing throughput (MB/s) on the shared mocap files, and on the project's own clips. IDs end
+//! with the input set (`parse_all_files/shared`, or `/assets` without `../shared`).
 //!
 //! Run with `cargo bench --bench bvh`. Each file is parsed from memory (no disk I/O in the timing):
 //! `parse` is the text-to-raw stage, `import` the whole read (raw + validation, unit detection, T-pose
@@ -19,11 +20,18 @@ fn inputs() -> Vec<(String, String)> {
         v.sort();
         files.extend(v.into_iter().take(1));
     }
+    assert!(!files.is_empty(), "no BVH file to measure");
+    // A file that cannot be read fails the bench (it is not measured without it under the same ID).
     files
         .into_iter()
-        .filter_map(|p| {
-            let text = std::fs::read_to_string(&p).ok()?;
-            Some((p.file_name()?.to_string_lossy().into_owned(), text))
+        .map(|p| {
+            let text =
+                std::fs::read_to_string(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+            let name = p
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            (name, text)
         })
         .collect()
 }
@@ -34,7 +42,7 @@ fn bench_bvh(c: &mut Criterion) {
     let mut group = c.benchmark_group("bvh");
     group.sample_size(10);
     group.throughput(Throughput::Bytes(total as u64));
-    group.bench_function("parse_all_files", |b| {
+    group.bench_function(troupe::bench_id("parse_all_files"), |b| {
         b.iter(|| {
             for (name, text) in &inputs {
                 let raw = bvh::parse_raw(text, name).expect("shared files parse");
@@ -42,7 +50,7 @@ fn bench_bvh(c: &mut Criterion) {
             }
         });
     });
-    group.bench_function("import_all_files", |b| {
+    group.bench_function(troupe::bench_id("import_all_files"), |b| {
         b.iter(|| {
             for (name, text) in &inputs {
                 let imp =

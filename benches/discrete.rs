@@ -77,7 +77,7 @@ fn bench(c: &mut Criterion) {
     let clips = all_clips();
     let frames: usize = clips.iter().map(|s| s.clip.frame_count()).sum();
     eprintln!("graph: {} clips, {frames} frames", clips.len());
-    group.bench_function("graph_all_clips", |b| {
+    group.bench_function(troupe::bench_id("graph_all_clips"), |b| {
         b.iter(|| {
             motion_graph::MotionGraph::build(clips.clone(), &motion_graph::GraphOptions::default())
         });
@@ -116,22 +116,25 @@ fn bench(c: &mut Criterion) {
         // between two neighbouring targets so that every update sees changed constraints.
         let targets = [scene.drag_targets[half], scene.drag_targets[half - 1]];
         let mut flip = 0usize;
-        group.bench_function(format!("evaluate_{characters}x{frames}"), |b| {
-            b.iter_custom(|iters| {
-                let mut total = std::time::Duration::ZERO;
-                for _ in 0..iters {
-                    flip ^= 1;
-                    scene
-                        .editor
-                        .set_target(scene.drag_constraint, targets[flip])
-                        .expect("drag step solves");
-                    let start = std::time::Instant::now();
-                    std::hint::black_box(scene.editor.propose());
-                    total += start.elapsed();
-                }
-                total
-            });
-        });
+        group.bench_function(
+            troupe::bench_id(&format!("evaluate_{characters}x{frames}")),
+            |b| {
+                b.iter_custom(|iters| {
+                    let mut total = std::time::Duration::ZERO;
+                    for _ in 0..iters {
+                        flip ^= 1;
+                        scene
+                            .editor
+                            .set_target(scene.drag_constraint, targets[flip])
+                            .expect("drag step solves");
+                        let start = std::time::Instant::now();
+                        std::hint::black_box(scene.editor.propose());
+                        total += start.elapsed();
+                    }
+                    total
+                });
+            },
+        );
     }
     group.finish();
 }

@@ -32,7 +32,7 @@ fn bench_laplacian(c: &mut Criterion) {
     group.sample_size(20);
     for (characters, frames) in [(4, 150), (8, 250), (10, 250), (78, 200)] {
         let s = scene(characters, frames);
-        let label = format!("{characters}x{frames}");
+        let label = troupe::bench_id(&format!("{characters}x{frames}"));
         group.bench_function(format!("structure/{label}"), |b| {
             b.iter(|| {
                 PathEditor::new(s.paths.clone(), s.constraints.clone(), Options::default())

@@ -92,7 +92,7 @@ fn bench_refine(c: &mut Criterion) {
     group.sample_size(10);
     for (characters, frames) in [(4, 150), (8, 250), (78, 200)] {
         let s = scene(characters, frames);
-        group.bench_function(format!("{characters}x{frames}"), |b| {
+        group.bench_function(troupe::bench_id(&format!("{characters}x{frames}")), |b| {
             b.iter(|| {
                 for (skel, source, edited) in &s {
                     std::hint::black_box(motion_core::refine::refine_feet(

@@ -30,6 +30,25 @@ pub fn shared_dir() -> Option<PathBuf> {
     found.then_some(dir)
 }
 
+/// The input set a benchmark measures: `shared` (the captures in `../shared`) when they are there,
+/// `assets` (the project's own clips) when not. Criterion IDs end with it (`drag/8x250/shared`), so
+/// figures from the two sets never meet under one name; under `CI=true` a missing `../shared` fails
+/// ([`shared_dir`]).
+#[must_use]
+pub fn input_set() -> &'static str {
+    if shared_dir().is_some() {
+        "shared"
+    } else {
+        "assets"
+    }
+}
+
+/// A criterion ID naming its input set: `name/shared` or `name/assets` ([`input_set`]).
+#[must_use]
+pub fn bench_id(name: &str) -> String {
+    format!("{name}/{}", input_set())
+}
+
 /// Every BVH file in `../shared/mocap`, sorted by name (empty if the directory is absent).
 #[must_use]
 pub fn shared_bvh_files() -> Vec<PathBuf> {

@@ -23,7 +23,7 @@
 //! editor.end_drag();
 //! ```
 
-use std::time::Instant;
+use crate::clock::Stopwatch;
 
 use glam::DVec2;
 
@@ -103,7 +103,7 @@ impl PathEditor {
         constraints: Vec<Constraint>,
         options: Options,
     ) -> Result<Self, EditError> {
-        let start = Instant::now();
+        let start = Stopwatch::start();
         let spatial = SpatialSystem::build(&paths, &constraints, &options)?;
         let structure_ms = ms(start);
         let mut editor = Self {
@@ -150,7 +150,7 @@ impl PathEditor {
         &mut self,
         constraints: Vec<Constraint>,
     ) -> Result<&EditResult, EditError> {
-        let start = Instant::now();
+        let start = Stopwatch::start();
         let spatial = SpatialSystem::build(&self.paths, &constraints, &self.options)?;
         let old_constraints = std::mem::replace(&mut self.constraints, constraints);
         let old_spatial = std::mem::replace(&mut self.spatial, spatial);
@@ -168,7 +168,7 @@ impl PathEditor {
     /// Re-assembles every row from the paths and constraints, refactors numerically (the symbolic
     /// analyses of unchanged patterns are kept) and solves: the full update after, say, new weights.
     pub fn refresh(&mut self) -> Result<&EditResult, EditError> {
-        let start = Instant::now();
+        let start = Stopwatch::start();
         let spatial = SpatialSystem::build(&self.paths, &self.constraints, &self.options)?;
         let old = std::mem::replace(&mut self.spatial, spatial);
         self.spatial.adopt_factors(old);
@@ -271,7 +271,7 @@ impl PathEditor {
     }
 
     fn update(&mut self, spatial: bool, temporal: bool) -> Result<(), EditError> {
-        let start = Instant::now();
+        let start = Stopwatch::start();
         if self.result.paths.len() != self.paths.len() {
             self.result.paths = self
                 .paths
@@ -288,7 +288,7 @@ impl PathEditor {
         let mut timings = Timings::default();
         // Solve everything first; the previous result stays untouched on error.
         let spatial_out = if spatial {
-            let t = Instant::now();
+            let t = Stopwatch::start();
             let out = self.spatial.solve(&self.paths, &self.options)?;
             timings.spatial_ms = ms(t);
             Some(out)
@@ -296,7 +296,7 @@ impl PathEditor {
             None
         };
         let time_out = if temporal {
-            let t = Instant::now();
+            let t = Stopwatch::start();
             let out = timewarp::solve_cached(
                 &self.paths,
                 &self.constraints,
@@ -365,8 +365,8 @@ impl PathEditor {
     }
 }
 
-fn ms(start: Instant) -> f64 {
-    start.elapsed().as_secs_f64() * 1e3
+fn ms(start: Stopwatch) -> f64 {
+    start.ms()
 }
 
 /// A copy of `c` with its target replaced, if the kinds fit.

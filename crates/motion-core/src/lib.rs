@@ -11,6 +11,7 @@
 pub mod annotation;
 pub mod benchmark;
 pub mod clip;
+pub mod clock;
 pub mod constraints;
 pub mod contact;
 pub mod demo_scenes;

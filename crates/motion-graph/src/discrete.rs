@@ -34,10 +34,10 @@
 //! regions ([`Settings`]).
 
 use std::collections::HashMap;
-use std::time::Instant;
 
 use glam::{DAffine3, DVec2};
 use motion_core::Clip;
+use motion_core::clock::Stopwatch;
 use motion_core::constraints::{Constraint, Frames, Strength, Target};
 use motion_core::contact::{self, ContactOptions};
 use motion_core::edit::{EditResult, PathEditor};
@@ -850,7 +850,7 @@ impl DiscreteEditor {
     /// the unchanged motion (in parallel), and return the counts with the best candidate, its character's
     /// unchanged energy and the energy change, when one lowers the energy by more than the margin.
     pub fn propose(&mut self) -> (UpdateReport, Option<(Candidate, f64, f64)>) {
-        let start = Instant::now();
+        let start = Stopwatch::start();
         let (enumerated, structural, gated, candidates) = self.candidates_gated(true);
         let mut chars: Vec<usize> = candidates.iter().map(|c| c.character).collect();
         chars.dedup();
@@ -924,7 +924,7 @@ impl DiscreteEditor {
             evaluated: to_score.len(),
             reused: candidates.len() - to_score.len(),
             gated,
-            discrete_ms: start.elapsed().as_secs_f64() * 1e3,
+            discrete_ms: start.ms(),
             ..Default::default()
         };
         (report, best)
@@ -935,9 +935,9 @@ impl DiscreteEditor {
     pub fn update(&mut self) -> Result<UpdateReport, EditError> {
         let (mut report, best) = self.propose();
         if let Some((cand, before, delta)) = best {
-            let t0 = Instant::now();
+            let t0 = Stopwatch::start();
             self.apply(cand)?;
-            report.continuous_ms = t0.elapsed().as_secs_f64() * 1e3;
+            report.continuous_ms = t0.ms();
             let change = Change {
                 candidate: cand,
                 character_name: self.characters[cand.character].name.clone(),

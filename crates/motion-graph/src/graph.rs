@@ -14,7 +14,7 @@
 //! `i`, deleting `i + 1 … j`) and backward `j → i + 1` (duplicating `i + 1 … j`); transitions between two
 //! clips join them the same way. [`crate::timeline`] turns them into edits of a character's motion.
 
-use std::time::Instant;
+use motion_core::clock::Stopwatch;
 
 use faer::{Accum, MatMut, MatRef, Par};
 use motion_core::Clip;
@@ -157,7 +157,7 @@ impl MotionGraph {
     /// Builds the graph of `sources` (all at the same frame time).
     #[must_use]
     pub fn build(mut sources: Vec<Source>, options: &GraphOptions) -> Self {
-        let start = Instant::now();
+        let start = Stopwatch::start();
         // Skeleton groups.
         let mut reps: Vec<usize> = Vec::new();
         for i in 0..sources.len() {
@@ -197,7 +197,7 @@ impl MotionGraph {
             groups: reps.len(),
             frames: sources.iter().map(|s| s.clip.frame_count()).sum(),
             pairs: pairs.len(),
-            build_ms: start.elapsed().as_secs_f64() * 1e3,
+            build_ms: start.ms(),
             nearest_min: nearest.first().copied().unwrap_or(0.0),
             nearest_median: med(&nearest),
             nearest_max: nearest.last().copied().unwrap_or(0.0),
