@@ -27,6 +27,23 @@ pub const PAPER: [(&str, usize, f64, f64); 5] = [
     ("relay", 10, 82.8, 206.1),
 ];
 
+/// The paper's Table 1 per example, as means over its characters: soft and hard path constraints
+/// (its hard ones are mostly the rigid rows of stationary sub-paths) and plausible discrete
+/// transformations after the edit and (in its parentheses) before it.
+pub const PAPER_PER_CHARACTER: [(&str, [f64; 4]); 5] = [
+    ("high-five", [10.25, 30.0, 7.75, 4.0]),
+    ("chair", [19.0, 84.0, 9.0, 4.0]),
+    ("adventure", [9.375, 49.0, 6.375, 6.0]),
+    ("stacking", [10.1, 81.2, 6.4, 4.0]),
+    ("relay", [12.6, 53.7, 4.0, 3.5]),
+];
+
+/// Soft samples a variational constraint over frames `a..=b` stands for, counted as the paper counts
+/// them: one every tenth frame, both ends included.
+fn samples(a: usize, b: usize) -> usize {
+    b.abs_diff(a).div_ceil(10) + 1
+}
+
 /// The demo scenes, in table order.
 pub use motion_core::demo_scenes::SCENES;
 
@@ -43,6 +60,15 @@ pub struct Row {
     pub soft: usize,
     /// Hard path and time constraints.
     pub hard: usize,
+    /// Per character, the way the paper's Table 1 counts: soft constraints (a variational one as its
+    /// soft samples every tenth frame), hard constraints (the user's hard ones and one per frame of the
+    /// stationary sub-paths kept rigid, at the end of the drag), plausible discrete transformations
+    /// after and before the drag — all means over the characters.
+    pub per_character: [f64; 4],
+    /// Frames of stationary sub-paths kept rigid (hard rows), over all characters.
+    pub rigid_frames: usize,
+    /// The paper's per-character means for this example ([`PAPER_PER_CHARACTER`]), when it has one.
+    pub paper_per_character: Option<[f64; 4]>,
     /// Plausible discrete transformations after pruning at the end of the drag.
     pub discrete_after: usize,
     /// The same at the start.
@@ -86,14 +112,28 @@ pub fn measure(path: &Path, name: &str) -> anyhow::Result<Row> {
         .with_context(|| format!("{file}: the scene has no scripted drag (\"script\")"))?;
     let frames = loaded.characters.iter().map(|c| c.clip.frame_count()).sum();
     let (mut soft, mut hard) = (0, 0);
+    let (mut soft_samples, mut hard_rows) = (0usize, 0usize);
     for c in &scene.constraints {
         if matches!(c, Constraint::EndEffector { .. }) {
             continue;
         }
+        let range = match c {
+            Constraint::PinPosition { frames, .. }
+            | Constraint::PinDirection { frames, .. }
+            | Constraint::RelativePosition { frames, .. }
+            | Constraint::RelativeDirection { frames, .. }
+            | Constraint::PropRelative { frames, .. } => match frames {
+                motion_core::constraints::Frames::Range { frames, .. } => Some(*frames),
+                motion_core::constraints::Frames::Instant { .. } => None,
+            },
+            _ => None,
+        };
         if c.strength().hard {
             hard += 1;
+            hard_rows += 1;
         } else {
             soft += 1;
+            soft_samples += range.map_or(1, |[a, b]| samples(a, b));
         }
     }
     let target = |t: &[f64; 2]| Target::Point(glam::DVec2::new(t[0], t[1]));
@@ -121,6 +161,13 @@ pub fn measure(path: &Path, name: &str) -> anyhow::Result<Row> {
     }
     edit.editor.end_drag();
     let condition = edit.editor.result().spatial.condition;
+    let rigid_frames: usize = edit
+        .editor
+        .result()
+        .paths
+        .iter()
+        .map(|p| p.rigid.iter().filter(|r| **r).count())
+        .sum();
 
     // Discrete evaluation over the same drag (one Algorithm 1 update per target).
     let (mut ed, _, _) = motion_graph::scene_edit::scene_editor(&loaded, &file)?;
@@ -140,7 +187,20 @@ pub fn measure(path: &Path, name: &str) -> anyhow::Result<Row> {
     }
     let discrete_after = ed.candidates().2.len();
     let paper_ms = PAPER.iter().find(|p| p.0 == name).map(|p| [p.2, p.3]);
+    let n = loaded.characters.len().max(1) as f64;
+    let per_character = [
+        soft_samples as f64 / n,
+        (hard_rows + rigid_frames) as f64 / n,
+        discrete_after as f64 / n,
+        discrete_before as f64 / n,
+    ];
     Ok(Row {
+        per_character,
+        rigid_frames,
+        paper_per_character: PAPER_PER_CHARACTER
+            .iter()
+            .find(|p| p.0 == name)
+            .map(|p| p.1),
         scene: name.to_owned(),
         characters: loaded.characters.len(),
         frames,
@@ -165,16 +225,27 @@ pub fn table(rows: &[Row]) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "scene          chars  frames  soft  hard  discrete    changes  discrete ms (p95)   Laplacian ms (p95)  condition  | paper: chars  discrete  Laplacian"
+        "scene          chars  frames  soft  hard  discrete    changes  discrete ms (p95)   Laplacian ms (p95)  condition  | per character: soft  hard  discrete | paper: chars  soft  hard  discrete  discrete ms  Laplacian ms"
     );
     for r in rows {
         let paper = PAPER.iter().find(|p| p.0 == r.scene).map_or_else(
-            || "|          -         -          -".to_owned(),
-            |p| format!("| {:>12}  {:>8.1}  {:>9.1}", p.1, p.2, p.3),
+            || "|            -     -     -         -            -             -".to_owned(),
+            |p| {
+                let c = r.paper_per_character.unwrap_or_default();
+                format!(
+                    "| {:>12}  {:>4.1}  {:>4.1}  {:>3.1} ({:>3.1})  {:>11.1}  {:>12.1}",
+                    p.1, c[0], c[1], c[2], c[3], p.2, p.3
+                )
+            },
+        );
+        let c = r.per_character;
+        let ours = format!(
+            "| {:>18.1}  {:>4.1}  {:>3.1} ({:>3.1})",
+            c[0], c[1], c[2], c[3]
         );
         let _ = writeln!(
             s,
-            "{:<13}  {:>5}  {:>6}  {:>4}  {:>4}  {:>5} ({:>5})  {:>7}  {:>8.2} ({:>7.2})  {:>8.2} ({:>7.2})  {:>9.1e}  {paper}",
+            "{:<13}  {:>5}  {:>6}  {:>4}  {:>4}  {:>5} ({:>5})  {:>7}  {:>8.2} ({:>7.2})  {:>8.2} ({:>7.2})  {:>9.1e}  {ours} {paper}",
             r.scene,
             r.characters,
             r.frames,
@@ -312,7 +383,10 @@ pub fn run(dir: &Path, only: &[String], out: Option<&PathBuf>, json: bool) -> an
         print!("{text}");
         println!(
             "discrete = plausible transformations after pruning at the end of the drag (at its start); \
-             changes = discrete changes applied; medians (95th percentiles) over {} drag updates",
+             changes = discrete changes applied; medians (95th percentiles) over {} drag updates; \
+             per character = means over the characters counted as the paper's Table 1 counts: a \
+             variational constraint as soft samples every tenth frame, the stationary sub-paths' \
+             rigid frames as hard constraints",
             rows.first().map_or(0, |r| r.laplacian_ms.len())
         );
     }

@@ -310,6 +310,25 @@ fn bench_table1_prints_the_table_and_writes_json_and_a_plot() {
     assert_eq!(r["characters"], 4);
     assert_eq!(r["laplacian_ms"].as_array().unwrap().len(), 24);
     assert_eq!(r["discrete_ms"].as_array().unwrap().len(), 24);
+    // Counted per character as the paper counts: its means for the example beside ours.
+    assert!(stdout.contains("per character"), "{stdout}");
+    let paper: Vec<f64> = (0..4)
+        .map(|i| r["paper_per_character"][i].as_f64().unwrap())
+        .collect();
+    assert_eq!(paper, [10.25, 30.0, 7.75, 4.0]);
+    let ours: Vec<f64> = (0..4)
+        .map(|i| r["per_character"][i].as_f64().unwrap())
+        .collect();
+    let hard_constraints = r["hard"].as_f64().unwrap();
+    let rigid = r["rigid_frames"].as_f64().unwrap();
+    assert!(
+        (ours[1] - (hard_constraints + rigid) / 4.0).abs() < 1e-12,
+        "{ours:?}"
+    );
+    assert!(
+        (ours[2] - r["discrete_after"].as_f64().unwrap() / 4.0).abs() < 1e-12,
+        "{ours:?}"
+    );
     let [median, p95] = [0, 1].map(|i| r["laplacian_median_p95"][i].as_f64().unwrap());
     assert!(median > 0.0 && median <= p95, "{median} {p95}");
     let svg = std::fs::read_to_string(dir.path().join("table1.svg")).unwrap();

@@ -161,6 +161,10 @@ pub enum Refine {
     Converged(usize),
 }
 
+/// Steps of refinement a [`Kkt::solve_with`] that checks its hard rows adds before it gives up on a
+/// solve whose hard residual is still above [`HARD_TOLERANCE`].
+pub const EXTRA_REFINE_STEPS: usize = 8;
+
 /// Largest hard-row residual accepted, relative to `max(1, |h|∞)`.
 pub const HARD_TOLERANCE: f64 = 1e-9;
 
@@ -1062,12 +1066,24 @@ impl Kkt {
     /// fixed linear map of `b`, computed the same way in a drag step and in a fresh solve. Only a diverging refinement (which the factorisation's
     /// probe rules out) stops early, undoing its last step.
     fn refined(&self, soft: &RowMatrix, hard: &RowMatrix, b: &[f64], refine: Refine) -> Vec<f64> {
+        let mut z = b.to_vec();
+        self.solve_raw(&mut z);
+        self.refine_from(soft, hard, b, z, refine)
+    }
+
+    /// The refinement steps of [`Kkt::refined`], from the solution `z`.
+    fn refine_from(
+        &self,
+        soft: &RowMatrix,
+        hard: &RowMatrix,
+        b: &[f64],
+        mut z: Vec<f64>,
+        refine: Refine,
+    ) -> Vec<f64> {
         let (steps, until) = match refine {
             Refine::Fixed(k) => (k, None),
             Refine::Converged(k) => (k, Some(CONVERGED)),
         };
-        let mut z = b.to_vec();
-        self.solve_raw(&mut z);
         if steps == 0 {
             return z;
         }
@@ -1135,7 +1151,7 @@ impl Kkt {
             self.check_consistency(hard_rhs)?;
         }
         let b = self.rhs(soft_rhs, hard_rhs);
-        let z = self.refined(soft, hard, &b, refine);
+        let mut z = self.refined(soft, hard, &b, refine);
         if !z.iter().all(|v| v.is_finite()) {
             return Err(KktError::Singular {
                 residual: f64::INFINITY,
@@ -1144,12 +1160,23 @@ impl Kkt {
         }
         if check {
             let scale = hard_rhs.iter().fold(1.0f64, |a, v| a.max(v.abs()));
-            let worst = hard
-                .mul(&z[..n])
-                .iter()
-                .zip(hard_rhs)
-                .map(|(a, b)| (a - b).abs())
-                .fold(0.0, f64::max);
+            let worst_of = |z: &[f64]| {
+                hard.mul(&z[..n])
+                    .iter()
+                    .zip(hard_rhs)
+                    .map(|(a, b)| (a - b).abs())
+                    .fold(0.0, f64::max)
+            };
+            let mut worst = worst_of(&z);
+            // A system near the end of the quasi-definite factorisation's reach (the 78-character
+            // spiral, condition ~1e11, a few nanometres over at some drag steps on one thread) gets
+            // up to [`EXTRA_REFINE_STEPS`] more steps before it is called unsolved. Only solves that
+            // would fail take them, so every solve that passed is as before, and a drag step and a
+            // fresh solve still take the same steps from the same state.
+            if worst.is_finite() && worst > HARD_TOLERANCE * scale {
+                z = self.refine_from(soft, hard, &b, z, Refine::Fixed(EXTRA_REFINE_STEPS));
+                worst = worst_of(&z);
+            }
             if worst.is_nan() || worst > HARD_TOLERANCE * scale {
                 return Err(KktError::Singular {
                     residual: worst,
