@@ -146,21 +146,63 @@ fn annotations_say_where_the_hands_are() {
             if let (Some(prop), Some(size)) = (e.prop, e.prop_size)
                 && size == BOX_SIZE
             {
-                // A box between the hands: they grip its sides at the same height.
-                let (l, r) = (e.joints["LeftHand"], e.joints["RightHand"]);
-                let apart = DVec3::from_array(l).distance(DVec3::from_array(r));
-                assert!(
-                    (0.38..0.46).contains(&apart),
-                    "{name} {}: hands {apart} m apart",
-                    e.name
-                );
-                assert!((l[1] - r[1]).abs() < 0.01, "{name} {}", e.name);
-                if name == "pick_up" || name == "put_down" {
-                    assert!(
-                        prop[1].abs() < 0.01,
-                        "{name}: the box's base is at {} m",
-                        prop[1]
-                    );
+                match (e.joints.get("LeftHand"), e.joints.get("RightHand")) {
+                    (Some(l), Some(r)) if name == "push_box" => {
+                        // Pushing: both hands on the box's back edge, near its top.
+                        for h in [l, r] {
+                            let back = prop[2] - 0.5 * size[2];
+                            assert!(
+                                (h[2] - back).abs() < 0.03,
+                                "{name} {}: a hand {:.3} m from the back face",
+                                e.name,
+                                h[2] - back
+                            );
+                            assert!((h[1] - size[1]).abs() < 0.04, "{name} {}", e.name);
+                        }
+                        assert!(prop[1].abs() < 0.01, "{name}: the box is on the ground");
+                    }
+                    (Some(l), Some(r)) => {
+                        // A box between the hands: they grip its sides at the same height.
+                        let apart = DVec3::from_array(*l).distance(DVec3::from_array(*r));
+                        assert!(
+                            (0.38..0.46).contains(&apart),
+                            "{name} {}: hands {apart} m apart",
+                            e.name
+                        );
+                        assert!((l[1] - r[1]).abs() < 0.01, "{name} {}", e.name);
+                        // Where a put-down leaves it: on the ground, or on a stack one or two
+                        // boxes high.
+                        let level = match name.as_str() {
+                            "pick_up" | "put_down" => Some(0.0),
+                            "put_down_on_one" => Some(1.0),
+                            "put_down_on_two" => Some(2.0),
+                            _ => None,
+                        };
+                        if let Some(level) = level {
+                            assert!(
+                                (prop[1] - level * size[1]).abs() < 0.01,
+                                "{name}: the box's base is at {} m",
+                                prop[1]
+                            );
+                        }
+                    }
+                    (Some(h), None) | (None, Some(h)) => {
+                        // Carried by two side by side: this one's hand at the top of the side face
+                        // on its side, just outside it.
+                        let out = (h[0] - prop[0]).abs() - 0.5 * size[0];
+                        assert!(
+                            (0.0..0.04).contains(&out),
+                            "{name} {}: the hand {out:.3} m outside the side face",
+                            e.name
+                        );
+                        assert!(
+                            (h[1] - size[1]).abs() < 0.05,
+                            "{name} {}: the hand at {:.3} m",
+                            e.name,
+                            h[1]
+                        );
+                    }
+                    (None, None) => panic!("{name} {}: no hand on the box", e.name),
                 }
             }
         }

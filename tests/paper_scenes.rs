@@ -223,3 +223,232 @@ fn the_shipped_real_capture_scenes_replay_their_drags() {
         check(name, &loaded, &edit, tolerance);
     }
 }
+
+/// The scene as a stranger reads it: every character written as BVH on the output clock and read
+/// back, with the props' attachment times moved with their carriers' timing. Returns the skeletons
+/// and clips read back, the clock's first time and frame time, and the props.
+struct Written {
+    skeletons: Vec<motion_core::Skeleton>,
+    clips: Vec<motion_core::Clip>,
+    start: f64,
+    dt: f64,
+    props: Vec<motion_core::scene::PropSpec>,
+}
+
+fn written(loaded: &LoadedScene, edit: &SceneEdit) -> Written {
+    use motion_core::io::bvh;
+    let (clips, _) = edit.outputs(loaded).unwrap();
+    let clock = edit.output_clock(loaded);
+    let (mut skeletons, mut read) = (Vec::new(), Vec::new());
+    for (k, clip) in clips.iter().enumerate() {
+        let c = &loaded.characters[k];
+        let text = bvh::write(&c.skeleton, clip, &bvh::BvhWriteOptions::default()).unwrap();
+        let back = bvh::read_str(&text, &c.name, &bvh::BvhOptions::default()).unwrap();
+        skeletons.push(back.skeleton);
+        read.push(back.clip);
+    }
+    // Attachment times follow the carriers from their frames' original times to the solved ones.
+    let fps = loaded.scene.frame_rate;
+    let old: Vec<Vec<f64>> = loaded
+        .scene
+        .characters
+        .iter()
+        .zip(&loaded.characters)
+        .map(|(s, c)| {
+            (0..c.clip.frame_count())
+                .map(|f| s.time_offset + f as f64 / fps)
+                .collect()
+        })
+        .collect();
+    let new: Vec<Vec<f64>> = edit
+        .editor
+        .result()
+        .paths
+        .iter()
+        .map(|p| p.times.clone())
+        .collect();
+    let mut props = loaded.scene.props.clone();
+    let index = |n: &str| loaded.character_index(n);
+    motion_core::props::follow_carriers(&mut props, &index, &old, &new);
+    Written {
+        skeletons,
+        clips: read,
+        start: clock.start_s,
+        dt: clock.frame_time_s,
+        props,
+    }
+}
+
+impl Written {
+    fn joint(&self, k: usize, joint: usize, t: f64) -> glam::DAffine3 {
+        motion_core::reconstruct::joint_world_at(
+            &self.skeletons[k],
+            &self.clips[k],
+            joint,
+            (t - self.start) / self.dt,
+        )
+    }
+
+    fn hands(&self, k: usize, t: f64) -> Option<[glam::DVec3; 2]> {
+        let [l, r] = motion_core::ik::arm_chains(&self.skeletons[k])?;
+        Some([l.end, r.end].map(|j| self.joint(k, j, t).translation))
+    }
+
+    /// Every prop's motion over the written characters.
+    fn motions(&self, loaded: &LoadedScene) -> Vec<motion_core::props::PropMotion> {
+        let root_at = |k: usize, t: f64| self.joint(k, 0, t);
+        let hands_at = |k: usize, t: f64| self.hands(k, t);
+        self.props
+            .iter()
+            .map(|p| motion_core::props::PropMotion::new(p, loaded, &root_at, &hands_at))
+            .collect()
+    }
+
+    fn pose(&self, motion: &motion_core::props::PropMotion, t: f64) -> glam::DAffine3 {
+        let root_at = |k: usize, t: f64| self.joint(k, 0, t);
+        let hands_at = |k: usize, t: f64| self.hands(k, t);
+        motion.pose(t, &root_at, &hands_at)
+    }
+}
+
+/// Issue 19: the paper's stacking makes "a stack of boxes". After the scripted drag, read from the
+/// written BVH files: the three bases stand on the ground, each second-row box rests on its base and
+/// each top box on the box below (its base at the lower box's top, centred over it).
+#[test]
+fn stacking_puts_boxes_on_boxes_in_the_written_files() {
+    let (loaded, edit, _) = replay(&scenes_dir().join("stacking.json"));
+    assert_eq!(loaded.characters.len(), 10);
+    let w = written(&loaded, &edit);
+    let motions = w.motions(&loaded);
+    let end = w.start + w.dt * (w.clips[0].frame_count() - 1) as f64;
+    let rest = |name: &str| {
+        let i = w.props.iter().position(|p| p.name == name).unwrap();
+        w.pose(&motions[i], end).translation
+    };
+    let h = motion_core::procedural::BOX_SIZE[1];
+    for tower in 0..3 {
+        let names = [1, 4, 7].map(|n| format!("box{}", n + tower));
+        let [base, mid, top] = names.each_ref().map(|n| rest(n));
+        println!(
+            "tower {}: base {:.3} {:.3} {:.3}, second {:.3} {:.3} {:.3}, top {:.3} {:.3} {:.3}",
+            tower + 1,
+            base.x,
+            base.y,
+            base.z,
+            mid.x,
+            mid.y,
+            mid.z,
+            top.x,
+            top.y,
+            top.z
+        );
+        assert!(
+            base.y.abs() < 0.03,
+            "tower {tower}: base at height {}",
+            base.y
+        );
+        for (lower, upper, what) in [(base, mid, "second"), (mid, top, "top")] {
+            let flat = |v: glam::DVec3| glam::DVec2::new(v.x, v.z);
+            assert!(
+                (upper.y - lower.y - h).abs() < 0.03,
+                "tower {tower}: the {what} box's base is {:.3} m above the one below (a box is {h} m)",
+                upper.y - lower.y
+            );
+            assert!(
+                flat(upper).distance(flat(lower)) < 0.06,
+                "tower {tower}: the {what} box is {:.3} m off the one below",
+                flat(upper).distance(flat(lower))
+            );
+        }
+    }
+}
+
+/// Issue 19: the relay's point is that every hand-over is hand to hand. Read from the written files
+/// after the drag: at every hand-over the giver's and the receiver's hands hold the box together
+/// (their midpoints within 6 cm, the box's grip within 7 cm of both pairs).
+#[test]
+fn every_relay_hand_over_is_hand_to_hand_in_the_written_files() {
+    let (loaded, edit, _) = replay(&scenes_dir().join("relay.json"));
+    assert_eq!(loaded.characters.len(), 10);
+    let w = written(&loaded, &edit);
+    let motions = w.motions(&loaded);
+    let mut hand_overs = 0;
+    for (p, motion) in w.props.iter().zip(&motions) {
+        for pair in p.attachments.windows(2) {
+            if !motion_core::props::is_hand_over(pair[0].put_down, pair[1].pick_up) {
+                continue;
+            }
+            let t = pair[1].pick_up;
+            let giver = loaded.character_index(&pair[0].characters[0]).unwrap();
+            let taker = loaded.character_index(&pair[1].characters[0]).unwrap();
+            let (g, r) = (w.hands(giver, t).unwrap(), w.hands(taker, t).unwrap());
+            let (mg, mr) = (0.5 * (g[0] + g[1]), 0.5 * (r[0] + r[1]));
+            let grip = w
+                .pose(motion, t)
+                .transform_point3(glam::DVec3::new(0.0, 0.28, 0.0));
+            println!(
+                "{} -> {} at {t:.2} s: hands {:.3} m apart, box grip {:.3} / {:.3} m from them",
+                pair[0].characters[0],
+                pair[1].characters[0],
+                mg.distance(mr),
+                grip.distance(mg),
+                grip.distance(mr)
+            );
+            // Both pairs within a few centimetres of each other and of the box's grip (measured
+            // 0.2–4 cm and 0–6 cm: the receiver's reach ends 2 cm short of the giver's).
+            assert!(mg.distance(mr) < 0.06, "hands {} m apart", mg.distance(mr));
+            assert!(
+                grip.distance(mg) < 0.07 && grip.distance(mr) < 0.07,
+                "the box's grip {:.3} / {:.3} m from the hands",
+                grip.distance(mg),
+                grip.distance(mr)
+            );
+            hand_overs += 1;
+        }
+    }
+    assert_eq!(hand_overs, 5, "six carriers hand the box on five times");
+}
+
+/// Issue 19: Fig. 1's relay winds along a smooth spiral, not a nest of polygons. On the solved scene:
+/// the carriers' legs (where each holds its box: chord from pick-up to put-down) turn the same way
+/// every time, by at most 25° from one leg to the next (the polygon of 19 groups turned 36–64° at
+/// each group's end), and wind inwards over more than two and a half turns.
+#[test]
+fn the_spiral_relay_winds_smoothly_inwards() {
+    let path = scenes_dir().join("spiral-relay.json");
+    let loaded = Scene::load(&path).unwrap();
+    let edit = SceneEdit::new(&loaded, Options::default(), &path.display().to_string()).unwrap();
+    let paths = &edit.editor.result().paths;
+    let at = |k: usize, t: f64| {
+        let p = &paths[k];
+        let u = motion_core::reconstruct::frame_at_time(&p.times, t);
+        p.points[(u.round() as usize).min(p.points.len() - 1)]
+    };
+    let mut props: Vec<_> = loaded.scene.props.iter().collect();
+    props.sort_by(|a, b| a.name.cmp(&b.name));
+    let mut legs = Vec::new();
+    for p in props {
+        for a in &p.attachments {
+            let k = loaded.character_index(&a.characters[0]).unwrap();
+            legs.push(at(k, a.put_down) - at(k, a.pick_up));
+        }
+    }
+    assert_eq!(legs.len(), 76);
+    let turns: Vec<f64> = legs
+        .windows(2)
+        .map(|w| w[0].perp_dot(w[1]).atan2(w[0].dot(w[1])).to_degrees())
+        .collect();
+    let worst = turns.iter().map(|t| t.abs()).fold(0.0, f64::max);
+    let total: f64 = turns.iter().sum();
+    println!(
+        "76 legs: largest turn {worst:.1} deg, total {total:.0} deg ({:.2} turns)",
+        total / 360.0
+    );
+    assert!(worst < 25.0, "a leg turns {worst} deg from the one before");
+    let sign = total.signum();
+    assert!(
+        turns.iter().all(|t| t * sign > 0.0),
+        "the spiral turns one way"
+    );
+    assert!(total.abs() > 2.5 * 360.0, "winds {total} deg");
+}

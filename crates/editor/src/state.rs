@@ -2977,12 +2977,13 @@ mod tests {
                 .count()
         };
         let on_box = effectors(&s, "box");
+        // The six carriers (A to F) pass the box; the four who get in the way stay behind.
         s.apply(Command::Duplicate {
-            characters: vec![0, 1, 2, 3],
+            characters: vec![0, 1, 2, 3, 4, 5],
             offset: [6.0, 0.0],
         })
         .unwrap();
-        assert_eq!(s.scene.characters.len(), n + 4);
+        assert_eq!(s.scene.characters.len(), n + 6);
         assert_eq!(s.scene.scene.props.len(), props + 1);
         let copy = &s.scene.scene.props[props];
         assert_eq!(copy.name, "box 2");
@@ -2996,7 +2997,7 @@ mod tests {
             .iter()
             .flat_map(|a| a.characters.iter().map(String::as_str))
             .collect();
-        assert_eq!(carriers, ["A 2", "B 2", "C 2", "D 2"]);
+        assert_eq!(carriers, ["A 2", "B 2", "C 2", "D 2", "E 2", "F 2"]);
         assert_eq!(effectors(&s, "box 2"), on_box);
         // The copied box rides in the copied hands, 6 m over.
         let t = s.scene.scene.props[0].attachments[1].pick_up + 1.0;

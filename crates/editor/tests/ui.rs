@@ -127,6 +127,40 @@ fn play_advances_the_playhead_and_pause_stops_it() {
     assert!((h.state().state.playhead - t1).abs() < 1e-12);
 }
 
+/// Issue 17: playback ran slower than real time (5 s of wall clock played 1.6 s of the demo) because it
+/// advanced a fixed step per frame. It must follow the input clock: the same stretch of wall time plays
+/// the same stretch of scene time however many frames it is drawn in.
+#[test]
+fn playback_advances_by_wall_time_whatever_the_frame_rate() {
+    let mut played = Vec::new();
+    for (fps, frames) in [(4.0, 6), (20.0, 30)] {
+        let mut h = harness();
+        settle(&mut h);
+        let mut now = 100.0;
+        h.input_mut().time = Some(now);
+        h.step();
+        h.get_by_label("Play").click();
+        h.step(); // the click starts playback
+        h.step(); // the first frame playing reads the clock
+        let t0 = h.state().state.playhead;
+        assert!(h.state().state.playing);
+        for _ in 0..frames {
+            now += 1.0 / fps;
+            h.input_mut().time = Some(now);
+            h.step();
+        }
+        let t1 = h.state().state.playhead;
+        played.push(t1 - t0);
+    }
+    // 6 frames at 4 fps and 30 at 20 fps are both 1.5 s of wall time: 1.5 s of the scene at speed 1.
+    for p in &played {
+        assert!(
+            (p - 1.5).abs() < 1e-6,
+            "played {played:?} s in 1.5 s of wall time"
+        );
+    }
+}
+
 #[test]
 fn stretching_a_walk_in_the_viewport_inserts_steps_shown_on_its_timeline() {
     let path =
@@ -361,7 +395,11 @@ fn dragging_where_a_character_stands_still_takes_its_pinned_frame() {
     // a conflict, leaving the pin behind. It must take the frame that is already pinned.
     let path =
         std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/scenes/relay.json");
-    let state = EditorState::open(&path).unwrap();
+    let mut state = EditorState::open(&path).unwrap();
+    // This is about what a press picks; discrete editing after the drags (on the relay of ten, the
+    // second drag stretches A's walk against its handles enough to insert a step, which renumbers
+    // its frames) is tested on its own.
+    state.discrete = false;
     let pins = state.scene.scene.constraints.len();
     let mut h = harness_on(TroupeApp::new(state));
     settle(&mut h);

@@ -494,6 +494,15 @@ impl SceneBuilder {
         self.attachments.entry(prop.to_owned()).or_default().push(a);
     }
 
+    /// Like [`SceneBuilder::carry`], the prop riding with the carriers' roots (a box pushed along the
+    /// ground slides with the pusher instead of bobbing with the hands).
+    pub fn carry_by_root(&mut self, prop: &str, carriers: &[usize], pick_up: f64, put_down: f64) {
+        let names: Vec<String> = carriers.iter().map(|&k| self.name(k)).collect();
+        let a = json!({"characters": names, "pick_up": round(pick_up), "put_down": round(put_down),
+            "hold": "root"});
+        self.attachments.entry(prop.to_owned()).or_default().push(a);
+    }
+
     /// Adds a scripted drag of pin constraint `constraint`: `steps` targets moving it by `by` (x, z)
     /// metres in a straight line.
     pub fn script(
@@ -565,6 +574,7 @@ pub fn high_five(clips: &Path) -> Result<Scene, MotionError> {
     // Both slaps at the same moment.
     b.sync(c, fc, a, fa, 0.0);
     b.script(handle, [-1.2, -0.8], 24)?;
+    b.handles(10, 2.0);
     b.finish("high five: two pairs slap hands at the same moment", true)
 }
 
@@ -659,6 +669,10 @@ pub fn chair(clips: &Path) -> Result<Scene, MotionError> {
         Some([fr_grasp, fr_release]),
     )?;
     b.script(handle, [-1.5, 0.0], 24)?;
+    // No handles on the chair: the sitter is held in the left carrier's frame where the chair is set
+    // down, so a handle on the sitter's walk turns that frame under the scripted drag, and the chair
+    // between the carriers leaves their hands (0.23 m, measured); handles on the carriers pull the
+    // pair apart the same way. Its soft constraints are the carriers' variational side-by-side hold.
     b.finish("chair: two carry a chair, a third sits on it", true)
 }
 
@@ -742,63 +756,204 @@ pub fn adventure(clips: &Path) -> Result<Scene, MotionError> {
         }
     }
     b.script(handle, [-0.8, -1.0], 24)?;
+    b.handles(10, 2.0);
     b.finish(
         "adventure: dodge, push, stumble, shrink back, jump, duck",
         true,
     )
 }
 
-/// Carriers pick up boxes from a pile, carry them to a wall and set them down side by side (two rows of
-/// five, each box next to the previous one); ten characters.
+/// Where the stacking scene's three towers stand (x, metres; z = 0), 1.4 m apart.
+pub const STACK_TOWERS: [f64; 3] = [-1.4, 0.0, 1.4];
+
+/// Box stacking (Fig. 8, Table 1): ten characters build three towers of boxes, three boxes high. Two
+/// push a box each along the ground into place (the bases of the first two towers, pushed along +X);
+/// two carry a box between them side by side and set it down as the third base; three carriers come
+/// from behind the towers, pick a box up from the ground, carry it and set it on a base (a put-down
+/// reaching to a stack one box high); three come from the front and set theirs on top (reaching to a
+/// stack two boxes high). Table 1's stacking lists the same ten: pick up, carry, put down, push move,
+/// carry side.
+///
+/// Each box put on a tower is held where it is relative to the one who placed the box below it, at
+/// the put-downs (Eq. 1 and Eq. 2, hard), and put down a second later (hard synchronisation); the
+/// bases are held relative to the second pusher's put-down, the scripted drag's handle, so a drag
+/// moves the three towers as one. Every start is pinned where it is.
 pub fn stacking(clips: &Path) -> Result<Scene, MotionError> {
+    use std::f64::consts::{FRAC_PI_2, PI};
     let mut b = SceneBuilder::new(clips, "../clips");
-    let segs = [whole("pick_up"), whole("carry"), whole("put_down")];
+    let box_h = procedural::BOX_SIZE[1];
+    // Places a character so that the prop of its event lands at `target` with heading `heading`.
+    let place = |b: &SceneBuilder, clip: &str, event: &str, target: DVec3, heading: f64| {
+        let local = b
+            .event(clip, event)?
+            .prop
+            .ok_or_else(|| err(format!("event \"{event}\" of \"{clip}\" has no prop")))?;
+        let q = DQuat::from_rotation_y(heading);
+        let root = target - q * DVec3::new(local[0], 0.0, local[2]);
+        Ok::<Frame, MotionError>((DVec3::new(root.x, 0.0, root.z), heading))
+    };
+    // The bases. The second tower's, pushed first, is the handle.
+    let mut bases = [(0usize, 0usize); 3];
     let mut handle = 0;
-    let mut prev: Option<(usize, usize)> = None;
-    for k in 0..10 {
-        let row = k / 5;
-        let col = k % 5;
-        let x = -2.0 + 1.0 * col as f64;
-        let z = -6.0 - 1.2 * row as f64;
-        let c = b.add(&format!("S{k}"), &segs, [x, z], 0.0, 0.6 * k as f64)?;
-        let fg = b.frame(c, 0, "pick_up", "grasp")?;
-        let fr = b.frame(c, 2, "put_down", "release")?;
-        let at = b.prop_at(c, fg, "pick_up", "grasp")?;
-        let name = format!("box{k}");
-        let origin = DVec3::new(at.0.x, 0.0, at.0.z);
-        b.prop(&name, "box", procedural::BOX_SIZE, (origin, at.1));
-        b.carry(&name, &[c], b.time(c, fg), b.time(c, fr));
-        b.hands_on_prop(c, fg, "pick_up", "grasp", &name, origin, at.1, None)?;
-        let put = b.prop_at(c, fr, "put_down", "release")?;
-        b.hands_on_prop(c, fr, "put_down", "release", &name, put.0, put.1, None)?;
-        b.pin(c, 0, true);
-        if k == 0 {
-            // The handle is where the first box is set down: the wall follows it.
-            b.anchor_time(c, 0);
-            handle = b.pin(c, fr, true);
+    for (tag, tower, t) in [("push2", 1, 6.0), ("push1", 0, 8.0)] {
+        let target = DVec3::new(STACK_TOWERS[tower], 0.0, 0.0);
+        let at = place(&b, "push_box", "release", target, FRAC_PI_2)?;
+        let p = b.add_at_event(tag, &[whole("push_box")], 0, "release", at, t)?;
+        let (fc, fr) = (
+            b.frame(p, 0, "push_box", "contact")?,
+            b.frame(p, 0, "push_box", "release")?,
+        );
+        let name = format!("box{}", tower + 1);
+        let start = b.prop_at(p, fc, "push_box", "contact")?;
+        let origin = DVec3::new(start.0.x, 0.0, start.0.z);
+        b.prop(&name, "box", procedural::BOX_SIZE, (origin, start.1));
+        b.carry_by_root(&name, &[p], b.time(p, fc), b.time(p, fr));
+        b.hands_on_prop(p, fc, "push_box", "contact", &name, origin, start.1, None)?;
+        let put = b.prop_at(p, fr, "push_box", "release")?;
+        b.hands_on_prop(p, fr, "push_box", "release", &name, put.0, put.1, None)?;
+        b.pin(p, 0, true);
+        if tower == 1 {
+            b.anchor_time(p, 0);
+            handle = b.pin(p, fr, true);
+        } else {
+            let (q, fq) = bases[1];
+            b.meet_space(p, fr, q, fq, true);
+            b.sync(p, fr, q, fq, 2.0);
         }
-        // Each put-down beside the previous carrier's (Eq. 1), in the row order.
-        if let Some((p, fp)) = prev {
-            if col > 0 {
-                b.meet_space(c, fr, p, fp, true);
-            }
-            b.sync(c, fr, p, fp, 0.6);
-        }
-        prev = Some((c, fr));
+        bases[tower] = (p, fr);
     }
-    b.script(handle, [0.0, -1.5], 24)?;
-    b.finish("stacking: ten carriers build a wall of boxes", true)
+    // The third base, carried side by side (the box between the two, each by the inner hand).
+    {
+        let target = DVec3::new(STACK_TOWERS[2], 0.0, 0.0);
+        let at = place(&b, "carry_box_side_left", "release", target, 0.0)?;
+        let l = b.add_at_event(
+            "side1",
+            &[whole("carry_box_side_left")],
+            0,
+            "release",
+            at,
+            8.0,
+        )?;
+        let (flg, flr) = (
+            b.frame(l, 0, "carry_box_side_left", "grasp")?,
+            b.frame(l, 0, "carry_box_side_left", "release")?,
+        );
+        let partner = b
+            .event("carry_box_side_left", "grasp")?
+            .partner
+            .ok_or_else(|| err("no partner in carry_box_side_left"))?;
+        let at = b.ahead(l, flg, partner.offset, 0.0);
+        let r = b.add_at_event(
+            "side2",
+            &[whole("carry_box_side_right")],
+            0,
+            "grasp",
+            at,
+            b.time(l, flg),
+        )?;
+        let (frg, frr) = (
+            b.frame(r, 0, "carry_box_side_right", "grasp")?,
+            b.frame(r, 0, "carry_box_side_right", "release")?,
+        );
+        let start = b.prop_at(l, flg, "carry_box_side_left", "grasp")?;
+        let origin = DVec3::new(start.0.x, 0.0, start.0.z);
+        b.prop("box3", "box", procedural::BOX_SIZE, (origin, start.1));
+        b.carry("box3", &[l, r], b.time(l, flg), b.time(l, flr));
+        for (k, clip, f0, f1) in [
+            (l, "carry_box_side_left", flg, flr),
+            (r, "carry_box_side_right", frg, frr),
+        ] {
+            b.hands_on_prop(
+                k,
+                f0,
+                clip,
+                "grasp",
+                "box3",
+                origin,
+                start.1,
+                Some([f0, f1]),
+            )?;
+        }
+        // The second carrier is held by the first where they take the box (pinning its start too
+        // would make the two stationary stretches' rows redundant).
+        b.pin(l, 0, true);
+        b.meet(r, frg, l, flg);
+        b.meet(r, frr, l, flr);
+        b.keep_beside(r, [frg, frr], l, flg);
+        let (q, fq) = bases[1];
+        b.meet_space(l, flr, q, fq, true);
+        b.sync(l, flr, q, fq, 2.0);
+        bases[2] = (l, flr);
+    }
+    // The second and third rows: carriers from behind (facing −Z) reach to one box, from the front
+    // (facing +Z) to two.
+    let mut below = bases;
+    for (row, clip, heading, t0) in [
+        (1usize, "put_down_on_one", PI, 10.0),
+        (2, "put_down_on_two", 0.0, 13.5),
+    ] {
+        for (tower, x) in STACK_TOWERS.into_iter().enumerate() {
+            let target = DVec3::new(x, row as f64 * box_h, 0.0);
+            let at = place(&b, clip, "release", target, heading)?;
+            let segs = [
+                whole("pick_up"),
+                whole("carry"),
+                whole("carry"),
+                whole(clip),
+            ];
+            let tag = format!("row{}_{}", row + 1, tower + 1);
+            let time = t0 + tower as f64;
+            let c = b.add_at_event(&tag, &segs, 3, "release", at, time)?;
+            let fg = b.frame(c, 0, "pick_up", "grasp")?;
+            let fr = b.frame(c, 3, clip, "release")?;
+            let name = format!("box{}", 4 + 3 * (row - 1) + tower);
+            let pick = b.prop_at(c, fg, "pick_up", "grasp")?;
+            let origin = DVec3::new(pick.0.x, 0.0, pick.0.z);
+            b.prop(&name, "box", procedural::BOX_SIZE, (origin, pick.1));
+            b.carry(&name, &[c], b.time(c, fg), b.time(c, fr));
+            b.hands_on_prop(c, fg, "pick_up", "grasp", &name, origin, pick.1, None)?;
+            let put = b.prop_at(c, fr, clip, "release")?;
+            b.hands_on_prop(c, fr, clip, "release", &name, put.0, put.1, None)?;
+            b.pin(c, 0, true);
+            let (q, fq) = below[tower];
+            b.meet_space(c, fr, q, fq, true);
+            b.face(c, fr, q, fq);
+            let dt = time - b.time(q, fq);
+            b.sync(c, fr, q, fq, dt);
+            below[tower] = (c, fr);
+        }
+    }
+    b.script(handle, [-0.8, 0.4], 24)?;
+    b.handles(10, 2.0);
+    b.finish(
+        "stacking: ten characters push, carry and stack boxes into three towers",
+        true,
+    )
 }
 
-/// Adds one relay group (four members passing a box: the first picks it up, the last puts it down) with
-/// its first member's root at `start` at scene time `t0`; returns the members and the box name.
+/// Adds one relay group (`carriers` members passing a box: the first picks it up, the last puts it
+/// down) with its first member's root at `start` at scene time `t0`; returns the members.
+///
+/// `turn(builder, giver, frame)` gives the angle (radians, positive to the left) by which each
+/// receiver's way turns from its giver's: the receiver stands turned by it about the box the two hold
+/// (so both pairs of hands stay on the box), and since it turns round with the box before it walks, its
+/// leg of the relay is turned by the same angle. A straight relay returns 0.
 fn relay_group(
     b: &mut SceneBuilder,
     tag: &str,
     start: [f64; 2],
     heading_deg: f64,
     t0: f64,
+    carriers: usize,
+    turn: &mut dyn FnMut(&SceneBuilder, usize, usize) -> f64,
 ) -> Result<Vec<usize>, MotionError> {
+    const NAMES: [&str; 8] = ["A", "B", "C", "D", "E", "F", "G", "H"];
+    if !(2..=NAMES.len()).contains(&carriers) {
+        return Err(err(format!(
+            "a relay group has 2 to {} carriers, not {carriers}",
+            NAMES.len()
+        )));
+    }
     let give = b.event("relay", "give")?.clone();
     let recv_frame = b.event("relay", "receive")?.frame;
     let stop = give.frame - 24;
@@ -828,10 +983,9 @@ fn relay_group(
     let mut members = vec![a];
     let mut give_frame = b.frame(a, 1, "relay", "give")?;
     let mut picked = b.time(a, fg);
-    for (i, m) in ["B", "C", "D"].iter().enumerate() {
+    for (i, m) in NAMES[1..carriers].iter().enumerate() {
         let prev = members[members.len() - 1];
-        let at = b.ahead(prev, give_frame, partner.offset, partner.heading_deg);
-        let last = i == 2;
+        let last = i + 2 == carriers;
         let segs_mid = [whole("relay")];
         let segs_last = [
             Seg {
@@ -842,13 +996,22 @@ fn relay_group(
             whole("put_down"),
         ];
         let segs: &[Seg<'_>] = if last { &segs_last } else { &segs_mid };
+        // The box where the giver holds it out; the receiver faces the giver across it, turned about
+        // the box by the relay's turn here.
+        let held = b.prop_at(prev, give_frame, "relay", "give")?;
+        let facing = b.ahead(prev, give_frame, partner.offset, partner.heading_deg);
+        let delta = turn(b, prev, give_frame);
+        let centre = DVec3::new(held.0.x, 0.0, held.0.z);
+        let at = (
+            centre + DQuat::from_rotation_y(delta) * (facing.0 - centre),
+            facing.1 + delta,
+        );
         let t = b.time(prev, give_frame);
         let k = b.add_at_event(&format!("{tag}{m}"), segs, 0, "receive", at, t)?;
         let fr = b.frame(k, 0, "relay", "receive")?;
         b.meet(k, fr, prev, give_frame);
         b.face(k, fr, prev, give_frame);
-        // The box where the giver holds it out; both pairs of hands on it.
-        let held = b.prop_at(prev, give_frame, "relay", "give")?;
+        // Both pairs of hands on the box.
         b.hands_on_prop(
             prev, give_frame, "relay", "give", &name, held.0, held.1, None,
         )?;
@@ -862,7 +1025,7 @@ fn relay_group(
             b.frame(k, 0, "relay", "give")?
         };
     }
-    let d = members[3];
+    let d = members[members.len() - 1];
     let put = b.prop_at(d, give_frame, "put_down", "release")?;
     b.hands_on_prop(
         d, give_frame, "put_down", "release", &name, put.0, put.1, None,
@@ -871,82 +1034,230 @@ fn relay_group(
     Ok(members)
 }
 
-/// A relay group of four passing a box, and two bystanders in the way (one waves, one stands).
+/// The frame of character `k` in `range` whose root is nearest the point a fraction `u` of the way
+/// from its root at the range's first frame to its root at the last (a point along a straight leg).
+fn along(b: &SceneBuilder, k: usize, range: [usize; 2], u: f64) -> usize {
+    let (p0, p1) = (b.root(k, range[0]).0, b.root(k, range[1]).0);
+    let target = p0.lerp(p1, u);
+    (range[0]..=range[1])
+        .min_by(|&i, &j| {
+            b.root(k, i)
+                .0
+                .distance(target)
+                .total_cmp(&b.root(k, j).0.distance(target))
+        })
+        .unwrap_or(range[0])
+}
+
+/// Character `k`'s relay leg: from where it holds the box first (grasp or receive) to where it lets
+/// go (give or release).
+fn relay_leg(
+    b: &SceneBuilder,
+    k: usize,
+    first: bool,
+    last: bool,
+) -> Result<[usize; 2], MotionError> {
+    let from = if first {
+        b.frame(k, 0, "pick_up", "grasp")?
+    } else {
+        b.frame(k, 0, "relay", "receive")?
+    };
+    let to = match (first, last) {
+        (true, _) => b.frame(k, 1, "relay", "give")?,
+        (false, true) => b.frame(k, 1, "put_down", "release")?,
+        (false, false) => b.frame(k, 0, "relay", "give")?,
+    };
+    Ok([from, to])
+}
+
+/// The box relay of Fig. 8 and Table 1: six carriers pass a box along (the first picks it up, each
+/// turns round with it, walks 3.4 m and hands it to the next, who faces it; the last sets it down),
+/// and four get in the way — a side-stepper crosses just behind the second and the fourth carrier, a
+/// jumper leaps across the way just behind the third and the fifth (ten characters, as Table 1's relay
+/// lists: relay box 1–6, side step 1–2, jump 1–2). Seen as the paper's groups of four, each pair of
+/// carriers has its pair of trouble-makers.
 pub fn relay(clips: &Path) -> Result<Scene, MotionError> {
     let mut b = SceneBuilder::new(clips, "../clips");
-    let members = relay_group(&mut b, "", [0.0, 0.0], 0.0, 0.0)?;
+    let members = relay_group(&mut b, "", [0.0, 0.0], 0.0, 0.0, 6, &mut |_, _, _| 0.0)?;
     // The first carrier's start holds; the handle is the first hand-over, which the others follow.
     b.pin(members[0], 0, true);
     b.anchor_time(members[0], 0);
     let first_give = b.frame(members[0], 1, "relay", "give")?;
     let handle = b.pin(members[0], first_give, true);
-    let mid = b.frames(members[1]) / 2;
-    let at = b.ahead(members[1], mid, [0.0, 1.6], 90.0);
-    let w = b.add(
-        "wave",
-        &[whole("wave")],
-        [at.0.x, at.0.z],
-        at.1.to_degrees(),
-        0.0,
-    )?;
-    b.meet_space(w, 40, members[1], mid, true);
-    let at = b.ahead(members[2], mid, [0.0, -1.6], -90.0);
-    let i = b.add(
-        "idle",
-        &[whole("idle")],
-        [at.0.x, at.0.z],
-        at.1.to_degrees(),
-        0.0,
-    )?;
-    b.meet_space(i, 60, members[2], mid, true);
+    let n = members.len();
+    let legs: Vec<[usize; 2]> = (0..n)
+        .map(|i| relay_leg(&b, members[i], i == 0, i + 1 == n))
+        .collect::<Result<_, _>>()?;
+    // The side-steppers: facing the way the relay comes from, 0.75 m to the side of a leg's middle,
+    // stepping across it (three 0.4 m side steps) just after the carrier has passed.
+    let step_cross = (2.5 * b.fps).round() as usize;
+    for (tag, i, side) in [("step1", 1, 1.0), ("step2", 3, -1.0)] {
+        let k = members[i];
+        let mid = along(&b, k, legs[i], 0.5);
+        let passed = along(&b, k, legs[i], 0.8);
+        let clip = if side > 0.0 {
+            "side_step_right"
+        } else {
+            "side_step_left"
+        };
+        // At the crossing frame the stepper is 0.5 m into its 1.2 m, so it starts 0.5 m + 0.25 m out.
+        let at = b.ahead(k, mid, [0.0, 0.25 * side], 180.0);
+        let s = b.add_at_frame(tag, &[whole(clip)], step_cross, at, b.time(k, passed))?;
+        b.meet(s, step_cross, k, passed);
+    }
+    // The jumpers: facing across a leg 0.55 m to its side, landing 0.25 m beyond it just after the
+    // carrier has passed.
+    for (tag, i, side) in [("jump1", 2, 1.0), ("jump2", 4, -1.0)] {
+        let k = members[i];
+        let mid = along(&b, k, legs[i], 0.4);
+        let passed = along(&b, k, legs[i], 0.75);
+        let at = b.ahead(k, mid, [0.0, -0.25 * side], -90.0 * side);
+        let j = b.add_at_event(tag, &[whole("jump")], 0, "land", at, b.time(k, passed))?;
+        let fj = b.frame(j, 0, "jump", "land")?;
+        b.meet(j, fj, k, passed);
+    }
     b.script(handle, [1.0, -1.0], 24)?;
-    b.finish("relay: four pass a box along, two stand in the way", true)
+    b.handles(10, 2.0);
+    b.finish(
+        "relay: six pass a box along, four get in the way (side steps and jumps)",
+        true,
+    )
 }
 
-/// The spiral relay of Fig. 1: the relay group duplicated 19 times with its box and constraints, each
-/// copy starting where the previous one set its box down, turned a little more each time (a spiral); two
-/// bystanders at the centre: 78 characters.
+/// Turns of the spiral relay, as the curvature of an Archimedean spiral walked inwards: at arc length
+/// `s` from its outer end its radius is `r(s) = sqrt(r0² − d·s/π)` (from dr/dθ = −d/2π and
+/// ds = r dθ, for a spiral whose turns are `d` apart), and a straight stretch of length `Δs` ending at
+/// `s` is followed by a turn of `Δs / r(s)`.
+#[derive(Clone, Debug)]
+struct SpiralTurns {
+    r0: f64,
+    spacing: f64,
+    s: f64,
+    last: Option<DVec3>,
+}
+
+impl SpiralTurns {
+    /// A spiral whose radius is `r_end` after `length` metres, its turns `spacing` apart.
+    fn new(length: f64, r_end: f64, spacing: f64) -> Self {
+        Self {
+            r0: (r_end * r_end + spacing * length / std::f64::consts::PI).sqrt(),
+            spacing,
+            s: 0.0,
+            last: None,
+        }
+    }
+
+    fn radius(&self, s: f64) -> f64 {
+        (self.r0 * self.r0 - self.spacing * s / std::f64::consts::PI)
+            .max(1.0)
+            .sqrt()
+    }
+
+    /// The turn at a corner at `p` (radians, to the left).
+    fn turn_at(&mut self, p: DVec3) -> f64 {
+        let ds = self.last.map_or(0.0, |q| q.distance(p));
+        self.last = Some(p);
+        self.s += ds;
+        ds / self.radius(self.s)
+    }
+}
+
+/// The spiral relay of Fig. 1: 19 relay groups of four carriers, each with its box and constraints,
+/// laid along a smooth inward spiral, and two bystanders at its centre: 78 characters.
 ///
-/// Procedure: group `g`'s first member starts 1.2 m beyond the spot where group `g − 1` put its box down,
-/// facing back towards it (it turns round with its box, as every member does) and turned left by
-/// `36° + 1.5° · g`, so the relay winds inwards; it starts `0.8 s` later.
-/// Its first frame is held where it stands relative to the previous group's last member as that one
-/// takes its box (Eq. 1, hard), so the copies form one chain; the first group's start is pinned hard,
-/// and its first hand-over is the scripted drag's handle.
+/// Procedure: the groups are chained as one long relay — group `g`'s first member starts 1.2 m beyond
+/// the spot where group `g − 1` set its box down, facing back towards it (it turns round with its box,
+/// as every member does), 0.8 s later. The chain follows an Archimedean spiral walked inwards, its
+/// turns 4 m apart and its inner end 11 m from the centre ([`SpiralTurns`]): at every hand-over the
+/// receiver stands turned about the box by the spiral's turn over the stretch since the last corner,
+/// and so does the next group's first member at the group's end. Each carrier's straight walk is then
+/// bent onto the spiral's arc by soft pins (weight 10) every 0.4 of a metre of its leg — the handles an
+/// animator drags to shape the spiral, as the paper did — which the solve meets as it opens the scene.
+/// Group `g`'s first frame is held relative to the previous group's last member where that one takes
+/// its box (Eq. 1, hard), so the copies form one chain that follows a drag; the first group's start is
+/// pinned hard and its first hand-over is the scripted drag's handle.
 pub fn spiral_relay(clips: &Path) -> Result<Scene, MotionError> {
+    // The chain's length along its corners, measured on a straight build (the corners' spacing does
+    // not depend on the turns), sets the spiral's outer radius.
+    let mut straight = SpiralTurns::new(0.0, 7.0, 0.0);
+    let length = spiral_chain(clips, &mut straight, 0.0)?.1.s;
+    let mut turns = SpiralTurns::new(length, 11.0, 4.0);
+    Ok(spiral_chain(clips, &mut turns, 1.0)?.0)
+}
+
+/// Builds the spiral relay with the corners' turns from `turns` scaled by `bend` (0: straight).
+fn spiral_chain(
+    clips: &Path,
+    turns: &mut SpiralTurns,
+    bend: f64,
+) -> Result<(Scene, SpiralTurns), MotionError> {
     let mut b = SceneBuilder::new(clips, "../clips");
     let mut groups: Vec<Vec<usize>> = Vec::new();
     let mut start = ([0.0, 0.0], 0.0);
+    let cell = std::cell::RefCell::new(std::mem::replace(turns, SpiralTurns::new(0.0, 1.0, 0.0)));
+    // The radius at each carrier's leg, for bending it.
+    let mut radii: Vec<(usize, f64)> = Vec::new();
     for g in 0..19 {
+        let mut turn = |b: &SceneBuilder, k: usize, f: usize| {
+            let mut t = cell.borrow_mut();
+            let a = t.turn_at(b.root(k, f).0);
+            radii.push((k, t.radius(t.s)));
+            bend * a
+        };
         let members = relay_group(
             &mut b,
             &format!("g{g:02}"),
             start.0,
             start.1,
             0.8 * g as f64,
+            4,
+            &mut turn,
         )?;
         let d = members[3];
         let last = b.frames(d) - 1;
+        let (p, _) = b.root(d, last);
+        let turn = {
+            let mut t = cell.borrow_mut();
+            let a = t.turn_at(p);
+            radii.push((d, t.radius(t.s)));
+            bend * a
+        };
         if let Some(prev) = groups.last() {
             // Held where it stands relative to the previous group's last member as that one takes its
-            // box (Eq. 1, hard, as Fig. 1 is built): the copies form one chain of 18 hard links
-            // through stationary stretches.
+            // box (Eq. 1, hard, as Fig. 1 is built): the copies form one chain.
             let pd = prev[3];
             let fr = b.frame(pd, 0, "relay", "receive")?;
             b.meet_space(members[0], 0, pd, fr, true);
         }
-        // The next group picks its box up facing back along the way (its first member turns round
-        // with the box, as every member does), turned a little more each time: a spiral winding in.
-        let turn = 36.0 + 1.5 * g as f64;
-        let next = b.ahead(d, last, [1.2, 0.0], 180.0 + turn);
+        // The next group picks its box up facing back along the way, turned by the spiral's turn.
+        let next = b.ahead(d, last, [1.2, 0.0], 180.0 + turn.to_degrees());
         start = ([next.0.x, next.0.z], next.1.to_degrees());
         groups.push(members);
+    }
+    let turns_out = cell.into_inner();
+    if bend > 0.0 {
+        // Bend every carrier's straight leg onto the arc of the spiral's radius there: the arc through
+        // the leg's ends lies `L² u (1 − u) / 2r` to the outside of the chord at the fraction `u`.
+        for members in &groups {
+            for (i, &k) in members.iter().enumerate() {
+                let leg = relay_leg(&b, k, i == 0, i == 3)?;
+                let r = radii
+                    .iter()
+                    .find(|(m, _)| *m == k)
+                    .map_or(f64::INFINITY, |(_, r)| *r);
+                b.bend_leg(k, leg, r, 10.0);
+            }
+        }
     }
     b.pin(groups[0][0], 0, true);
     b.anchor_time(groups[0][0], 0);
     let first_give = b.frame(groups[0][0], 1, "relay", "give")?;
     let handle = b.pin(groups[0][0], first_give, true);
-    let centre = b.root(groups[9][0], 0).0;
+    // Two bystanders at the spiral's centre.
+    // The spiral's centre: the centre of curvature at its inner end (to the left of the last carrier).
+    let last = groups[18][3];
+    let (p, psi) = b.root(last, b.frames(last) - 1);
+    let centre = p + DQuat::from_rotation_y(psi) * DVec3::X * turns_out.radius(turns_out.s);
     let w1 = b.add(
         "watcher1",
         &[whole("wave")],
@@ -965,10 +1276,128 @@ pub fn spiral_relay(clips: &Path) -> Result<Scene, MotionError> {
     b.pin(w1, 0, true);
     b.pin(w2, 0, true);
     b.script(handle, [-1.2, -0.8], 24)?;
-    b.finish(
+    let scene = b.finish(
         "spiral relay: 19 relay groups along a spiral (78 characters)",
         false,
-    )
+    )?;
+    Ok((scene, turns_out))
+}
+
+impl SceneBuilder {
+    /// Bends character `k`'s straight leg over frames `leg` onto an arc of radius `r` turning left:
+    /// soft pins (weight `weight`) about every 0.4 m of the leg, each `L² u (1 − u) / 2r` to the right
+    /// of the chord at the fraction `u` (the arc through the leg's ends; `L` its length).
+    pub fn bend_leg(&mut self, k: usize, leg: [usize; 2], r: f64, weight: f64) {
+        let (p0, p1) = (self.root(k, leg[0]).0, self.root(k, leg[1]).0);
+        let l = p0.distance(p1);
+        if l < 0.5 || !r.is_finite() {
+            return;
+        }
+        let chord = (p1 - p0) / l;
+        let right = -(DQuat::from_rotation_y(std::f64::consts::FRAC_PI_2) * chord);
+        let n = ((l / 0.4).round() as usize).max(2);
+        let mut used = Vec::new();
+        for i in 1..=n {
+            let u = i as f64 / (n + 1) as f64;
+            let f = along(self, k, leg, u);
+            if used.contains(&f) {
+                continue;
+            }
+            used.push(f);
+            let (p, _) = self.root(k, f);
+            let v = ((p - p0).dot(chord) / l).clamp(0.0, 1.0);
+            let q = p + right * (l * l * v * (1.0 - v) / (2.0 * r));
+            self.constraints
+                .push(json!({"type": "pin_position", "character": self.name(k),
+                "frame": f, "target": [round(q.x), round(q.z)], "hard": false, "weight": weight}));
+        }
+    }
+
+    /// The animator's path handles, as the paper's scenes carry them (about ten soft user constraints
+    /// per character, Table 1): for every character, soft pins (weight `weight`) at its root where it
+    /// is, at evenly spaced frames more than a second from any constraint on it, until it has
+    /// `per_character` soft path constraints (fewer where its free stretches are short).
+    pub fn handles(&mut self, per_character: usize, weight: f64) {
+        for k in 0..self.chars.len() {
+            let name = self.name(k);
+            // Two who carry one prop between them, held side by side over the carry (a variational
+            // relative constraint), get none: a handle on one's walk pulls the pair apart under a
+            // sideways drag and the prop leaves their hands (0.1–0.25 m, measured on the chair).
+            let paired = self.constraints.iter().any(|c| {
+                c["frames"].is_array()
+                    && c["type"] == "relative_position"
+                    && (c["character"] == name.as_str() || c["other"] == name.as_str())
+            });
+            if paired {
+                continue;
+            }
+            // Counted as Table 1 counts: a soft constraint over a range as its samples every tenth
+            // frame.
+            let soft: usize = self
+                .constraints
+                .iter()
+                .filter(|c| {
+                    c["character"] == name.as_str()
+                        && c["hard"] == false
+                        && c["type"] != "end_effector"
+                })
+                .map(|c| match c["frames"].as_array().map(Vec::as_slice) {
+                    Some([a, b]) => {
+                        let (a, b) = (a.as_u64().unwrap_or(0), b.as_u64().unwrap_or(0));
+                        usize::try_from(b.abs_diff(a).div_ceil(10) + 1).unwrap_or(1)
+                    }
+                    _ => 1,
+                })
+                .sum();
+            // Not within a second of a constrained instant of the character, nor where it stands at a
+            // constrained instant's spot (the same stationary stretch): a handle beside a hard pin or
+            // a meeting would only fight it (a stationary stretch is rigid), so the handles sit on the
+            // free stretches an animator shapes.
+            let near = self.fps.round() as usize;
+            let busy: Vec<usize> = self
+                .constraints
+                .iter()
+                .filter(|c| c["type"] != "end_effector")
+                .filter_map(|c| {
+                    if c["character"] == name.as_str() {
+                        c["frame"].as_u64()
+                    } else if c["other"] == name.as_str() {
+                        c["other_frame"].as_u64()
+                    } else {
+                        None
+                    }
+                })
+                .filter_map(|f| usize::try_from(f).ok())
+                .collect();
+            // And not over a stretch held relative to a partner (a variational constraint): the
+            // partner shapes it.
+            let held: Vec<[u64; 2]> = self
+                .constraints
+                .iter()
+                .filter(|c| c["type"] != "end_effector" && c["character"] == name.as_str())
+                .filter_map(|c| {
+                    let r = c["frames"].as_array()?;
+                    Some([r.first()?.as_u64()?, r.get(1)?.as_u64()?])
+                })
+                .collect();
+            let free: Vec<usize> = (0..self.frames(k))
+                .filter(|&f| !held.iter().any(|[a, b]| (*a..=*b).contains(&(f as u64))))
+                .filter(|&f| {
+                    busy.iter().all(|&g| {
+                        f.abs_diff(g) > near && self.root(k, f).0.distance(self.root(k, g).0) > 0.1
+                    })
+                })
+                .collect();
+            let want = per_character.saturating_sub(soft).min(free.len());
+            for i in 0..want {
+                // Evenly spaced over the free frames.
+                let f = free[((2 * i + 1) * free.len() / (2 * want)).min(free.len() - 1)];
+                let (p, _) = self.root(k, f);
+                self.constraints.push(json!({"type": "pin_position", "character": name,
+                    "frame": f, "target": [round(p.x), round(p.z)], "hard": false, "weight": weight}));
+            }
+        }
+    }
 }
 
 impl SceneBuilder {

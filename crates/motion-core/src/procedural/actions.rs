@@ -408,6 +408,9 @@ enum PropAt {
     FromHand(&'static str, [f64; 3], [f64; 3]),
     /// On the ground under a joint, offset `(x, z)` from it in the ground frame.
     UnderJoint(&'static str, [f64; 2], [f64; 3]),
+    /// A box pushed by both hands on its back edge: its base centre on the ground, `ahead` metres in
+    /// front of the hands' midpoint.
+    AheadOfHands(f64),
 }
 
 #[derive(Clone, Debug)]
@@ -474,6 +477,13 @@ fn annotate_events(name: &str, clip: &Clip, specs: &[EventSpec]) -> ClipAnnotati
                 Some(PropAt::FromHand(hand, offset, size)) => {
                     (at(hand).map(|h| h - DVec3::from_array(offset)), Some(size))
                 }
+                Some(PropAt::AheadOfHands(ahead)) => match (at("LeftHand"), at("RightHand")) {
+                    (Some(l), Some(r)) => {
+                        let m = 0.5 * (l + r);
+                        (Some(DVec3::new(m.x, 0.0, m.z + ahead)), Some(BOX_SIZE))
+                    }
+                    _ => (None, None),
+                },
                 Some(PropAt::UnderJoint(joint, d, size)) => (
                     at(joint).map(|j| DVec3::new(j.x + d[0], 0.0, j.z + d[1])),
                     Some(size),
@@ -554,6 +564,91 @@ fn put_down() -> (Plan, Vec<EventSpec>) {
             (3.3, 0.0, LOW),
         ],
         event("release", EventKind::Release, 2.1, HANDS),
+    )
+}
+
+/// Setting a held box down on top of a stack whose top is `height` metres up, 0.5 m ahead (release at
+/// 2.1 s), and standing up; 4.5 s. The crouch and lean are [`put_down`]'s scaled by how far below the
+/// carrying height the box goes (none at all for a stack two boxes high); the trunk leans a little
+/// more for the forward reach.
+fn put_down_on(height: f64) -> (Plan, Vec<EventSpec>) {
+    let k = (1.0 - height / (CARRY[1] - GRIP)).clamp(0.0, 1.0);
+    let grip = [GROUND_GRIP[0], GRIP + height, GROUND_GRIP[2]];
+    let feet = Planner::stand(DVec3::ZERO, 0.0, f64::INFINITY).finish();
+    let (crouch, shift, lean) = (-0.54 * k, -0.16 * k, 1.2 * k + 0.15 * (1.0 - k));
+    let actions = Actions {
+        crouch: curve(&[(0.8, 0.0), (1.8, crouch), (2.3, crouch), (3.4, 0.0)]),
+        shift: curve(&[(0.8, 0.0), (1.8, shift), (2.3, shift), (3.4, 0.0)]),
+        lean: curve(&[(0.8, 0.0), (1.8, lean), (2.3, lean), (3.4, 0.0)]),
+        reach: both_hands(&[
+            (0.8, 1.0, CARRY),
+            (1.8, 1.0, grip),
+            (2.2, 1.0, grip),
+            (3.3, 0.0, LOW),
+        ]),
+        ..Actions::default()
+    };
+    (
+        plan(feet, WALK_STYLE, 4.5, actions),
+        vec![with_prop(
+            event("release", EventKind::Release, 2.1, HANDS),
+            PropAt::BetweenHands,
+        )],
+    )
+}
+
+/// Where the hands push a box: on its back edge, at its top.
+const PUSH_HANDS: [f64; 3] = [0.14, 0.42, 0.52];
+
+/// Pushing a box along the ground: standing behind it, bending to put both hands on its back edge
+/// (`contact` at 1.2 s), walking it 1.6 m ahead bent over in short slow steps, letting go (`release`)
+/// and stepping back upright; about 7 s. The box rides with the pusher's root (its attachment holds by
+/// the root), so it slides on the ground instead of bobbing with the hands.
+fn push_box() -> (Plan, Vec<EventSpec>) {
+    let contact = 1.2;
+    let mut planner = Planner::stand(DVec3::ZERO, 0.0, contact + 0.3);
+    planner.walk_timed(&[0.25, 0.35, 0.35, 0.35, 0.3], 0, 0.0, 0.45, 0.2);
+    let stop = planner.time;
+    let release = stop + 0.3;
+    planner.time = release + 0.4;
+    planner.walk(&[-0.3, -0.25], 1, 0.0);
+    let end = planner.time;
+    let (crouch, lean) = (-0.38, 1.05);
+    let actions = Actions {
+        reach: both_hands(&[
+            (0.3, 0.0, LOW),
+            (contact, 1.0, PUSH_HANDS),
+            (release, 1.0, PUSH_HANDS),
+            (release + 0.7, 0.0, LOW),
+        ]),
+        crouch: curve(&[
+            (0.3, 0.0),
+            (contact, crouch),
+            (release, crouch),
+            (release + 0.9, 0.0),
+        ]),
+        lean: curve(&[
+            (0.3, 0.0),
+            (contact, lean),
+            (release, lean),
+            (release + 0.9, 0.0),
+        ]),
+        ..Actions::default()
+    };
+    let ahead = 0.5 * BOX_SIZE[2] + 0.01;
+    let events = vec![
+        with_prop(
+            event("contact", EventKind::Push, contact, HANDS),
+            PropAt::AheadOfHands(ahead),
+        ),
+        with_prop(
+            event("release", EventKind::Release, release, HANDS),
+            PropAt::AheadOfHands(ahead),
+        ),
+    ];
+    (
+        plan(planner.finish(), WALK_STYLE, end + 1.0, actions),
+        events,
     )
 }
 
@@ -967,6 +1062,27 @@ fn sit_down() -> (Plan, Vec<EventSpec>) {
 /// right), bending to take it by the seat with the inner hand (1.3 s), lifting it, walking 4 m along +Z
 /// side by side with the partner, setting it down (release) and straightening; about 9 s.
 fn carry_chair(chair_on_right: bool) -> (Plan, Vec<EventSpec>) {
+    carry_beside(chair_on_right, Beside::Chair)
+}
+
+/// What two carriers carry between them, each by one hand.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Beside {
+    /// The chair, by the seat's outer edge.
+    Chair,
+    /// A box ([`BOX_SIZE`]), by the top of its side face.
+    Box,
+}
+
+/// Carrying a box with a partner, side by side as [`carry_chair`] carries the chair: the box between
+/// the two, each holding the top of one side face with the inner hand; about 9 s.
+fn carry_box_side(box_on_right: bool) -> (Plan, Vec<EventSpec>) {
+    carry_beside(box_on_right, Beside::Box)
+}
+
+/// The clip of [`carry_chair`] and [`carry_box_side`]: the prop's centre `CHAIR_SIDE` to the carrier's
+/// side (`on_right`: to its right).
+fn carry_beside(chair_on_right: bool, what: Beside) -> (Plan, Vec<EventSpec>) {
     let hand_side = usize::from(chair_on_right);
     let sign = side_sign(hand_side);
     let grasp = 1.3;
@@ -978,10 +1094,15 @@ fn carry_chair(chair_on_right: bool) -> (Plan, Vec<EventSpec>) {
     );
     let stop = planner.time;
     let release = stop + 0.9;
-    // The hand holds the seat's outer edge; the chair's centre is `CHAIR_SIDE` to that side.
-    let edge = CHAIR_SIDE - 0.5 * CHAIR_SIZE[0] + 0.03;
-    let low = [edge * sign, SEAT_HEIGHT + 0.02, 0.0];
-    let lifted = [edge * sign, SEAT_HEIGHT + 0.32, 0.0];
+    // The hand holds the seat's outer edge (or the box's side face, just outside it); the prop's
+    // centre is `CHAIR_SIDE` to that side.
+    let (size, inset, grip_height, dip, tilt) = match what {
+        Beside::Chair => (CHAIR_SIZE, 0.03, SEAT_HEIGHT + 0.02, -0.16, 0.12),
+        Beside::Box => (BOX_SIZE, -0.02, BOX_SIZE[1] + 0.02, -0.52, 0.42),
+    };
+    let edge = CHAIR_SIDE - 0.5 * size[0] + inset;
+    let low = [edge * sign, grip_height, 0.0];
+    let lifted = [edge * sign, grip_height + 0.30, 0.0];
     let pole = [0.8 * sign, -0.2, -0.5];
     let rest = [0.2 * sign, 0.62, 0.1];
     let hand = ReachTrack::new(&[
@@ -999,19 +1120,19 @@ fn carry_chair(chair_on_right: bool) -> (Plan, Vec<EventSpec>) {
     let actions = Actions {
         crouch: curve(&[
             (0.4, 0.0),
-            (grasp, -0.16),
-            (grasp + 0.2, -0.16),
+            (grasp, dip),
+            (grasp + 0.2, dip),
             (2.1, 0.0),
             (stop, 0.0),
-            (release, -0.16),
+            (release, dip),
             (release + 0.8, 0.0),
         ]),
         side_lean: curve(&[
             (0.4, 0.0),
-            (grasp, 0.12 * sign),
+            (grasp, tilt * sign),
             (2.1, 0.05 * sign),
             (stop, 0.05 * sign),
-            (release, 0.12 * sign),
+            (release, tilt * sign),
             (release + 0.8, 0.0),
         ]),
         reach,
@@ -1027,13 +1148,9 @@ fn carry_chair(chair_on_right: bool) -> (Plan, Vec<EventSpec>) {
     } else {
         &["LeftHand"]
     };
-    // The hand in the chair's frame (facing the carriers' way): at the seat's edge on the carrier's side.
-    let in_chair = [
-        -(0.5 * CHAIR_SIZE[0] - 0.03) * sign,
-        SEAT_HEIGHT + 0.02,
-        0.0,
-    ];
-    let prop = PropAt::FromHand(joint, in_chair, CHAIR_SIZE);
+    // The hand in the prop's frame (facing the carriers' way): at its edge on the carrier's side.
+    let in_prop = [-(0.5 * size[0] - inset) * sign, grip_height, 0.0];
+    let prop = PropAt::FromHand(joint, in_prop, size);
     let partner = [0.0, 2.0 * CHAIR_SIDE * sign];
     let events = vec![
         with_partner(
@@ -1057,11 +1174,13 @@ fn carry_chair(chair_on_right: bool) -> (Plan, Vec<EventSpec>) {
 ///
 /// Names: `pick_up`, `put_down`, `carry`, `relay`, `high_five`, `push`, `pushed`, `jump`, `duck_walk`,
 /// `dodge`, `shrink_back`, `sit_down`, `carry_chair_left` (the carrier on the chair's left: the chair is
-/// to its right), `carry_chair_right`.
+/// to its right), `carry_chair_right`, `put_down_on_one` and `put_down_on_two` (setting a box down on a
+/// stack one or two boxes high), `push_box`, `carry_box_side_left` (the carrier on the box's left) and
+/// `carry_box_side_right`.
 #[must_use]
 pub fn action_library() -> Vec<(String, Clip, ClipAnnotations)> {
     type Make = fn() -> (Plan, Vec<EventSpec>);
-    let clips: [(&str, Make); 14] = [
+    let clips: [(&str, Make); 19] = [
         ("pick_up", pick_up),
         ("put_down", put_down),
         ("carry", carry),
@@ -1076,6 +1195,11 @@ pub fn action_library() -> Vec<(String, Clip, ClipAnnotations)> {
         ("sit_down", sit_down),
         ("carry_chair_left", || carry_chair(true)),
         ("carry_chair_right", || carry_chair(false)),
+        ("put_down_on_one", || put_down_on(BOX_SIZE[1])),
+        ("put_down_on_two", || put_down_on(2.0 * BOX_SIZE[1])),
+        ("push_box", push_box),
+        ("carry_box_side_left", || carry_box_side(true)),
+        ("carry_box_side_right", || carry_box_side(false)),
     ];
     clips
         .into_iter()
