@@ -452,3 +452,152 @@ fn the_spiral_relay_winds_smoothly_inwards() {
     );
     assert!(total.abs() > 2.5 * 360.0, "winds {total} deg");
 }
+
+/// The scene time of a character's frame after the solve.
+fn time_of(edit: &SceneEdit, k: usize, f: usize) -> f64 {
+    edit.editor.result().paths[k].times[f]
+}
+
+/// Issue 19: the high five's point — all four slap at one moment, hand to hand — read from the
+/// written files after the drag.
+#[test]
+fn the_high_five_slaps_land_on_one_frame_in_the_written_files() {
+    let (loaded, edit, _) = replay(&scenes_dir().join("high-five.json"));
+    let w = written(&loaded, &edit);
+    let slap = motion_core::procedural::annotate("high_five")
+        .unwrap()
+        .event("slap")
+        .unwrap()
+        .frame;
+    let t = time_of(&edit, 0, slap);
+    let hand = |k: usize| {
+        let j = w.skeletons[k].find("RightHand").unwrap();
+        w.joint(k, j, time_of(&edit, k, slap)).translation
+    };
+    for k in 1..4 {
+        let dt = time_of(&edit, k, slap) - t;
+        assert!(dt.abs() < 1e-6, "character {k} slaps {dt} s later");
+    }
+    // On the written clock the slap is on a frame of its own for all four.
+    let u = (t - w.start) / w.dt;
+    println!("the slaps at {t:.4} s = written frame {u:.4}");
+    for (a, b) in [(0, 1), (2, 3)] {
+        let d = hand(a).distance(hand(b));
+        println!("pair {a}-{b}: right hands {d:.4} m apart");
+        assert!(d < 0.02, "pair {a}-{b}: right hands {d} m apart");
+    }
+}
+
+/// Issue 19: the chair's point — the third character sits on the chair the two carried — read from
+/// the written files after the drag: when it is seated, the chair rests where it was set down and the
+/// sitter's hips are over the seat's centre, just above it.
+#[test]
+fn the_sitter_sits_on_the_carried_chair_in_the_written_files() {
+    let (loaded, edit, _) = replay(&scenes_dir().join("chair.json"));
+    let w = written(&loaded, &edit);
+    let s = loaded.character_index("S").unwrap();
+    let seat_frame = loaded
+        .scene
+        .constraints
+        .iter()
+        .find_map(|c| match c {
+            Constraint::Sync {
+                character, frame, ..
+            } if character == "S" => Some(*frame),
+            _ => None,
+        })
+        .unwrap();
+    let t = time_of(&edit, s, seat_frame);
+    let motions = w.motions(&loaded);
+    let chair = w.pose(&motions[0], t);
+    let put_down = w.props[0].attachments.last().unwrap().put_down;
+    assert!(
+        put_down < t,
+        "the chair is set down ({put_down} s) before the sitter sits ({t} s)"
+    );
+    let hips = w.joint(s, 0, t).translation;
+    let centre = chair.translation;
+    let flat = glam::DVec2::new(hips.x - centre.x, hips.z - centre.z).length();
+    let above = hips.y - motion_core::procedural::SEAT_HEIGHT;
+    println!("seated at {t:.2} s: hips {flat:.3} m from the seat's centre, {above:.3} m above it");
+    assert!(centre.y.abs() < 0.02, "the chair floats {} m", centre.y);
+    // On the seat (0.46 m square): measured 11 cm from its centre after the 1.5 m drag (the chair
+    // sits where the carriers' hands leave it, the sitter where its root is held to theirs).
+    assert!(flat < 0.15, "hips {flat} m off the seat's centre");
+    assert!(
+        (0.02..0.2).contains(&above),
+        "hips {above} m above the seat"
+    );
+}
+
+/// Issue 19: the adventure's point — the pushes land on the chest, and the jumper and the duck-walker
+/// do not run into each other — read from the written files after the drag.
+#[test]
+fn the_adventure_pushes_land_on_the_chest_in_the_written_files() {
+    let (loaded, edit, _) = replay(&scenes_dir().join("adventure.json"));
+    let w = written(&loaded, &edit);
+    let mut pushes = 0;
+    for c in &loaded.scene.constraints {
+        let Constraint::EndEffector {
+            character,
+            joint,
+            frames,
+            target:
+                motion_core::scene::EffectorTarget::Joint {
+                    character: other,
+                    joint: other_joint,
+                    offset,
+                    frame: Some(other_frame),
+                },
+            ..
+        } = c
+        else {
+            continue;
+        };
+        let (k, o) = (
+            loaded.character_index(character).unwrap(),
+            loaded.character_index(other).unwrap(),
+        );
+        let f = frames.bounds().0;
+        let t = time_of(&edit, k, f);
+        let hand = w
+            .joint(k, w.skeletons[k].find(joint).unwrap(), t)
+            .translation;
+        let chest = w.joint(
+            o,
+            w.skeletons[o].find(other_joint).unwrap(),
+            time_of(&edit, o, *other_frame),
+        );
+        let target = chest.transform_point3(glam::DVec3::from_array(*offset));
+        let d = hand.distance(target);
+        println!("{character} {joint} on {other}'s {other_joint} at {t:.2} s: {d:.3} m");
+        assert!(
+            d < 0.06,
+            "{character}'s {joint} is {d} m from {other}'s chest"
+        );
+        pushes += 1;
+    }
+    assert_eq!(pushes, 4, "two pushes, both hands");
+    // The jumper leaps across the duck-walker's way ahead of it and the two never touch: the nearest
+    // joints of the two stay apart over the whole written scene.
+    let (j, d) = (
+        loaded.character_index("jump1").unwrap(),
+        loaded.character_index("duck1").unwrap(),
+    );
+    let (mut pj, mut pd) = (Vec::new(), Vec::new());
+    let mut nearest = f64::INFINITY;
+    for f in 0..w.clips[j].frame_count() {
+        w.clips[j].world_positions(&w.skeletons[j], f, &mut pj);
+        w.clips[d].world_positions(&w.skeletons[d], f, &mut pd);
+        for a in &pj {
+            for b in &pd {
+                nearest = nearest.min(a.distance(*b));
+            }
+        }
+    }
+    println!("jumper and duck-walker: nearest joints {nearest:.3} m apart");
+    assert!(
+        nearest > 0.15,
+        "the jumper and the duck-walker come {nearest} m close"
+    );
+}

@@ -736,7 +736,7 @@ pub fn adventure(clips: &Path) -> Result<Scene, MotionError> {
         b.meet(d, fd, p, 18);
         handle = b.pin(p, 0, true);
         b.anchor_time(p, 0);
-        // A jump across the path, landing 1 m ahead of a duck-walker (odd groups), chained after the shove.
+        // A jump across the duck-walker's way just ahead of it, chained after the shove.
         {
             let w = b.add(
                 "duck1",
@@ -746,7 +746,9 @@ pub fn adventure(clips: &Path) -> Result<Scene, MotionError> {
                 t0 + 1.0,
             )?;
             let fw = 60;
-            let at = b.ahead(w, fw, [1.2, 0.6], -90.0);
+            // Taking off from the duck-walker's way 1.2 m ahead of it and landing 0.9 m to its
+            // right, across the way and clear of it as it comes on.
+            let at = b.ahead(w, fw, [1.2, -0.9], -90.0);
             let j = b.add_at_event("jump1", &[whole("jump")], 0, "land", at, b.time(w, fw))?;
             let fj = b.frame(j, 0, "jump", "land")?;
             b.meet(j, fj, w, fw);
