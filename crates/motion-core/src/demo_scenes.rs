@@ -1076,8 +1076,9 @@ fn relay_leg(
 /// turns round with it, walks 3.4 m and hands it to the next, who faces it; the last sets it down),
 /// and four get in the way — a side-stepper crosses just behind the second and the fourth carrier, a
 /// jumper leaps across the way just behind the third and the fifth (ten characters, as Table 1's relay
-/// lists: relay box 1–6, side step 1–2, jump 1–2). Seen as the paper's groups of four, each pair of
-/// carriers has its pair of trouble-makers.
+/// lists: relay box 1–6, side step 1–2, jump 1–2). Fig. 8 shows the unit of it, a group of four (two
+/// carriers in relay, two who get in the way); Table 1's scene, which this follows, has six carriers
+/// and four in the way.
 pub fn relay(clips: &Path) -> Result<Scene, MotionError> {
     let mut b = SceneBuilder::new(clips, "../clips");
     let members = relay_group(&mut b, "", [0.0, 0.0], 0.0, 0.0, 6, &mut |_, _, _| 0.0)?;
