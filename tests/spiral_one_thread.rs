@@ -26,10 +26,13 @@ fn the_spiral_relay_drags_through_its_script_on_one_thread() {
     let edit = SceneEdit::new(&loaded, Options::default(), &file).unwrap();
     let index = edit.paths.solver_index(script.constraint).unwrap();
     // The discrete editor's updates over the drag's first eight targets (its continuous solves
-    // included; step 6 is the one that failed). The whole script's Laplacian drag is
-    // `solver_core.rs`'s.
+    // included; step 6 is the one that failed on the polygonal spiral of before issue 19). The whole
+    // script's Laplacian drag is `solver_core.rs`'s. An unoptimised build takes the first two only:
+    // on the denser spiral each debug update takes over a minute (616 s for eight, measured), and
+    // `cargo test --release` and `troupe bench table1` run all of them.
+    let steps = if cfg!(debug_assertions) { 2 } else { 8 };
     let (mut ed, _, _) = motion_graph::scene_edit::scene_editor(&loaded, &file).unwrap();
-    for (step, t) in script.targets.iter().enumerate().take(8) {
+    for (step, t) in script.targets.iter().enumerate().take(steps) {
         ed.set_target(index, Target::Point(DVec2::new(t[0], t[1])))
             .unwrap_or_else(|e| panic!("discrete step {step}: {e}"));
         ed.update()
