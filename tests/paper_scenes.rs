@@ -248,17 +248,11 @@ fn written(loaded: &LoadedScene, edit: &SceneEdit) -> Written {
         read.push(back.clip);
     }
     // Attachment times follow the carriers from their frames' original times to the solved ones.
-    let fps = loaded.scene.frame_rate;
-    let old: Vec<Vec<f64>> = loaded
-        .scene
-        .characters
+    let old: Vec<Vec<f64>> = edit
+        .paths
+        .specs
         .iter()
-        .zip(&loaded.characters)
-        .map(|(s, c)| {
-            (0..c.clip.frame_count())
-                .map(|f| s.time_offset + f as f64 / fps)
-                .collect()
-        })
+        .map(motion_core::laplacian::PathSpec::original_times)
         .collect();
     let new: Vec<Vec<f64>> = edit
         .editor

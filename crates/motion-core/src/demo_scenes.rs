@@ -1182,30 +1182,33 @@ impl SpiralTurns {
 pub fn spiral_relay(clips: &Path) -> Result<Scene, MotionError> {
     // The chain's length along its corners, measured on a straight build (the corners' spacing does
     // not depend on the turns), sets the spiral's outer radius.
-    let mut straight = SpiralTurns::new(0.0, 7.0, 0.0);
-    let length = spiral_chain(clips, &mut straight, 0.0)?.1.s;
-    let mut turns = SpiralTurns::new(length, 11.0, 4.0);
-    Ok(spiral_chain(clips, &mut turns, 1.0)?.0)
+    let length = spiral_chain(clips, SpiralTurns::new(0.0, 11.0, 0.0), 0.0)?
+        .1
+        .s;
+    Ok(spiral_chain(clips, SpiralTurns::new(length, 11.0, 4.0), 1.0)?.0)
 }
 
 /// Builds the spiral relay with the corners' turns from `turns` scaled by `bend` (0: straight).
 fn spiral_chain(
     clips: &Path,
-    turns: &mut SpiralTurns,
+    mut turns: SpiralTurns,
     bend: f64,
 ) -> Result<(Scene, SpiralTurns), MotionError> {
     let mut b = SceneBuilder::new(clips, "../clips");
     let mut groups: Vec<Vec<usize>> = Vec::new();
     let mut start = ([0.0, 0.0], 0.0);
-    let cell = std::cell::RefCell::new(std::mem::replace(turns, SpiralTurns::new(0.0, 1.0, 0.0)));
     // The radius at each carrier's leg, for bending it.
     let mut radii: Vec<(usize, f64)> = Vec::new();
+    // A corner of the chain at character `k`'s root `p` (the end of its leg): the spiral's turn there,
+    // and the radius its leg is bent to.
+    let corner = |turns: &mut SpiralTurns, radii: &mut Vec<(usize, f64)>, k: usize, p: DVec3| {
+        let a = turns.turn_at(p);
+        radii.push((k, turns.radius(turns.s)));
+        bend * a
+    };
     for g in 0..19 {
         let mut turn = |b: &SceneBuilder, k: usize, f: usize| {
-            let mut t = cell.borrow_mut();
-            let a = t.turn_at(b.root(k, f).0);
-            radii.push((k, t.radius(t.s)));
-            bend * a
+            corner(&mut turns, &mut radii, k, b.root(k, f).0)
         };
         let members = relay_group(
             &mut b,
@@ -1219,12 +1222,7 @@ fn spiral_chain(
         let d = members[3];
         let last = b.frames(d) - 1;
         let (p, _) = b.root(d, last);
-        let turn = {
-            let mut t = cell.borrow_mut();
-            let a = t.turn_at(p);
-            radii.push((d, t.radius(t.s)));
-            bend * a
-        };
+        let turn = corner(&mut turns, &mut radii, d, p);
         if let Some(prev) = groups.last() {
             // Held where it stands relative to the previous group's last member as that one takes its
             // box (Eq. 1, hard, as Fig. 1 is built): the copies form one chain.
@@ -1237,7 +1235,6 @@ fn spiral_chain(
         start = ([next.0.x, next.0.z], next.1.to_degrees());
         groups.push(members);
     }
-    let turns_out = cell.into_inner();
     if bend > 0.0 {
         // Bend every carrier's straight leg onto the arc of the spiral's radius there: the arc through
         // the leg's ends lies `L² u (1 − u) / 2r` to the outside of the chord at the fraction `u`.
@@ -1260,7 +1257,7 @@ fn spiral_chain(
     // The spiral's centre: the centre of curvature at its inner end (to the left of the last carrier).
     let last = groups[18][3];
     let (p, psi) = b.root(last, b.frames(last) - 1);
-    let centre = p + DQuat::from_rotation_y(psi) * DVec3::X * turns_out.radius(turns_out.s);
+    let centre = p + DQuat::from_rotation_y(psi) * DVec3::X * turns.radius(turns.s);
     let w1 = b.add(
         "watcher1",
         &[whole("wave")],
@@ -1283,7 +1280,7 @@ fn spiral_chain(
         "spiral relay: 19 relay groups along a spiral (78 characters)",
         false,
     )?;
-    Ok((scene, turns_out))
+    Ok((scene, turns))
 }
 
 impl SceneBuilder {
