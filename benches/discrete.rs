@@ -8,8 +8,8 @@
 use criterion::{Criterion, criterion_group, criterion_main};
 use motion_core::io::bvh::{self, BvhOptions};
 use motion_graph::Source;
-use motion_graph::bench::discrete_scene;
 use motion_graph::discrete::Settings;
+use troupe_content::bench::discrete::discrete_scene;
 
 const H: f64 = 1.0 / 30.0;
 

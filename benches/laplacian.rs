@@ -12,9 +12,9 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use glam::DVec2;
-use motion_core::benchmark::{BenchScene, laplacian_scene};
 use motion_core::edit::PathEditor;
 use motion_core::laplacian::Options;
+use troupe_content::bench::{BenchScene, laplacian_scene};
 
 const H: f64 = 1.0 / 30.0;
 

@@ -6,10 +6,10 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use motion_core::constraints::Target;
-use motion_core::demo_scenes::SCENES;
 use motion_core::laplacian::Options;
 use motion_core::reconstruct::SceneEdit;
 use motion_core::scene::Scene;
+use troupe_content::demo_scenes::SCENES;
 
 fn bench(c: &mut Criterion) {
     motion_core::sparse::use_one_thread();

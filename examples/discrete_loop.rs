@@ -3,8 +3,8 @@
 
 use motion_core::io::bvh::{self, BvhOptions};
 use motion_graph::Source;
-use motion_graph::bench::discrete_scene;
 use motion_graph::discrete::Settings;
+use troupe_content::bench::discrete::discrete_scene;
 
 fn main() {
     let args: Vec<usize> = std::env::args()
@@ -100,7 +100,7 @@ fn main() {
 
 /// Prints the changes Algorithm 1 makes along the scripted drag (for checking the energies).
 #[allow(dead_code)]
-fn trace(scene: &mut motion_graph::bench::DiscreteScene) {
+fn trace(scene: &mut troupe_content::bench::discrete::DiscreteScene) {
     for (i, t) in scene.drag_targets.clone().iter().enumerate() {
         scene
             .editor

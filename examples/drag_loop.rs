@@ -3,7 +3,7 @@
 fn main() {
     motion_core::sparse::use_one_thread();
     let sources = troupe::bench_sources(1.0 / 30.0);
-    let s = motion_core::benchmark::laplacian_scene(&sources, 8, 250, 1.0 / 30.0);
+    let s = troupe_content::bench::laplacian_scene(&sources, 8, 250, 1.0 / 30.0);
     let mut ed = motion_core::edit::PathEditor::new(
         s.paths.clone(),
         s.constraints.clone(),

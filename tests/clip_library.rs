@@ -9,8 +9,8 @@
 use glam::DVec3;
 use motion_core::annotation::{ClipAnnotations, from_ground_frame, root_frames};
 use motion_core::io::bvh::{self, BvhOptions};
-use motion_core::procedural::{self, BOX_SIZE, SEAT_HEIGHT, foot_skating};
 use motion_core::{Clip, Skeleton};
+use troupe_content::procedural::{self, BOX_SIZE, SEAT_HEIGHT, foot_skating};
 
 fn clips_dir() -> std::path::PathBuf {
     troupe::workspace_root().join("assets").join("clips")

@@ -559,7 +559,8 @@ fn subsampled_evaluation_ranks_candidates_as_the_full_one_does() {
         })
         .collect();
     let mut scene =
-        motion_graph::bench::discrete_scene(sources, 4, 250, Settings::default()).unwrap();
+        troupe_content::bench::discrete::discrete_scene(sources, 4, 250, Settings::default())
+            .unwrap();
     for t in &scene.drag_targets.clone() {
         scene.editor.set_target(scene.drag_constraint, *t).unwrap();
     }

@@ -1,4 +1,4 @@
-//! The paper's scenes as shipped demos (`assets/scenes`, built by `motion_core::demo_scenes`): they are
+//! The paper's scenes as shipped demos (`assets/scenes`, built by `troupe_content::demo_scenes`): they are
 //! the committed output of the builder, every one loads, solves, replays its scripted drag and keeps its
 //! interactions (hands on props and partners, synchronised moments) — without `../shared`. The variants
 //! built from captured data run when `../shared` is there.
@@ -7,10 +7,10 @@
 #![allow(clippy::print_stdout)] // the tests print the measurements they assert on
 
 use motion_core::constraints::Target;
-use motion_core::demo_scenes;
 use motion_core::laplacian::Options;
 use motion_core::reconstruct::SceneEdit;
 use motion_core::scene::{Constraint, LoadedScene, Scene};
+use troupe_content::demo_scenes;
 
 fn scenes_dir() -> std::path::PathBuf {
     troupe::workspace_root().join("assets").join("scenes")
@@ -148,7 +148,7 @@ fn the_high_five_slaps_stay_together_after_the_drag() {
     let (loaded, edit, _) = replay(&scenes_dir().join("high-five.json"));
     let (clips, _, _) = edit.full_clips(&loaded);
     let times = &edit.editor.result().paths;
-    let slap = motion_core::procedural::annotate("high_five")
+    let slap = troupe_content::procedural::annotate("high_five")
         .unwrap()
         .event("slap")
         .unwrap()
@@ -319,7 +319,7 @@ fn stacking_puts_boxes_on_boxes_in_the_written_files() {
         let i = w.props.iter().position(|p| p.name == name).unwrap();
         w.pose(&motions[i], end).translation
     };
-    let h = motion_core::procedural::BOX_SIZE[1];
+    let h = troupe_content::procedural::BOX_SIZE[1];
     for tower in 0..3 {
         let names = [1, 4, 7].map(|n| format!("box{}", n + tower));
         let [base, mid, top] = names.each_ref().map(|n| rest(n));
@@ -458,7 +458,7 @@ fn time_of(edit: &SceneEdit, k: usize, f: usize) -> f64 {
 fn the_high_five_slaps_land_on_one_frame_in_the_written_files() {
     let (loaded, edit, _) = replay(&scenes_dir().join("high-five.json"));
     let w = written(&loaded, &edit);
-    let slap = motion_core::procedural::annotate("high_five")
+    let slap = troupe_content::procedural::annotate("high_five")
         .unwrap()
         .event("slap")
         .unwrap()
@@ -512,7 +512,7 @@ fn the_sitter_sits_on_the_carried_chair_in_the_written_files() {
     let hips = w.joint(s, 0, t).translation;
     let centre = chair.translation;
     let flat = glam::DVec2::new(hips.x - centre.x, hips.z - centre.z).length();
-    let above = hips.y - motion_core::procedural::SEAT_HEIGHT;
+    let above = hips.y - troupe_content::procedural::SEAT_HEIGHT;
     println!("seated at {t:.2} s: hips {flat:.3} m from the seat's centre, {above:.3} m above it");
     assert!(centre.y.abs() < 0.02, "the chair floats {} m", centre.y);
     // On the seat (0.46 m square): measured 11 cm from its centre after the 1.5 m drag (the chair

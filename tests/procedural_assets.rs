@@ -8,7 +8,7 @@ use std::path::PathBuf;
 
 use glam::DVec3;
 use motion_core::io::bvh::{self, BvhImport, BvhOptions};
-use motion_core::procedural::{self, FPS, foot_skating};
+use troupe_content::procedural::{self, FPS, foot_skating};
 
 const REGENERATE: &str = "cargo test --test procedural_assets -- --ignored";
 

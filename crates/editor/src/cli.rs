@@ -1060,9 +1060,9 @@ fn percentile(sorted: &[f64], q: f64) -> f64 {
 }
 
 fn bench(args: &BenchArgs) -> anyhow::Result<()> {
-    use motion_core::benchmark::laplacian_scene;
     use motion_core::edit::PathEditor;
     use std::time::Instant;
+    use troupe_content::bench::laplacian_scene;
     motion_core::sparse::use_one_thread();
     if args.runs == 0 {
         anyhow::bail!("--runs must be at least 1 (a median of no runs is no measurement)");
@@ -1344,11 +1344,11 @@ fn scenes(args: &ScenesArgs) -> anyhow::Result<()> {
         .clips
         .clone()
         .unwrap_or_else(|| args.dir.join("..").join("clips"));
-    let mut built = motion_core::demo_scenes::build_all(&clips)?;
+    let mut built = troupe_content::demo_scenes::build_all(&clips)?;
     // The real-capture scenes, when the captures are there (`assets/mocap` beside `assets/clips`).
     let mocap = clips.join("..").join("mocap");
     if mocap.join("cmu_18_01_walk_shake_hands_subjA.bvh").is_file() {
-        built.extend(motion_core::demo_scenes::build_mocap(&mocap)?);
+        built.extend(troupe_content::demo_scenes::build_mocap(&mocap)?);
     }
     std::fs::create_dir_all(&args.dir).map_err(|e| MotionError::io(&args.dir, e))?;
     for (name, scene) in &built {

@@ -45,7 +45,7 @@ fn samples(a: usize, b: usize) -> usize {
 }
 
 /// The demo scenes, in table order.
-pub use motion_core::demo_scenes::SCENES;
+pub use troupe_content::demo_scenes::SCENES;
 
 /// One scene's row.
 #[derive(Clone, Debug, Serialize)]
@@ -370,7 +370,10 @@ pub fn plot(rows: &[Row]) -> String {
 pub fn run(dir: &Path, only: &[String], out: Option<&PathBuf>, json: bool) -> anyhow::Result<()> {
     motion_core::sparse::use_one_thread();
     let mut rows = Vec::new();
-    for name in SCENES.iter().chain(&motion_core::demo_scenes::MOCAP_SCENES) {
+    for name in SCENES
+        .iter()
+        .chain(&troupe_content::demo_scenes::MOCAP_SCENES)
+    {
         if !only.is_empty() && !only.iter().any(|o| o == name) {
             continue;
         }

@@ -36,9 +36,9 @@ fn drag_script(s: &mut EditorState, targets: &[[f64; 2]]) -> (usize, usize) {
 #[test]
 fn every_paper_scene_opens_plays_edits_and_undoes() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/scenes");
-    for name in motion_core::demo_scenes::SCENES
+    for name in troupe_content::demo_scenes::SCENES
         .iter()
-        .chain(&motion_core::demo_scenes::MOCAP_SCENES)
+        .chain(&troupe_content::demo_scenes::MOCAP_SCENES)
     {
         let mut s = EditorState::open(&dir.join(format!("{name}.json"))).unwrap();
         let original = s.scene_text().unwrap();
@@ -74,9 +74,9 @@ fn a_scene_dragged_to_the_end_of_its_script_saves_and_reopens_as_it_was() {
     // scratch: the paths are the ones the editor showed (the shipped scenes with their discrete editing
     // where enabled; the 78-character spiral relay is left to the release-build tests).
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/scenes");
-    for name in motion_core::demo_scenes::SCENES
+    for name in troupe_content::demo_scenes::SCENES
         .iter()
-        .chain(&motion_core::demo_scenes::MOCAP_SCENES)
+        .chain(&troupe_content::demo_scenes::MOCAP_SCENES)
         .filter(|n| **n != "spiral-relay")
     {
         let mut s = EditorState::open(&dir.join(format!("{name}.json"))).unwrap();

@@ -2,19 +2,16 @@
 //!
 //! - [`skeleton`] and [`clip`]: joint hierarchies and their motion, forward kinematics, resampling;
 //! - [`io`]: BVH and glTF/GLB readers and writers, atomic file writes;
-//! - [`procedural`]: a standard biped skeleton and a deterministic library of procedural gait clips;
 //! - [`path`]: the decomposition of a clip into a ground-plane motion path and the rest (Section 3.1);
 //! - [`scene`]: the versioned scene file (characters, props, constraints, discrete-editing settings).
 //!
 //! Units are metres and seconds, Y is up and the ground is the XZ plane (a path point is `(x, z)`).
 
 pub mod annotation;
-pub mod benchmark;
 pub mod clip;
 pub mod clock;
 pub mod constraints;
 pub mod contact;
-pub mod demo_scenes;
 pub mod displacement;
 pub mod edit;
 pub mod error;
@@ -22,7 +19,6 @@ pub mod ik;
 pub mod io;
 pub mod laplacian;
 pub mod path;
-pub mod procedural;
 pub mod props;
 pub mod range;
 pub mod reconstruct;

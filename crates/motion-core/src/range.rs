@@ -181,11 +181,15 @@ impl MotionRange {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::procedural;
+    use crate::io::bvh::{BvhOptions, read_file};
 
     #[test]
     fn a_motion_is_in_its_own_range_and_a_faster_one_is_not() {
-        let (skel, clip) = (procedural::biped_skeleton(), procedural::walk());
+        // The project's own procedural walk, as shipped in `assets/clips`.
+        let file =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/clips/walk.bvh");
+        let walk = read_file(&file, &BvhOptions::default()).expect("assets/clips/walk.bvh");
+        let (skel, clip) = (walk.skeleton, walk.clip);
         let src = MotionRange::of(&skel, &clip, None).expect("a range");
         assert!(src.speed_max.value > 0.5, "{src:?}");
         assert!(src.warnings(&src, "walker").is_empty());

@@ -3,7 +3,6 @@
 //! character's sequence of clip segments ([`timeline`]), and the greedy optimiser of Algorithm 1 with
 //! pruning and the deformation energy of Eq. (10) ([`discrete`]).
 
-pub mod bench;
 pub mod discrete;
 pub mod features;
 pub mod graph;

@@ -2,10 +2,10 @@
 //!
 //! [`discrete_scene`] lays `characters` windows of `frames` frames of the source clips side by side
 //! (1.5 m apart), each a character playing one piece of the motion graph, and constrains them with
-//! [`motion_core::benchmark::table1_constraints`] (per path 30 hard spatial, 13 hard temporal and 10 soft
+//! [`crate::bench::table1_constraints`] (per path 30 hard spatial, 13 hard temporal and 10 soft
 //! constraints, chaining each character to the previous one). Sources shorter than a window are tiled
 //! (the clip appended to itself) before the graph is built; sources that stop are skipped as in
-//! [`motion_core::benchmark::laplacian_scene`]. The scripted drag pulls the last character's end 1.5 m
+//! [`crate::bench::laplacian_scene`]. The scripted drag pulls the last character's end 1.5 m
 //! sideways, which stretches its path.
 
 use glam::{DAffine3, DVec3};
@@ -13,9 +13,9 @@ use motion_core::constraints::Target;
 use motion_core::laplacian::{EditError, Options};
 use motion_core::splice::append_segment;
 
-use crate::discrete::{Character, DiscreteEditor, Settings};
-use crate::graph::{GraphOptions, MotionGraph, Source};
-use crate::timeline::{Piece, Timeline};
+use motion_graph::discrete::{Character, DiscreteEditor, Settings};
+use motion_graph::graph::{GraphOptions, MotionGraph, Source};
+use motion_graph::timeline::{Piece, Timeline};
 
 /// A benchmark scene with its scripted drag.
 #[derive(Debug)]
@@ -94,8 +94,7 @@ pub fn discrete_scene(
         );
     }
     let specs: Vec<_> = chars.iter().map(|c| c.spec.clone()).collect();
-    let (constraints, drag_constraint, drag_targets) =
-        motion_core::benchmark::table1_constraints(&specs);
+    let (constraints, drag_constraint, drag_targets) = crate::bench::table1_constraints(&specs);
     let editor = DiscreteEditor::new(graph, chars, constraints, Options::default(), settings)?;
     Ok(DiscreteScene {
         editor,

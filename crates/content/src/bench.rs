@@ -12,11 +12,15 @@
 //! the previous character at evenly spread interior frames (the first character has 12 hard position pins
 //! instead), 1 hard absolute time at frame 0 and 12 hard synchronisations with the previous character
 //! (30 hard spatial + 13 hard temporal), and 10 soft position pins.
+//!
+//! [`discrete`] builds the discrete-editing counterpart over a motion graph.
+
+pub mod discrete;
 
 use glam::DVec2;
 
-use crate::constraints::{Constraint, Frames, Strength, Target};
-use crate::laplacian::PathSpec;
+use motion_core::constraints::{Constraint, Frames, Strength, Target};
+use motion_core::laplacian::PathSpec;
 
 /// A benchmark scene: paths, constraints, and the scripted drag (constraint index and targets).
 #[derive(Clone, Debug)]

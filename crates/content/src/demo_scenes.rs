@@ -7,7 +7,7 @@
 //! constraints — a hard relative position of the two roots (Eq. 1) and a hard synchronisation of the two
 //! frames (Section 3.2), plus end-effector constraints putting the hands on the prop or the partner
 //! (Section 4.3). One character's start is pinned hard and anchored in time; the handle of the scene's
-//! scripted drag ([`crate::scene::ScriptedDrag`]), which `troupe bench table1` replays, is a hard pin at a
+//! scripted drag ([`motion_core::scene::ScriptedDrag`]), which `troupe bench table1` replays, is a hard pin at a
 //! moment that moves the interaction (where a chair or the first box is set down, the first hand-over),
 //! or the start itself where nothing rests on the ground (high five, adventure).
 //!
@@ -20,10 +20,10 @@ use std::path::{Path, PathBuf};
 use glam::{DQuat, DVec3};
 use serde_json::{Value, json};
 
-use crate::annotation::{ClipAnnotations, ClipEvent, from_ground_frame, root_frames};
-use crate::error::MotionError;
 use crate::procedural;
-use crate::scene::{Scene, load_segment_source};
+use motion_core::annotation::{ClipAnnotations, ClipEvent, from_ground_frame, root_frames};
+use motion_core::error::MotionError;
+use motion_core::scene::{Scene, load_segment_source};
 
 /// A segment of a character being placed: clip name (in the clips directory, without `.bvh`), first
 /// frame and end frame (exclusive; `None` = the clip's end).
@@ -66,8 +66,8 @@ const PALETTE: [[f32; 3]; 10] = [
 #[derive(Clone, Debug)]
 struct Placed {
     value: Value,
-    skeleton: crate::Skeleton,
-    clip: crate::Clip,
+    skeleton: motion_core::Skeleton,
+    clip: motion_core::Clip,
     frames: Vec<Frame>,
     seg_starts: Vec<usize>,
     froms: Vec<usize>,
@@ -174,7 +174,7 @@ impl SceneBuilder {
         let mut start = 0;
         for s in segs {
             seg_starts.push(start);
-            let seg = crate::scene::Segment {
+            let seg = motion_core::scene::Segment {
                 clip: self
                     .clips_dir
                     .join(format!("{}.bvh", s.clip))
@@ -183,7 +183,7 @@ impl SceneBuilder {
                 animation: None,
                 from: s.from,
                 to: s.to,
-                import: crate::scene::ImportSettings::default(),
+                import: motion_core::scene::ImportSettings::default(),
             };
             let (_, clip) = load_segment_source(&self.clips_dir, &seg, 1.0 / self.fps)?;
             start += s.to.unwrap_or(clip.frame_count()) - s.from;
