@@ -1,5 +1,5 @@
 //! Criterion group `editor`: the editor's CPU work per frame on generated crowds of 78 and 500 walkers
-//! (`troupe_editor::cli::crowd_scene`, one chained group, the first walker's end pin dragged):
+//! (`troupe_content::crowd::crowd_scene`, one chained group, the first walker's end pin dragged):
 //! `drag_frame_crowdN` is one drag step (the solve) and the frame it draws (poses, skinning matrices,
 //! lines; no GPU), `play_frame_crowdN` one frame of playback, `layout_crowdN` egui laying out the top
 //! bar, outliner, timeline and status bar in a 1440×900 window. `troupe bench editor` measures the same
@@ -16,7 +16,10 @@ fn bench(c: &mut Criterion) {
     let mut group = c.benchmark_group("editor");
     group.sample_size(10);
     for n in [78usize, 500] {
-        let path = troupe_editor::cli::crowd_scene(dir.path(), n).expect("the crowd is written");
+        let walk =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/clips/walk.bvh");
+        let path =
+            troupe_content::crowd::crowd_scene(dir.path(), n, &walk).expect("the crowd is written");
         let mut state = EditorState::open(&path).expect("the crowd opens");
         assert_eq!(state.scene.characters.len(), n, "the crowd has {n} walkers");
         let view = SceneView::new(&state);

@@ -2274,3 +2274,27 @@ fn constraint_row(
         }
     });
 }
+/// Milliseconds egui takes to lay out everything around the viewport (top bar, outliner, timeline,
+/// status bar) for `state` in a 1440×900 window: the median of `runs` frames after three to settle.
+#[must_use]
+pub fn layout_ms(state: crate::state::EditorState, runs: usize) -> f64 {
+    let mut app = TroupeApp::new(state);
+    let ctx = egui::Context::default();
+    let input = || egui::RawInput {
+        screen_rect: Some(egui::Rect::from_min_size(
+            egui::Pos2::ZERO,
+            egui::vec2(1440.0, 900.0),
+        )),
+        ..egui::RawInput::default()
+    };
+    let mut times = Vec::new();
+    for r in 0..runs + 3 {
+        let start = std::time::Instant::now();
+        let _ = ctx.run_ui(input(), |ui| app.panels(ui));
+        if r >= 3 {
+            times.push(start.elapsed().as_secs_f64() * 1e3);
+        }
+    }
+    times.sort_by(f64::total_cmp);
+    times.get(times.len() / 2).copied().unwrap_or(f64::NAN)
+}

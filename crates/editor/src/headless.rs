@@ -20,6 +20,16 @@ pub struct Gpu {
     pub adapter: String,
 }
 
+impl Gpu {
+    /// Waits until the device has finished all submitted work (to time the GPU's own drawing).
+    pub fn wait_idle(&self) {
+        let _ = self.device.poll(wgpu::PollType::Wait {
+            submission_index: None,
+            timeout: None,
+        });
+    }
+}
+
 /// Opens the first adapter wgpu finds (Vulkan, GL, Metal, DX12; software ones included).
 pub fn gpu() -> Result<Gpu, MotionError> {
     let options = wgpu::RequestAdapterOptions {

@@ -2288,9 +2288,9 @@ impl EditorState {
     /// refined; everything computed before anything is written.
     pub fn export(&self, dir: &Path) -> Result<Vec<PathBuf>, MotionError> {
         let (clips, report) = self.edit.outputs(&self.scene)?;
-        let glb = crate::export::scene_glb(&self.scene, &clips, &report.clock, true)?;
+        let glb = motion_core::export::scene_glb(&self.scene, &clips, &report.clock, true)?;
         std::fs::create_dir_all(dir).map_err(|e| MotionError::io(dir, e))?;
-        let mut written = crate::export::write_bvhs(&self.scene, &clips, dir)?;
+        let mut written = motion_core::export::write_bvhs(&self.scene, &clips, dir)?;
         let path = dir.join("scene.glb");
         motion_core::io::write_atomic(&path, &glb)?;
         written.push(path);

@@ -15,6 +15,7 @@ pub mod contact;
 pub mod displacement;
 pub mod edit;
 pub mod error;
+pub mod export;
 pub mod ik;
 pub mod io;
 pub mod laplacian;

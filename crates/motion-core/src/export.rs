@@ -3,12 +3,12 @@
 
 use std::path::{Path, PathBuf};
 
+use crate::io::{bvh, gltf};
+use crate::props::PropMotion;
+use crate::reconstruct::OutputClock;
+use crate::scene::LoadedScene;
+use crate::{Clip, MotionError};
 use glam::{DAffine3, DVec3};
-use motion_core::io::{bvh, gltf};
-use motion_core::props::PropMotion;
-use motion_core::reconstruct::OutputClock;
-use motion_core::scene::LoadedScene;
-use motion_core::{Clip, MotionError};
 
 /// A file-name-safe form of a character's name (letters, digits, `-` and `_` kept, the rest `_`).
 #[must_use]
@@ -116,17 +116,13 @@ pub fn scene_glb(
         let (f0, f1, s) = frames_around(clip, clock.start_s, clock.frame_time_s, t);
         let (a, b) = (clip.local(f0, 0), clip.local(f1, 0));
         DAffine3::from_rotation_translation(
-            motion_core::clip::slerp_short(
-                motion_core::ik::rotation_of(&a),
-                motion_core::ik::rotation_of(&b),
-                s,
-            ),
+            crate::clip::slerp_short(crate::ik::rotation_of(&a), crate::ik::rotation_of(&b), s),
             a.translation.lerp(b.translation, s),
         )
     };
     let hands_at = |k: usize, t: f64| -> Option<[DVec3; 2]> {
         let skeleton = &loaded.characters.get(k)?.skeleton;
-        let [l, r] = motion_core::ik::arm_chains(skeleton)?;
+        let [l, r] = crate::ik::arm_chains(skeleton)?;
         let clip = clips.get(k)?;
         let (f0, f1, s) = frames_around(clip, clock.start_s, clock.frame_time_s, t);
         let mut world = Vec::new();
@@ -147,7 +143,7 @@ pub fn scene_glb(
                     motion.pose(t, &root_at, &hands_at)
                 })
                 .collect();
-            (motion_core::props::prop_parts(spec), poses)
+            (crate::props::prop_parts(spec), poses)
         })
         .collect();
     let props: Vec<gltf::GlbProp<'_>> = loaded

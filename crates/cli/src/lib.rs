@@ -1,4 +1,8 @@
-//! The headless command line: `troupe inspect`, `troupe convert`, and friends.
+//! The `troupe` command line: `troupe inspect`, `troupe convert`, `troupe edit`, `troupe bench` and
+//! friends, headless, over `motion-core`, `motion-graph` and `troupe-content`. With the default feature
+//! `editor` the same binary opens the editor window (`troupe editor`, or no subcommand) and renders
+//! offscreen (`troupe render`); built with `--no-default-features` it has no GPU, window or UI
+//! dependency at all.
 //!
 //! The CLI only parses arguments, calls the libraries and prints. Errors print one line naming the file
 //! (and line or JSON path) and exit with status 2; nothing is written unless the whole output is ready
@@ -20,8 +24,35 @@ use serde::Serialize;
 macro_rules! say {
     ($($t:tt)*) => {{
         use std::io::Write as _;
-        let _ = writeln!(std::io::stdout().lock(), "{}", printable(&format!($($t)*)));
+        let _ = writeln!(std::io::stdout().lock(), "{}", $crate::printable(&format!($($t)*)));
     }};
+}
+
+#[cfg(feature = "editor")]
+mod gui;
+mod table1;
+
+/// Without the editor crate (built with `--no-default-features`): the window, offscreen rendering and
+/// the editor's benchmark are errors saying how to get them.
+#[cfg(not(feature = "editor"))]
+mod gui {
+    use crate::{BenchArgs, EditorArgs, RenderArgs};
+
+    fn missing(what: &str) -> anyhow::Error {
+        anyhow::anyhow!(
+            "{what} needs the editor: this troupe was built without the `editor` feature \
+             (build it with `cargo build -p troupe-cli --features editor`)"
+        )
+    }
+    pub(crate) fn editor(_: &EditorArgs) -> anyhow::Result<()> {
+        Err(missing("troupe editor"))
+    }
+    pub(crate) fn render(_: &RenderArgs) -> anyhow::Result<()> {
+        Err(missing("troupe render"))
+    }
+    pub(crate) fn bench_editor(_: &BenchArgs) -> anyhow::Result<()> {
+        Err(missing("troupe bench editor"))
+    }
 }
 
 /// Troupe: synchronized multi-character motion editing.
@@ -305,7 +336,7 @@ fn one_line(e: &anyhow::Error) -> String {
 
 /// A line for the terminal: control characters (terminal escape sequences in a joint or file name)
 /// escaped, line breaks and tabs kept.
-fn printable(text: &str) -> String {
+pub(crate) fn printable(text: &str) -> String {
     text.split('\n')
         .map(|l| {
             l.split('\t')
@@ -321,7 +352,7 @@ fn printable(text: &str) -> String {
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     WRITE_THROUGH.store(cli.write_through, std::sync::atomic::Ordering::Relaxed);
     let Some(command) = cli.command else {
-        return editor(&EditorArgs {
+        return gui::editor(&EditorArgs {
             scene: None,
             time: 0.0,
         });
@@ -335,8 +366,8 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Bench(args) => bench(&args),
         Command::Scenes(args) => scenes(&args),
         Command::Graph(args) => graph(&args),
-        Command::Render(args) => render(&args),
-        Command::Editor(args) => editor(&args),
+        Command::Render(args) => gui::render(&args),
+        Command::Editor(args) => gui::editor(&args),
     }
 }
 
@@ -358,13 +389,6 @@ pub fn workspace_file(relative: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../..")
         .join(relative)
-}
-
-fn editor(args: &EditorArgs) -> anyhow::Result<()> {
-    let path = args.scene.clone().unwrap_or_else(demo_scene);
-    let mut state = crate::state::EditorState::open(&path)?;
-    let _ = state.apply(crate::state::Command::Seek(args.time));
-    crate::app::run(state).map_err(|e| anyhow::anyhow!(e))
 }
 
 /// One clip of a file, as the CLI sees it.
@@ -913,13 +937,14 @@ fn edit(args: &EditArgs) -> anyhow::Result<()> {
     )?;
     // Everything is computed before anything is written.
     let (clips, report) = edit.outputs(&loaded)?;
-    let glb = crate::export::scene_glb(&loaded, &clips, &report.clock, !args.no_mesh)?;
+    let glb = motion_core::export::scene_glb(&loaded, &clips, &report.clock, !args.no_mesh)?;
     let mut report_value = serde_json::to_value(&report)?;
     if let (Some((_, section, _)), Some(obj)) = (&discrete, report_value.as_object_mut()) {
         obj.insert("discrete".into(), section.clone());
     }
     // The file each character is written to (names that sanitise alike get -2, -3, …).
-    let stems = crate::export::unique_stems(loaded.characters.iter().map(|c| c.name.as_str()));
+    let stems =
+        motion_core::export::unique_stems(loaded.characters.iter().map(|c| c.name.as_str()));
     if let Some(list) = report_value
         .get_mut("characters")
         .and_then(serde_json::Value::as_array_mut)
@@ -930,7 +955,7 @@ fn edit(args: &EditArgs) -> anyhow::Result<()> {
     }
     let mut report_json = serde_json::to_string_pretty(&report_value)?;
     report_json.push('\n');
-    let written = crate::export::write_bvhs(&loaded, &clips, &stage)?;
+    let written = motion_core::export::write_bvhs(&loaded, &clips, &stage)?;
     motion_core::io::write_atomic(&stage.join("scene.glb"), &glb)?;
     motion_core::io::write_atomic(&stage.join("report.json"), report_json.as_bytes())?;
     if let Some((text, _, _)) = &discrete {
@@ -1068,7 +1093,7 @@ fn bench(args: &BenchArgs) -> anyhow::Result<()> {
         anyhow::bail!("--runs must be at least 1 (a median of no runs is no measurement)");
     }
     if matches!(args.kind, BenchKind::Editor) {
-        return bench_editor(args);
+        return gui::bench_editor(args);
     }
     if matches!(args.kind, BenchKind::Table1) {
         let dir = demo_scene()
@@ -1282,63 +1307,6 @@ fn graph(args: &GraphArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-fn parse_size(text: &str) -> anyhow::Result<[u32; 2]> {
-    let (w, h) = text
-        .split_once(['x', 'X'])
-        .ok_or_else(|| anyhow::anyhow!("--size {text}: expected WIDTHxHEIGHT"))?;
-    let (w, h): (u32, u32) = (
-        w.trim()
-            .parse()
-            .with_context(|| format!("--size {text}: width"))?,
-        h.trim()
-            .parse()
-            .with_context(|| format!("--size {text}: height"))?,
-    );
-    anyhow::ensure!(
-        (16..=8192).contains(&w) && (16..=8192).contains(&h),
-        "--size {text}: each side must be 16 to 8192 pixels"
-    );
-    Ok([w, h])
-}
-
-fn render(args: &RenderArgs) -> anyhow::Result<()> {
-    let size = parse_size(&args.size)?;
-    anyhow::ensure!(args.time.is_finite(), "--time must be a number");
-    let mut state = troupe_editor_state(&args.scene)?;
-    let _ = state.apply(crate::state::Command::Seek(args.time));
-    let camera = match &args.camera {
-        None => None,
-        Some(text) => {
-            let v: Vec<f32> = text
-                .split(',')
-                .map(|x| x.trim().parse::<f32>())
-                .collect::<Result<_, _>>()
-                .with_context(|| format!("--camera {text}: expected YAW,PITCH,DISTANCE"))?;
-            anyhow::ensure!(
-                v.len() == 3 && v.iter().all(|x| x.is_finite()) && v[2] > 0.0,
-                "--camera {text}: expected YAW,PITCH,DISTANCE with a positive distance"
-            );
-            let mut c = crate::render3d::OrbitCamera::default();
-            let (min, max) = crate::view::SceneView::bounds(&state);
-            c.frame_box(min, max);
-            c.yaw = v[0].to_radians();
-            c.pitch = v[1].to_radians().clamp(-1.45, 1.45);
-            c.distance = v[2];
-            Some(c)
-        }
-    };
-    let adapter = crate::headless::render_png(&state, camera, size, &args.out)?;
-    say!(
-        "{}: rendered t = {:.2} s at {}x{} on {adapter} to {}",
-        args.scene.display(),
-        state.playhead,
-        size[0],
-        size[1],
-        args.out.display()
-    );
-    Ok(())
-}
-
 fn scenes(args: &ScenesArgs) -> anyhow::Result<()> {
     let clips = args
         .clips
@@ -1362,240 +1330,6 @@ fn scenes(args: &ScenesArgs) -> anyhow::Result<()> {
             scene.props.len(),
             scene.constraints.len()
         );
-    }
-    Ok(())
-}
-
-fn troupe_editor_state(path: &Path) -> anyhow::Result<crate::state::EditorState> {
-    Ok(crate::state::EditorState::open(path)?)
-}
-
-/// A generated crowd: `characters` walkers 1.5 m apart, each pinned at its start, held 1.5 m to the
-/// right of the previous one at two frames and synchronised with it; the first one's end pin is the
-/// drag handle. Written to `dir`, using the shipped walk.
-pub fn crowd_scene(dir: &Path, characters: usize) -> anyhow::Result<PathBuf> {
-    let clip = std::fs::canonicalize(demo_scene().with_file_name("../clips/walk.bvh"))
-        .context("the shipped clip assets/clips/walk.bvh")?;
-    let mut chars = Vec::new();
-    let mut constraints = Vec::new();
-    for c in 0..characters {
-        let name = format!("W{c}");
-        chars.push(
-            serde_json::json!({"name": name, "segments": [{"clip": clip.to_string_lossy()}],
-            "placement": {"position": [1.5 * c as f64, 0.0], "heading_deg": 0}}),
-        );
-        constraints.push(
-            serde_json::json!({"type": "pin_position", "character": name, "frame": 0,
-            "target": [1.5 * c as f64, 0.0], "hard": true}),
-        );
-        if c > 0 {
-            let prev = format!("W{}", c - 1);
-            for f in [40, 100] {
-                constraints.push(
-                    serde_json::json!({"type": "relative_position", "character": name,
-                    "frame": f, "other": prev, "other_frame": f, "hard": true}),
-                );
-            }
-            constraints.push(
-                serde_json::json!({"type": "sync", "character": name, "frame": 70,
-                "other": prev, "other_frame": 70, "hard": true}),
-            );
-        }
-    }
-    let scene = serde_json::json!({"version": 1, "name": format!("crowd of {characters}"),
-        "characters": chars, "constraints": constraints});
-    let path = dir.join(format!("crowd{characters}.json"));
-    std::fs::write(&path, serde_json::to_string_pretty(&scene)?)
-        .with_context(|| format!("{}", path.display()))?;
-    Ok(path)
-}
-
-/// Median and 95th percentile of `v` (sorted in place).
-fn median_p95(v: &mut [f64]) -> (f64, f64) {
-    if v.is_empty() {
-        return (f64::NAN, f64::NAN);
-    }
-    v.sort_by(f64::total_cmp);
-    let p95 = ((v.len() as f64 * 0.95) as usize).min(v.len() - 1);
-    (v[v.len() / 2], v[p95])
-}
-
-/// Milliseconds egui takes to lay out everything around the viewport (top bar, outliner, timeline,
-/// status bar) for `state` in a 1440×900 window: the median of `runs` frames after three to settle.
-#[must_use]
-pub fn layout_ms(state: crate::state::EditorState, runs: usize) -> f64 {
-    let mut app = crate::app::TroupeApp::new(state);
-    let ctx = egui::Context::default();
-    let input = || egui::RawInput {
-        screen_rect: Some(egui::Rect::from_min_size(
-            egui::Pos2::ZERO,
-            egui::vec2(1440.0, 900.0),
-        )),
-        ..egui::RawInput::default()
-    };
-    let mut times = Vec::new();
-    for r in 0..runs + 3 {
-        let start = std::time::Instant::now();
-        let _ = ctx.run_ui(input(), |ui| app.panels(ui));
-        if r >= 3 {
-            times.push(start.elapsed().as_secs_f64() * 1e3);
-        }
-    }
-    median_p95(&mut times).0
-}
-
-fn bench_editor(args: &BenchArgs) -> anyhow::Result<()> {
-    use crate::render3d::{OrbitCamera, Renderer3d};
-    use crate::state::{Command as C, EditorState};
-    use crate::view::SceneView;
-    use std::time::Instant;
-    motion_core::sparse::use_one_thread();
-    let dir = tempfile::tempdir()?;
-    let gpu = crate::headless::gpu().ok();
-    let runs = args.runs.max(3);
-    let mut rows = Vec::new();
-    // Generated crowds (one chained group), then the spiral relay with discrete editing at release.
-    let spiral = workspace_file("assets/scenes/spiral-relay.json");
-    let mut scenes: Vec<(String, PathBuf, bool)> = Vec::new();
-    for characters in [10usize, 78, 500] {
-        let name = format!("crowd{characters}");
-        if args.scene.is_empty() || args.scene.iter().any(|s| name.contains(s.as_str())) {
-            scenes.push((name, crowd_scene(dir.path(), characters)?, false));
-        }
-    }
-    if args.scene.is_empty()
-        || args
-            .scene
-            .iter()
-            .any(|s| "spiral-relay".contains(s.as_str()))
-    {
-        scenes.push(("spiral-relay".into(), spiral, true));
-    }
-    for (name, path, discrete) in scenes {
-        let mut state = EditorState::open(&path)?;
-        let characters = state.scene.characters.len();
-        let view = SceneView::new(&state);
-        let mut camera = OrbitCamera::default();
-        let (min, max) = SceneView::bounds(&state);
-        camera.frame_box(min, max);
-        let mut renderer = gpu
-            .as_ref()
-            .map(|g| Renderer3d::new(&g.device, &view.meshes));
-        let overlay = crate::view::Overlay::default();
-        // The drag handle: the scene's scripted one, else the first character's last frame.
-        let (character, frame) = match state.scene.scene.script.first() {
-            Some(s) => {
-                let c = &state.scene.scene.constraints[s.constraint];
-                let (who, f) = crate::view::constraint_frames(c)[0];
-                (state.scene.character_index(who).unwrap_or(0), f)
-            }
-            None => (0, state.edited_points(0).len() - 1),
-        };
-        let origin = state.edited_points(character)[frame];
-        state
-            .apply(C::BeginDrag { character, frame })
-            .map_err(|e| anyhow::anyhow!(e))?;
-        let _ = state.apply(C::Seek(state.end_time() * 0.5));
-        let mut draw = |state: &EditorState| -> (f64, f64, f64) {
-            let t0 = Instant::now();
-            let frame = view.frame(state, &camera, 16.0 / 9.0, &overlay);
-            let t1 = Instant::now();
-            let mut t2 = t1;
-            let mut t3 = t1;
-            if let (Some(g), Some(rd)) = (&gpu, renderer.as_mut()) {
-                rd.render(&g.device, &g.queue, [1280, 720], &frame);
-                t2 = Instant::now();
-                let _ = g.device.poll(wgpu::PollType::Wait {
-                    submission_index: None,
-                    timeout: None,
-                });
-                t3 = Instant::now();
-            }
-            let ms = |a: Instant, b: Instant| (b - a).as_secs_f64() * 1e3;
-            (ms(t0, t1), ms(t1, t2), ms(t2, t3))
-        };
-        let (mut solve, mut poses, mut upload, mut gpu_ms, mut total) =
-            (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
-        for r in 0..runs {
-            let t0 = Instant::now();
-            let target = origin + glam::DVec2::new(0.02 * (r % 20) as f64, 0.0);
-            state
-                .apply(C::DragTo {
-                    target: [target.x, target.y],
-                })
-                .map_err(|e| anyhow::anyhow!(e))?;
-            let s = t0.elapsed().as_secs_f64() * 1e3;
-            let (p, u, g) = draw(&state);
-            solve.push(s);
-            poses.push(p);
-            upload.push(u);
-            gpu_ms.push(g);
-            total.push(s + p + u);
-        }
-        state.discrete = discrete;
-        let t = Instant::now();
-        state.apply(C::EndDrag).map_err(|e| anyhow::anyhow!(e))?;
-        let release = t.elapsed().as_secs_f64() * 1e3;
-        // Playback: the clock, the poses and the upload of one frame.
-        let _ = state.apply(C::Play(true));
-        let mut play = Vec::new();
-        for _ in 0..runs {
-            let t0 = Instant::now();
-            state.tick(1.0 / 60.0);
-            let tick = t0.elapsed().as_secs_f64() * 1e3;
-            let (p, u, _) = draw(&state);
-            play.push(tick + p + u);
-        }
-        let frames: usize = (0..characters).map(|k| state.edited_points(k).len()).sum();
-        let layout = layout_ms(EditorState::open(&path)?, runs.min(20));
-        let (cpu, cpu_p95) = median_p95(&mut total);
-        let (play_ms, play_p95) = median_p95(&mut play);
-        rows.push(serde_json::json!({
-            "scene": name, "characters": characters, "frames": frames,
-            "cpu_ms": cpu, "cpu_p95_ms": cpu_p95,
-            "solve_ms": median_p95(&mut solve).0, "poses_ms": median_p95(&mut poses).0,
-            "upload_ms": median_p95(&mut upload).0, "gpu_wait_ms": median_p95(&mut gpu_ms).0,
-            "play_cpu_ms": play_ms, "play_cpu_p95_ms": play_p95,
-            "layout_ms": layout,
-            "release_ms": release, "release_discrete": discrete,
-            "gpu": gpu.as_ref().map(|g| g.adapter.clone())}));
-    }
-    if args.json {
-        println!("{}", serde_json::to_string_pretty(&rows)?);
-        return Ok(());
-    }
-    say!(
-        "editor, CPU per frame (medians over {runs} frames): dragging = solve + poses and skinning \
-         matrices + uploads and submit; playing = clock + poses + uploads; the GPU's own drawing (wait) \
-         apart; layout = egui's outliner, timeline and bars; release = end of the drag with refinement \
-         (and discrete editing on the spiral)"
-    );
-    say!(
-        "scene          chars  frames   drag CPU (p95)      solve   poses  upload  GPU wait   play CPU (p95)    layout  release"
-    );
-    for r in &rows {
-        let f = |k: &str| r[k].as_f64().unwrap_or(f64::NAN);
-        say!(
-            "{:<13} {:>5}  {:>6}  {:>6.2} ms ({:>6.2})  {:>6.2}  {:>6.2}  {:>6.2}  {:>6.1} ms  {:>6.2} ms ({:>5.2})  {:>5.2} ms  {:>6.1} ms",
-            r["scene"].as_str().unwrap_or(""),
-            r["characters"],
-            r["frames"],
-            f("cpu_ms"),
-            f("cpu_p95_ms"),
-            f("solve_ms"),
-            f("poses_ms"),
-            f("upload_ms"),
-            f("gpu_wait_ms"),
-            f("play_cpu_ms"),
-            f("play_cpu_p95_ms"),
-            f("layout_ms"),
-            f("release_ms")
-        );
-    }
-    if let Some(g) = &gpu {
-        say!("GPU: {}", g.adapter);
-    } else {
-        say!("no GPU adapter: GPU time not measured");
     }
     Ok(())
 }
