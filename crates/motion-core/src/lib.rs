@@ -14,6 +14,7 @@ pub mod constraints;
 pub mod contact;
 pub mod displacement;
 pub mod edit;
+pub mod ensemble;
 pub mod error;
 pub mod export;
 pub mod ik;
@@ -32,5 +33,6 @@ pub mod splice;
 pub mod timewarp;
 
 pub use clip::Clip;
+pub use ensemble::{Ensemble, Handle};
 pub use error::MotionError;
 pub use skeleton::Skeleton;

@@ -1158,6 +1158,18 @@ impl Scene {
 
     /// Loads the clips relative to `base_dir` and validates frame and joint references.
     pub fn resolve(self, base_dir: &Path, file: &str) -> Result<LoadedScene, MotionError> {
+        self.resolve_with(base_dir, file, &mut load_clip)
+    }
+
+    /// [`Scene::resolve`] with the clips of each segment from `load` (given the segment's path joined
+    /// to `base_dir`, and the segment) instead of from files: a scene over clips held in memory
+    /// ([`crate::ensemble`]). Every check of [`Scene::resolve`] applies.
+    pub fn resolve_with(
+        self,
+        base_dir: &Path,
+        file: &str,
+        load: &mut dyn FnMut(&Path, &Segment) -> Result<(Skeleton, Clip), MotionError>,
+    ) -> Result<LoadedScene, MotionError> {
         let frame_time = 1.0 / self.frame_rate;
         let mut characters = Vec::with_capacity(self.characters.len());
         for (i, spec) in self.characters.iter().enumerate() {
@@ -1168,7 +1180,7 @@ impl Scene {
             for (k, seg) in spec.segments.iter().enumerate() {
                 let at = format!("characters[{i}].segments[{k}]");
                 let path = base_dir.join(&seg.clip);
-                let (skel, raw) = load_clip(&path, seg)
+                let (skel, raw) = load(&path, seg)
                     .map_err(|e| json_err(file, format!("{at}.clip"), e.to_string()))?;
                 let resampled = at_scene_rate(raw, frame_time).map_err(|e| {
                     json_err(file, format!("{at}.clip"), format!("\"{}\": {e}", seg.clip))
@@ -1373,7 +1385,7 @@ fn at_scene_rate(clip: Clip, frame_time: f64) -> Result<Clip, MotionError> {
     }
 }
 
-fn load_clip(path: &Path, seg: &Segment) -> Result<(Skeleton, Clip), MotionError> {
+pub(crate) fn load_clip(path: &Path, seg: &Segment) -> Result<(Skeleton, Clip), MotionError> {
     let ext = path
         .extension()
         .and_then(|e| e.to_str())
