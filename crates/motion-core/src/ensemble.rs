@@ -34,7 +34,9 @@ use glam::{DAffine3, DVec2};
 use crate::constraints::{Frames, Strength, Target};
 use crate::error::MotionError;
 use crate::reconstruct::SceneEdit;
-use crate::scene::{CharacterSpec, Constraint, LoadedScene, Placement, SCENE_VERSION, Scene, Segment};
+use crate::scene::{
+    CharacterSpec, Constraint, LoadedScene, Placement, SCENE_VERSION, Scene, Segment,
+};
 use crate::{Clip, Skeleton};
 
 /// A constraint of an [`Ensemble`]: its index in the scene's constraint list (`constraints[i]` in
@@ -242,14 +244,14 @@ impl Ensemble {
             None => return Err(MotionError::invalid(format!("{at}: no such constraint"))),
         }
         if !(target[0].is_finite() && target[1].is_finite()) {
-            return Err(MotionError::invalid(format!("{at}: the target is not finite")));
+            return Err(MotionError::invalid(format!(
+                "{at}: the target is not finite"
+            )));
         }
         self.built()?;
         let built = self.built.as_mut().expect("built above");
         let Some(index) = built.edit.paths.solver_index(handle.0) else {
-            return Err(MotionError::invalid(format!(
-                "{at}: not a path constraint"
-            )));
+            return Err(MotionError::invalid(format!("{at}: not a path constraint")));
         };
         if built.dragging != Some(handle) {
             built.edit.editor.end_drag();
@@ -322,6 +324,40 @@ impl Ensemble {
         crate::export::write_bvhs(&built.loaded, &clips, dir)
     }
 
+    /// The ground target `(x, z)` of the pin `handle`.
+    pub fn target(&self, handle: Handle) -> Result<[f64; 2], MotionError> {
+        match self.scene.constraints.get(handle.0) {
+            Some(Constraint::PinPosition { target, .. }) => Ok(*target),
+            _ => Err(MotionError::invalid(format!(
+                "constraints[{}]: not a pin_position constraint",
+                handle.0
+            ))),
+        }
+    }
+
+    /// The scene time, seconds, at which `frame` of character `name` plays after the edit.
+    pub fn time_of(&mut self, name: &str, frame: usize) -> Result<f64, MotionError> {
+        let k = self.character(name)?;
+        let built = self.built()?;
+        let times = &built.edit.editor.result().paths[k].times;
+        times.get(frame).copied().ok_or_else(|| {
+            MotionError::invalid(format!(
+                "character \"{name}\": frame {frame} is outside 0..{}",
+                times.len()
+            ))
+        })
+    }
+
+    /// The index of joint `joint` of character `name` (into [`Ensemble::pose_at`]'s transforms).
+    pub fn joint(&self, name: &str, joint: &str) -> Result<usize, MotionError> {
+        self.skeleton(name)?.find(joint).ok_or_else(|| {
+            MotionError::invalid(format!(
+                "character \"{name}\" has no joint \"{}\"",
+                crate::error::escape_control(joint)
+            ))
+        })
+    }
+
     /// The scene as it stands: characters (in-memory clips named `memory:NAME`), constraints with
     /// every drag's target.
     #[must_use]
@@ -354,15 +390,14 @@ impl Ensemble {
         if self.built.is_none() {
             self.scene.check_structure(FILE)?;
             let sources = &self.sources;
-            let loaded = self.scene.clone().resolve_with(
-                Path::new(""),
-                FILE,
-                &mut |_, seg: &Segment| {
-                    sources.get(&seg.clip).cloned().ok_or_else(|| {
-                        MotionError::invalid(format!("no clip \"{}\" in memory", seg.clip))
-                    })
-                },
-            )?;
+            let loaded =
+                self.scene
+                    .clone()
+                    .resolve_with(Path::new(""), FILE, &mut |_, seg: &Segment| {
+                        sources.get(&seg.clip).cloned().ok_or_else(|| {
+                            MotionError::invalid(format!("no clip \"{}\" in memory", seg.clip))
+                        })
+                    })?;
             let edit = SceneEdit::new(&loaded, crate::laplacian::Options::default(), FILE)?;
             self.built = Some(Built {
                 loaded,
@@ -398,7 +433,10 @@ mod tests {
         e.add_character("A", s.clone(), c.clone()).unwrap();
         e.add_character("B", s, c).unwrap();
         e.place("B", [1.0, 0.0], 0.0).unwrap();
-        let last = e.built().unwrap().edit.editor.result().paths[0].points.len() - 1;
+        let last = e.built().unwrap().edit.editor.result().paths[0]
+            .points
+            .len()
+            - 1;
         e.pin("A", 0).unwrap();
         let end = e.pin("A", last).unwrap();
         e.relate("B", last, "A", last).unwrap();
@@ -417,11 +455,14 @@ mod tests {
         let a_end = e.pose_at("A", 100.0).unwrap()[0].translation;
         let b_end = e.pose_at("B", 100.0).unwrap()[0].translation;
         assert!((a_end.x - target[0]).abs() < 0.05, "{a_end} vs {target:?}");
-        assert!((b_end.x - before.x - 0.5).abs() < 0.05, "{before} -> {b_end}");
+        assert!(
+            (b_end.x - before.x - 0.5).abs() < 0.05,
+            "{before} -> {b_end}"
+        );
         let Constraint::PinPosition { target: kept, .. } = &e.scene().constraints[end.0] else {
             unreachable!()
         };
-        assert_eq!(*kept, target);
+        assert_eq!(kept.map(f64::to_bits), target.map(f64::to_bits));
         assert_eq!(e.clips().unwrap().len(), 2);
     }
 
@@ -431,7 +472,12 @@ mod tests {
         let mut e = Ensemble::new(30.0);
         e.add_character("A", s.clone(), c.clone()).unwrap();
         assert!(e.add_character("A", s, c).is_err());
-        assert!(e.pin("nobody", 0).unwrap_err().to_string().contains("nobody"));
+        assert!(
+            e.pin("nobody", 0)
+                .unwrap_err()
+                .to_string()
+                .contains("nobody")
+        );
         assert!(e.pin("A", 1_000_000).is_err());
         let sync = e.add_constraint(Constraint::AbsoluteTime {
             character: "A".into(),
@@ -441,7 +487,12 @@ mod tests {
         });
         let h = e.pin("A", 0).unwrap();
         assert!(e.drag(h, [f64::NAN, 0.0]).is_err());
-        assert!(e.drag(sync.unwrap(), [0.0, 0.0]).unwrap_err().to_string().contains("constraints[0]"));
+        assert!(
+            e.drag(sync.unwrap(), [0.0, 0.0])
+                .unwrap_err()
+                .to_string()
+                .contains("constraints[0]")
+        );
         assert!(e.drag(Handle(99), [0.0, 0.0]).is_err());
         e.drag(h, [0.2, 0.0]).unwrap();
     }

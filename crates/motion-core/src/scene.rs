@@ -663,6 +663,10 @@ impl Scene {
     }
 }
 
+/// Where [`Scene::resolve_with`] gets a segment's clip: given the segment's path (joined to the base
+/// directory) and the segment, its skeleton and motion at the file's own rate.
+pub type ClipLoader<'a> = dyn FnMut(&Path, &Segment) -> Result<(Skeleton, Clip), MotionError> + 'a;
+
 /// A scene with every clip loaded and every reference checked.
 #[derive(Clone, Debug)]
 pub struct LoadedScene {
@@ -1168,7 +1172,7 @@ impl Scene {
         self,
         base_dir: &Path,
         file: &str,
-        load: &mut dyn FnMut(&Path, &Segment) -> Result<(Skeleton, Clip), MotionError>,
+        load: &mut ClipLoader<'_>,
     ) -> Result<LoadedScene, MotionError> {
         let frame_time = 1.0 / self.frame_rate;
         let mut characters = Vec::with_capacity(self.characters.len());
