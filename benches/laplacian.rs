@@ -12,8 +12,8 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use glam::DVec2;
-use motion_core::edit::PathEditor;
-use motion_core::laplacian::Options;
+use motion_core::solver::edit::PathEditor;
+use motion_core::solver::laplacian::Options;
 use troupe_content::bench::{BenchScene, laplacian_scene};
 
 const H: f64 = 1.0 / 30.0;
@@ -27,7 +27,7 @@ fn scene(characters: usize, frames: usize) -> BenchScene {
 }
 
 fn bench_laplacian(c: &mut Criterion) {
-    motion_core::sparse::use_one_thread();
+    motion_core::solver::sparse::use_one_thread();
     let mut group = c.benchmark_group("laplacian");
     group.sample_size(20);
     for (characters, frames) in [(4, 150), (8, 250), (10, 250), (78, 200)] {

@@ -8,13 +8,13 @@
 use criterion::{Criterion, criterion_group, criterion_main};
 use glam::{DMat2, DVec2};
 use motion_core::Clip;
-use motion_core::constraints::{Constraint, Frames, Strength};
-use motion_core::contact::ContactOptions;
-use motion_core::edit::PathEditor;
+use motion_core::body::contact::ContactOptions;
+use motion_core::body::path::{PathOptions, RootPath};
+use motion_core::body::skeleton::Skeleton;
 use motion_core::io::bvh::{self, BvhOptions};
-use motion_core::laplacian::{Options, PathSpec};
-use motion_core::path::{PathOptions, RootPath};
-use motion_core::skeleton::Skeleton;
+use motion_core::solver::constraints::{Constraint, Frames, Strength};
+use motion_core::solver::edit::PathEditor;
+use motion_core::solver::laplacian::{Options, PathSpec};
 
 const H: f64 = 1.0 / 30.0;
 
@@ -77,7 +77,7 @@ fn scene(characters: usize, frames: usize) -> Vec<(Skeleton, Clip, Clip)> {
             let ed =
                 PathEditor::new(vec![spec], cons, Options::default()).expect("bench path solves");
             let out = &ed.result().paths[0];
-            let edited = motion_core::reconstruct::with_roots(
+            let edited = motion_core::scene::reconstruct::with_roots(
                 &window,
                 &rp.recompose_with(&out.points, &out.flipped, &out.rigid_rotation),
             );
@@ -95,7 +95,7 @@ fn bench_refine(c: &mut Criterion) {
         group.bench_function(troupe::bench_id(&format!("{characters}x{frames}")), |b| {
             b.iter(|| {
                 for (skel, source, edited) in &s {
-                    std::hint::black_box(motion_core::refine::refine_feet(
+                    std::hint::black_box(motion_core::body::refine::refine_feet(
                         skel,
                         source,
                         edited,

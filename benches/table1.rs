@@ -5,14 +5,14 @@
 //! `troupe bench table1` measures the same over the whole drag and prints it beside the paper's Table 1.
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use motion_core::constraints::Target;
-use motion_core::laplacian::Options;
-use motion_core::reconstruct::SceneEdit;
 use motion_core::scene::Scene;
+use motion_core::scene::reconstruct::SceneEdit;
+use motion_core::solver::constraints::Target;
+use motion_core::solver::laplacian::Options;
 use troupe_content::demo_scenes::SCENES;
 
 fn bench(c: &mut Criterion) {
-    motion_core::sparse::use_one_thread();
+    motion_core::solver::sparse::use_one_thread();
     let mut group = c.benchmark_group("table1");
     group.sample_size(20);
     for name in SCENES {

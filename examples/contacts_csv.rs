@@ -14,12 +14,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         },
     )?;
     let clip = imp.clip.resampled(1.0 / 30.0)?;
-    let c = motion_core::contact::detect(
+    let c = motion_core::body::contact::detect(
         &imp.skeleton,
         &clip,
-        &motion_core::contact::ContactOptions::default(),
+        &motion_core::body::contact::ContactOptions::default(),
     );
-    let ankles = motion_core::contact::ankles(&imp.skeleton).ok_or("no feet")?;
+    let ankles = motion_core::body::contact::ankles(&imp.skeleton).ok_or("no feet")?;
     println!(
         "frame,left_ankle_y,right_ankle_y,left_planted,right_planted,left_heel,left_toe,right_heel,right_toe,leg"
     );

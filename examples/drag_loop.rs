@@ -1,22 +1,22 @@
 //! Profiling aid: repeats the scripted drag (or, with the argument `refresh`, the full update) of the
 //! 8x250 benchmark scene; run it under `perf record`.
 fn main() {
-    motion_core::sparse::use_one_thread();
+    motion_core::solver::sparse::use_one_thread();
     let sources = troupe::bench_sources(1.0 / 30.0);
     let s = troupe_content::bench::laplacian_scene(&sources, 8, 250, 1.0 / 30.0);
-    let mut ed = motion_core::edit::PathEditor::new(
+    let mut ed = motion_core::solver::edit::PathEditor::new(
         s.paths.clone(),
         s.constraints.clone(),
-        motion_core::laplacian::Options::default(),
+        motion_core::solver::laplacian::Options::default(),
     )
     .expect("solves");
     if std::env::args().any(|a| a == "cold") {
         let t = std::time::Instant::now();
         for _ in 0..100 {
-            let e = motion_core::edit::PathEditor::new(
+            let e = motion_core::solver::edit::PathEditor::new(
                 s.paths.clone(),
                 s.constraints.clone(),
-                motion_core::laplacian::Options::default(),
+                motion_core::solver::laplacian::Options::default(),
             )
             .expect("solves");
             std::hint::black_box(e);

@@ -74,8 +74,16 @@ pub fn shared_bvh_files() -> Vec<PathBuf> {
 /// If either clip has no frames.
 #[must_use]
 pub fn closest_frame(
-    (sa, ca, ja): (&motion_core::skeleton::Skeleton, &motion_core::Clip, usize),
-    (sb, cb, jb): (&motion_core::skeleton::Skeleton, &motion_core::Clip, usize),
+    (sa, ca, ja): (
+        &motion_core::body::skeleton::Skeleton,
+        &motion_core::Clip,
+        usize,
+    ),
+    (sb, cb, jb): (
+        &motion_core::body::skeleton::Skeleton,
+        &motion_core::Clip,
+        usize,
+    ),
 ) -> usize {
     let (mut wa, mut wb) = (Vec::new(), Vec::new());
     let mut distance = |f: usize| {
@@ -94,20 +102,20 @@ pub fn closest_frame(
 /// feet planted (stationary), with the root path itself.
 #[must_use]
 pub fn path_spec(
-    skeleton: &motion_core::skeleton::Skeleton,
+    skeleton: &motion_core::body::skeleton::Skeleton,
     clip: &motion_core::Clip,
 ) -> (
-    motion_core::laplacian::PathSpec,
-    motion_core::path::RootPath,
+    motion_core::solver::laplacian::PathSpec,
+    motion_core::body::path::RootPath,
 ) {
-    use motion_core::path::{PathOptions, RootPath};
+    use motion_core::body::path::{PathOptions, RootPath};
     let rp = RootPath::extract(skeleton, clip, &PathOptions::default());
-    let contacts = motion_core::contact::detect(
+    let contacts = motion_core::body::contact::detect(
         skeleton,
         clip,
-        &motion_core::contact::ContactOptions::default(),
+        &motion_core::body::contact::ContactOptions::default(),
     );
-    let spec = motion_core::laplacian::PathSpec {
+    let spec = motion_core::solver::laplacian::PathSpec {
         points: rp.points.clone(),
         frame_time: clip.frame_time(),
         t0: 0.0,
@@ -123,8 +131,8 @@ pub fn path_spec(
 /// clip when `../shared` is present, else the project's own `assets/clips`.
 #[must_use]
 pub fn bench_sources(h: f64) -> Vec<Vec<glam::DVec2>> {
+    use motion_core::body::path::{PathOptions, RootPath};
     use motion_core::io::bvh::{self, BvhOptions};
-    use motion_core::path::{PathOptions, RootPath};
     // Every shared clip, as `troupe bench laplacian --clips ../shared/mocap` reads them.
     let mut files: Vec<(std::path::PathBuf, Option<f64>)> =
         shared_bvh_files().into_iter().map(|p| (p, None)).collect();
@@ -170,7 +178,7 @@ pub const TEST_FRAME_TIME: f64 = 1.0 / 30.0;
 pub fn load_bvh(
     path: &Path,
     fps: Option<f64>,
-) -> (motion_core::skeleton::Skeleton, motion_core::Clip) {
+) -> (motion_core::body::skeleton::Skeleton, motion_core::Clip) {
     use motion_core::io::bvh::{self, BvhOptions};
     let options = BvhOptions {
         fps,
@@ -191,11 +199,11 @@ pub struct HandshakePair {
     /// Subject B's file.
     pub b: PathBuf,
     /// A's skeleton.
-    pub sa: motion_core::skeleton::Skeleton,
+    pub sa: motion_core::body::skeleton::Skeleton,
     /// A's motion at 30 fps.
     pub ca: motion_core::Clip,
     /// B's skeleton.
-    pub sb: motion_core::skeleton::Skeleton,
+    pub sb: motion_core::body::skeleton::Skeleton,
     /// B's motion at 30 fps.
     pub cb: motion_core::Clip,
     /// A's right hand joint.
@@ -216,7 +224,8 @@ pub fn handshake_pair(dir: &Path) -> HandshakePair {
     let a = mocap.join("cmu_18_01_walk_shake_hands_subjA.bvh");
     let b = mocap.join("cmu_19_01_walk_shake_hands_subjB.bvh");
     let ((sa, ca), (sb, cb)) = (load_bvh(&a, None), load_bvh(&b, None));
-    let hand = |s: &motion_core::skeleton::Skeleton| s.find("RightHand").expect("a right hand");
+    let hand =
+        |s: &motion_core::body::skeleton::Skeleton| s.find("RightHand").expect("a right hand");
     let (ha, hb) = (hand(&sa), hand(&sb));
     let shake = closest_frame((&sa, &ca, ha), (&sb, &cb, hb));
     HandshakePair {

@@ -461,7 +461,7 @@ fn joints_times_frames_is_capped_before_allocating() {
         Some(
             format!(
                 "wide.bvh:{frames_line}: 20000 frames of 5000 joints is more than the {} joint transforms a clip may hold (TROUPE_MAX_TRANSFORMS raises the limit)",
-                motion_core::clip::MAX_TRANSFORMS
+                motion_core::body::clip::MAX_TRANSFORMS
             )
             .as_str()
         )
@@ -656,7 +656,7 @@ fn every_bad_gltf_gives_its_error() {
 
 #[test]
 fn every_bad_solve_problem_gives_its_error() {
-    use motion_core::solve_format::Problem;
+    use motion_core::solver::solve_format::Problem;
     let mut failures = Vec::new();
     for &(name, message) in SOLVE_CASES {
         let text = std::fs::read_to_string(corpus(name)).unwrap();

@@ -7,8 +7,8 @@
 #![allow(clippy::print_stdout)] // the tests print the measurements they assert on
 
 use glam::DVec3;
-use motion_core::annotation::{ClipAnnotations, from_ground_frame, root_frames};
 use motion_core::io::bvh::{self, BvhOptions};
+use motion_core::scene::annotation::{ClipAnnotations, from_ground_frame, root_frames};
 use motion_core::{Clip, Skeleton};
 use troupe_content::procedural::{self, BOX_SIZE, SEAT_HEIGHT, foot_skating};
 
@@ -261,11 +261,15 @@ fn a_jump_leaves_the_ground_and_a_carry_keeps_the_box_steady() {
     let (_, skel, clip, _) = all.iter().find(|c| c.0 == "carry").unwrap();
     let frames = root_frames(skel, clip);
     let mut spread = 0.0f64;
-    let first =
-        motion_core::annotation::to_ground_frame(frames[0], world_at(skel, clip, 0, "LeftHand"));
+    let first = motion_core::scene::annotation::to_ground_frame(
+        frames[0],
+        world_at(skel, clip, 0, "LeftHand"),
+    );
     for (f, frame) in frames.iter().enumerate() {
-        let local =
-            motion_core::annotation::to_ground_frame(*frame, world_at(skel, clip, f, "LeftHand"));
+        let local = motion_core::scene::annotation::to_ground_frame(
+            *frame,
+            world_at(skel, clip, f, "LeftHand"),
+        );
         spread = spread.max(local.distance(first));
     }
     println!("carry: the left hand moves {spread:.3} m in the root's frame");

@@ -5,9 +5,9 @@
 #![allow(clippy::print_stdout)] // helpers print the measurements the tests assert on
 
 use glam::{DAffine3, DVec2};
-use motion_core::constraints::{Constraint, Frames, Strength, Target};
 use motion_core::io::bvh::{self, BvhOptions};
-use motion_core::laplacian::Options;
+use motion_core::solver::constraints::{Constraint, Frames, Strength, Target};
+use motion_core::solver::laplacian::Options;
 use motion_graph::discrete::{Character, DiscreteEditor, Settings, mean_stride};
 use motion_graph::timeline::{Kind, Piece, Timeline};
 use motion_graph::{GraphOptions, MotionGraph, Source};
@@ -167,10 +167,10 @@ fn time_stretching_start_walk_stop_duplicates_the_idle_part() {
         return;
     };
     let n = clip.frame_count();
-    let speeds = motion_core::path::RootPath::extract(
+    let speeds = motion_core::body::path::RootPath::extract(
         &ed.graph().sources[0].skeleton,
         &clip,
-        &motion_core::path::PathOptions::default(),
+        &motion_core::body::path::PathOptions::default(),
     )
     .speeds();
     // One speed per frame (the steps' speeds, the last one repeated).
@@ -457,8 +457,8 @@ fn every_splice_of_every_transition_is_smooth() {
         }]);
         let mut worst: (f64, f64) = (0.0, 0.0);
         let mut splices = 0;
-        let opts = motion_core::contact::ContactOptions::default();
-        let own_slide = motion_core::refine::refine_feet(&skel, &clip, &clip, &opts)
+        let opts = motion_core::body::contact::ContactOptions::default();
+        let own_slide = motion_core::body::refine::refine_feet(&skel, &clip, &clip, &opts)
             .1
             .foot_sliding_m_s[0];
         let mut worst_slide: f64 = 0.0;
@@ -477,7 +477,7 @@ fn every_splice_of_every_transition_is_smooth() {
                     motion_graph::timeline::build_clip(&graph, &t, &DAffine3::IDENTITY).unwrap();
                 assert_eq!(c.frame_count(), t.len());
                 worst_slide = worst_slide.max(
-                    motion_core::refine::refine_feet(&skel, &c, &c, &opts)
+                    motion_core::body::refine::refine_feet(&skel, &c, &c, &opts)
                         .1
                         .foot_sliding_m_s[0],
                 );

@@ -3,9 +3,9 @@
 #![allow(clippy::unwrap_used)] // in tests a panic is a failing test, which is what we want
 
 use glam::{DMat2, DVec2};
-use motion_core::constraints::{Constraint, Frames, Strength, Target};
-use motion_core::edit::PathEditor;
-use motion_core::laplacian::{Options, PathSpec};
+use motion_core::solver::constraints::{Constraint, Frames, Strength, Target};
+use motion_core::solver::edit::PathEditor;
+use motion_core::solver::laplacian::{Options, PathSpec};
 
 const H: f64 = 1.0 / 30.0;
 
@@ -134,7 +134,8 @@ fn curved_path_length_error_falls_in_phase_two() {
     // Phase-1 points are not exposed by the editor; use the spatial system directly.
     let paths = vec![PathSpec::new(pts, H)];
     let mut sys =
-        motion_core::laplacian::SpatialSystem::build(&paths, &cons, &Options::default()).unwrap();
+        motion_core::solver::laplacian::SpatialSystem::build(&paths, &cons, &Options::default())
+            .unwrap();
     let (out, _) = sys.solve(&paths, &Options::default()).unwrap();
     let e1 = (length(&out[0].phase1) - len).abs();
     let e2 = (length(&out[0].points) - len).abs();
@@ -235,7 +236,7 @@ fn contradictory_hard_constraints_are_named() {
     let err = PathEditor::new(vec![PathSpec::new(pts, H)], cons, Options::default()).unwrap_err();
     let text = err.to_string();
     assert!(
-        matches!(&err, motion_core::laplacian::EditError::Conflict { constraints, .. } if constraints == &vec![2, 3]),
+        matches!(&err, motion_core::solver::laplacian::EditError::Conflict { constraints, .. } if constraints == &vec![2, 3]),
         "{text}"
     );
 }
@@ -330,7 +331,7 @@ fn tangent_flipping_is_detected_and_headings_stay_continuous() {
     );
     // The repair (headings interpolated over flagged frames) makes the largest frame-to-frame turn of
     // the recomposed body smaller than it is with the raw, flipped tangents.
-    let rp = motion_core::path::RootPath {
+    let rp = motion_core::body::path::RootPath {
         points: pts.clone(),
         directions: vec![0.0; 100],
         residuals: vec![glam::DAffine3::IDENTITY; 100],

@@ -4,12 +4,12 @@
 
 use glam::{DMat2, DVec2};
 use motion_core::Clip;
-use motion_core::constraints::{Constraint, Frames, Strength, Target};
-use motion_core::edit::PathEditor;
+use motion_core::body::path::RootPath;
+use motion_core::body::skeleton::Skeleton;
 use motion_core::io::bvh::{self, BvhOptions};
-use motion_core::laplacian::{Options, PathSpec, rot_left};
-use motion_core::path::RootPath;
-use motion_core::skeleton::Skeleton;
+use motion_core::solver::constraints::{Constraint, Frames, Strength, Target};
+use motion_core::solver::edit::PathEditor;
+use motion_core::solver::laplacian::{Options, PathSpec, rot_left};
 
 const H: f64 = 1.0 / 30.0;
 

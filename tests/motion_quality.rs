@@ -5,10 +5,10 @@
 
 use glam::{DVec2, DVec3};
 use motion_core::Clip;
+use motion_core::body::path::{PathOptions, RootPath};
+use motion_core::body::skeleton::Skeleton;
 use motion_core::io::bvh::{self, BvhOptions, BvhWriteOptions};
-use motion_core::laplacian::Options;
-use motion_core::path::{PathOptions, RootPath};
-use motion_core::skeleton::Skeleton;
+use motion_core::solver::laplacian::Options;
 
 const H: f64 = troupe::TEST_FRAME_TIME;
 
@@ -56,14 +56,15 @@ fn edit_scene(
     name: &str,
 ) -> (
     motion_core::scene::LoadedScene,
-    motion_core::reconstruct::SceneEdit,
+    motion_core::scene::reconstruct::SceneEdit,
     Vec<Clip>,
 ) {
     let tmp = tempfile::tempdir().unwrap();
     let path = tmp.path().join(name);
     std::fs::write(&path, serde_json::to_string(json).unwrap()).unwrap();
     let loaded = motion_core::scene::Scene::load(&path).unwrap();
-    let edit = motion_core::reconstruct::SceneEdit::new(&loaded, Options::default(), name).unwrap();
+    let edit =
+        motion_core::scene::reconstruct::SceneEdit::new(&loaded, Options::default(), name).unwrap();
     let (clips, _feet, _effectors) = edit.full_clips(&loaded);
     (loaded, edit, clips)
 }
@@ -98,7 +99,7 @@ fn discrete_edit(
 ) -> (
     motion_graph::scene_edit::SceneOutcome,
     motion_core::scene::LoadedScene,
-    motion_core::reconstruct::SceneEdit,
+    motion_core::scene::reconstruct::SceneEdit,
     Vec<Clip>,
 ) {
     let tmp = tempfile::tempdir().unwrap();
@@ -110,7 +111,8 @@ fn discrete_edit(
     let edited = tmp.path().join(format!("edited-{name}"));
     std::fs::write(&edited, &text).unwrap();
     let loaded = motion_core::scene::Scene::load(&edited).unwrap();
-    let edit = motion_core::reconstruct::SceneEdit::new(&loaded, Options::default(), name).unwrap();
+    let edit =
+        motion_core::scene::reconstruct::SceneEdit::new(&loaded, Options::default(), name).unwrap();
     let (clips, _report) = edit.outputs(&loaded).unwrap();
     (outcome, loaded, edit, clips)
 }
@@ -386,8 +388,8 @@ fn a_stretched_walk_keeps_its_feet_planted_on_every_stance() {
             (len_out / len_src - factor).abs() < 0.1,
             "{name}: the walk is stretched {factor}x"
         );
-        let ankles = motion_core::contact::ankles(&skel).unwrap();
-        let ankles_out = motion_core::contact::ankles(&ws).unwrap();
+        let ankles = motion_core::body::contact::ankles(&skel).unwrap();
+        let ankles_out = motion_core::body::contact::ankles(&ws).unwrap();
         for side in 0..2 {
             let track = joint_track(&skel, &clip, ankles[side]);
             let stance: Vec<usize> = (1..track.len() - 1)
@@ -483,8 +485,8 @@ fn an_edit_beyond_what_the_source_supports_is_warned_about() {
         // The warnings' figures are those of the written file: its pelvis speed, read back.
         let (ws, wc) = written(&loaded.characters[0].skeleton, &clips[0], "far.bvh");
         let times: Vec<f64> = edit.editor.result().paths[0].times.clone();
-        let range = motion_core::range::MotionRange::of(&ws, &wc, Some(&times)).unwrap();
-        let source = motion_core::range::MotionRange::of(&skel, &clip, None).unwrap();
+        let range = motion_core::body::range::MotionRange::of(&ws, &wc, Some(&times)).unwrap();
+        let source = motion_core::body::range::MotionRange::of(&skel, &clip, None).unwrap();
         println!(
             "pelvis speed {:.2} m/s (source {:.2}), lowest {:.2} m (source {:.2})",
             range.speed_max.value,
@@ -623,15 +625,16 @@ fn a_carried_box_is_put_down_when_its_carrier_arrives_after_discrete_changes() {
     let a = &loaded.characters[0];
     let written = &clips[0];
     let h = written.frame_time();
-    let [l, r] = motion_core::ik::arm_chains(&a.skeleton).unwrap();
-    let root_at =
-        |_: usize, t: f64| motion_core::reconstruct::joint_world_at(&a.skeleton, written, 0, t / h);
+    let [l, r] = motion_core::body::ik::arm_chains(&a.skeleton).unwrap();
+    let root_at = |_: usize, t: f64| {
+        motion_core::scene::reconstruct::joint_world_at(&a.skeleton, written, 0, t / h)
+    };
     let hand = |j: usize, t: f64| {
-        motion_core::reconstruct::joint_world_at(&a.skeleton, written, j, t / h).translation
+        motion_core::scene::reconstruct::joint_world_at(&a.skeleton, written, j, t / h).translation
     };
     let hands_at = |_: usize, t: f64| Some([hand(l.end, t), hand(r.end, t)]);
     let spec = &loaded.scene.props[0];
-    let motion = motion_core::props::PropMotion::new(spec, &loaded, &root_at, &hands_at);
+    let motion = motion_core::scene::props::PropMotion::new(spec, &loaded, &root_at, &hands_at);
     let gap = |t: f64| {
         let centre = motion
             .pose(t, &root_at, &hands_at)
@@ -746,8 +749,8 @@ fn sliding_in_the_source_is_the_source_files_and_a_splices_shows_as_the_edits() 
         let file = dir.join("mocap").join(name);
         let (skel, clip) = troupe::load_bvh(&file, None);
         let n = clip.frame_count();
-        let opts = motion_core::contact::ContactOptions::default();
-        let own = motion_core::refine::refine_feet(&skel, &clip, &clip, &opts)
+        let opts = motion_core::body::contact::ContactOptions::default();
+        let own = motion_core::body::refine::refine_feet(&skel, &clip, &clip, &opts)
             .1
             .foot_sliding_m_s[0];
         let third = n / 3;
@@ -949,7 +952,7 @@ fn every_shared_capture_bends_stretches_and_squeezes_within_the_targets() {
                     std::fs::write(&p2, &text).unwrap();
                     loaded = motion_core::scene::Scene::load(&p2).unwrap();
                 }
-                let edit = match motion_core::reconstruct::SceneEdit::new(
+                let edit = match motion_core::scene::reconstruct::SceneEdit::new(
                     &loaded,
                     Options::default(),
                     "s.json",
@@ -1064,8 +1067,8 @@ fn stance_speeds(
     (start, step): (f64, f64),
 ) -> Vec<(f64, f64)> {
     let (Some(a), Some(b)) = (
-        motion_core::contact::ankles(skel),
-        motion_core::contact::ankles(ws),
+        motion_core::body::contact::ankles(skel),
+        motion_core::body::contact::ankles(ws),
     ) else {
         return Vec::new();
     };

@@ -6,10 +6,10 @@
 #![allow(clippy::unwrap_used)] // in tests a panic is a failing test, which is what we want
 #![allow(clippy::print_stdout)] // the tests print the measurements they assert on
 
-use motion_core::constraints::Target;
-use motion_core::laplacian::Options;
-use motion_core::reconstruct::SceneEdit;
+use motion_core::scene::reconstruct::SceneEdit;
 use motion_core::scene::{Constraint, LoadedScene, Scene};
+use motion_core::solver::constraints::Target;
+use motion_core::solver::laplacian::Options;
 use troupe_content::demo_scenes;
 
 fn scenes_dir() -> std::path::PathBuf {
@@ -252,7 +252,7 @@ fn written(loaded: &LoadedScene, edit: &SceneEdit) -> Written {
         .paths
         .specs
         .iter()
-        .map(motion_core::laplacian::PathSpec::original_times)
+        .map(motion_core::solver::laplacian::PathSpec::original_times)
         .collect();
     let new: Vec<Vec<f64>> = edit
         .editor
@@ -263,7 +263,7 @@ fn written(loaded: &LoadedScene, edit: &SceneEdit) -> Written {
         .collect();
     let mut props = loaded.scene.props.clone();
     let index = |n: &str| loaded.character_index(n);
-    motion_core::props::follow_carriers(&mut props, &index, &old, &new);
+    motion_core::scene::props::follow_carriers(&mut props, &index, &old, &new);
     Written {
         skeletons,
         clips: read,
@@ -275,7 +275,7 @@ fn written(loaded: &LoadedScene, edit: &SceneEdit) -> Written {
 
 impl Written {
     fn joint(&self, k: usize, joint: usize, t: f64) -> glam::DAffine3 {
-        motion_core::reconstruct::joint_world_at(
+        motion_core::scene::reconstruct::joint_world_at(
             &self.skeletons[k],
             &self.clips[k],
             joint,
@@ -284,21 +284,21 @@ impl Written {
     }
 
     fn hands(&self, k: usize, t: f64) -> Option<[glam::DVec3; 2]> {
-        let [l, r] = motion_core::ik::arm_chains(&self.skeletons[k])?;
+        let [l, r] = motion_core::body::ik::arm_chains(&self.skeletons[k])?;
         Some([l.end, r.end].map(|j| self.joint(k, j, t).translation))
     }
 
     /// Every prop's motion over the written characters.
-    fn motions(&self, loaded: &LoadedScene) -> Vec<motion_core::props::PropMotion> {
+    fn motions(&self, loaded: &LoadedScene) -> Vec<motion_core::scene::props::PropMotion> {
         let root_at = |k: usize, t: f64| self.joint(k, 0, t);
         let hands_at = |k: usize, t: f64| self.hands(k, t);
         self.props
             .iter()
-            .map(|p| motion_core::props::PropMotion::new(p, loaded, &root_at, &hands_at))
+            .map(|p| motion_core::scene::props::PropMotion::new(p, loaded, &root_at, &hands_at))
             .collect()
     }
 
-    fn pose(&self, motion: &motion_core::props::PropMotion, t: f64) -> glam::DAffine3 {
+    fn pose(&self, motion: &motion_core::scene::props::PropMotion, t: f64) -> glam::DAffine3 {
         let root_at = |k: usize, t: f64| self.joint(k, 0, t);
         let hands_at = |k: usize, t: f64| self.hands(k, t);
         motion.pose(t, &root_at, &hands_at)
@@ -369,7 +369,7 @@ fn every_relay_hand_over_is_hand_to_hand_in_the_written_files() {
     let mut hand_overs = 0;
     for (p, motion) in w.props.iter().zip(&motions) {
         for pair in p.attachments.windows(2) {
-            if !motion_core::props::is_hand_over(pair[0].put_down, pair[1].pick_up) {
+            if !motion_core::scene::props::is_hand_over(pair[0].put_down, pair[1].pick_up) {
                 continue;
             }
             let t = pair[1].pick_up;
@@ -415,7 +415,7 @@ fn the_spiral_relay_winds_smoothly_inwards() {
     let paths = &edit.editor.result().paths;
     let at = |k: usize, t: f64| {
         let p = &paths[k];
-        let u = motion_core::reconstruct::frame_at_time(&p.times, t);
+        let u = motion_core::scene::reconstruct::frame_at_time(&p.times, t);
         p.points[(u.round() as usize).min(p.points.len() - 1)]
     };
     let mut props: Vec<_> = loaded.scene.props.iter().collect();

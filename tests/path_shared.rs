@@ -4,8 +4,8 @@
 #![allow(clippy::unwrap_used)] // in tests a panic is a failing test, which is what we want
 
 use glam::{DMat2, DVec2, DVec3};
+use motion_core::body::path::{PathOptions, RootPath};
 use motion_core::io::bvh::{self, BvhOptions};
-use motion_core::path::{PathOptions, RootPath};
 
 #[test]
 fn unchanged_path_recomposes_every_shared_clip_within_a_micrometre() {

@@ -4,14 +4,14 @@
 
 use glam::{DMat2, DVec2};
 use motion_core::Clip;
-use motion_core::constraints::{Constraint, Frames, Strength};
-use motion_core::contact::ContactOptions;
-use motion_core::edit::PathEditor;
+use motion_core::body::contact::ContactOptions;
+use motion_core::body::path::{PathOptions, RootPath};
+use motion_core::body::refine::refine_feet;
+use motion_core::body::skeleton::Skeleton;
 use motion_core::io::bvh::{self, BvhOptions};
-use motion_core::laplacian::{Options, PathSpec};
-use motion_core::path::{PathOptions, RootPath};
-use motion_core::refine::refine_feet;
-use motion_core::skeleton::Skeleton;
+use motion_core::solver::constraints::{Constraint, Frames, Strength};
+use motion_core::solver::edit::PathEditor;
+use motion_core::solver::laplacian::{Options, PathSpec};
 
 const H: f64 = 1.0 / 30.0;
 
@@ -33,7 +33,7 @@ fn edit(skel: &Skeleton, clip: &Clip, constraints: impl Fn(&[DVec2]) -> Vec<Cons
     };
     let ed = PathEditor::new(vec![spec], constraints(&rp.points), Options::default()).unwrap();
     let out = &ed.result().paths[0];
-    motion_core::reconstruct::with_roots(
+    motion_core::scene::reconstruct::with_roots(
         clip,
         &rp.recompose_with(&out.points, &out.flipped, &out.rigid_rotation),
     )
@@ -166,8 +166,9 @@ fn handshake_grip_is_kept_after_the_pair_is_dragged() {
     let path = tmp.path().join("shake.json");
     std::fs::write(&path, serde_json::to_string(&scene).unwrap()).unwrap();
     let loaded = motion_core::scene::Scene::load(&path).unwrap();
-    let edit = motion_core::reconstruct::SceneEdit::new(&loaded, Options::default(), "shake.json")
-        .unwrap();
+    let edit =
+        motion_core::scene::reconstruct::SceneEdit::new(&loaded, Options::default(), "shake.json")
+            .unwrap();
     let (clips, _feet, effectors) = edit.full_clips(&loaded);
     let r = &effectors[0][0];
     println!(
@@ -204,14 +205,14 @@ fn a_hand_reaches_a_world_target_and_lets_go_smoothly() {
     // Reach 15 cm forward and up from where the hand is at frame 65, over frames 60..=70 (of 121).
     let target = world[hand] + glam::DVec3::new(0.0, 0.15, 0.15);
     let frames: Vec<usize> = (60..=70).collect();
-    let goal = motion_core::refine::EffectorGoal {
+    let goal = motion_core::body::refine::EffectorGoal {
         constraint: 0,
         joint: hand,
         frames: frames.clone(),
         targets: vec![target; frames.len()],
         orientations: None,
     };
-    let (out, reports) = motion_core::refine::refine_effectors(&skel, &clip, &[goal]);
+    let (out, reports) = motion_core::body::refine::refine_effectors(&skel, &clip, &[goal]);
     assert_eq!(reports[0].unreachable_frames, 0);
     assert!(
         reports[0].max_distance_m < 1e-6,
@@ -231,8 +232,8 @@ fn a_hand_reaches_a_world_target_and_lets_go_smoothly() {
         .map(|n| skel.find(n).unwrap())
         .collect();
     let (before, after) = (
-        motion_core::refine::max_angular_acceleration_of(&clip, &arm),
-        motion_core::refine::max_angular_acceleration_of(&out, &arm),
+        motion_core::body::refine::max_angular_acceleration_of(&clip, &arm),
+        motion_core::body::refine::max_angular_acceleration_of(&out, &arm),
     );
     println!("arm angular acceleration {before:.0} -> {after:.0} rad/s²");
     assert!(after < 3.0 * before.max(50.0), "{before} -> {after}");
@@ -270,8 +271,9 @@ fn a_carried_box_follows_its_carrier_and_the_hands_stay_on_it() {
     let path = tmp.path().join("carry.json");
     std::fs::write(&path, serde_json::to_string(&scene).unwrap()).unwrap();
     let loaded = motion_core::scene::Scene::load(&path).unwrap();
-    let edit = motion_core::reconstruct::SceneEdit::new(&loaded, Options::default(), "carry.json")
-        .unwrap();
+    let edit =
+        motion_core::scene::reconstruct::SceneEdit::new(&loaded, Options::default(), "carry.json")
+            .unwrap();
     let (clips, _, effectors) = edit.full_clips(&loaded);
     for e in &effectors[0] {
         println!(
@@ -295,8 +297,9 @@ fn a_carried_box_follows_its_carrier_and_the_hands_stay_on_it() {
     bare["constraints"].as_array_mut().unwrap().truncate(2);
     std::fs::write(&path, serde_json::to_string(&bare).unwrap()).unwrap();
     let loaded = motion_core::scene::Scene::load(&path).unwrap();
-    let edit = motion_core::reconstruct::SceneEdit::new(&loaded, Options::default(), "carry.json")
-        .unwrap();
+    let edit =
+        motion_core::scene::reconstruct::SceneEdit::new(&loaded, Options::default(), "carry.json")
+            .unwrap();
     let warnings = edit.report(&loaded).warnings;
     assert!(
         warnings
@@ -314,7 +317,8 @@ fn contacts_of_the_generated_walk_match_its_gait() {
         &BvhOptions::default(),
     )
     .unwrap();
-    let c = motion_core::contact::detect(&imp.skeleton, &imp.clip, &ContactOptions::default());
+    let c =
+        motion_core::body::contact::detect(&imp.skeleton, &imp.clip, &ContactOptions::default());
     let n = imp.clip.frame_count() as f64;
     let share = |v: &[bool]| v.iter().filter(|x| **x).count() as f64 / n;
     let (l, r, both) = (share(&c.planted[0]), share(&c.planted[1]), share(&c.both()));
@@ -340,7 +344,8 @@ fn contacts_of_the_generated_walk_match_its_gait() {
         &BvhOptions::default(),
     )
     .unwrap();
-    let cj = motion_core::contact::detect(&jog.skeleton, &jog.clip, &ContactOptions::default());
+    let cj =
+        motion_core::body::contact::detect(&jog.skeleton, &jog.clip, &ContactOptions::default());
     assert!(
         cj.planted[0]
             .iter()
@@ -372,9 +377,12 @@ fn moving_a_resting_prop_moves_the_character_constrained_to_it() {
         let path = tmp.path().join("prop.json");
         std::fs::write(&path, serde_json::to_string(&scene).unwrap()).unwrap();
         let loaded = motion_core::scene::Scene::load(&path).unwrap();
-        let edit =
-            motion_core::reconstruct::SceneEdit::new(&loaded, Options::default(), "prop.json")
-                .unwrap();
+        let edit = motion_core::scene::reconstruct::SceneEdit::new(
+            &loaded,
+            Options::default(),
+            "prop.json",
+        )
+        .unwrap();
         edit.editor.result().paths[0].points[n - 1]
     };
     let box_a = p[n - 1] + DVec2::new(0.0, 0.5);
@@ -411,14 +419,14 @@ fn a_target_beyond_the_arm_is_reached_by_leaning_the_spine() {
     let dir = glam::DVec3::new(0.0, -0.3, 1.0).normalize();
     let target = w[shoulder] + dir * (arm + 0.06);
     let frames: Vec<usize> = (55..=65).collect();
-    let goal = motion_core::refine::EffectorGoal {
+    let goal = motion_core::body::refine::EffectorGoal {
         constraint: 0,
         joint: hand,
         frames: frames.clone(),
         targets: vec![target; frames.len()],
         orientations: None,
     };
-    let (out, reports) = motion_core::refine::refine_effectors(&skel, &clip, &[goal]);
+    let (out, reports) = motion_core::body::refine::refine_effectors(&skel, &clip, &[goal]);
     println!(
         "arm {arm:.3} m: reached within {:.2e} m, {} frames out of reach",
         reports[0].max_distance_m, reports[0].unreachable_frames
@@ -431,7 +439,7 @@ fn a_target_beyond_the_arm_is_reached_by_leaning_the_spine() {
         let j = skel.find(name).unwrap();
         let turn = out.rotations(60)[j].angle_between(clip.rotations(60)[j]);
         assert!(
-            turn < motion_core::ik::MAX_LEAN * 1.5 + 1e-6,
+            turn < motion_core::body::ik::MAX_LEAN * 1.5 + 1e-6,
             "{name} turned {turn} rad"
         );
     }
@@ -480,9 +488,12 @@ fn a_box_handed_over_between_two_characters_stays_in_both_pairs_of_hands() {
     for shift in [0.0, 0.8] {
         std::fs::write(&path, serde_json::to_string(&scene_json(shift)).unwrap()).unwrap();
         let loaded = motion_core::scene::Scene::load(&path).unwrap();
-        let edit =
-            motion_core::reconstruct::SceneEdit::new(&loaded, Options::default(), "handover.json")
-                .unwrap();
+        let edit = motion_core::scene::reconstruct::SceneEdit::new(
+            &loaded,
+            Options::default(),
+            "handover.json",
+        )
+        .unwrap();
         let (clips, _, effectors) = edit.full_clips(&loaded);
         for (c, list) in effectors.iter().enumerate() {
             for e in list {

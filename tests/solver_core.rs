@@ -8,12 +8,12 @@
 #![allow(clippy::print_stdout)] // the tests print the measurements they assert on
 
 use glam::{DMat2, DVec2};
-use motion_core::constraints::{Constraint, Frames, Strength, Target};
-use motion_core::edit::PathEditor;
 use motion_core::io::bvh::{self, BvhOptions};
-use motion_core::laplacian::{EditError, Options, PathSpec};
-use motion_core::reconstruct::SceneEdit;
+use motion_core::scene::reconstruct::SceneEdit;
 use motion_core::scene::{self, LoadedScene, Scene};
+use motion_core::solver::constraints::{Constraint, Frames, Strength, Target};
+use motion_core::solver::edit::PathEditor;
+use motion_core::solver::laplacian::{EditError, Options, PathSpec};
 
 const H: f64 = 1.0 / 30.0;
 
@@ -48,8 +48,8 @@ fn set_pin(loaded: &mut LoadedScene, index: usize, t: [f64; 2]) {
 }
 
 fn largest_difference(
-    a: &motion_core::edit::EditResult,
-    b: &motion_core::edit::EditResult,
+    a: &motion_core::solver::edit::EditResult,
+    b: &motion_core::solver::edit::EditResult,
 ) -> (f64, f64) {
     let mut space = 0.0f64;
     let mut time = 0.0f64;
@@ -465,5 +465,5 @@ fn the_editor_types_can_live_in_shared_state() {
     fn shareable<T: Send + Sync>() {}
     shareable::<PathEditor>();
     shareable::<SceneEdit>();
-    shareable::<motion_core::sparse::Kkt>();
+    shareable::<motion_core::solver::sparse::Kkt>();
 }

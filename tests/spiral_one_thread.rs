@@ -10,14 +10,14 @@
 #![allow(clippy::unwrap_used)] // in tests a panic is a failing test, which is what we want
 
 use glam::DVec2;
-use motion_core::constraints::Target;
-use motion_core::laplacian::Options;
-use motion_core::reconstruct::SceneEdit;
 use motion_core::scene::Scene;
+use motion_core::scene::reconstruct::SceneEdit;
+use motion_core::solver::constraints::Target;
+use motion_core::solver::laplacian::Options;
 
 #[test]
 fn the_spiral_relay_drags_through_its_script_on_one_thread() {
-    motion_core::sparse::use_one_thread();
+    motion_core::solver::sparse::use_one_thread();
     let path = troupe::workspace_root().join("assets/scenes/spiral-relay.json");
     let file = path.display().to_string();
     let loaded = Scene::load(&path).unwrap();

@@ -62,7 +62,7 @@ pub(crate) fn bench_editor(args: &BenchArgs) -> anyhow::Result<()> {
     use troupe_editor::render3d::{OrbitCamera, Renderer3d};
     use troupe_editor::state::{Command as C, EditorState};
     use troupe_editor::view::SceneView;
-    motion_core::sparse::use_one_thread();
+    motion_core::solver::sparse::use_one_thread();
     let dir = tempfile::tempdir()?;
     let gpu = troupe_editor::headless::gpu().ok();
     let runs = args.runs.max(3);

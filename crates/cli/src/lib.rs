@@ -14,9 +14,9 @@ use std::process::ExitCode;
 
 use anyhow::Context;
 use clap::{Args, Parser, Subcommand};
+use motion_core::body::path::{PathOptions, RootPath};
 use motion_core::io::bvh::{self, BvhOptions, BvhWriteOptions, TPoseMode};
 use motion_core::io::gltf;
-use motion_core::path::{PathOptions, RootPath};
 use motion_core::{Clip, MotionError, Skeleton};
 use serde::Serialize;
 
@@ -849,7 +849,7 @@ fn solve(args: &SolveArgs) -> anyhow::Result<()> {
         path: "(document)".into(),
         message: "not UTF-8 text".into(),
     })?;
-    let problem = motion_core::solve_format::Problem::from_json(text, &file)?;
+    let problem = motion_core::solver::solve_format::Problem::from_json(text, &file)?;
     let solution = problem.solve(&file)?;
     let mut json = serde_json::to_string_pretty(&solution)?;
     json.push('\n');
@@ -930,21 +930,21 @@ fn edit(args: &EditArgs) -> anyhow::Result<()> {
         loaded = reloaded;
         discrete = Some((text, section, edited_path));
     }
-    let edit = motion_core::reconstruct::SceneEdit::new(
+    let edit = motion_core::scene::reconstruct::SceneEdit::new(
         &loaded,
-        motion_core::laplacian::Options::default(),
+        motion_core::solver::laplacian::Options::default(),
         &file,
     )?;
     // Everything is computed before anything is written.
     let (clips, report) = edit.outputs(&loaded)?;
-    let glb = motion_core::export::scene_glb(&loaded, &clips, &report.clock, !args.no_mesh)?;
+    let glb = motion_core::io::export::scene_glb(&loaded, &clips, &report.clock, !args.no_mesh)?;
     let mut report_value = serde_json::to_value(&report)?;
     if let (Some((_, section, _)), Some(obj)) = (&discrete, report_value.as_object_mut()) {
         obj.insert("discrete".into(), section.clone());
     }
     // The file each character is written to (names that sanitise alike get -2, -3, …).
     let stems =
-        motion_core::export::unique_stems(loaded.characters.iter().map(|c| c.name.as_str()));
+        motion_core::io::export::unique_stems(loaded.characters.iter().map(|c| c.name.as_str()));
     if let Some(list) = report_value
         .get_mut("characters")
         .and_then(serde_json::Value::as_array_mut)
@@ -955,7 +955,7 @@ fn edit(args: &EditArgs) -> anyhow::Result<()> {
     }
     let mut report_json = serde_json::to_string_pretty(&report_value)?;
     report_json.push('\n');
-    let written = motion_core::export::write_bvhs(&loaded, &clips, &stage)?;
+    let written = motion_core::io::export::write_bvhs(&loaded, &clips, &stage)?;
     motion_core::io::write_atomic(&stage.join("scene.glb"), &glb)?;
     motion_core::io::write_atomic(&stage.join("report.json"), report_json.as_bytes())?;
     if let Some((text, _, _)) = &discrete {
@@ -1085,10 +1085,10 @@ fn percentile(sorted: &[f64], q: f64) -> f64 {
 }
 
 fn bench(args: &BenchArgs) -> anyhow::Result<()> {
-    use motion_core::edit::PathEditor;
+    use motion_core::solver::edit::PathEditor;
     use std::time::Instant;
     use troupe_content::bench::laplacian_scene;
-    motion_core::sparse::use_one_thread();
+    motion_core::solver::sparse::use_one_thread();
     if args.runs == 0 {
         anyhow::bail!("--runs must be at least 1 (a median of no runs is no measurement)");
     }
@@ -1109,7 +1109,7 @@ fn bench(args: &BenchArgs) -> anyhow::Result<()> {
             continue;
         }
         let s = laplacian_scene(&sources, characters, frames, 1.0 / 30.0);
-        let options = motion_core::laplacian::Options::default();
+        let options = motion_core::solver::laplacian::Options::default();
         let mut structure = Vec::with_capacity(runs);
         let mut editor = None;
         for _ in 0..runs.min(10) {

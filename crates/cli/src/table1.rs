@@ -14,8 +14,8 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::Context;
-use motion_core::constraints::Target;
 use motion_core::scene::{Constraint, Scene};
+use motion_core::solver::constraints::Target;
 use serde::Serialize;
 
 /// The paper's Table 1 per example: characters, discrete ms, Laplacian ms (Pentium-era PC, 2009).
@@ -123,8 +123,8 @@ pub fn measure(path: &Path, name: &str) -> anyhow::Result<Row> {
             | Constraint::RelativePosition { frames, .. }
             | Constraint::RelativeDirection { frames, .. }
             | Constraint::PropRelative { frames, .. } => match frames {
-                motion_core::constraints::Frames::Range { frames, .. } => Some(*frames),
-                motion_core::constraints::Frames::Instant { .. } => None,
+                motion_core::solver::constraints::Frames::Range { frames, .. } => Some(*frames),
+                motion_core::solver::constraints::Frames::Instant { .. } => None,
             },
             _ => None,
         };
@@ -139,9 +139,9 @@ pub fn measure(path: &Path, name: &str) -> anyhow::Result<Row> {
     let target = |t: &[f64; 2]| Target::Point(glam::DVec2::new(t[0], t[1]));
 
     // Laplacian editing over the drag.
-    let mut edit = motion_core::reconstruct::SceneEdit::new(
+    let mut edit = motion_core::scene::reconstruct::SceneEdit::new(
         &loaded,
-        motion_core::laplacian::Options::default(),
+        motion_core::solver::laplacian::Options::default(),
         &file,
     )?;
     let index = edit
@@ -368,7 +368,7 @@ pub fn plot(rows: &[Row]) -> String {
 /// Runs the bench on the demo scenes in `dir` (those named in `only`, all when empty) and writes
 /// `table1.json` and `table1.svg` to `out` when given.
 pub fn run(dir: &Path, only: &[String], out: Option<&PathBuf>, json: bool) -> anyhow::Result<()> {
-    motion_core::sparse::use_one_thread();
+    motion_core::solver::sparse::use_one_thread();
     let mut rows = Vec::new();
     for name in SCENES
         .iter()

@@ -19,8 +19,8 @@ pub mod discrete;
 
 use glam::DVec2;
 
-use motion_core::constraints::{Constraint, Frames, Strength, Target};
-use motion_core::laplacian::PathSpec;
+use motion_core::solver::constraints::{Constraint, Frames, Strength, Target};
+use motion_core::solver::laplacian::PathSpec;
 
 /// A benchmark scene: paths, constraints, and the scripted drag (constraint index and targets).
 #[derive(Clone, Debug)]

@@ -21,8 +21,8 @@ use glam::{DQuat, DVec3};
 use serde_json::{Value, json};
 
 use crate::procedural;
-use motion_core::annotation::{ClipAnnotations, ClipEvent, from_ground_frame, root_frames};
 use motion_core::error::MotionError;
+use motion_core::scene::annotation::{ClipAnnotations, ClipEvent, from_ground_frame, root_frames};
 use motion_core::scene::{Scene, load_segment_source};
 
 /// A segment of a character being placed: clip name (in the clips directory, without `.bvh`), first
@@ -1171,7 +1171,7 @@ impl SpiralTurns {
 /// Procedure: the groups are chained as one long relay — group `g`'s first member starts 1.2 m beyond
 /// the spot where group `g − 1` set its box down, facing back towards it (it turns round with its box,
 /// as every member does), 0.8 s later. The chain follows an Archimedean spiral walked inwards, its
-/// turns 4 m apart and its inner end 11 m from the centre ([`SpiralTurns`]): at every hand-over the
+/// turns 4 m apart and its inner end 11 m from the centre (`SpiralTurns`): at every hand-over the
 /// receiver stands turned about the box by the spiral's turn over the stretch since the last corner,
 /// and so does the next group's first member at the group's end. Each carrier's straight walk is then
 /// bent onto the spiral's arc by soft pins (weight 10) every 0.4 of a metre of its leg — the handles an

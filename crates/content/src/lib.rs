@@ -5,7 +5,7 @@
 //!   annotated actions: pick up, carry, hand over, high five, jump, …), which `assets/clips` is written from;
 //! - [`demo_scenes`]: the builder of the paper's scenes (high five, chair, adventure, stacking, relay,
 //!   spiral relay) with their constraints and scripted drags, which `troupe scenes` writes;
-//! - [`bench`]: benchmark scenes shaped like the paper's Table 1, for the continuous core and (in
+//! - [`bench`](mod@bench): benchmark scenes shaped like the paper's Table 1, for the continuous core and (in
 //!   [`bench::discrete`]) for discrete editing over a motion graph;
 //! - [`crowd`]: generated crowds of chained walkers for the editor's benchmarks.
 

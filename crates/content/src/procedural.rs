@@ -31,10 +31,10 @@ use std::path::{Path, PathBuf};
 
 use glam::{DMat3, DQuat, DVec3};
 
-use motion_core::clip::Clip;
+use motion_core::body::clip::Clip;
+use motion_core::body::skeleton::Skeleton;
 use motion_core::error::MotionError;
 use motion_core::io::bvh::{self, BvhWriteOptions};
-use motion_core::skeleton::Skeleton;
 
 mod actions;
 

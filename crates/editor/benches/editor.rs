@@ -11,7 +11,7 @@ use troupe_editor::state::{Command, EditorState};
 use troupe_editor::view::{Overlay, SceneView};
 
 fn bench(c: &mut Criterion) {
-    motion_core::sparse::use_one_thread();
+    motion_core::solver::sparse::use_one_thread();
     let dir = tempfile::tempdir().expect("a temporary folder");
     let mut group = c.benchmark_group("editor");
     group.sample_size(10);

@@ -521,7 +521,7 @@ impl TroupeApp {
                         };
                         let text = format!(
                             "constraints[{i}]: {}",
-                            plain(&motion_core::solve_format::describe_constraint(c))
+                            plain(&motion_core::solver::solve_format::describe_constraint(c))
                         );
                         if ui
                             .link(text)
@@ -827,7 +827,7 @@ impl TroupeApp {
         others: &[(usize, String)],
         props: usize,
     ) {
-        use motion_core::annotation::EventKind as K;
+        use motion_core::scene::annotation::EventKind as K;
         const KINDS: [(K, &str); 9] = [
             (K::Contact, "contact"),
             (K::Grasp, "grasp"),
@@ -1044,7 +1044,7 @@ impl TroupeApp {
                     .scene
                     .constraints
                     .iter()
-                    .map(|c| plain(&motion_core::solve_format::describe_constraint(c)))
+                    .map(|c| plain(&motion_core::solver::solve_format::describe_constraint(c)))
                     .collect(),
             );
         }
@@ -2225,8 +2225,8 @@ fn constraint_row(
             | C::PinDirection { frames, .. }
             | C::RelativePosition { frames, .. }
             | C::RelativeDirection { frames, .. } => match frames {
-                motion_core::constraints::Frames::Instant { frame } => Some(*frame),
-                motion_core::constraints::Frames::Range { .. } => None,
+                motion_core::solver::constraints::Frames::Instant { frame } => Some(*frame),
+                motion_core::solver::constraints::Frames::Range { .. } => None,
             },
             C::AbsoluteTime { frame, .. } | C::Sync { frame, .. } => Some(*frame),
             _ => None,

@@ -2,8 +2,8 @@
 //! from its skeleton — tapered limbs with rounded joints, a torso, a head, hands and feet — so that a
 //! contact (a hand on a box, feet on the ground, two hands meeting) can be judged by eye.
 //!
-//! Body parts are found the way the refinement finds them ([`motion_core::ik::leg_chains`],
-//! [`motion_core::ik::arm_chains`], a joint named `head`), so every skeleton family of the shared
+//! Body parts are found the way the refinement finds them ([`motion_core::body::ik::leg_chains`],
+//! [`motion_core::body::ik::arm_chains`], a joint named `head`), so every skeleton family of the shared
 //! captures (CMU, Daz, iClone, Bandai) gets the same figure; a skeleton where they are not found still
 //! gets a limb on every bone. Every part is rigid on one joint; the bind space is the rest pose, as for
 //! [`motion_core::io::gltf::mannequin_mesh`].
@@ -107,8 +107,8 @@ pub fn humanoid_mesh(skeleton: &Skeleton) -> SkinnedMesh {
     } else {
         1.0
     };
-    let legs = motion_core::ik::leg_chains(skeleton);
-    let arms = motion_core::ik::arm_chains(skeleton);
+    let legs = motion_core::body::ik::leg_chains(skeleton);
+    let arms = motion_core::body::ik::arm_chains(skeleton);
     let part_of = |j: usize| -> Part {
         for c in legs.iter().flatten() {
             if j == c.middle {
@@ -403,7 +403,7 @@ mod tests {
             on_head >= (RINGS + 1) * (SIDES + 1),
             "head has {on_head} vertices"
         );
-        let arms = motion_core::ik::arm_chains(&bvh.skeleton).unwrap();
+        let arms = motion_core::body::ik::arm_chains(&bvh.skeleton).unwrap();
         for c in arms {
             assert!(
                 mesh.joints

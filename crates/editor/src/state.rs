@@ -13,10 +13,10 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use glam::{DAffine3, DVec2};
-use motion_core::constraints::{Frames, Strength, Target};
-use motion_core::laplacian::Options;
-use motion_core::reconstruct::{SceneEdit, frame_at_time};
+use motion_core::scene::reconstruct::{SceneEdit, frame_at_time};
 use motion_core::scene::{self, LoadedScene, Scene};
+use motion_core::solver::constraints::{Frames, Strength, Target};
+use motion_core::solver::laplacian::Options;
 use motion_core::{Clip, MotionError};
 
 /// What the status bar shows.
@@ -29,7 +29,7 @@ pub struct Status {
     /// The last error, if the last command failed.
     pub message: Option<String>,
     /// Where the refined motion goes beyond what its source supports (speed, pelvis height, heading
-    /// rate), from the last refinement ([`motion_core::range`]).
+    /// rate), from the last refinement ([`motion_core::body::range`]).
     pub warnings: Vec<String>,
 }
 
@@ -157,7 +157,7 @@ pub enum Command {
         /// Event name.
         name: String,
         /// What happens.
-        kind: motion_core::annotation::EventKind,
+        kind: motion_core::scene::annotation::EventKind,
         /// Joints in contact (`LeftHand`, …); both hands when empty.
         joints: Vec<String>,
         /// Prop index, if a prop is involved.
@@ -460,7 +460,7 @@ impl EditorState {
     }
 
     /// Prop attachment times follow their carriers' frames through the last change of timing
-    /// ([`motion_core::props::follow_carriers`]): a sync or a time handle that retimes a carrier moves
+    /// ([`motion_core::scene::props::follow_carriers`]): a sync or a time handle that retimes a carrier moves
     /// its pick-up and put-down with it, so the box is not left in mid-air while the carrier walks on.
     fn follow_attachments(&mut self) {
         let now: Vec<Vec<f64>> = (0..self.scene.characters.len())
@@ -477,7 +477,12 @@ impl EditorState {
                 .map(|c| c.name.clone())
                 .collect();
             let index = |c: &str| names.iter().position(|n| n == c);
-            motion_core::props::follow_carriers(&mut self.scene.scene.props, &index, &old, &now);
+            motion_core::scene::props::follow_carriers(
+                &mut self.scene.scene.props,
+                &index,
+                &old,
+                &now,
+            );
         }
         self.attachment_clock = Some(now);
     }
@@ -822,7 +827,8 @@ impl EditorState {
                 let f = frames.bounds().0;
                 let angle = partner(&other).and_then(|o| {
                     let (a, b) = (tangent(k, f)?, tangent(o, other_frame)?);
-                    let d = motion_core::path::heading(a) - motion_core::path::heading(b);
+                    let d =
+                        motion_core::body::path::heading(a) - motion_core::body::path::heading(b);
                     Some(d.sin().atan2(d.cos()))
                 });
                 C::RelativeDirection {
@@ -937,13 +943,13 @@ impl EditorState {
         &self,
         character: usize,
         frame: usize,
-    ) -> Result<Option<motion_core::annotation::ClipAnnotations>, String> {
+    ) -> Result<Option<motion_core::scene::annotation::ClipAnnotations>, String> {
         let (clip, _) = self.clip_frame(character, frame)?;
         let path = Self::annotation_path(&clip);
         if !path.exists() {
             return Ok(None);
         }
-        motion_core::annotation::ClipAnnotations::load(&path)
+        motion_core::scene::annotation::ClipAnnotations::load(&path)
             .map(Some)
             .map_err(|e| e.to_string())
     }
@@ -951,7 +957,7 @@ impl EditorState {
     /// Root ground frame of character `k` at its frame `f` in the current result.
     fn ground_frame_at(&self, k: usize, f: usize) -> (glam::DVec3, f64) {
         let c = &self.scene.characters[k];
-        let frames = motion_core::annotation::root_frames(&c.skeleton, &self.clips[k]);
+        let frames = motion_core::scene::annotation::root_frames(&c.skeleton, &self.clips[k]);
         frames[f.min(frames.len().saturating_sub(1))]
     }
 
@@ -961,12 +967,12 @@ impl EditorState {
         character: usize,
         frame: usize,
         name: &str,
-        kind: motion_core::annotation::EventKind,
+        kind: motion_core::scene::annotation::EventKind,
         joints: &[String],
         prop: Option<usize>,
         partner: Option<usize>,
     ) -> Result<(), String> {
-        use motion_core::annotation::{self as ann, ClipAnnotations};
+        use motion_core::scene::annotation::{self as ann, ClipAnnotations};
         if name.trim().is_empty() {
             return Err("an event needs a name".into());
         }
@@ -976,7 +982,7 @@ impl EditorState {
         let mut world = Vec::new();
         self.clips[character].world_positions(&c.skeleton, frame, &mut world);
         let joints: Vec<String> = if joints.is_empty() {
-            motion_core::ik::arm_chains(&c.skeleton)
+            motion_core::body::ik::arm_chains(&c.skeleton)
                 .map(|arms| {
                     arms.iter()
                         .map(|a| c.skeleton.names()[a.end].clone())
@@ -1009,7 +1015,7 @@ impl EditorState {
             let root_at = |k: usize, time: f64| self.root_at(k, time);
             let hands_at = |k: usize, time: f64| self.hands_at(k, time);
             let motion =
-                motion_core::props::PropMotion::new(spec, &self.scene, &root_at, &hands_at);
+                motion_core::scene::props::PropMotion::new(spec, &self.scene, &root_at, &hands_at);
             let pose = motion.pose(t, &root_at, &hands_at);
             prop_at = Some(ann::round_mm(ann::to_ground_frame(root, pose.translation)));
             prop_size = Some(spec.size);
@@ -1091,7 +1097,7 @@ impl EditorState {
         &self,
         character: usize,
         name: &str,
-    ) -> Result<(usize, motion_core::annotation::ClipEvent), String> {
+    ) -> Result<(usize, motion_core::scene::annotation::ClipEvent), String> {
         let spec = &self.scene.scene.characters[character];
         for seg in &spec.segments {
             let clip = self.scene.base_dir.join(&seg.clip);
@@ -1099,8 +1105,8 @@ impl EditorState {
             if !path.exists() {
                 continue;
             }
-            let notes =
-                motion_core::annotation::ClipAnnotations::load(&path).map_err(|e| e.to_string())?;
+            let notes = motion_core::scene::annotation::ClipAnnotations::load(&path)
+                .map_err(|e| e.to_string())?;
             if let Some(e) = notes.event(name)
                 && let Some(f) = self.character_frame(character, &clip, e.frame)
             {
@@ -1430,7 +1436,8 @@ impl EditorState {
                 self.check_frame(other, 0)?;
                 let arms = |k: usize| {
                     let sk = &self.scene.characters[k].skeleton;
-                    motion_core::ik::arm_chains(sk).map(|c| c.map(|x| sk.names()[x.end].clone()))
+                    motion_core::body::ik::arm_chains(sk)
+                        .map(|c| c.map(|x| sk.names()[x.end].clone()))
                 };
                 let (Some(mine), Some(theirs)) = (arms(character), arms(other)) else {
                     return Err("both characters need arms the solver can find".into());
@@ -1869,7 +1876,7 @@ impl EditorState {
                     .ok_or_else(|| format!("no prop \"{prop}\""))?;
                 let half = spec.size[0] * 0.5;
                 let skeleton = &self.scene.characters[character].skeleton;
-                let arms = motion_core::ik::arm_chains(skeleton)
+                let arms = motion_core::body::ik::arm_chains(skeleton)
                     .ok_or("the character has no arms the solver can find")?;
                 let names = arms.map(|c| skeleton.names()[c.end].clone());
                 let who = self.scene.characters[character].name.clone();
@@ -1984,12 +1991,12 @@ impl EditorState {
             } else {
                 // Where frame 0 stands and faces now.
                 let c = &self.scene.characters[k];
-                let path = motion_core::path::RootPath::extract(
+                let path = motion_core::body::path::RootPath::extract(
                     &c.skeleton,
                     &c.clip,
-                    &motion_core::path::PathOptions::default(),
+                    &motion_core::body::path::PathOptions::default(),
                 );
-                let g = motion_core::splice::ground_frame(&path, 0);
+                let g = motion_core::body::splice::ground_frame(&path, 0);
                 let f = g.transform_vector3(glam::DVec3::Z);
                 scene::Placement {
                     position: [g.translation.x, g.translation.z],
@@ -2189,7 +2196,7 @@ impl EditorState {
     #[must_use]
     pub fn hands_at(&self, k: usize, t: f64) -> Option<[glam::DVec3; 2]> {
         let skeleton = &self.scene.characters.get(k)?.skeleton;
-        let [l, r] = motion_core::ik::arm_chains(skeleton)?;
+        let [l, r] = motion_core::body::ik::arm_chains(skeleton)?;
         let clip = self.clips.get(k)?;
         let n = clip.frame_count();
         if n == 0 {
@@ -2233,9 +2240,9 @@ impl EditorState {
             (clip.local(f0, 0), clip.local(f1, 0))
         };
         DAffine3::from_rotation_translation(
-            motion_core::clip::slerp_short(
-                motion_core::ik::rotation_of(&a),
-                motion_core::ik::rotation_of(&b),
+            motion_core::body::clip::slerp_short(
+                motion_core::body::ik::rotation_of(&a),
+                motion_core::body::ik::rotation_of(&b),
                 s,
             ),
             a.translation.lerp(b.translation, s),
@@ -2260,7 +2267,7 @@ impl EditorState {
         let Ok(two) = clip.trimmed(f0..f1 + 1) else {
             return pose_at(skeleton, clip, u);
         };
-        let two = motion_core::reconstruct::with_roots(&two, &roots[f0..=f1]);
+        let two = motion_core::scene::reconstruct::with_roots(&two, &roots[f0..=f1]);
         pose_at(skeleton, &two, u - f0 as f64)
     }
 
@@ -2288,9 +2295,9 @@ impl EditorState {
     /// refined; everything computed before anything is written.
     pub fn export(&self, dir: &Path) -> Result<Vec<PathBuf>, MotionError> {
         let (clips, report) = self.edit.outputs(&self.scene)?;
-        let glb = motion_core::export::scene_glb(&self.scene, &clips, &report.clock, true)?;
+        let glb = motion_core::io::export::scene_glb(&self.scene, &clips, &report.clock, true)?;
         std::fs::create_dir_all(dir).map_err(|e| MotionError::io(dir, e))?;
-        let mut written = motion_core::export::write_bvhs(&self.scene, &clips, dir)?;
+        let mut written = motion_core::io::export::write_bvhs(&self.scene, &clips, dir)?;
         let path = dir.join("scene.glb");
         motion_core::io::write_atomic(&path, &glb)?;
         written.push(path);
@@ -2458,11 +2465,11 @@ pub fn pose_at(skeleton: &motion_core::Skeleton, clip: &Clip, u: f64) -> Vec<DAf
         .zip(&b)
         .map(|(x, y)| {
             let (rx, ry) = (
-                motion_core::ik::rotation_of(x),
-                motion_core::ik::rotation_of(y),
+                motion_core::body::ik::rotation_of(x),
+                motion_core::body::ik::rotation_of(y),
             );
             DAffine3::from_rotation_translation(
-                motion_core::clip::slerp_short(rx, ry, s),
+                motion_core::body::clip::slerp_short(rx, ry, s),
                 x.translation.lerp(y.translation, s),
             )
         })
@@ -2891,13 +2898,13 @@ mod tests {
             character: 0,
             frame: 75,
             name: "slap".into(),
-            kind: motion_core::annotation::EventKind::Slap,
+            kind: motion_core::scene::annotation::EventKind::Slap,
             joints: vec!["RightHand".into()],
             prop: None,
             partner: Some(1),
         })
         .unwrap();
-        let notes = motion_core::annotation::ClipAnnotations::load(
+        let notes = motion_core::scene::annotation::ClipAnnotations::load(
             &dir.path().join("clips/high_five.events.json"),
         )
         .unwrap();
@@ -2951,7 +2958,7 @@ mod tests {
                 character: 0,
                 frame: 10,
                 name: "x".into(),
-                kind: motion_core::annotation::EventKind::Contact,
+                kind: motion_core::scene::annotation::EventKind::Contact,
                 joints: vec!["Tail".into()],
                 prop: None,
                 partner: None,

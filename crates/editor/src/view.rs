@@ -3,10 +3,10 @@
 //! constraint glyphs — as a [`Frame`] for [`crate::render3d::Renderer3d`].
 
 use glam::{DAffine3, DMat4, DVec2, DVec3, Mat4, Vec3};
-use motion_core::constraints::Frames;
 use motion_core::io::gltf::SkinnedMesh;
-use motion_core::props::PropMotion;
 use motion_core::scene;
+use motion_core::scene::props::PropMotion;
+use motion_core::solver::constraints::Frames;
 
 use crate::render3d::{DrawMesh, Frame, LineVertex, OrbitCamera, box_mesh};
 use crate::state::EditorState;
@@ -290,7 +290,7 @@ impl SceneView {
         for spec in &state.scene.scene.props {
             let motion = PropMotion::new(spec, &state.scene, &root_at, &hands_at);
             let pose = DMat4::from(motion.pose(t, &root_at, &hands_at));
-            for (centre, size) in motion_core::props::prop_parts(spec) {
+            for (centre, size) in motion_core::scene::props::prop_parts(spec) {
                 let m = pose * DMat4::from_translation(centre) * DMat4::from_scale(size);
                 frame.meshes.push(DrawMesh {
                     mesh: self.box_index,

@@ -91,9 +91,9 @@ fn a_scene_dragged_to_the_end_of_its_script_saves_and_reopens_as_it_was() {
         s.save(Some(saved.path())).unwrap();
         let reopened = motion_core::scene::Scene::load(saved.path())
             .unwrap_or_else(|e| panic!("{name}: the saved scene does not open: {e}"));
-        let fresh = motion_core::reconstruct::SceneEdit::new(
+        let fresh = motion_core::scene::reconstruct::SceneEdit::new(
             &reopened,
-            motion_core::laplacian::Options::default(),
+            motion_core::solver::laplacian::Options::default(),
             &saved.path().display().to_string(),
         )
         .unwrap_or_else(|e| panic!("{name}: the saved scene does not solve: {e}"));

@@ -593,8 +593,12 @@ fn shift_click_linking_keeps_the_carried_crate_in_the_carriers_hands() {
     // Over C's whole motion the crate stays between C's hands, in front of C.
     let root_at = |k: usize, t: f64| s.root_at(k, t);
     let hands_at = |k: usize, t: f64| s.hands_at(k, t);
-    let motion =
-        motion_core::props::PropMotion::new(&s.scene.scene.props[0], &s.scene, &root_at, &hands_at);
+    let motion = motion_core::scene::props::PropMotion::new(
+        &s.scene.scene.props[0],
+        &s.scene,
+        &root_at,
+        &hands_at,
+    );
     let mut worst = 0.0f64;
     let steps = 200;
     for i in 0..=steps {
@@ -731,7 +735,7 @@ fn a_conflict_lists_its_constraints_in_the_problems_panel_and_the_outliner_filte
         .constraints
         .iter()
         .position(|c| {
-            matches!(c, motion_core::scene::Constraint::PinPosition { character, frames: motion_core::constraints::Frames::Instant { frame: 354 }, .. } if character == "A")
+            matches!(c, motion_core::scene::Constraint::PinPosition { character, frames: motion_core::solver::constraints::Frames::Instant { frame: 354 }, .. } if character == "A")
         })
         .unwrap();
     assert!(faults.contains(&pinned), "{message}: {faults:?}");
@@ -742,7 +746,7 @@ fn a_conflict_lists_its_constraints_in_the_problems_panel_and_the_outliner_filte
         let c = &h.state().state.scene.scene.constraints[i];
         format!(
             "{i}: {}",
-            motion_core::solve_format::describe_constraint(c).replace('\u{2194}', "<->")
+            motion_core::solver::solve_format::describe_constraint(c).replace('\u{2194}', "<->")
         )
     };
     let label = row(&h, pinned);

@@ -42,8 +42,8 @@ mod tests {
     #[test]
     fn the_editors_are_send_and_sync_and_a_stopwatch_counts_up() {
         fn shared<T: Send + Sync>() {}
-        shared::<crate::edit::PathEditor>();
-        shared::<crate::reconstruct::SceneEdit>();
+        shared::<crate::solver::edit::PathEditor>();
+        shared::<crate::scene::reconstruct::SceneEdit>();
         shared::<crate::scene::LoadedScene>();
         let w = Stopwatch::start();
         let a = w.ms();

@@ -9,7 +9,7 @@
 //! kept while one handle is dragged), and gives poses at a scene time ([`Ensemble::pose_at`]), the
 //! refined clips on the shared clock ([`Ensemble::clips`], Section 4) and BVH files
 //! ([`Ensemble::write_bvh`]). It is the scene pipeline of `troupe edit` underneath ([`crate::scene`],
-//! [`crate::reconstruct`]), so a scene built here saves as a scene file ([`Ensemble::scene`]) with every
+//! [`crate::scene::reconstruct`]), so a scene built here saves as a scene file ([`Ensemble::scene`]) with every
 //! drag in it.
 //!
 //! Errors are [`MotionError`]s naming the character or the constraint (`constraints[2]`, described) at
@@ -31,12 +31,12 @@ use std::path::{Path, PathBuf};
 
 use glam::{DAffine3, DVec2};
 
-use crate::constraints::{Frames, Strength, Target};
 use crate::error::MotionError;
-use crate::reconstruct::SceneEdit;
+use crate::scene::reconstruct::SceneEdit;
 use crate::scene::{
     CharacterSpec, Constraint, LoadedScene, Placement, SCENE_VERSION, Scene, Segment,
 };
+use crate::solver::constraints::{Frames, Strength, Target};
 use crate::{Clip, Skeleton};
 
 /// A constraint of an [`Ensemble`]: its index in the scene's constraint list (`constraints[i]` in
@@ -286,7 +286,7 @@ impl Ensemble {
         let c = &built.loaded.characters[k];
         let clip = built.edit.path_edited_clip(&built.loaded, k);
         let times = &built.edit.editor.result().paths[k].times;
-        let u = crate::reconstruct::frame_at_time(times, time);
+        let u = crate::scene::reconstruct::frame_at_time(times, time);
         let n = clip.frame_count();
         let f0 = (u.floor() as usize).min(n - 1);
         let f1 = (f0 + 1).min(n - 1);
@@ -298,9 +298,9 @@ impl Ensemble {
             .zip(&b)
             .map(|(x, y)| {
                 DAffine3::from_rotation_translation(
-                    crate::clip::slerp_short(
-                        crate::ik::rotation_of(x),
-                        crate::ik::rotation_of(y),
+                    crate::body::clip::slerp_short(
+                        crate::body::ik::rotation_of(x),
+                        crate::body::ik::rotation_of(y),
                         s,
                     ),
                     x.translation.lerp(y.translation, s),
@@ -321,7 +321,7 @@ impl Ensemble {
     pub fn write_bvh(&mut self, dir: &Path) -> Result<Vec<PathBuf>, MotionError> {
         let clips = self.clips()?;
         let built = self.built.as_ref().expect("built by clips");
-        crate::export::write_bvhs(&built.loaded, &clips, dir)
+        crate::io::export::write_bvhs(&built.loaded, &clips, dir)
     }
 
     /// The ground target `(x, z)` of the pin `handle`.
@@ -398,7 +398,7 @@ impl Ensemble {
                             MotionError::invalid(format!("no clip \"{}\" in memory", seg.clip))
                         })
                     })?;
-            let edit = SceneEdit::new(&loaded, crate::laplacian::Options::default(), FILE)?;
+            let edit = SceneEdit::new(&loaded, crate::solver::laplacian::Options::default(), FILE)?;
             self.built = Some(Built {
                 loaded,
                 edit,

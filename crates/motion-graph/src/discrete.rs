@@ -11,7 +11,7 @@
 //! **Energy (Eq. 10).** `E = E_shape + E_scale + E_time + c_s |L_s(P') − L_s(P)| + c_t |L_t(P') − L_t(P)|`,
 //! with `P` the character's motion when the editor was created and `P'` the transformed, deformed,
 //! time-warped one. `E_shape` and `E_scale` are the residuals of the two spatial phases (m²), `E_time` that
-//! of the time warp (s², [`motion_core::timewarp`]); energies of a subsampled path are brought to the
+//! of the time warp (s², [`motion_core::solver::timewarp`]); energies of a subsampled path are brought to the
 //! full-resolution scale (a step standing for `m` frames weighs `1/m`). `c_s =` [`Settings::c_s`]`= 0.01` per
 //! metre and `c_t =` [`Settings::c_t`]` = 0.01` per second of length change: small, so a transformation that
 //! removes a real stretch (one 2.85 s walk pulled to 1.5× its length has `E_scale ≈ 0.05`) wins, but large
@@ -37,12 +37,12 @@ use std::collections::HashMap;
 
 use glam::{DAffine3, DVec2};
 use motion_core::Clip;
+use motion_core::body::contact::{self, ContactOptions};
+use motion_core::body::path::{PathOptions, RootPath};
 use motion_core::clock::Stopwatch;
-use motion_core::constraints::{Constraint, Frames, Strength, Target};
-use motion_core::contact::{self, ContactOptions};
-use motion_core::edit::{EditResult, PathEditor};
-use motion_core::laplacian::{EditError, Options, PathSpec, RigidRuns, rot_left};
-use motion_core::path::{PathOptions, RootPath};
+use motion_core::solver::constraints::{Constraint, Frames, Strength, Target};
+use motion_core::solver::edit::{EditResult, PathEditor};
+use motion_core::solver::laplacian::{EditError, Options, PathSpec, RigidRuns, rot_left};
 use rayon::prelude::*;
 
 use crate::graph::{FrameRef, MotionGraph};
@@ -88,7 +88,7 @@ pub struct Settings {
     /// … and by at least this much in absolute terms (m²; 2·10⁻⁴ is a centimetre and a half of RMS
     /// deformation over one row — nothing anyone could see).
     pub min_gain: f64,
-    /// Weight (in the solver's soft-constraint scale, see [`motion_core::constraints::Strength`]) that
+    /// Weight (in the solver's soft-constraint scale, see [`motion_core::solver::constraints::Strength`]) that
     /// hard constraints take in the subsampled evaluation: 3000 at 30 fps counts as a hundred frames'
     /// shape rows, so they hold to well under a millimetre.
     pub stiff_weight: f64,
@@ -196,7 +196,7 @@ pub fn mean_stride(
     if !c.found_feet || edited.frame_count() != motion.frame_count() {
         return None;
     }
-    let feet = motion_core::contact::ankles(skel)?;
+    let feet = motion_core::body::contact::ankles(skel)?;
     let mut total = 0.0;
     let mut count = 0;
     let mut w = Vec::new();
@@ -512,7 +512,7 @@ impl DiscreteEditor {
         let skel = &self.graph.sources[ch.timeline.pieces()[0].source].skeleton;
         let rp = RootPath::extract(skel, &ch.clip, &PathOptions::default());
         let out = &self.editor.result().paths[k];
-        motion_core::reconstruct::with_roots(
+        motion_core::scene::reconstruct::with_roots(
             &ch.clip,
             &rp.recompose_with(&out.points, &out.flipped, &out.rigid_rotation),
         )

@@ -16,12 +16,12 @@
 //!
 //! Everything is expressed in the character's own facing frame, so frames compare regardless of where and
 //! which way the character walks: a transition may join any two similar frames, and the splice aligns the
-//! ground frames ([`motion_core::splice`]). Joint angles dominate as in Lee and Lee; the velocity terms
+//! ground frames ([`motion_core::body::splice`]). Joint angles dominate as in Lee and Lee; the velocity terms
 //! tell a foot going down from the same foot going up, which pose alone cannot.
 
 use glam::{DMat3, DVec2};
 use motion_core::Clip;
-use motion_core::path::RootPath;
+use motion_core::body::path::RootPath;
 
 /// Weights of the feature groups (see the module table).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -102,7 +102,7 @@ pub fn clip_features(clip: &Clip, path: &RootPath, w: &FeatureWeights) -> Vec<f6
         let v = (path.points[b] - path.points[a]) / dt;
         let psi = path.facings[f];
         let fwd = DVec2::new(psi.sin(), psi.cos());
-        let left = motion_core::laplacian::rot_left(fwd);
+        let left = motion_core::solver::laplacian::rot_left(fwd);
         let vy = (path.residuals[b].translation.y - path.residuals[a].translation.y) / dt;
         out.extend_from_slice(&[
             v.dot(fwd) * w.root_velocity,

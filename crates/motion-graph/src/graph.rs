@@ -18,8 +18,8 @@ use motion_core::clock::Stopwatch;
 
 use faer::{Accum, MatMut, MatRef, Par};
 use motion_core::Clip;
-use motion_core::path::{PathOptions, RootPath};
-use motion_core::skeleton::Skeleton;
+use motion_core::body::path::{PathOptions, RootPath};
+use motion_core::body::skeleton::Skeleton;
 use rayon::prelude::*;
 
 use crate::features::{FeatureWeights, clip_features, feature_len};
@@ -47,7 +47,7 @@ impl Source {
     #[must_use]
     pub fn new(name: impl Into<String>, skeleton: Skeleton, clip: Clip) -> Self {
         let path = RootPath::extract(&skeleton, &clip, &PathOptions::default());
-        let ankles = motion_core::contact::ankles(&skeleton).map(|[l, r]| {
+        let ankles = motion_core::body::contact::ankles(&skeleton).map(|[l, r]| {
             let mut w = Vec::new();
             (0..clip.frame_count())
                 .map(|f| {

@@ -14,11 +14,11 @@ use std::collections::HashMap;
 
 use glam::DVec2;
 use motion_core::MotionError;
-use motion_core::constraints::Frames;
-use motion_core::laplacian::Options;
-use motion_core::path::{PathOptions, RootPath};
-use motion_core::reconstruct::ScenePaths;
+use motion_core::body::path::{PathOptions, RootPath};
+use motion_core::scene::reconstruct::ScenePaths;
 use motion_core::scene::{self, LoadedScene, Scene, Segment};
+use motion_core::solver::constraints::Frames;
+use motion_core::solver::laplacian::Options;
 
 use crate::discrete::{Change, Character, DiscreteEditor, Settings, UpdateReport};
 use crate::graph::{GraphOptions, GraphStats, MotionGraph, Source};
@@ -200,7 +200,7 @@ fn hold_attachment_frames(loaded: &LoadedScene, ed: &mut DiscreteEditor) -> Vec<
                     if times.len() < 2 {
                         continue;
                     }
-                    let u = motion_core::reconstruct::frame_at_time(times, t);
+                    let u = motion_core::scene::reconstruct::frame_at_time(times, t);
                     let f0 = (u.floor() as usize).min(times.len() - 2);
                     held.push(HeldTime {
                         at: (i, j, end),
@@ -238,7 +238,10 @@ fn retime_attachments(scene: &mut Scene, ed: &DiscreteEditor, held: &[HeldTime])
         for (j, a) in prop.attachments.iter_mut().enumerate() {
             for end in 0..2 {
                 // A hand-over's pick-up is the previous put-down (set below).
-                if end == 0 && j > 0 && motion_core::props::is_hand_over(old[j - 1][1], old[j][0]) {
+                if end == 0
+                    && j > 0
+                    && motion_core::scene::props::is_hand_over(old[j - 1][1], old[j][0])
+                {
                     continue;
                 }
                 let mine: Vec<&HeldTime> = held.iter().filter(|h| h.at == (i, j, end)).collect();
@@ -282,7 +285,7 @@ fn retime_attachments(scene: &mut Scene, ed: &DiscreteEditor, held: &[HeldTime])
             }
         }
         for j in 1..prop.attachments.len() {
-            if motion_core::props::is_hand_over(old[j - 1][1], old[j][0]) {
+            if motion_core::scene::props::is_hand_over(old[j - 1][1], old[j][0]) {
                 prop.attachments[j].pick_up = prop.attachments[j - 1].put_down;
             }
         }

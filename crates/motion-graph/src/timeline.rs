@@ -14,16 +14,16 @@
 //!
 //! Every result is again a sequence of pieces, so transformations compose and the scene file stores them
 //! as segments. Position 0 is never affected, so the character keeps its placement. The splices are made
-//! by [`motion_core::splice::append_segment`] (ground alignment of the similar frames, short pose blend);
+//! by [`motion_core::body::splice::append_segment`] (ground alignment of the similar frames, short pose blend);
 //! [`spliced_path`] makes the same ground alignment on root paths alone, for evaluating candidates
 //! without building poses.
 
 use glam::{DAffine3, DVec2, DVec3};
 use motion_core::Clip;
-use motion_core::constraints::{Constraint, Frames};
+use motion_core::body::path::RootPath;
+use motion_core::body::splice::{append_segment, ground_frame};
 use motion_core::error::MotionError;
-use motion_core::path::RootPath;
-use motion_core::splice::{append_segment, ground_frame};
+use motion_core::solver::constraints::{Constraint, Frames};
 
 use crate::graph::{FrameRef, MotionGraph};
 
@@ -428,7 +428,7 @@ fn frame2(p: DVec2, facing: f64) -> DAffine3 {
 }
 
 /// Ground points and facings of a timeline's motion without building poses: each piece's root path
-/// moved as [`motion_core::splice::append_segment`] moves its clip. `placement` maps the first piece's
+/// moved as [`motion_core::body::splice::append_segment`] moves its clip. `placement` maps the first piece's
 /// source ground frames to the character's.
 #[must_use]
 pub fn spliced_path(
@@ -465,7 +465,7 @@ pub fn spliced_path(
             let psi = src.facings[f] + yaw;
             // Keep facings continuous across pieces.
             let psi = match facings.last() {
-                Some(&prev) => motion_core::path::unwrap_near(psi, prev),
+                Some(&prev) => motion_core::body::path::unwrap_near(psi, prev),
                 None => psi,
             };
             facings.push(psi);
@@ -586,7 +586,7 @@ mod tests {
             path: 0,
             frames: Frames::Instant { frame },
             target: DVec2::ZERO,
-            strength: motion_core::constraints::Strength::hard(),
+            strength: motion_core::solver::constraints::Strength::hard(),
         };
         let del = Transformation::Deletion { after: 3, last: 7 };
         assert_eq!(

@@ -9,9 +9,9 @@
 //! sideways, which stretches its path.
 
 use glam::{DAffine3, DVec3};
-use motion_core::constraints::Target;
-use motion_core::laplacian::{EditError, Options};
-use motion_core::splice::append_segment;
+use motion_core::body::splice::append_segment;
+use motion_core::solver::constraints::Target;
+use motion_core::solver::laplacian::{EditError, Options};
 
 use motion_graph::discrete::{Character, DiscreteEditor, Settings};
 use motion_graph::graph::{GraphOptions, MotionGraph, Source};

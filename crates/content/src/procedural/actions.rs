@@ -2,7 +2,7 @@
 //! targets in the character's ground frame), jumps — and the clips of the paper's scenes built from them
 //! (pick up, put down, carry, relay, high five, push and pushed, jump, duck walk, dodge, shrink back, sit
 //! down, carrying a chair with a partner), each annotated with its moments of contact
-//! ([`motion_core::annotation`]).
+//! ([`motion_core::scene::annotation`]).
 //!
 //! Every action is a set of keyed curves ([`Eased`]: each key a pose, eased in and out between keys with
 //! a quintic smoothstep, so every action starts and stops with zero velocity and acceleration) on the
@@ -20,10 +20,10 @@ use super::{
     ANKLE_HEIGHT, FPS, Plan, SIDE_STYLE, Stance, Style, WALK_STYLE, bump, forward, leftward,
     side_sign, smootherstep, synthesize,
 };
-use motion_core::annotation::{
+use motion_core::body::clip::Clip;
+use motion_core::scene::annotation::{
     ClipAnnotations, ClipEvent, EventKind, Partner, measure, root_frames, round_mm,
 };
-use motion_core::clip::Clip;
 
 /// Keyed values eased between keys: constant before the first and after the last key, and between two
 /// keys `v_i + (v_{i+1} − v_i)·s(u)` with the quintic smoothstep `s(u) = 10u³ − 15u⁴ + 6u⁵`.
@@ -502,7 +502,7 @@ fn annotate_events(name: &str, clip: &Clip, specs: &[EventSpec]) -> ClipAnnotati
         })
         .collect();
     ClipAnnotations {
-        version: motion_core::annotation::ANNOTATION_VERSION,
+        version: motion_core::scene::annotation::ANNOTATION_VERSION,
         clip: format!("{name}.bvh"),
         frame_rate: FPS,
         events,

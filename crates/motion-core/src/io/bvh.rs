@@ -26,18 +26,18 @@ use std::path::Path;
 use glam::{DQuat, DVec3, EulerRot};
 use serde::Serialize;
 
-use crate::clip::Clip;
+use crate::body::clip::Clip;
+use crate::body::skeleton::Skeleton;
 use crate::error::MotionError;
 use crate::io::units::{LengthUnit, detect_unit};
-use crate::skeleton::Skeleton;
 
 /// Largest magnitude accepted for any number in a BVH file; beyond it a file is taken as corrupt.
 pub const MAX_ABS_VALUE: f64 = 1e9;
 
-/// Default largest `frames × joints` a BVH file may hold (see [`crate::clip::max_transforms`], which is
+/// Default largest `frames × joints` a BVH file may hold (see [`crate::body::clip::max_transforms`], which is
 /// the limit in force): joints without channels cost no text per frame, so without this cap a small
 /// file could demand terabytes.
-pub const MAX_CLIP_TRANSFORMS: usize = crate::clip::MAX_TRANSFORMS;
+pub const MAX_CLIP_TRANSFORMS: usize = crate::body::clip::MAX_TRANSFORMS;
 
 /// One channel of a BVH joint.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
@@ -377,12 +377,12 @@ pub fn parse_raw(text: &str, file: &str) -> Result<RawBvh, MotionError> {
                         format!("a second joint called \"{}\"", truncate(&name)),
                     ));
                 }
-                if joints.len() >= crate::skeleton::MAX_JOINTS {
+                if joints.len() >= crate::body::skeleton::MAX_JOINTS {
                     return Err(err(
                         line,
                         format!(
                             "more than the {} joints a skeleton may have",
-                            crate::skeleton::MAX_JOINTS
+                            crate::body::skeleton::MAX_JOINTS
                         ),
                     ));
                 }
@@ -633,7 +633,7 @@ pub fn parse_raw(text: &str, file: &str) -> Result<RawBvh, MotionError> {
         ));
     }
     // Checked once the frames are there (a header may lie), before `import` allocates for every joint.
-    let limit = crate::clip::max_transforms();
+    let limit = crate::body::clip::max_transforms();
     if frames.saturating_mul(joints.len()) > limit {
         return Err(err(
             frames_line,
@@ -675,7 +675,7 @@ pub fn import(raw: &RawBvh, file: &str, options: &BvhOptions) -> Result<BvhImpor
     let channel_count = raw.channel_count();
     // `RawBvh` has public fields: check what the loops below index by before trusting it.
     if raw.frames.checked_mul(channel_count) != Some(raw.values.len())
-        || raw.frames.saturating_mul(n) > crate::clip::max_transforms()
+        || raw.frames.saturating_mul(n) > crate::body::clip::max_transforms()
     {
         return Err(MotionError::invalid(format!(
             "{file}: raw BVH holds {} values for {} frames of {channel_count} channels ({n} joints)",
@@ -1069,7 +1069,7 @@ pub fn figure_height(skeleton: &Skeleton, clip: &Clip) -> f64 {
     extents[extents.len() / 2]
 }
 
-/// Options for [`write`].
+/// Options for [`fn@write`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct BvhWriteOptions {
     /// File units per metre (1 writes metres, 100 centimetres).

@@ -66,9 +66,9 @@ use gltf::accessor::{DataType, Dimensions};
 use gltf::animation::{Interpolation, Property};
 use serde_json::{Value, json};
 
-use crate::clip::{Clip, slerp_short};
+use crate::body::clip::{Clip, slerp_short};
+use crate::body::skeleton::Skeleton;
 use crate::error::MotionError;
-use crate::skeleton::Skeleton;
 
 /// Frames per second at which animations are sampled unless [`GltfOptions::fps`] says otherwise.
 pub const DEFAULT_FPS: f64 = 30.0;
@@ -1943,7 +1943,7 @@ impl<'d, 'a> Importer<'d, 'a> {
             )));
         }
         let frames = steps as usize + 1;
-        if frames.saturating_mul(joints) > MAX_SAMPLES.min(crate::clip::max_transforms()) {
+        if frames.saturating_mul(joints) > MAX_SAMPLES.min(crate::body::clip::max_transforms()) {
             return Err(self.data.err(format!(
                 "animation {a} (\"{name}\"): {frames} frames of {joints} joints are too many to sample (TROUPE_MAX_TRANSFORMS raises the limit)"
             )));
@@ -3362,7 +3362,7 @@ fn bound_at_rest(mesh: &SkinnedMesh, rest: &[DAffine3]) -> bool {
 pub struct GlbProp<'a> {
     /// Name of its node and mesh.
     pub name: &'a str,
-    /// Its boxes as `(centre, size)` in its own frame ([`crate::props::prop_parts`]).
+    /// Its boxes as `(centre, size)` in its own frame ([`crate::scene::props::prop_parts`]).
     pub parts: &'a [(DVec3, DVec3)],
     /// Base colour (linear RGB) of its material.
     pub color: [f64; 3],

@@ -1,6 +1,7 @@
 //! File formats: BVH and glTF/GLB, plus atomic file writing shared by every writer.
 
 pub mod bvh;
+pub mod export;
 pub mod gltf;
 
 pub mod units;
@@ -181,7 +182,7 @@ pub fn gltf_clip(
     path: &Path,
     animation: Option<&str>,
     fps: Option<f64>,
-) -> Result<(crate::skeleton::Skeleton, crate::clip::Clip), MotionError> {
+) -> Result<(crate::body::skeleton::Skeleton, crate::body::clip::Clip), MotionError> {
     let options = gltf::GltfOptions {
         fps: fps.unwrap_or(gltf::DEFAULT_FPS),
         ..Default::default()
@@ -218,7 +219,7 @@ pub fn gltf_clip(
 /// dropped), or the first animation of a glTF/GLB file.
 pub fn load_clip_file(
     path: &Path,
-) -> Result<(crate::skeleton::Skeleton, crate::clip::Clip), MotionError> {
+) -> Result<(crate::body::skeleton::Skeleton, crate::body::clip::Clip), MotionError> {
     let ext = path
         .extension()
         .and_then(|e| e.to_str())

@@ -2,16 +2,16 @@
 //!
 //! Path editing moves and turns the whole body frame by frame, so a foot that was still on the ground in
 //! the source clip slides in the edited one. For every contact of the source clip (found by
-//! [`crate::contact`]) we take the rigid ground motion `T = W'_m W_m^{-1}` of the root at the contact's
+//! [`crate::body::contact`]) we take the rigid ground motion `T = W'_m W_m^{-1}` of the root at the contact's
 //! middle frame `m` (edited root times inverse source root: a turn about +Y and a shift on the ground) and
 //! ask the edited foot to follow `T` applied to the *source* foot during the whole contact — position and
 //! orientation. So the foot keeps exactly the source's own small motions during contact (the heel rolling
 //! off, the toe pivoting) and the sliding after refinement is the source clip's own.
 //!
 //! Where a planted ankle is out of reach (a stretched stride), the pelvis is lowered just enough, and that
-//! drop is smoothed over time by a displacement map of its own. At every contact frame an analytic two-bone IK ([`crate::ik`]) bends hip and knee to put the ankle on
+//! drop is smoothed over time by a displacement map of its own. At every contact frame an analytic two-bone IK ([`crate::body::ik`]) bends hip and knee to put the ankle on
 //! its target and sets the ankle to its target orientation. Those per-frame corrections (rotation vectors
-//! of hip, knee and ankle) become a hierarchical B-spline displacement map ([`crate::displacement`]) added
+//! of hip, knee and ankle) become a hierarchical B-spline displacement map ([`crate::body::displacement`]) added
 //! to the whole clip, so a corrected contact blends in and out over the swing instead of popping; a last IK
 //! pass at contact frames removes what the map leaves (a fraction of a millimetre).
 //!
@@ -23,11 +23,11 @@
 use glam::{DAffine3, DQuat, DVec3};
 use serde::Serialize;
 
-use crate::clip::Clip;
-use crate::contact::{self, ContactOptions, Contacts};
-use crate::displacement;
-use crate::ik::{self, Chain, rotation_of};
-use crate::skeleton::Skeleton;
+use crate::body::clip::Clip;
+use crate::body::contact::{self, ContactOptions, Contacts};
+use crate::body::displacement;
+use crate::body::ik::{self, Chain, rotation_of};
+use crate::body::skeleton::Skeleton;
 
 /// Measurements of one refinement.
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
@@ -143,7 +143,7 @@ pub struct FrameTiming<'a> {
     /// Scene time of every frame of the edited motion (the time warp's), when it is retimed.
     pub times: Option<&'a [f64]>,
     /// Frames at which a spliced segment starts: the source's own sliding is measured without the
-    /// steps into them and through the blend after them ([`crate::splice::BLEND_FRAMES`]), which no
+    /// steps into them and through the blend after them ([`crate::body::splice::BLEND_FRAMES`]), which no
     /// source file has, so that sliding a splice causes shows as the edit's.
     pub joins: &'a [usize],
 }
@@ -313,7 +313,7 @@ pub fn refine_feet_timed(
         timing
             .joins
             .iter()
-            .any(|&j| f + 1 >= j && f < j + crate::splice::BLEND_FRAMES)
+            .any(|&j| f + 1 >= j && f < j + crate::body::splice::BLEND_FRAMES)
     };
     let never = |_: usize| false;
     report.foot_sliding_m_s[0] = sliding(&src_world, &legs, &contacts, &own_step, &in_splice);

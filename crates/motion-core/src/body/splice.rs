@@ -15,10 +15,10 @@
 
 use glam::{DAffine3, DQuat, DVec2, DVec3};
 
-use crate::clip::{Clip, slerp_short};
+use crate::body::clip::{Clip, slerp_short};
+use crate::body::path::{PathOptions, RootPath};
+use crate::body::skeleton::Skeleton;
 use crate::error::MotionError;
-use crate::path::{PathOptions, RootPath};
-use crate::skeleton::Skeleton;
 
 /// Frames over which the pose difference at a join is blended out (0.33 s at 30 fps).
 pub const BLEND_FRAMES: usize = 10;

@@ -25,8 +25,8 @@
 
 use glam::{DAffine3, DQuat, DVec2, DVec3};
 
-use crate::clip::Clip;
-use crate::skeleton::Skeleton;
+use crate::body::clip::Clip;
+use crate::body::skeleton::Skeleton;
 
 /// Options for [`RootPath::extract`].
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -246,7 +246,7 @@ fn blend_into_runs(turn: &mut [f64], alpha: &[Option<f64>], frame_time: f64) {
             let w = 1.0 - d as f64 / (width + 1) as f64;
             if w > weight[j] {
                 weight[j] = w;
-                target[j] = crate::path::unwrap_near(a, own[j]);
+                target[j] = crate::body::path::unwrap_near(a, own[j]);
             }
         };
         if i + 1 < n && free(i + 1) {
@@ -296,10 +296,10 @@ fn blend_into_runs(turn: &mut [f64], alpha: &[Option<f64>], frame_time: f64) {
         if gap > 2 * width {
             continue;
         }
-        let after = crate::path::unwrap_near(after, before);
+        let after = crate::body::path::unwrap_near(after, before);
         for (k, j) in (start..i).enumerate() {
             let s = (k + 1) as f64 / (gap + 1) as f64;
-            turn[j] = crate::path::unwrap_near(before + s * (after - before), own[j]);
+            turn[j] = crate::body::path::unwrap_near(before + s * (after - before), own[j]);
         }
     }
 }

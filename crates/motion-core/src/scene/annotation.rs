@@ -14,10 +14,10 @@ use std::path::Path;
 use glam::{DQuat, DVec3};
 use serde::{Deserialize, Serialize};
 
-use crate::clip::Clip;
+use crate::body::clip::Clip;
+use crate::body::path::{PathOptions, RootPath};
+use crate::body::skeleton::Skeleton;
 use crate::error::MotionError;
-use crate::path::{PathOptions, RootPath};
-use crate::skeleton::Skeleton;
 
 /// Version of the annotation file format.
 pub const ANNOTATION_VERSION: u32 = 1;

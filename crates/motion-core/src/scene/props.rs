@@ -9,13 +9,13 @@
 //! tilt. Without hands (a skeleton with no arms found, or no hand within 27 cm of the prop's centre at the
 //! pick-up: a clip whose arms do not hold it) the root stands in for them. With two carriers
 //! the two predictions are averaged (positions, and rotations by slerp). End effectors then put the
-//! hands exactly on it ([`crate::refine`]), which is what the paper's Section 4.3 pairs with a root
+//! hands exactly on it ([`crate::body::refine`]), which is what the paper's Section 4.3 pairs with a root
 //! constraint near the prop.
 
 use glam::{DAffine3, DQuat, DVec3};
 
-use crate::clip::slerp_short;
-use crate::ik::rotation_of;
+use crate::body::clip::slerp_short;
+use crate::body::ik::rotation_of;
 use crate::scene::{LoadedScene, PropSpec};
 
 /// A transform's ground frame: its translation and its turn about +Y (heading of its +Z axis).
@@ -254,7 +254,7 @@ pub fn retime(t: f64, old: &[f64], new: &[f64]) -> f64 {
     if t >= old[n - 1] {
         return t - old[n - 1] + new[n - 1];
     }
-    let u = crate::reconstruct::frame_at_time(old, t);
+    let u = crate::scene::reconstruct::frame_at_time(old, t);
     let i = (u.floor() as usize).min(n - 2);
     new[i] + (u - i as f64) * (new[i + 1] - new[i])
 }

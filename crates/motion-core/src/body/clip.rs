@@ -7,8 +7,8 @@
 
 use glam::{DAffine3, DQuat, DVec3};
 
+use crate::body::skeleton::Skeleton;
 use crate::error::MotionError;
-use crate::skeleton::Skeleton;
 
 /// Default largest number of joint transforms (`frames × joints`) that readers and
 /// [`Clip::resampled`] will produce: 2^23, about 470 MB of translations and rotations (twelve minutes at

@@ -4,7 +4,7 @@
 //! minimises `‖M x − m‖²` subject to `H x = h` without the failure modes of plain normal equations
 //! (see `docs/architecture.md`, "The numerical core"):
 //!
-//! - the hard rows' numerical rank is found first ([`hard_rank`]): a dependent row is dropped from the
+//! - the hard rows' numerical rank is found first (`hard_rank`): a dependent row is dropped from the
 //!   factored matrix and its certificate `Σ c_j h_j` checked at each solve, so consistent redundancy is
 //!   met exactly and a conflict is reported with exactly the rows that contradict each other;
 //! - hard rows are equilibrated and enter a quasi-definite block `−δ I` ([`QUASI_DEFINITE`]), factored
@@ -355,7 +355,7 @@ enum Slot {
 /// `S_h`, `S_q` diagonal row scalings that bring every row of the multiplier block to the scale of the
 /// normal equations (equilibration: weights and units do not set the conditioning), and dependent hard
 /// rows replaced by an identity row (their consistency is checked from the certificate of
-/// [`hard_rank`] before solving). Eliminating the heavy rows' multipliers gives back exactly
+/// `hard_rank` before solving). Eliminating the heavy rows' multipliers gives back exactly
 /// `M_ℓᵀM_ℓ + QᵀQ`: the heavy rows are the augmented system of Björck, which keeps their weight out of
 /// the squared condition number. `ε_g` ([`GAUGE_WEIGHT`]) only picks which exact solution is returned
 /// where the rows leave freedom (the smallest `‖G x‖`, least change): every solve is refined against

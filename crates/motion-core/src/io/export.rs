@@ -4,9 +4,9 @@
 use std::path::{Path, PathBuf};
 
 use crate::io::{bvh, gltf};
-use crate::props::PropMotion;
-use crate::reconstruct::OutputClock;
 use crate::scene::LoadedScene;
+use crate::scene::props::PropMotion;
+use crate::scene::reconstruct::OutputClock;
 use crate::{Clip, MotionError};
 use glam::{DAffine3, DVec3};
 
@@ -116,13 +116,17 @@ pub fn scene_glb(
         let (f0, f1, s) = frames_around(clip, clock.start_s, clock.frame_time_s, t);
         let (a, b) = (clip.local(f0, 0), clip.local(f1, 0));
         DAffine3::from_rotation_translation(
-            crate::clip::slerp_short(crate::ik::rotation_of(&a), crate::ik::rotation_of(&b), s),
+            crate::body::clip::slerp_short(
+                crate::body::ik::rotation_of(&a),
+                crate::body::ik::rotation_of(&b),
+                s,
+            ),
             a.translation.lerp(b.translation, s),
         )
     };
     let hands_at = |k: usize, t: f64| -> Option<[DVec3; 2]> {
         let skeleton = &loaded.characters.get(k)?.skeleton;
-        let [l, r] = crate::ik::arm_chains(skeleton)?;
+        let [l, r] = crate::body::ik::arm_chains(skeleton)?;
         let clip = clips.get(k)?;
         let (f0, f1, s) = frames_around(clip, clock.start_s, clock.frame_time_s, t);
         let mut world = Vec::new();
@@ -143,7 +147,7 @@ pub fn scene_glb(
                     motion.pose(t, &root_at, &hands_at)
                 })
                 .collect();
-            (crate::props::prop_parts(spec), poses)
+            (crate::scene::props::prop_parts(spec), poses)
         })
         .collect();
     let props: Vec<gltf::GlbProp<'_>> = loaded

@@ -9,7 +9,7 @@
 
 use glam::{DAffine3, DQuat, DVec3};
 
-use crate::skeleton::{Skeleton, side_of};
+use crate::body::skeleton::{Skeleton, side_of};
 
 /// Three joints of a limb.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -272,7 +272,7 @@ fn is_descendant(skeleton: &Skeleton, mut d: usize, j: usize) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::clip::Clip;
+    use crate::body::clip::Clip;
 
     fn leg() -> Skeleton {
         Skeleton::new(

@@ -17,8 +17,8 @@
 
 use glam::DVec3;
 
-use crate::clip::Clip;
-use crate::skeleton::{Skeleton, side_of};
+use crate::body::clip::Clip;
+use crate::body::skeleton::{Skeleton, side_of};
 
 /// Thresholds of the contact detector, as fractions of the leg length (see the module docs).
 #[derive(Clone, Copy, Debug, PartialEq)]

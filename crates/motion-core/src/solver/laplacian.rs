@@ -2,7 +2,7 @@
 //!
 //! The unknowns are the stacked ground points of all paths, `p = (p_0^α p_1^α ⋯ p_0^β ⋯)`, solved for as
 //! displacements from the original points. Two least-squares problems run one after the other, each
-//! subject to the hard constraints `H_s p = h_s` through the KKT system of Eq. (6) ([`crate::sparse`]):
+//! subject to the hard constraints `H_s p = h_s` through the KKT system of Eq. (6) ([`crate::solver::sparse`]):
 //!
 //! 1. **Shape-preserving phase.** Every interior point keeps its local coordinates `(x_i, y_i)` of
 //!    Eq. (3), `p_i = p_{i−1} + x_i (p_{i+1} − p_{i−1}) + y_i R (p_{i+1} − p_{i−1})`, where `R` turns a
@@ -31,7 +31,7 @@
 //!   rotated by the anchors' phase-1 rotation `α`, `p̂_{i+1} − p̂_i = R(α) (p_{i+1} − p_i)`, hard: it moves
 //!   exactly rigidly. Rows of a run are independent of each other by construction (no duplicates).
 //! - **Tangent flipping**: after phase 2, `φ_i = ∠(t_i, t̂_i)`; a jump `|φ_{i+1} − φ_i|` beyond a threshold
-//!   marks the frames, whose headings are then interpolated in reconstruction ([`crate::path`]).
+//!   marks the frames, whose headings are then interpolated in reconstruction ([`crate::body::path`]).
 //!
 //! Paths that no relative constraint links are separate systems (components). Each component keeps its
 //! factorisations: the phase-1 and phase-2 matrices depend only on the original paths, the constraint
@@ -40,8 +40,8 @@
 
 use glam::DVec2;
 
-use crate::constraints::{Constraint, Frames, Strength};
-use crate::sparse::{Kkt, KktError, Refine, RowMatrix};
+use crate::solver::constraints::{Constraint, Frames, Strength};
+use crate::solver::sparse::{Kkt, KktError, Refine, RowMatrix};
 
 /// Root of `x` in a union-find forest (with path halving).
 pub(crate) fn union_find_root(parent: &mut [usize], mut x: usize) -> usize {
@@ -67,7 +67,7 @@ pub struct PathSpec {
     pub frame_time: f64,
     /// Time of frame 0 on the reference clock, seconds.
     pub t0: f64,
-    /// Facing headings (radians, [`crate::path::heading`] convention), used for relative offsets in a
+    /// Facing headings (radians, [`crate::body::path::heading`] convention), used for relative offsets in a
     /// partner's frame; the tangent heading when absent.
     pub facings: Option<Vec<f64>>,
     /// Frames with both feet planted (counted as stationary), if known.
@@ -1650,7 +1650,7 @@ fn constraint_rows2(
 }
 
 /// The error for a failed phase: a conflict named by the user constraints (and rigid stretches) whose
-/// hard rows combine to `0 = residual` (the certificate of [`crate::sparse::Kkt`]'s rank analysis),
+/// hard rows combine to `0 = residual` (the certificate of [`crate::solver::sparse::Kkt`]'s rank analysis),
 /// or a numerical failure that is not a conflict.
 ///
 /// `rigid_at(j)` gives the path and frame of the phase's `j`-th rigid row pair (they come first).
@@ -1892,7 +1892,7 @@ fn solve_component(
             &soft_t1,
             &hard_t1,
             at1,
-            Refine::Fixed(crate::sparse::REFINE_STEPS),
+            Refine::Fixed(crate::solver::sparse::REFINE_STEPS),
             true,
         )
         .map_err(|e| shape_error(comp, &e))?;
@@ -1918,9 +1918,9 @@ fn solve_component(
                 .anchors
                 .iter()
                 .map(|a| match a {
-                    Some((lo, hi)) => crate::path::unwrap_near(
-                        crate::path::heading(bar[k][*hi] - bar[k][*lo])
-                            - crate::path::heading(originals[k][*hi] - originals[k][*lo]),
+                    Some((lo, hi)) => crate::body::path::unwrap_near(
+                        crate::body::path::heading(bar[k][*hi] - bar[k][*lo])
+                            - crate::body::path::heading(originals[k][*hi] - originals[k][*lo]),
                         0.0,
                     ),
                     None => 0.0,
@@ -2029,9 +2029,9 @@ fn solve_component(
             return alpha_at(k, j);
         }
         match stencil(&originals[k], rr, j, 0.0) {
-            Stencil::Frames { lo, hi } => crate::path::unwrap_near(
-                crate::path::heading(cur[k][hi] - cur[k][lo])
-                    - crate::path::heading(originals[k][hi] - originals[k][lo]),
+            Stencil::Frames { lo, hi } => crate::body::path::unwrap_near(
+                crate::body::path::heading(cur[k][hi] - cur[k][lo])
+                    - crate::body::path::heading(originals[k][hi] - originals[k][lo]),
                 0.0,
             ),
             Stencil::Fixed(_) => 0.0,
@@ -2072,7 +2072,7 @@ fn solve_component(
                 &hard_t2,
                 &at_bar,
                 Refine::Converged(if last {
-                    2 * crate::sparse::REFINE_STEPS
+                    2 * crate::solver::sparse::REFINE_STEPS
                 } else {
                     0
                 }),

@@ -11,9 +11,9 @@
 //! hard row and solve again, until no step is out of bounds (an active set that only grows, so it ends).
 //! Tracks that no synchronisation links are separate systems.
 
-use crate::constraints::Constraint;
-use crate::laplacian::{EditError, Options, PathSpec};
-use crate::sparse::{Kkt, RowMatrix};
+use crate::solver::constraints::Constraint;
+use crate::solver::laplacian::{EditError, Options, PathSpec};
+use crate::solver::sparse::{Kkt, RowMatrix};
 
 #[derive(Clone, Debug)]
 struct Row1 {
@@ -182,8 +182,8 @@ pub fn solve_cached(
                 }
                 constrained[*other] = true;
                 let (ra, rb) = (
-                    crate::laplacian::union_find_root(&mut parent, k),
-                    crate::laplacian::union_find_root(&mut parent, *other),
+                    crate::solver::laplacian::union_find_root(&mut parent, k),
+                    crate::solver::laplacian::union_find_root(&mut parent, *other),
                 );
                 parent[ra.max(rb)] = ra.min(rb);
                 Row1 {
@@ -200,7 +200,7 @@ pub fn solve_cached(
         std::collections::BTreeMap::new();
     for (k, &linked) in constrained.iter().enumerate() {
         if linked {
-            let r = crate::laplacian::union_find_root(&mut parent, k);
+            let r = crate::solver::laplacian::union_find_root(&mut parent, k);
             groups.entry(r).or_default().push(k);
         }
     }
@@ -281,8 +281,8 @@ pub fn solve_cached(
                 });
             }
             let (sm, sr, hm, hr) = build(&soft, &hard);
-            let map_err = |e: crate::sparse::KktError| {
-                if let crate::sparse::KktError::Conflict { rows, residual } = &e {
+            let map_err = |e: crate::solver::sparse::KktError| {
+                if let crate::solver::sparse::KktError::Conflict { rows, residual } = &e {
                     let mut named: Vec<usize> = rows
                         .iter()
                         .filter_map(|&r| hard.get(r)?.constraint)

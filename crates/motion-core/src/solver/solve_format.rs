@@ -6,10 +6,10 @@
 use glam::DVec2;
 use serde::{Deserialize, Serialize};
 
-use crate::constraints::Constraint;
-use crate::edit::{EditResult, PathEditor, Timings};
 use crate::error::MotionError;
-use crate::laplacian::{EditError, Options, PathSpec};
+use crate::solver::constraints::Constraint;
+use crate::solver::edit::{EditResult, PathEditor, Timings};
+use crate::solver::laplacian::{EditError, Options, PathSpec};
 
 /// Format version written in every result.
 pub const SOLVE_FORMAT_VERSION: u32 = 1;
@@ -301,7 +301,7 @@ impl Solution {
                 heavy_soft_rows: r.spatial.heavy_rows,
                 quasi_definite: r.spatial.quasi_definite,
                 gauge: r.spatial.gauge,
-                refinement_steps: crate::sparse::REFINE_STEPS,
+                refinement_steps: crate::solver::sparse::REFINE_STEPS,
             },
             timing_ms: r.timings,
         }

@@ -1,21 +1,21 @@
 //! From a scene to path-editing problems, and from edited paths and time warps back to full-body motion.
 //!
-//! [`ScenePaths::new`] extracts every character's motion path ([`crate::path`]), detects its planted
-//! frames ([`crate::contact`]) and converts the scene's constraints (named characters) into solver
+//! [`ScenePaths::new`] extracts every character's motion path ([`crate::body::path`]), detects its planted
+//! frames ([`crate::body::contact`]) and converts the scene's constraints (named characters) into solver
 //! constraints (path indices). [`ScenePaths::edited_clip`] rebuilds a character's motion along its edited
 //! path at its own frames; [`sample_on_clock`] then plays it through its time warp on the common
 //! reference clock, which is what the editor shows and the exporters write.
 
 use glam::{DAffine3, DVec2};
 
-use crate::clip::{Clip, slerp_short};
-use crate::constraints::Constraint;
-use crate::contact::{self, ContactOptions};
-use crate::edit::EditedPath;
+use crate::body::clip::{Clip, slerp_short};
+use crate::body::contact::{self, ContactOptions};
+use crate::body::path::{PathOptions, RootPath};
 use crate::error::MotionError;
-use crate::laplacian::PathSpec;
-use crate::path::{PathOptions, RootPath};
 use crate::scene::{self, LoadedScene};
+use crate::solver::constraints::Constraint;
+use crate::solver::edit::EditedPath;
+use crate::solver::laplacian::PathSpec;
 
 /// Every character's path, as the solver needs them.
 #[derive(Clone, Debug)]
@@ -37,10 +37,10 @@ impl ScenePaths {
     pub fn error(
         &self,
         scene: &LoadedScene,
-        e: &crate::laplacian::EditError,
+        e: &crate::solver::laplacian::EditError,
         file: &str,
     ) -> MotionError {
-        crate::solve_format::edit_error(
+        crate::solver::solve_format::edit_error(
             e,
             file,
             |i| {
@@ -54,7 +54,10 @@ impl ScenePaths {
                 self.scene_index
                     .get(i)
                     .and_then(|&s| scene.scene.constraints.get(s))
-                    .map_or_else(String::new, crate::solve_format::describe_constraint)
+                    .map_or_else(
+                        String::new,
+                        crate::solver::solve_format::describe_constraint,
+                    )
             },
         )
     }
@@ -215,11 +218,11 @@ impl ScenePaths {
                             ),
                         });
                     }
-                    let pose = crate::props::rest_pose(spec);
+                    let pose = crate::scene::props::rest_pose(spec);
                     let here = DVec2::new(pose.translation.x, pose.translation.z);
                     let f = pose.transform_vector3(glam::DVec3::Z);
                     let fwd = DVec2::new(f.x, f.z).normalize_or(DVec2::Y);
-                    let left = crate::laplacian::rot_left(fwd);
+                    let left = crate::solver::laplacian::rot_left(fwd);
                     let target = match offset {
                         Some(o) => here + fwd * o[0] + left * o[1],
                         // Keep the original relation: where the root was relative to where the prop was
@@ -356,7 +359,7 @@ pub struct SceneEdit {
     /// Paths and converted constraints.
     pub paths: ScenePaths,
     /// The editor holding factorisations, for drags.
-    pub editor: crate::edit::PathEditor,
+    pub editor: crate::solver::edit::PathEditor,
 }
 
 /// Per-character figures of an edit, as `troupe edit` reports them.
@@ -380,9 +383,9 @@ pub struct CharacterReport {
     /// Frames flagged for tangent flipping.
     pub flipped_frames: usize,
     /// Full-body refinement: foot sliding before and after, contact errors, smoothness.
-    pub refinement: crate::refine::RefineReport,
+    pub refinement: crate::body::refine::RefineReport,
     /// End-effector constraints on this character and how well they were met.
-    pub effectors: Vec<crate::refine::EffectorReport>,
+    pub effectors: Vec<crate::body::refine::EffectorReport>,
 }
 
 /// The common clock every written file of an edit plays on: frame `m` of a file is at scene time
@@ -415,7 +418,7 @@ pub struct EditReport {
     /// Per character.
     pub characters: Vec<CharacterReport>,
     /// Spatial and temporal residuals and energies.
-    pub solution: crate::solve_format::Solution,
+    pub solution: crate::solver::solve_format::Solution,
     /// Scene constraints that the continuous core does not handle (end effectors go to full-body
     /// refinement), by index.
     pub deferred_constraints: Vec<usize>,
@@ -427,13 +430,16 @@ impl SceneEdit {
     /// Converts and solves `scene`'s path and time constraints. Errors name the scene constraint.
     pub fn new(
         scene: &LoadedScene,
-        options: crate::laplacian::Options,
+        options: crate::solver::laplacian::Options,
         file: &str,
     ) -> Result<Self, MotionError> {
         let paths = ScenePaths::new(scene, file)?;
-        let editor =
-            crate::edit::PathEditor::new(paths.specs.clone(), paths.constraints.clone(), options)
-                .map_err(|e| paths.error(scene, &e, file))?;
+        let editor = crate::solver::edit::PathEditor::new(
+            paths.specs.clone(),
+            paths.constraints.clone(),
+            options,
+        )
+        .map_err(|e| paths.error(scene, &e, file))?;
         Ok(Self { paths, editor })
     }
 
@@ -453,17 +459,17 @@ impl SceneEdit {
             .edited_clip(k, &scene.characters[k].clip, &self.editor.result().paths[k])
     }
 
-    /// Character `k` along its edited path with its feet kept planted ([`crate::refine`]), and what the
+    /// Character `k` along its edited path with its feet kept planted ([`crate::body::refine`]), and what the
     /// refinement measured.
     #[must_use]
     pub fn refined_clip(
         &self,
         scene: &LoadedScene,
         k: usize,
-    ) -> (Clip, crate::refine::RefineReport) {
+    ) -> (Clip, crate::body::refine::RefineReport) {
         let c = &scene.characters[k];
         let edited = self.path_edited_clip(scene, k);
-        let timing = crate::refine::FrameTiming {
+        let timing = crate::body::refine::FrameTiming {
             times: self
                 .editor
                 .result()
@@ -472,7 +478,7 @@ impl SceneEdit {
                 .map(|p| p.times.as_slice()),
             joins: &c.joins,
         };
-        crate::refine::refine_feet_timed(
+        crate::body::refine::refine_feet_timed(
             &c.skeleton,
             &c.clip,
             &edited,
@@ -521,10 +527,10 @@ impl SceneEdit {
         scene: &LoadedScene,
     ) -> (
         Vec<Clip>,
-        Vec<crate::refine::RefineReport>,
-        Vec<Vec<crate::refine::EffectorReport>>,
+        Vec<crate::body::refine::RefineReport>,
+        Vec<Vec<crate::body::refine::EffectorReport>>,
     ) {
-        let (feet_clips, feet): (Vec<Clip>, Vec<crate::refine::RefineReport>) =
+        let (feet_clips, feet): (Vec<Clip>, Vec<crate::body::refine::RefineReport>) =
             (0..scene.characters.len())
                 .map(|k| self.refined_clip(scene, k))
                 .unzip();
@@ -532,7 +538,7 @@ impl SceneEdit {
         let mut effectors = Vec::with_capacity(feet_clips.len());
         for k in 0..feet_clips.len() {
             let goals = self.effector_goals(scene, k, &feet_clips, GoalFrames::Own);
-            let (clip, reports) = crate::refine::refine_effectors(
+            let (clip, reports) = crate::body::refine::refine_effectors(
                 &scene.characters[k].skeleton,
                 &feet_clips[k],
                 &goals,
@@ -545,7 +551,7 @@ impl SceneEdit {
 
     /// Where the refined motions `clips` (each character's own frames, as [`SceneEdit::full_clips`]
     /// returns them) go beyond what their source motions support: pelvis speed, pelvis height and
-    /// heading rate, measured at the times the frames play ([`crate::range`]).
+    /// heading rate, measured at the times the frames play ([`crate::body::range`]).
     #[must_use]
     pub fn range_warnings(&self, scene: &LoadedScene, clips: &[Clip]) -> Vec<String> {
         let paths = &self.editor.result().paths;
@@ -553,8 +559,8 @@ impl SceneEdit {
         for (k, (c, clip)) in scene.characters.iter().zip(clips).enumerate() {
             let times = paths.get(k).map(|p| p.times.as_slice());
             let (Some(src), Some(ed)) = (
-                crate::range::MotionRange::of(&c.skeleton, &c.clip, None),
-                crate::range::MotionRange::of(&c.skeleton, clip, times),
+                crate::body::range::MotionRange::of(&c.skeleton, &c.clip, None),
+                crate::body::range::MotionRange::of(&c.skeleton, clip, times),
             ) else {
                 continue;
             };
@@ -614,7 +620,7 @@ impl SceneEdit {
         k: usize,
         clips: &[Clip],
         on: GoalFrames<'_>,
-    ) -> Vec<crate::refine::EffectorGoal> {
+    ) -> Vec<crate::body::refine::EffectorGoal> {
         let me = &scene.characters[k];
         let times = &self.editor.result().paths;
         // The scene time of every frame of character `c`'s clip in `clips`.
@@ -633,10 +639,10 @@ impl SceneEdit {
                 frame_at_time(frame_times(c), t),
             )
         };
-        let arms: Vec<Option<[crate::ik::Chain; 2]>> = scene
+        let arms: Vec<Option<[crate::body::ik::Chain; 2]>> = scene
             .characters
             .iter()
-            .map(|c| crate::ik::arm_chains(&c.skeleton))
+            .map(|c| crate::body::ik::arm_chains(&c.skeleton))
             .collect();
         let hands_at = |c: usize, t: f64| -> Option<[glam::DVec3; 2]> {
             let [l, r] = arms[c]?;
@@ -644,11 +650,11 @@ impl SceneEdit {
             let sk = &scene.characters[c].skeleton;
             Some([l.end, r.end].map(|j| joint_world_at(sk, &clips[c], j, u).translation))
         };
-        let props: Vec<crate::props::PropMotion> = scene
+        let props: Vec<crate::scene::props::PropMotion> = scene
             .scene
             .props
             .iter()
-            .map(|p| crate::props::PropMotion::new(p, scene, &root_at, &hands_at))
+            .map(|p| crate::scene::props::PropMotion::new(p, scene, &root_at, &hands_at))
             .collect();
         let own_last = me.clip.frame_count().saturating_sub(1);
         let mut goals = Vec::new();
@@ -734,7 +740,7 @@ impl SceneEdit {
                 };
                 let Some(t) = frame_of_target else { continue };
                 targets.push(t.translation);
-                orients.push(q.map(|q| (crate::ik::rotation_of(&t) * q).normalize()));
+                orients.push(q.map(|q| (crate::body::ik::rotation_of(&t) * q).normalize()));
             }
             if targets.len() != frame_list.len() {
                 continue;
@@ -744,7 +750,7 @@ impl SceneEdit {
             } else {
                 None
             };
-            goals.push(crate::refine::EffectorGoal {
+            goals.push(crate::body::refine::EffectorGoal {
                 constraint: ci,
                 joint: j,
                 frames: frame_list,
@@ -766,7 +772,7 @@ impl SceneEdit {
         scene: &LoadedScene,
         clips: &mut [Clip],
         clock: &OutputClock,
-    ) -> Vec<Vec<crate::refine::EffectorReport>> {
+    ) -> Vec<Vec<crate::body::refine::EffectorReport>> {
         let clock_times: Vec<f64> = (0..clock.frames)
             .map(|m| clock.start_s + m as f64 * clock.frame_time_s)
             .collect();
@@ -778,7 +784,8 @@ impl SceneEdit {
                 continue;
             }
             let skel = &scene.characters[k].skeleton;
-            let (clip, mut reports) = crate::refine::refine_effectors(skel, &clips[k], &goals);
+            let (clip, mut reports) =
+                crate::body::refine::refine_effectors(skel, &clips[k], &goals);
             let mut world = Vec::new();
             for (goal, report) in goals.iter().zip(&mut reports) {
                 let mut worst = 0.0f64;
@@ -836,7 +843,7 @@ impl SceneEdit {
             .iter()
             .map(|c| c.skeleton.joint_count())
             .sum();
-        let limit = crate::clip::max_transforms();
+        let limit = crate::body::clip::max_transforms();
         if clock.frames.saturating_mul(joints) > limit {
             return Err(MotionError::invalid(format!(
                 "the output clock of {:.1} s holds {} frames of {joints} joints (all characters), more \
@@ -872,8 +879,8 @@ impl SceneEdit {
         &self,
         scene: &LoadedScene,
         refined: &[Clip],
-        refinements: Vec<crate::refine::RefineReport>,
-        effectors: Vec<Vec<crate::refine::EffectorReport>>,
+        refinements: Vec<crate::body::refine::RefineReport>,
+        effectors: Vec<Vec<crate::body::refine::EffectorReport>>,
     ) -> EditReport {
         let mut refinements = refinements.into_iter();
         let mut effectors = effectors.into_iter();
@@ -921,7 +928,7 @@ impl SceneEdit {
         EditReport {
             clock,
             characters,
-            solution: crate::solve_format::Solution::from_result(r),
+            solution: crate::solver::solve_format::Solution::from_result(r),
             deferred_constraints: deferred,
             warnings: self
                 .warnings(scene)
@@ -954,7 +961,7 @@ pub fn frame_at_time(times: &[f64], t: f64) -> f64 {
 /// rotations by slerp between the two frames around `u`).
 #[must_use]
 pub fn joint_world_at(
-    skeleton: &crate::skeleton::Skeleton,
+    skeleton: &crate::body::skeleton::Skeleton,
     clip: &Clip,
     joint: usize,
     u: f64,
@@ -968,8 +975,8 @@ pub fn joint_world_at(
     clip.world_transforms(skeleton, f0, &mut a);
     clip.world_transforms(skeleton, f1, &mut b);
     let (ra, rb) = (
-        crate::ik::rotation_of(&a[joint]),
-        crate::ik::rotation_of(&b[joint]),
+        crate::body::ik::rotation_of(&a[joint]),
+        crate::body::ik::rotation_of(&b[joint]),
     );
     DAffine3::from_rotation_translation(
         slerp_short(ra, rb, s),

@@ -18,8 +18,8 @@
 
 use glam::DVec3;
 
-use crate::clip::Clip;
-use crate::skeleton::Skeleton;
+use crate::body::clip::Clip;
+use crate::body::skeleton::Skeleton;
 
 /// Half-width (frames) of the differences that speeds and turn rates are measured over.
 pub const WINDOW: usize = 2;

@@ -2,9 +2,9 @@
 //!
 //! ```
 //! use glam::DVec2;
-//! use motion_core::constraints::{Constraint, Frames, Strength, Target};
-//! use motion_core::edit::PathEditor;
-//! use motion_core::laplacian::{Options, PathSpec};
+//! use motion_core::solver::constraints::{Constraint, Frames, Strength, Target};
+//! use motion_core::solver::edit::PathEditor;
+//! use motion_core::solver::laplacian::{Options, PathSpec};
 //!
 //! // A straight walk along +Z, 1.2 m/s at 30 fps, pinned at both ends.
 //! let points: Vec<DVec2> = (0..90).map(|i| DVec2::new(0.0, i as f64 * 0.04)).collect();
@@ -27,9 +27,9 @@ use crate::clock::Stopwatch;
 
 use glam::DVec2;
 
-use crate::constraints::{Constraint, Target};
-use crate::laplacian::{EditError, Options, PathSpec, SpatialStats, SpatialSystem};
-use crate::timewarp::{self, TimeResult};
+use crate::solver::constraints::{Constraint, Target};
+use crate::solver::laplacian::{EditError, Options, PathSpec, SpatialStats, SpatialSystem};
+use crate::solver::timewarp::{self, TimeResult};
 
 /// One edited path.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -197,7 +197,7 @@ impl PathEditor {
             message: "this target kind does not fit the constraint".into(),
         })?;
         // The new target is checked as the constraint would be in a fresh problem.
-        crate::laplacian::validate_constraints(&self.paths, std::slice::from_ref(&updated))
+        crate::solver::laplacian::validate_constraints(&self.paths, std::slice::from_ref(&updated))
             .map_err(|e| match e {
                 EditError::Invalid { kind, message, .. } => EditError::Invalid {
                     index,
@@ -387,13 +387,13 @@ pub fn retargeted(c: &Constraint, target: Target) -> Option<Constraint> {
 }
 
 /// Refuses an answer the solver knows is wrong ([`EditError::Unsolved`]): hard residuals above
-/// [`crate::laplacian::HARD_TOLERANCE`], non-finite points or energies, times that are not finite or do
+/// [`crate::solver::laplacian::HARD_TOLERANCE`], non-finite points or energies, times that are not finite or do
 /// not increase.
 fn check_solution(
-    spatial: Option<&(Vec<crate::laplacian::SpatialPath>, SpatialStats)>,
+    spatial: Option<&(Vec<crate::solver::laplacian::SpatialPath>, SpatialStats)>,
     time: Option<&TimeResult>,
 ) -> Result<(), EditError> {
-    use crate::laplacian::HARD_TOLERANCE;
+    use crate::solver::laplacian::HARD_TOLERANCE;
     let unsolved = |detail: String| Err(EditError::Unsolved { detail });
     if let Some((paths, stats)) = spatial {
         if !(stats.hard_max.is_finite() && stats.hard_max <= HARD_TOLERANCE) {

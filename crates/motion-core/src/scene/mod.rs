@@ -9,18 +9,22 @@
 //! rate), from 0. A constraint is *instant* (`"frame": i`) or *variational* (`"frames": [a, b]`, both
 //! ends included, sampled as soft rows every `sample_every` frames, 10 by default as in the paper).
 
+pub mod annotation;
+pub mod props;
+pub mod reconstruct;
+
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use glam::{DAffine3, DQuat, DVec2, DVec3};
 use serde::{Deserialize, Serialize};
 
-use crate::clip::Clip;
-pub use crate::constraints::{Frames, Strength};
+use crate::body::clip::Clip;
+use crate::body::path::{PathOptions, RootPath};
+use crate::body::skeleton::Skeleton;
 use crate::error::MotionError;
 use crate::io::bvh::{self, BvhOptions, TPoseMode};
-use crate::path::{PathOptions, RootPath};
-use crate::skeleton::Skeleton;
+pub use crate::solver::constraints::{Frames, Strength};
 
 /// Relative difference below which a clip's frame time is taken as the scene's own, rounded in its file
 /// (`.0333333` for 1/30 s differs by 1e-6): its frames are kept as they are instead of resampled.
@@ -89,7 +93,7 @@ pub struct ScriptedDrag {
 pub struct CharacterSpec {
     /// Unique name, used by constraints.
     pub name: String,
-    /// Clip segments played one after another, each joined to the previous by [`crate::splice`].
+    /// Clip segments played one after another, each joined to the previous by [`crate::body::splice`].
     pub segments: Vec<Segment>,
     /// Where the first frame stands and faces; absent keeps the clip's own coordinates (as captured pairs need).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -179,7 +183,7 @@ pub struct PropSpec {
     /// Height of its base above the ground, metres.
     #[serde(default)]
     pub height: f64,
-    /// Times when characters carry it, in order (see [`crate::props`]).
+    /// Times when characters carry it, in order (see [`crate::scene::props`]).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub attachments: Vec<Attachment>,
 }
@@ -202,7 +206,7 @@ pub struct Attachment {
     pub hold: Hold,
 }
 
-/// What a carried prop moves with (see [`crate::props`]).
+/// What a carried prop moves with (see [`crate::scene::props`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Hold {
@@ -1218,7 +1222,7 @@ impl Scene {
                             ));
                         }
                         joins.push(c.frame_count());
-                        crate::splice::append_segment(s, c, &resampled, seg.from, to)?;
+                        crate::body::splice::append_segment(s, c, &resampled, seg.from, to)?;
                     }
                     (Some(_), None) => unreachable!("skeleton and clip are set together"),
                 }
@@ -1428,7 +1432,7 @@ fn place(skeleton: &Skeleton, clip: &mut Clip, placement: &Placement) {
         DQuat::from_rotation_y(placement.heading_deg.to_radians()),
         DVec3::new(placement.position[0], 0.0, placement.position[1]),
     );
-    clip.transform_root(target * crate::splice::ground_frame(&path, 0).inverse());
+    clip.transform_root(target * crate::body::splice::ground_frame(&path, 0).inverse());
 }
 
 fn check_frames(scene: &LoadedScene, file: &str) -> Result<(), MotionError> {
