@@ -3,11 +3,16 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::io::{bvh, gltf};
+use crate::io::bvh;
+#[cfg(feature = "json")]
+use crate::io::gltf;
 use crate::scene::LoadedScene;
+#[cfg(feature = "json")]
 use crate::scene::props::PropMotion;
+#[cfg(feature = "json")]
 use crate::scene::reconstruct::OutputClock;
 use crate::{Clip, MotionError};
+#[cfg(feature = "json")]
 use glam::{DAffine3, DVec3};
 
 /// A file-name-safe form of a character's name (letters, digits, `-` and `_` kept, the rest `_`).
@@ -24,6 +29,7 @@ pub fn file_stem(name: &str) -> String {
         .collect()
 }
 
+#[cfg(feature = "json")]
 /// The glTF file a character's first segment plays, when it is one.
 fn gltf_path(loaded: &LoadedScene, k: usize) -> Option<PathBuf> {
     let seg = loaded.scene.characters.get(k)?.segments.first()?;
@@ -32,6 +38,7 @@ fn gltf_path(loaded: &LoadedScene, k: usize) -> Option<PathBuf> {
     (ext == "glb" || ext == "gltf").then_some(path)
 }
 
+#[cfg(feature = "json")]
 /// Pose of clip `clip` (uniform frames from scene time `start` every `frame_time`) at scene time `t`:
 /// the frames around it and the blend between them.
 fn frames_around(clip: &Clip, start: f64, frame_time: f64, t: f64) -> (usize, usize, f64) {
@@ -41,6 +48,7 @@ fn frames_around(clip: &Clip, start: f64, frame_time: f64, t: f64) -> (usize, us
     (f0, (f0 + 1).min(n - 1), u - f0 as f64)
 }
 
+#[cfg(feature = "json")]
 /// The GLB of the scene's characters playing `clips` (one "edited" animation each, on `clock`) and its
 /// props moving with them. With `meshes`, a character whose clip comes from a glTF file wears that
 /// file's own meshes, materials and textures (when they fit its skeleton); any other gets a generated
@@ -168,6 +176,7 @@ pub fn scene_glb(
 }
 
 /// A prop's boxes `(centre, size)` and its pose at every frame of the output clock.
+#[cfg(feature = "json")]
 type PropTrack = (Vec<(DVec3, DVec3)>, Vec<DAffine3>);
 
 /// Name of the animation `scene.glb` holds.

@@ -2,6 +2,7 @@
 
 pub mod bvh;
 pub mod export;
+#[cfg(feature = "json")]
 pub mod gltf;
 
 pub mod units;
@@ -174,6 +175,7 @@ pub fn read_file(path: &Path) -> Result<Vec<u8>, MotionError> {
     Ok(bytes)
 }
 
+#[cfg(feature = "json")]
 /// Loads one animation of a glTF/GLB file as a skeleton and clip, sampled at `fps` (30 when absent).
 ///
 /// `animation` names the animation; the first one is taken when it is `None`. A file without animations
@@ -213,6 +215,22 @@ pub fn gltf_clip(
             .map_or_else(|| import.rest_pose.clone(), |(_, c)| c.clone()),
     };
     Ok((import.skeleton, clip))
+}
+
+/// Without the `json` feature there is no glTF support at all: loading a `.gltf` or `.glb` is an error
+/// naming the file.
+#[cfg(not(feature = "json"))]
+pub fn gltf_clip(
+    path: &Path,
+    _animation: Option<&str>,
+    _fps: Option<f64>,
+) -> Result<(crate::body::skeleton::Skeleton, crate::body::clip::Clip), MotionError> {
+    Err(MotionError::Format {
+        file: path.display().to_string(),
+        message:
+            "this build reads no glTF or GLB (motion-core's features `json` and `gltf` are off)"
+                .into(),
+    })
 }
 
 /// Loads a clip file by its extension: a BVH with default import settings (units detected, T-pose

@@ -9,6 +9,7 @@
 //! metres. An annotation file (`NAME.events.json` beside `NAME.bvh`) holds one [`ClipAnnotations`].
 
 use std::collections::BTreeMap;
+#[cfg(feature = "json")]
 use std::path::Path;
 
 use glam::{DQuat, DVec3};
@@ -17,6 +18,7 @@ use serde::{Deserialize, Serialize};
 use crate::body::clip::Clip;
 use crate::body::path::{PathOptions, RootPath};
 use crate::body::skeleton::Skeleton;
+#[cfg(feature = "json")]
 use crate::error::MotionError;
 
 /// Version of the annotation file format.
@@ -103,6 +105,7 @@ impl ClipAnnotations {
         self.events.iter().find(|e| e.name == name)
     }
 
+    #[cfg(feature = "json")]
     /// Reads an annotation file; errors name the file and the JSON path.
     pub fn load(path: &Path) -> Result<Self, MotionError> {
         let bytes = crate::io::read_file(path)?;
@@ -130,6 +133,7 @@ impl ClipAnnotations {
         Ok(a)
     }
 
+    #[cfg(feature = "json")]
     /// Writes the annotations as pretty JSON, atomically.
     pub fn save(&self, path: &Path) -> Result<(), MotionError> {
         let text = serde_json::to_string_pretty(self).map_err(|e| MotionError::Json {

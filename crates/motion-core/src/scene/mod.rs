@@ -699,6 +699,7 @@ fn json_err(file: &str, path: impl Into<String>, message: impl Into<String>) -> 
 }
 
 impl Scene {
+    #[cfg(feature = "json")]
     /// Parses scene JSON; `file` names it in errors, which carry the JSON path.
     pub fn from_json(text: &str, file: &str) -> Result<Self, MotionError> {
         if let Ok(value) = serde_json::from_str::<serde_json::Value>(text) {
@@ -729,11 +730,13 @@ impl Scene {
         Ok(scene)
     }
 
+    #[cfg(feature = "json")]
     /// Serialises to pretty JSON.
     pub fn to_json(&self) -> Result<String, MotionError> {
         serde_json::to_string_pretty(self).map_err(|e| MotionError::invalid(e.to_string()))
     }
 
+    #[cfg(feature = "json")]
     /// Writes the scene atomically.
     pub fn save(&self, path: &Path) -> Result<(), MotionError> {
         let mut text = self.to_json()?;
@@ -1151,6 +1154,7 @@ impl Scene {
         Ok(())
     }
 
+    #[cfg(feature = "json")]
     /// Reads a scene file, loads its clips and checks every reference.
     pub fn load(path: &Path) -> Result<LoadedScene, MotionError> {
         let bytes = crate::io::read_file(path)?;
@@ -1256,6 +1260,7 @@ impl Scene {
     }
 }
 
+#[cfg(feature = "json")]
 /// Fields each constraint type accepts (besides `type`).
 fn constraint_fields(kind: &str) -> Option<&'static [&'static str]> {
     Some(match kind {
@@ -1335,6 +1340,7 @@ fn constraint_fields(kind: &str) -> Option<&'static [&'static str]> {
     })
 }
 
+#[cfg(feature = "json")]
 /// Rejects unknown fields in constraints, naming the JSON path (serde cannot, through `flatten`).
 fn check_constraint_keys(value: &serde_json::Value, file: &str) -> Result<(), MotionError> {
     let Some(list) = value.get("constraints").and_then(|c| c.as_array()) else {

@@ -142,6 +142,7 @@ fn ranges(flags: &[bool]) -> Vec<[usize; 2]> {
 }
 
 impl Problem {
+    #[cfg(feature = "json")]
     /// Parses a problem; `file` names it in errors.
     pub fn from_json(text: &str, file: &str) -> Result<Self, MotionError> {
         let err = |path: String, message: String| MotionError::Json {
@@ -310,6 +311,15 @@ impl Solution {
 
 /// A short description of a constraint for messages: its type, whose frame, and the partner's
 /// (`relative_position B @237 ↔ A @236`), read from its JSON form so both constraint formats share it.
+#[cfg(not(feature = "json"))]
+pub fn describe_constraint<T: serde::Serialize>(_c: &T) -> String {
+    // Read from the JSON form, which this build (feature `json` off) cannot write: errors name the
+    // constraint by its index alone.
+    String::new()
+}
+
+/// A short description of a constraint for messages (see above); with the `json` feature.
+#[cfg(feature = "json")]
 pub fn describe_constraint<T: serde::Serialize>(c: &T) -> String {
     let Ok(v) = serde_json::to_value(c) else {
         return String::new();

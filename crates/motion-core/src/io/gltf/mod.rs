@@ -292,7 +292,8 @@ pub fn read_file(path: &Path, _options: &GltfOptions) -> Result<GltfImport, Moti
     })
 }
 
-#[cfg(all(test, feature = "gltf"))]
+#[cfg(test)]
+#[cfg(feature = "gltf")]
 mod tests {
     use super::*;
 

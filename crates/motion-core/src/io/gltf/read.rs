@@ -13,8 +13,8 @@ use std::collections::BTreeMap;
 
 use super::*;
 use crate::body::clip::slerp_short;
-use gltf::animation::{Interpolation, Property};
 use gltf::accessor::{DataType, Dimensions};
+use gltf::animation::{Interpolation, Property};
 
 /// Reads a `.gltf` or `.glb` file (external buffers are looked up beside it).
 pub fn read_file(path: &Path, options: &GltfOptions) -> Result<GltfImport, MotionError> {
@@ -703,7 +703,12 @@ impl ElementLayout {
     }
 }
 
-pub(super) fn read_component(bytes: &[u8], at: usize, data_type: DataType, normalized: bool) -> Option<f64> {
+pub(super) fn read_component(
+    bytes: &[u8],
+    at: usize,
+    data_type: DataType,
+    normalized: bool,
+) -> Option<f64> {
     Some(match data_type {
         DataType::I8 => {
             let v = f64::from(i8::from_le_bytes([*bytes.get(at)?]));
@@ -2081,8 +2086,6 @@ pub(super) fn inverse_binds(
             .collect(),
     ))
 }
-
-
 
 // ---------------------------------------------------------------------------------------------------
 // Writing

@@ -139,7 +139,13 @@ impl Bin {
         self.views.len() - 1
     }
 
-    pub(super) fn accessor(&mut self, view: usize, component_type: u32, count: usize, ty: &str) -> usize {
+    pub(super) fn accessor(
+        &mut self,
+        view: usize,
+        component_type: u32,
+        count: usize,
+        ty: &str,
+    ) -> usize {
         self.accessors.push(json!({
             "bufferView": view,
             "componentType": component_type,
@@ -149,7 +155,13 @@ impl Bin {
         self.accessors.len() - 1
     }
 
-    pub(super) fn floats(&mut self, values: &[f32], ty: &str, target: Option<u32>, min_max: bool) -> usize {
+    pub(super) fn floats(
+        &mut self,
+        values: &[f32],
+        ty: &str,
+        target: Option<u32>,
+        min_max: bool,
+    ) -> usize {
         let c = components(ty);
         let bytes: Vec<u8> = values.iter().flat_map(|v| v.to_le_bytes()).collect();
         let view = self.view(&bytes, target);
@@ -185,7 +197,10 @@ impl Bin {
 }
 
 /// Converts to `f32`, failing on values that do not fit.
-pub(super) fn to_f32(values: impl IntoIterator<Item = f64>, what: &str) -> Result<Vec<f32>, MotionError> {
+pub(super) fn to_f32(
+    values: impl IntoIterator<Item = f64>,
+    what: &str,
+) -> Result<Vec<f32>, MotionError> {
     let out: Vec<f32> = values.into_iter().map(|v| v as f32).collect();
     if out.iter().all(|v| v.is_finite()) {
         Ok(out)
