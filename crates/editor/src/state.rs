@@ -1662,6 +1662,8 @@ impl EditorState {
                             scene::EffectorTarget::Joint { character, .. } => {
                                 Some(renamed.get(character))
                             }
+                            // A kind of target this editor does not know refers to nobody it renames.
+                            _ => None,
                         },
                         _ => None,
                     };
@@ -1723,6 +1725,7 @@ impl EditorState {
                                         character.clone_from(o);
                                     }
                                 }
+                                _ => {}
                             }
                         }
                     }

@@ -677,7 +677,7 @@ impl SceneView {
                         push_line(out, x.translation.as_vec3(), y.translation.as_vec3(), col);
                     }
                 }
-                scene::EffectorTarget::Prop { .. } => {}
+                _ => {}
             }
         }
     }

@@ -6,6 +6,7 @@
 use std::path::PathBuf;
 
 /// Everything that can go wrong while reading, validating or editing motion.
+#[non_exhaustive]
 #[derive(Debug, thiserror::Error)]
 pub enum MotionError {
     /// A text file (BVH) is malformed at a given line.

@@ -280,6 +280,7 @@ pub struct UpdateReport {
 }
 
 /// How a candidate is scored.
+#[non_exhaustive]
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Evaluation {
     /// The character's path subsampled, partners held (what [`DiscreteEditor::update`] uses).

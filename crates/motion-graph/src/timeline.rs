@@ -146,6 +146,7 @@ impl Timeline {
 }
 
 /// Kinds of discrete transformation.
+#[non_exhaustive]
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Kind {
@@ -160,6 +161,7 @@ pub enum Kind {
 }
 
 /// A discrete transformation of one timeline (positions as in the module documentation).
+#[non_exhaustive]
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Transformation {
     /// Remove positions `after + 1 ..= last`.

@@ -40,6 +40,7 @@ pub const MAX_ABS_VALUE: f64 = 1e9;
 pub const MAX_CLIP_TRANSFORMS: usize = crate::body::clip::MAX_TRANSFORMS;
 
 /// One channel of a BVH joint.
+#[non_exhaustive]
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 pub enum Channel {
     /// `Xposition`
@@ -126,6 +127,7 @@ impl RawBvh {
 }
 
 /// What to do with a T-pose (zero-pose) first frame.
+#[non_exhaustive]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
 pub enum TPoseMode {
     /// Drop it when detected (the default).

@@ -25,6 +25,7 @@ use crate::error::MotionError;
 pub const ANNOTATION_VERSION: u32 = 1;
 
 /// What happens at an annotated moment.
+#[non_exhaustive]
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum EventKind {

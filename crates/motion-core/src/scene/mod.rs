@@ -159,6 +159,7 @@ pub struct Placement {
 }
 
 /// Kinds of props.
+#[non_exhaustive]
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum PropKind {
@@ -207,6 +208,7 @@ pub struct Attachment {
 }
 
 /// What a carried prop moves with (see [`crate::scene::props`]).
+#[non_exhaustive]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Hold {
@@ -225,6 +227,7 @@ impl Hold {
 }
 
 /// Where an end effector should be.
+#[non_exhaustive]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case", deny_unknown_fields)]
 pub enum EffectorTarget {

@@ -167,6 +167,7 @@ impl Default for Options {
 }
 
 /// Why an edit failed; names the constraints (by index in the caller's list) at fault.
+#[non_exhaustive]
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum EditError {
     /// A constraint refers to a path or frame that does not exist, or is malformed.

@@ -33,7 +33,7 @@ use faer::{Conj, MatMut, Par, Side, Spec};
 
 /// Rows of a sparse matrix, stored row by row (CSR).
 #[derive(Clone, Debug, Default, PartialEq)]
-pub struct RowMatrix {
+pub(crate) struct RowMatrix {
     ptr: Vec<usize>,
     col: Vec<usize>,
     val: Vec<f64>,
@@ -98,15 +98,10 @@ impl RowMatrix {
     pub fn same_pattern(&self, other: &Self) -> bool {
         self.ptr == other.ptr && self.col == other.col
     }
-
-    /// Row values, in storage order.
-    #[must_use]
-    pub fn values(&self) -> &[f64] {
-        &self.val
-    }
 }
 
 /// Why a KKT system could not be solved.
+#[non_exhaustive]
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum KktError {
     /// The hard rows contradict each other: a combination of them has zero left-hand side but a
@@ -152,6 +147,7 @@ pub const REFINE_STEPS: usize = 4;
 pub const CONVERGED: f64 = 1e-8;
 
 /// How a solve refines against the exact system.
+#[non_exhaustive]
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Refine {
     /// Exactly this many steps: the solve is one fixed linear map of the targets, the same in a drag
@@ -360,7 +356,7 @@ enum Slot {
 /// the squared condition number. `ε_g` ([`GAUGE_WEIGHT`]) only picks which exact solution is returned
 /// where the rows leave freedom (the smallest `‖G x‖`, least change): every solve is refined against
 /// the system without it.
-pub struct Kkt {
+pub(crate) struct Kkt {
     n: usize,
     m: usize,
     heavy: usize,
@@ -924,12 +920,6 @@ impl Kkt {
     #[must_use]
     pub fn condition(&self) -> f64 {
         self.condition
-    }
-
-    /// Number of unknowns `n` (without multipliers).
-    #[must_use]
-    pub fn unknowns(&self) -> usize {
-        self.n
     }
 
     pub(crate) fn solve_raw(&self, rhs: &mut [f64]) {
