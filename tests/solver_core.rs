@@ -465,5 +465,4 @@ fn the_editor_types_can_live_in_shared_state() {
     fn shareable<T: Send + Sync>() {}
     shareable::<PathEditor>();
     shareable::<SceneEdit>();
-
 }

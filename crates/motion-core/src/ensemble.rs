@@ -287,26 +287,7 @@ impl Ensemble {
         let clip = built.edit.path_edited_clip(&built.loaded, k);
         let times = &built.edit.editor.result().paths[k].times;
         let u = crate::scene::reconstruct::frame_at_time(times, time);
-        let n = clip.frame_count();
-        let f0 = (u.floor() as usize).min(n - 1);
-        let f1 = (f0 + 1).min(n - 1);
-        let s = u - f0 as f64;
-        let (mut a, mut b) = (Vec::new(), Vec::new());
-        clip.world_transforms(&c.skeleton, f0, &mut a);
-        clip.world_transforms(&c.skeleton, f1, &mut b);
-        Ok(a.iter()
-            .zip(&b)
-            .map(|(x, y)| {
-                DAffine3::from_rotation_translation(
-                    crate::body::clip::slerp_short(
-                        crate::body::ik::rotation_of(x),
-                        crate::body::ik::rotation_of(y),
-                        s,
-                    ),
-                    x.translation.lerp(y.translation, s),
-                )
-            })
-            .collect())
+        Ok(crate::body::clip::pose_at(&c.skeleton, &clip, u))
     }
 
     /// Every character, fully refined (feet planted, end effectors met: Section 4), on the shared

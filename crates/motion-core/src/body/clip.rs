@@ -412,6 +412,39 @@ pub fn slerp_short(a: DQuat, b: DQuat, t: f64) -> DQuat {
     a.slerp(b, t).normalize()
 }
 
+/// World transforms of every joint at fractional frame `u` of `clip` (clamped to its frames): positions
+/// interpolated linearly and rotations by the shorter slerp between the two frames around `u`.
+#[must_use]
+pub fn pose_at(skeleton: &Skeleton, clip: &Clip, u: f64) -> Vec<DAffine3> {
+    let n = clip.frame_count();
+    if n == 0 {
+        return Vec::new();
+    }
+    let u = u.clamp(0.0, (n - 1) as f64);
+    let f0 = (u.floor() as usize).min(n - 1);
+    let f1 = (f0 + 1).min(n - 1);
+    let s = u - f0 as f64;
+    let (mut a, mut b) = (Vec::new(), Vec::new());
+    clip.world_transforms(skeleton, f0, &mut a);
+    if f1 == f0 || s <= 0.0 {
+        return a;
+    }
+    clip.world_transforms(skeleton, f1, &mut b);
+    a.iter()
+        .zip(&b)
+        .map(|(x, y)| {
+            let (rx, ry) = (
+                crate::body::ik::rotation_of(x),
+                crate::body::ik::rotation_of(y),
+            );
+            DAffine3::from_rotation_translation(
+                slerp_short(rx, ry, s),
+                x.translation.lerp(y.translation, s),
+            )
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
