@@ -726,6 +726,12 @@ mod tests {
         let chars =
             std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/characters");
         if !chars.join("RobotExpressive.glb").is_file() {
+            // Outside CI a checkout without `../shared` skips this; CI must have it.
+            assert!(
+                std::env::var("CI").map_or(true, |v| v != "true"),
+                "{}: the shared characters are missing, and CI needs them",
+                chars.display()
+            );
             return;
         }
         let dir = tempfile::tempdir().unwrap();

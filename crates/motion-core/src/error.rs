@@ -49,6 +49,10 @@ pub enum MotionError {
         #[source]
         source: std::io::Error,
     },
+    /// The solver refused an edit. Its constraints are numbered as the solver's list has them;
+    /// `ScenePaths::error` turns one into an error naming the scene's constraints instead.
+    #[error(transparent)]
+    Edit(#[from] crate::solver::laplacian::EditError),
 }
 
 impl MotionError {

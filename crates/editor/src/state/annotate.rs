@@ -12,14 +12,14 @@ impl EditorState {
         &self,
         character: usize,
         frame: usize,
-    ) -> Result<(PathBuf, usize), String> {
+    ) -> Result<(PathBuf, usize), CommandError> {
         self.check_frame(character, frame)?;
         let spec = &self.scene.scene.characters[character];
         let h = 1.0 / self.scene.scene.frame_rate;
         let mut start = 0;
         for seg in &spec.segments {
             let (_, clip) = scene::load_segment_source(&self.scene.base_dir, seg, h)
-                .map_err(|e| e.to_string())?;
+                .map_err(CommandError::from)?;
             let len = seg
                 .to
                 .unwrap_or(clip.frame_count())
@@ -32,7 +32,9 @@ impl EditorState {
             }
             start += len;
         }
-        Err(format!("frame {frame} is past the last segment"))
+        Err(CommandError::Invalid(format!(
+            "frame {frame} is past the last segment"
+        )))
     }
 
     /// The annotation file beside a clip file.
@@ -50,7 +52,7 @@ impl EditorState {
         &self,
         character: usize,
         frame: usize,
-    ) -> Result<Option<motion_core::scene::annotation::ClipAnnotations>, String> {
+    ) -> Result<Option<motion_core::scene::annotation::ClipAnnotations>, CommandError> {
         let (clip, _) = self.clip_frame(character, frame)?;
         let path = Self::annotation_path(&clip);
         if !path.exists() {
@@ -58,7 +60,7 @@ impl EditorState {
         }
         motion_core::scene::annotation::ClipAnnotations::load(&path)
             .map(Some)
-            .map_err(|e| e.to_string())
+            .map_err(CommandError::from)
     }
 
     /// Root ground frame of character `k` at its frame `f` in the current result.
@@ -78,7 +80,7 @@ impl EditorState {
         joints: &[String],
         prop: Option<usize>,
         partner: Option<usize>,
-    ) -> Result<(), String> {
+    ) -> Result<(), CommandError> {
         use motion_core::scene::annotation::{self as ann, ClipAnnotations};
         if name.trim().is_empty() {
             return Err("an event needs a name".into());
@@ -149,7 +151,7 @@ impl EditorState {
         };
         let path = Self::annotation_path(&clip_path);
         let mut notes = if path.exists() {
-            ClipAnnotations::load(&path).map_err(|e| e.to_string())?
+            ClipAnnotations::load(&path).map_err(CommandError::from)?
         } else {
             ClipAnnotations {
                 version: ann::ANNOTATION_VERSION,
@@ -162,17 +164,17 @@ impl EditorState {
             }
         };
         if (notes.frame_rate - self.scene.scene.frame_rate).abs() > 1e-9 {
-            return Err(format!(
+            return Err(CommandError::Invalid(format!(
                 "{}: annotated at {} fps, the scene plays at {} fps",
                 path.display(),
                 notes.frame_rate,
                 self.scene.scene.frame_rate
-            ));
+            )));
         }
         notes.events.retain(|e| e.name != event.name);
         notes.events.push(event);
         notes.events.sort_by_key(|e| e.frame);
-        notes.save(&path).map_err(|e| e.to_string())?;
+        notes.save(&path).map_err(CommandError::from)?;
         self.status.message = Some(format!(
             "annotated \"{}\" in {}",
             name.trim(),
@@ -209,7 +211,7 @@ impl EditorState {
         &self,
         character: usize,
         name: &str,
-    ) -> Result<(usize, motion_core::scene::annotation::ClipEvent), String> {
+    ) -> Result<(usize, motion_core::scene::annotation::ClipEvent), CommandError> {
         let spec = &self.scene.scene.characters[character];
         for seg in &spec.segments {
             let clip = self.scene.base_dir.join(&seg.clip);
@@ -218,17 +220,17 @@ impl EditorState {
                 continue;
             }
             let notes = motion_core::scene::annotation::ClipAnnotations::load(&path)
-                .map_err(|e| e.to_string())?;
+                .map_err(CommandError::from)?;
             if let Some(e) = notes.event(name)
                 && let Some(f) = self.character_frame(character, &clip, e.frame)
             {
                 return Ok((f, e.clone()));
             }
         }
-        Err(format!(
+        Err(CommandError::Invalid(format!(
             "no clip of \"{}\" has an event \"{name}\" in the frames it plays",
             spec.name
-        ))
+        )))
     }
 
     pub(super) fn use_annotation(
@@ -237,7 +239,7 @@ impl EditorState {
         event: &str,
         partner: Option<(usize, String)>,
         prop: Option<usize>,
-    ) -> Result<(), String> {
+    ) -> Result<(), CommandError> {
         self.check_frame(character, 0)?;
         let (fk, e) = self.find_event(character, event)?;
         let me = self.scene.characters[character].name.clone();

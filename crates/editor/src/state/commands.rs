@@ -6,7 +6,7 @@
 use super::*;
 
 impl EditorState {
-    pub(super) fn apply_inner(&mut self, command: Command) -> Result<(), String> {
+    pub(super) fn apply_inner(&mut self, command: Command) -> Result<(), CommandError> {
         match command {
             Command::SetPin {
                 character,
@@ -682,7 +682,7 @@ impl EditorState {
         offset: [f64; 2],
         turn_deg: f64,
         about: [f64; 2],
-    ) -> Result<(), String> {
+    ) -> Result<(), CommandError> {
         if !(offset.iter().chain(&about).all(|x| x.is_finite()) && turn_deg.is_finite()) {
             return Err("the move is not finite".into());
         }
@@ -774,7 +774,7 @@ impl EditorState {
         frame: usize,
         find: &dyn Fn(&scene::Constraint) -> bool,
         make: impl FnOnce(&Self) -> scene::Constraint,
-    ) -> Result<(), String> {
+    ) -> Result<(), CommandError> {
         self.check_frame(character, frame)?;
         let before = self.snapshot();
         if !self.scene.scene.constraints.iter().any(find) {
@@ -790,10 +790,9 @@ impl EditorState {
             .position(find)
             .ok_or("the handle could not be made")?;
         let solver = self.solver_index(scene_index)?;
-        self.edit
-            .editor
-            .begin_drag(solver)
-            .map_err(|e| e.to_string())?;
+        if let Err(e) = self.edit.editor.begin_drag(solver) {
+            return Err(self.edit.paths.error(&self.scene, &e, &self.file()).into());
+        }
         self.drag = Some(Drag {
             scene_index,
             before,
@@ -809,16 +808,16 @@ impl EditorState {
         &mut self,
         target: Target,
         set: impl FnOnce(&mut scene::Constraint),
-    ) -> Result<(), String> {
+    ) -> Result<(), CommandError> {
         let Some(drag) = &self.drag else {
             return Err("nothing is being dragged".into());
         };
         let i = drag.scene_index;
         let start = Instant::now();
-        self.edit
-            .editor
-            .drag_to(target)
-            .map_err(|e| e.to_string())?;
+        if let Err(e) = self.edit.editor.drag_to(target) {
+            let e = e.clone();
+            return Err(self.edit.paths.error(&self.scene, &e, &self.file()).into());
+        }
         self.status.solve_ms = start.elapsed().as_secs_f64() * 1e3;
         if let Some(c) = self.scene.scene.constraints.get_mut(i) {
             set(c);

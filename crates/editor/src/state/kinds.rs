@@ -7,7 +7,10 @@ use super::*;
 
 impl EditorState {
     /// The other kind of constraint `c` (see [`Command::ToggleType`]).
-    pub(super) fn counterpart(&self, c: &scene::Constraint) -> Result<scene::Constraint, String> {
+    pub(super) fn counterpart(
+        &self,
+        c: &scene::Constraint,
+    ) -> Result<scene::Constraint, CommandError> {
         use scene::Constraint as C;
         let k = self
             .scene
@@ -146,7 +149,10 @@ impl EditorState {
                 }
             }
             C::Duration { .. } | C::PropRelative { .. } | C::EndEffector { .. } => {
-                return Err(format!("a {} has no counterpart to change to", c.kind()));
+                return Err(CommandError::Invalid(format!(
+                    "a {} has no counterpart to change to",
+                    c.kind()
+                )));
             }
         })
     }

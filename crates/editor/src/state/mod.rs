@@ -25,6 +25,54 @@ mod kinds;
 mod persistence;
 mod workers;
 
+/// Why a command was refused or failed. The state is left as it was; the status bar shows the message.
+#[derive(Debug)]
+#[non_exhaustive]
+pub enum CommandError {
+    /// The command does not make sense here: a target that is not a finite point, a frame outside the
+    /// clip, a constraint that does not exist, a kind with no counterpart, nothing being dragged.
+    Invalid(String),
+    /// The libraries refused it: the scene would not load or solve (the error names the constraint or
+    /// character), or a file could not be read or written.
+    Motion(MotionError),
+}
+
+impl std::fmt::Display for CommandError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Invalid(m) => f.write_str(m),
+            Self::Motion(e) => e.fmt(f),
+        }
+    }
+}
+
+impl std::error::Error for CommandError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            Self::Invalid(_) => None,
+            Self::Motion(e) => Some(e),
+        }
+    }
+}
+
+impl From<MotionError> for CommandError {
+    fn from(e: MotionError) -> Self {
+        Self::Motion(e)
+    }
+}
+
+impl From<String> for CommandError {
+    fn from(m: String) -> Self {
+        Self::Invalid(m)
+    }
+}
+
+impl From<&str> for CommandError {
+    fn from(m: &str) -> Self {
+        Self::Invalid(m.to_owned())
+    }
+}
+
 /// What the status bar shows.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Status {
@@ -450,7 +498,7 @@ impl EditorState {
     }
 
     /// Applies a command; on error the scene is as before and the reason is in [`Status::message`].
-    pub fn apply(&mut self, command: Command) -> Result<(), String> {
+    pub fn apply(&mut self, command: Command) -> Result<(), CommandError> {
         // What the outliner shows of the constraints changes with every command but these.
         if !matches!(
             command,
@@ -464,7 +512,7 @@ impl EditorState {
             self.revision += 1;
         }
         let result = self.apply_inner(command);
-        self.status.message = result.as_ref().err().cloned();
+        self.status.message = result.as_ref().err().map(ToString::to_string);
         self.refresh_stale_roots();
         result
     }
@@ -486,7 +534,7 @@ impl EditorState {
     }
 
     /// Puts a snapshot back: a constraint change rebuilds the solver, a segment change reloads the scene.
-    fn restore(&mut self, s: Snapshot) -> Result<(), String> {
+    fn restore(&mut self, s: Snapshot) -> Result<(), CommandError> {
         // The snapshot's attachment times belong to its timing.
         self.attachment_clock = None;
         if s.characters == self.scene.scene.characters && s.props == self.scene.scene.props {
@@ -499,16 +547,16 @@ impl EditorState {
         spec.props = s.props;
         let loaded = spec
             .resolve(&self.scene.base_dir, &self.file())
-            .map_err(|e| e.to_string())?;
-        let edit =
-            SceneEdit::new(&loaded, Options::default(), &self.file()).map_err(|e| e.to_string())?;
+            .map_err(CommandError::from)?;
+        let edit = SceneEdit::new(&loaded, Options::default(), &self.file())
+            .map_err(CommandError::from)?;
         self.scene = loaded;
         self.edit = edit;
         self.refine();
         Ok(())
     }
 
-    fn change(&mut self, f: impl FnOnce(&mut Vec<scene::Constraint>)) -> Result<(), String> {
+    fn change(&mut self, f: impl FnOnce(&mut Vec<scene::Constraint>)) -> Result<(), CommandError> {
         let before = self.snapshot();
         f(&mut self.scene.scene.constraints);
         if self.scene.scene.constraints == before.constraints {
@@ -528,7 +576,7 @@ impl EditorState {
         })
     }
 
-    fn check_frame(&self, character: usize, frame: usize) -> Result<(), String> {
+    fn check_frame(&self, character: usize, frame: usize) -> Result<(), CommandError> {
         let n = self
             .scene
             .characters
@@ -538,23 +586,25 @@ impl EditorState {
         if frame < n {
             Ok(())
         } else {
-            Err(format!("frame {frame} is outside 0..{n}"))
+            Err(CommandError::Invalid(format!(
+                "frame {frame} is outside 0..{n}"
+            )))
         }
     }
 
-    fn constraint_exists(&self, index: usize) -> Result<(), String> {
+    fn constraint_exists(&self, index: usize) -> Result<(), CommandError> {
         if index < self.scene.scene.constraints.len() {
             Ok(())
         } else {
-            Err(format!("no constraint {index}"))
+            Err(CommandError::Invalid(format!("no constraint {index}")))
         }
     }
 
-    fn solver_index(&self, scene_index: usize) -> Result<usize, String> {
+    fn solver_index(&self, scene_index: usize) -> Result<usize, CommandError> {
         self.edit
             .paths
             .solver_index(scene_index)
-            .ok_or_else(|| format!("constraint {scene_index} is not a path constraint"))
+            .ok_or_else(|| format!("constraint {scene_index} is not a path constraint").into())
     }
 
     /// Whether there is something to undo / redo.

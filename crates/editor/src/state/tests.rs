@@ -368,7 +368,7 @@ fn importing_a_clip_adds_a_character_and_undo_removes_it() {
         path: clip.with_file_name("no-such.bvh"),
         position: [0.0, 0.0],
     });
-    assert!(missing.unwrap_err().contains("no-such.bvh"));
+    assert!(missing.unwrap_err().to_string().contains("no-such.bvh"));
 }
 
 #[test]
@@ -616,6 +616,7 @@ fn a_range_link_and_hands_on_a_prop_add_their_constraints() {
             prop: "no such prop".into()
         })
         .unwrap_err()
+        .to_string()
         .contains("no such prop")
     );
     s.apply(Command::Undo).unwrap();

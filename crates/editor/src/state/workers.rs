@@ -200,7 +200,7 @@ impl EditorState {
     }
 
     /// Rebuilds the solver for the current constraints; on failure restores `previous`.
-    pub(super) fn rebuild(&mut self, previous: Vec<scene::Constraint>) -> Result<(), String> {
+    pub(super) fn rebuild(&mut self, previous: Vec<scene::Constraint>) -> Result<(), CommandError> {
         let start = Instant::now();
         match SceneEdit::new(&self.scene, Options::default(), &self.file()) {
             Ok(edit) => {
@@ -211,7 +211,7 @@ impl EditorState {
             }
             Err(e) => {
                 self.scene.scene.constraints = previous;
-                Err(e.to_string())
+                Err(e.into())
             }
         }
     }
@@ -265,7 +265,7 @@ impl EditorState {
 
     /// Discrete editing of the current result (Algorithm 1 until nothing improves, at most 20 changes);
     /// returns how many changes it made.
-    pub(super) fn discrete_edit(&mut self) -> Result<usize, String> {
+    pub(super) fn discrete_edit(&mut self) -> Result<usize, CommandError> {
         let start = Instant::now();
         let file = self.file();
         let outcome = match motion_graph::scene_edit::edit_scene(&self.scene, &file, 20) {
@@ -283,7 +283,7 @@ impl EditorState {
         let loaded = outcome
             .scene
             .resolve(&self.scene.base_dir, &file)
-            .map_err(|e| e.to_string())?;
+            .map_err(CommandError::from)?;
         let edit = match SceneEdit::new(&loaded, Options::default(), &file) {
             Ok(edit) => edit,
             Err(e) => {

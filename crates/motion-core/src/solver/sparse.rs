@@ -1,6 +1,6 @@
 //! Equality-constrained sparse least squares through the KKT systems of Eqs. (6), (7) and (9).
 //!
-//! Given soft rows `M x ≈ m` (already multiplied by their weights) and hard rows `H x = h`, [`Kkt`]
+//! Given soft rows `M x ≈ m` (already multiplied by their weights) and hard rows `H x = h`, `Kkt`
 //! minimises `‖M x − m‖²` subject to `H x = h` without the failure modes of plain normal equations
 //! (see `docs/architecture.md`, "The numerical core"):
 //!
@@ -132,7 +132,7 @@ pub enum KktError {
 }
 
 /// Factorisations with a condition estimate at least this large are probed for refinement that
-/// contracts before they are used (see [`Kkt::refactor`]); below it the probe is skipped as a matter of
+/// contracts before they are used (see `Kkt::refactor`); below it the probe is skipped as a matter of
 /// cost (the discrete evaluations factor thousands of small, well-conditioned systems).
 pub const PROBE_CONDITION: f64 = 1e9;
 
@@ -157,7 +157,7 @@ pub enum Refine {
     Converged(usize),
 }
 
-/// Steps of refinement a [`Kkt::solve_with`] that checks its hard rows adds before it gives up on a
+/// Steps of refinement a `Kkt::solve_with` that checks its hard rows adds before it gives up on a
 /// solve whose hard residual is still above [`HARD_TOLERANCE`].
 pub const EXTRA_REFINE_STEPS: usize = 8;
 
@@ -187,7 +187,7 @@ pub const HEAVY_ROW: f64 = 1e4;
 /// quasi-definite: its `LDLᵀ` exists for every symmetric order and is stable (Vanderbei 1995), where the
 /// exact zero block met tiny pivots in AMD's order. Refinement against the exact system removes the
 /// perturbation at a rate of about `QUASI_DEFINITE / σ²` per step for a hard row whose Schur complement
-/// is `σ² · mean`; [`Kkt::refactor`] escalates `δ` when a probe says refinement does not contract.
+/// is `σ² · mean`; `Kkt::refactor` escalates `δ` when a probe says refinement does not contract.
 pub const QUASI_DEFINITE: f64 = 1e-8;
 
 /// The hard rows' numerical rank: which rows are combinations of earlier ones, and how.
