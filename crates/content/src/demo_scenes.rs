@@ -13,6 +13,10 @@
 //!
 //! [`build_all`] returns the scenes; `troupe scenes DIR` writes them (the committed files in
 //! `assets/scenes/` are its output, and a test checks they equal a fresh build).
+//!
+//! About 1 600 lines: a small scene builder and one function per paper scene (high five, chair,
+//! adventure, stacking, relay, spiral relay, and the real-capture scenes), each read as the script of
+//! its scene.
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};

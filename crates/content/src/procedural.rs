@@ -25,6 +25,10 @@
 //!
 //! Conventions: metres, seconds, Y up, the ground is the XZ plane, the character faces +Z at rest (its
 //! left is +X). [`foot_skating`] measures how much a planted foot slides.
+//!
+//! About 1 400 lines of code: the gait model (footstep planning, swing and stance, pelvis and arm
+//! motion) is one model whose parts are tuned together; the annotated actions over it are in
+//! `actions`.
 
 use std::f64::consts::{FRAC_PI_2, TAU};
 use std::path::{Path, PathBuf};

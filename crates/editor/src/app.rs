@@ -18,6 +18,10 @@
 //! (`~/.cache/troupe/recovery`, never beside the scene); the next session offers to restore it
 //! (as Blender does), and saving removes it. Save as goes on with the new file, its clip paths
 //! rewritten from its own folder.
+//!
+//! About 2 300 lines: the window's panels (top bar, outliner, timeline, viewport with its gizmos and
+//! picking, Problems, help) share one `TroupeApp` and its per-frame input handling; the state they
+//! change is in [`crate::state`], split by concern.
 
 use std::path::PathBuf;
 

@@ -32,6 +32,10 @@
 //! variational constraint's boundary frames, and relative constraints over a range keep their one-to-one
 //! pairing (their length cannot change). Locality: transformation kinds, characters, time zones and ground
 //! regions ([`Settings`]).
+//!
+//! About 1 600 lines: Algorithm 1 with its caches (per-character evaluation systems, pruning by
+//! Eq. (10) on subsampled paths, the rank check against the exact evaluation) is one optimiser whose
+//! state is shared across its steps.
 
 use std::collections::HashMap;
 

@@ -11,6 +11,10 @@
 //! target, and flight phases. The targets are in the *nominal* ground frame of the pelvis plan (its
 //! ground position and heading without the idle sway), so a box held in both hands keeps its place while
 //! the pelvis bobs and sways under it.
+//!
+//! About 1 200 lines: one builder per annotated clip of the library (pick up, put down on the ground or
+//! on a stack, carry, side carry, push, relay, high five, jump, duck walk, …) over the shared action
+//! channels above; each is short, and they are read together when a clip's timing is tuned.
 
 use std::collections::BTreeMap;
 

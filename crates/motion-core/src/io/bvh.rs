@@ -19,6 +19,10 @@
 //! - units are detected from the figure's height ([`crate::io::units`]) unless a scale is given.
 //!
 //! Hierarchy parsing and forward kinematics are iterative, so a 100 000-joint chain is fine.
+//!
+//! About 1 300 lines of code: the tokenizer, the hierarchy and motion parsers, the import (units,
+//! T-pose, channel orders, the real files' quirks listed above) and the writer share the raw types and
+//! the error reporting by line; the quirks are the bulk, each next to the code that handles it.
 
 use std::fmt::Write as _;
 use std::path::Path;

@@ -37,6 +37,10 @@
 //! factorisations: the phase-1 and phase-2 matrices depend only on the original paths, the constraint
 //! structure and the relative-constraint coefficients, so moving a pin or a direction target changes
 //! right-hand sides only, and a drag costs one back-substitution per phase.
+//!
+//! About 2 100 lines: the spatial system — shape rows, rigid runs of stationary stretches, relative
+//! constraints (Eqs. (1)–(2)), components, phase 1 (Eqs. (4)–(6)) and phase 2 (Eq. (7)) — is one
+//! system whose row numbering and factorisations its parts share.
 
 use glam::DVec2;
 

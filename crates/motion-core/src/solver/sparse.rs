@@ -22,6 +22,10 @@
 //! sparsity structure, a numeric factorisation once per set of coefficients; every new right-hand side
 //! costs one forward and back substitution per refinement step. After each factorisation the 1-norm
 //! condition number is estimated (the first step of Hager's method).
+//!
+//! About 1 200 lines on purpose: the rank-revealing analysis, equilibration, the quasi-definite
+//! factorisation with its probe, refinement against the exact system and the condition estimate are
+//! one solver whose invariants (`docs/architecture.md`, "The numerical core") span all of them.
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::cholesky::ldlt::factor::LdltRegularization;
 use faer::sparse::linalg::cholesky::{
