@@ -8,10 +8,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let fps = args.next().map(|s| s.parse::<f64>()).transpose()?;
     let imp = motion_core::io::bvh::read_file(
         std::path::Path::new(&file),
-        &motion_core::io::bvh::BvhOptions {
-            fps,
-            ..Default::default()
-        },
+        &motion_core::io::bvh::BvhOptions::default().with_fps(fps),
     )?;
     let clip = imp.clip.resampled(1.0 / 30.0)?;
     let c = motion_core::body::contact::detect(

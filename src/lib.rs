@@ -152,14 +152,7 @@ pub fn bench_sources(h: f64) -> Vec<Vec<glam::DVec2>> {
     files
         .iter()
         .filter_map(|(path, fps)| {
-            let imp = bvh::read_file(
-                path,
-                &BvhOptions {
-                    fps: *fps,
-                    ..Default::default()
-                },
-            )
-            .ok()?;
+            let imp = bvh::read_file(path, &BvhOptions::default().with_fps(*fps)).ok()?;
             let clip = imp.clip.resampled(h).ok()?;
             Some(RootPath::extract(&imp.skeleton, &clip, &PathOptions::default()).points)
         })
@@ -180,10 +173,7 @@ pub fn load_bvh(
     fps: Option<f64>,
 ) -> (motion_core::body::skeleton::Skeleton, motion_core::Clip) {
     use motion_core::io::bvh::{self, BvhOptions};
-    let options = BvhOptions {
-        fps,
-        ..BvhOptions::default()
-    };
+    let options = BvhOptions::default().with_fps(fps);
     let imp = bvh::read_file(path, &options).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     let clip = imp
         .clip

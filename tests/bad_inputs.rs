@@ -291,11 +291,9 @@ fn odd_but_valid_files_load_write_and_read_back() {
         let imp = no_panic(name, || bvh::read_file(&path, &BvhOptions::default()))
             .unwrap_or_else(|e| panic!("{name}: {e}"));
         let out = bvh::write(&imp.skeleton, &imp.clip, &BvhWriteOptions::default()).unwrap();
-        let opts = BvhOptions {
-            scale: Some(1.0),
-            tpose: bvh::TPoseMode::Keep,
-            ..BvhOptions::default()
-        };
+        let opts = BvhOptions::default()
+            .with_scale(Some(1.0))
+            .with_tpose(bvh::TPoseMode::Keep);
         let again = bvh::read_str(&out, name, &opts)
             .unwrap_or_else(|e| panic!("{name} written does not read back: {e}\n{out}"));
         assert_eq!(again.skeleton.names(), imp.skeleton.names(), "{name}");
@@ -398,10 +396,7 @@ fn a_100_000_joint_chain_loads_without_overflowing_the_stack() {
     const DEPTH: usize = 100_000;
     let text = deep_chain(DEPTH, 2);
     let start = Instant::now();
-    let opts = BvhOptions {
-        scale: Some(0.01),
-        ..BvhOptions::default()
-    };
+    let opts = BvhOptions::default().with_scale(Some(0.01));
     let imp = no_panic("deep chain", || bvh::read_str(&text, "deep.bvh", &opts)).unwrap();
     let load = start.elapsed();
     assert_eq!(imp.skeleton.joint_count(), DEPTH);
@@ -423,10 +418,7 @@ fn a_100_000_joint_chain_loads_without_overflowing_the_stack() {
     let again = bvh::read_str(
         &out,
         "deep-again.bvh",
-        &BvhOptions {
-            scale: Some(1.0),
-            ..BvhOptions::default()
-        },
+        &BvhOptions::default().with_scale(Some(1.0)),
     )
     .unwrap();
     assert_eq!(again.skeleton.parents(), imp.skeleton.parents());
@@ -730,10 +722,7 @@ fn special_files_are_refused_and_links_do_not_escape() {
             .to_string();
     assert!(err.contains("resolves outside the model's folder"), "{err}");
     // Allowed on purpose, it is read.
-    let options = motion_core::io::gltf::GltfOptions {
-        allow_outside_uris: true,
-        ..Default::default()
-    };
+    let options = motion_core::io::gltf::GltfOptions::default().with_allow_outside_uris(true);
     assert!(motion_core::io::gltf::read_file(&model, &options).is_ok());
 }
 

@@ -55,11 +55,9 @@ fn every_shared_bvh_round_trips_within_a_tenth_of_a_millimetre() {
         let name = path.file_name().unwrap().to_string_lossy();
         let first = bvh::read_file(path, &BvhOptions::default()).unwrap();
         let text = bvh::write(&first.skeleton, &first.clip, &BvhWriteOptions::default()).unwrap();
-        let opts = BvhOptions {
-            scale: Some(1.0),
-            tpose: bvh::TPoseMode::Keep,
-            ..Default::default()
-        };
+        let opts = BvhOptions::default()
+            .with_scale(Some(1.0))
+            .with_tpose(bvh::TPoseMode::Keep);
         let second = bvh::read_str(&text, "round-trip.bvh", &opts).unwrap();
         assert_eq!(
             second.clip.frame_count(),

@@ -301,19 +301,16 @@ fn locality_settings_are_obeyed() {
         }
         Some(changes)
     };
-    let Some(none) = stretch_with(Settings {
-        characters: Some(Vec::new()),
-        ..Settings::default()
-    }) else {
+    let Some(none) = stretch_with(Settings::default().with_characters(Some(Vec::new()))) else {
         return;
     };
     assert!(none.is_empty(), "a character that may not change changed");
-    let only_deletion = stretch_with(Settings {
-        duplication: false,
-        insertion: false,
-        replacement: false,
-        ..Settings::default()
-    })
+    let only_deletion = stretch_with(
+        Settings::default()
+            .with_duplication(false)
+            .with_insertion(false)
+            .with_replacement(false),
+    )
     .unwrap();
     assert!(
         only_deletion
@@ -321,11 +318,7 @@ fn locality_settings_are_obeyed() {
             .all(|(c, _, _)| c.candidate.transformation.kind() == Kind::Deletion)
     );
     // Changes only in the first 1.2 s of the motion.
-    let zoned = stretch_with(Settings {
-        time_zones: vec![[0.0, 1.2]],
-        ..Settings::default()
-    })
-    .unwrap();
+    let zoned = stretch_with(Settings::default().with_time_zones(vec![[0.0, 1.2]])).unwrap();
     assert!(!zoned.is_empty());
     for (c, times, _) in &zoned {
         let (s, m) = c.candidate.transformation.new_span();
@@ -348,10 +341,9 @@ fn locality_settings_are_obeyed() {
     .characters()[0]
         .spec
         .points[0];
-    let far = stretch_with(Settings {
-        regions: vec![[p0 + DVec2::splat(50.0), p0 + DVec2::splat(60.0)]],
-        ..Settings::default()
-    })
+    let far = stretch_with(
+        Settings::default().with_regions(vec![[p0 + DVec2::splat(50.0), p0 + DVec2::splat(60.0)]]),
+    )
     .unwrap();
     assert!(far.is_empty(), "changed outside every region");
 }

@@ -264,11 +264,7 @@ fn written_glbs() -> Option<Vec<(String, Vec<u8>)>> {
 }
 
 fn read_back(bytes: &[u8], name: &str, fps: f64, skin: usize) -> GltfImport {
-    let options = GltfOptions {
-        fps,
-        skin: Some(skin),
-        ..Default::default()
-    };
+    let options = GltfOptions::default().with_fps(fps).with_skin(Some(skin));
     gltf::read_slice(bytes, name, None, &options).unwrap_or_else(|e| panic!("{e}"))
 }
 

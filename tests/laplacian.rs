@@ -308,10 +308,7 @@ fn tangent_flipping_is_detected_and_headings_stay_continuous() {
         pin(0, 70, pts[30] + DVec2::new(0.02, 0.0), true),
         pin(0, 99, pts[99], true),
     ];
-    let opts = Options {
-        auto_stationary: false,
-        ..Options::default()
-    };
+    let opts = Options::default().with_auto_stationary(false);
     let ed = PathEditor::new(vec![PathSpec::new(pts.clone(), H)], cons, opts).unwrap();
     let out = &ed.result().paths[0];
     let flipped: Vec<usize> = out

@@ -17,10 +17,7 @@ fn load(name: &str, fps: Option<f64>) -> Option<(Skeleton, Clip)> {
     let dir = troupe::shared_dir()?;
     let imp = bvh::read_file(
         &dir.join("mocap").join(name),
-        &BvhOptions {
-            fps,
-            ..Default::default()
-        },
+        &BvhOptions::default().with_fps(fps),
     )
     .unwrap();
     Some((imp.skeleton, imp.clip.resampled(H).unwrap()))

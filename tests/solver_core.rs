@@ -340,10 +340,7 @@ fn weights_and_scale_smoothing_across_their_range_raise_no_false_conflict() {
     let mut last: Option<Vec<DVec2>> = None;
     let mut steps = Vec::new();
     for s in [0.0, 4.0, 1e2, 1e3, 1e4, 1e5, 1e6] {
-        let options = Options {
-            scale_smoothing: s,
-            ..Options::default()
-        };
+        let options = Options::default().with_scale_smoothing(s);
         let ed = PathEditor::new(vec![p.clone()], hard.clone(), options)
             .unwrap_or_else(|e| panic!("scale_smoothing {s}: {e}"));
         assert!(ed.result().spatial.hard_max < 1e-9, "scale_smoothing {s}");

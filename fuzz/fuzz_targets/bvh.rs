@@ -15,11 +15,7 @@ fuzz_target!(|data: &[u8]| {
         .expect("an imported clip can be written");
     // The writer's output is in metres: read it back at scale 1 (unit detection could pick another
     // unit for a figure of odd size, which is not what this checks).
-    let opts = BvhOptions {
-        scale: Some(1.0),
-        tpose: bvh::TPoseMode::Keep,
-        ..BvhOptions::default()
-    };
+    let opts = BvhOptions::default().with_scale(Some(1.0)).with_tpose(bvh::TPoseMode::Keep);
     let again = match bvh::read_str(&out, "fuzz-again.bvh", &opts) {
         Ok(again) => again,
         Err(e) => panic!("written BVH does not read back: {e}\n{out}"),

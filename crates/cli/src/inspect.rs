@@ -251,10 +251,7 @@ pub(crate) fn gltf_import(
                     .into(),
         });
     }
-    let options = gltf::GltfOptions {
-        fps: import.fps.unwrap_or(gltf::DEFAULT_FPS),
-        ..Default::default()
-    };
+    let options = gltf::GltfOptions::default().with_fps(import.fps.unwrap_or(gltf::DEFAULT_FPS));
     gltf::read_file(path, &options)
 }
 
@@ -337,10 +334,9 @@ pub(crate) fn convert(args: &ConvertArgs) -> anyhow::Result<()> {
             if !(args.units_per_metre.is_finite() && args.units_per_metre > 0.0) {
                 anyhow::bail!("--units-per-metre must be a positive number");
             }
-            let opts = BvhWriteOptions {
-                units_per_metre: args.units_per_metre,
-                crlf: false,
-            };
+            let opts = BvhWriteOptions::default()
+                .with_units_per_metre(args.units_per_metre)
+                .with_crlf(false);
             let text = bvh::write(&first.skeleton, &first.clip, &opts)?;
             write_output(&args.output, text.as_bytes())?;
             say!(

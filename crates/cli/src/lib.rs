@@ -257,17 +257,16 @@ pub struct ImportArgs {
 
 impl ImportArgs {
     fn bvh_options(&self) -> BvhOptions {
-        BvhOptions {
-            scale: self.scale,
-            fps: self.fps,
-            tpose: if self.keep_tpose {
+        BvhOptions::default()
+            .with_scale(self.scale)
+            .with_fps(self.fps)
+            .with_tpose(if self.keep_tpose {
                 TPoseMode::Keep
             } else if self.drop_tpose {
                 TPoseMode::Drop
             } else {
                 TPoseMode::Auto
-            },
-        }
+            })
     }
 }
 

@@ -470,11 +470,9 @@ fn edited_scene_bvh_reads_the_same_everywhere() {
     for path in entries {
         let imp = bvh::read_file(
             &path,
-            &BvhOptions {
-                scale: Some(1.0),
-                tpose: TPoseMode::Keep,
-                ..Default::default()
-            },
+            &BvhOptions::default()
+                .with_scale(Some(1.0))
+                .with_tpose(TPoseMode::Keep),
         )
         .unwrap();
         let reference = fk(&imp.skeleton, &imp.clip);

@@ -59,6 +59,7 @@ use crate::timeline::{
 pub const STEP_BOUND_WIDENING: f64 = 4.0;
 
 /// Settings of discrete editing (the scene's `discrete` block).
+#[non_exhaustive]
 #[derive(Clone, Debug, PartialEq)]
 #[allow(clippy::struct_excessive_bools)] // independent on/off switches, one per transformation kind
 pub struct Settings {
@@ -96,6 +97,113 @@ pub struct Settings {
     /// hard constraints take in the subsampled evaluation: 3000 at 30 fps counts as a hundred frames'
     /// shape rows, so they hold to well under a millimetre.
     pub stiff_weight: f64,
+}
+
+impl Settings {
+    /// These options with [`Settings::min_interval_s`] set to `value`.
+    #[must_use]
+    pub fn with_min_interval_s(mut self, value: f64) -> Self {
+        self.min_interval_s = value;
+        self
+    }
+
+    /// These options with [`Settings::max_interval_s`] set to `value`.
+    #[must_use]
+    pub fn with_max_interval_s(mut self, value: f64) -> Self {
+        self.max_interval_s = value;
+        self
+    }
+
+    /// These options with [`Settings::deletion`] set to `value`.
+    #[must_use]
+    pub fn with_deletion(mut self, value: bool) -> Self {
+        self.deletion = value;
+        self
+    }
+
+    /// These options with [`Settings::duplication`] set to `value`.
+    #[must_use]
+    pub fn with_duplication(mut self, value: bool) -> Self {
+        self.duplication = value;
+        self
+    }
+
+    /// These options with [`Settings::insertion`] set to `value`.
+    #[must_use]
+    pub fn with_insertion(mut self, value: bool) -> Self {
+        self.insertion = value;
+        self
+    }
+
+    /// These options with [`Settings::replacement`] set to `value`.
+    #[must_use]
+    pub fn with_replacement(mut self, value: bool) -> Self {
+        self.replacement = value;
+        self
+    }
+
+    /// These options with [`Settings::characters`] set to `value`.
+    #[must_use]
+    pub fn with_characters(mut self, value: Option<Vec<usize>>) -> Self {
+        self.characters = value;
+        self
+    }
+
+    /// These options with [`Settings::time_zones`] set to `value`.
+    #[must_use]
+    pub fn with_time_zones(mut self, value: Vec<[f64; 2]>) -> Self {
+        self.time_zones = value;
+        self
+    }
+
+    /// These options with [`Settings::regions`] set to `value`.
+    #[must_use]
+    pub fn with_regions(mut self, value: Vec<[DVec2; 2]>) -> Self {
+        self.regions = value;
+        self
+    }
+
+    /// These options with [`Settings::subsample`] set to `value`.
+    #[must_use]
+    pub fn with_subsample(mut self, value: usize) -> Self {
+        self.subsample = value;
+        self
+    }
+
+    /// These options with [`Settings::c_s`] set to `value`.
+    #[must_use]
+    pub fn with_c_s(mut self, value: f64) -> Self {
+        self.c_s = value;
+        self
+    }
+
+    /// These options with [`Settings::c_t`] set to `value`.
+    #[must_use]
+    pub fn with_c_t(mut self, value: f64) -> Self {
+        self.c_t = value;
+        self
+    }
+
+    /// These options with [`Settings::margin`] set to `value`.
+    #[must_use]
+    pub fn with_margin(mut self, value: f64) -> Self {
+        self.margin = value;
+        self
+    }
+
+    /// These options with [`Settings::min_gain`] set to `value`.
+    #[must_use]
+    pub fn with_min_gain(mut self, value: f64) -> Self {
+        self.min_gain = value;
+        self
+    }
+
+    /// These options with [`Settings::stiff_weight`] set to `value`.
+    #[must_use]
+    pub fn with_stiff_weight(mut self, value: f64) -> Self {
+        self.stiff_weight = value;
+        self
+    }
 }
 
 impl Default for Settings {

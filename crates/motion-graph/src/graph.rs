@@ -88,6 +88,7 @@ pub struct Similar {
 }
 
 /// Settings of graph construction.
+#[non_exhaustive]
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct GraphOptions {
     /// Feature weights.
@@ -98,6 +99,36 @@ pub struct GraphOptions {
     pub neighbourhood: usize,
     /// Same-clip pairs closer than this (seconds) are not transitions.
     pub min_gap_s: f64,
+}
+
+impl GraphOptions {
+    /// These options with [`GraphOptions::weights`] set to `value`.
+    #[must_use]
+    pub fn with_weights(mut self, value: FeatureWeights) -> Self {
+        self.weights = value;
+        self
+    }
+
+    /// These options with [`GraphOptions::max_distance`] set to `value`.
+    #[must_use]
+    pub fn with_max_distance(mut self, value: f64) -> Self {
+        self.max_distance = value;
+        self
+    }
+
+    /// These options with [`GraphOptions::neighbourhood`] set to `value`.
+    #[must_use]
+    pub fn with_neighbourhood(mut self, value: usize) -> Self {
+        self.neighbourhood = value;
+        self
+    }
+
+    /// These options with [`GraphOptions::min_gap_s`] set to `value`.
+    #[must_use]
+    pub fn with_min_gap_s(mut self, value: f64) -> Self {
+        self.min_gap_s = value;
+        self
+    }
 }
 
 impl Default for GraphOptions {

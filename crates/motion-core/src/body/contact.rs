@@ -21,6 +21,7 @@ use crate::body::clip::Clip;
 use crate::body::skeleton::{Skeleton, side_of};
 
 /// Thresholds of the contact detector, as fractions of the leg length (see the module docs).
+#[non_exhaustive]
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ContactOptions {
     /// Height above the point's ground level under which contact may begin, × leg length.
@@ -33,6 +34,43 @@ pub struct ContactOptions {
     pub speed_off: f64,
     /// Shortest contact kept, frames.
     pub min_frames: usize,
+}
+
+impl ContactOptions {
+    /// These options with [`ContactOptions::height_on`] set to `value`.
+    #[must_use]
+    pub fn with_height_on(mut self, value: f64) -> Self {
+        self.height_on = value;
+        self
+    }
+
+    /// These options with [`ContactOptions::height_off`] set to `value`.
+    #[must_use]
+    pub fn with_height_off(mut self, value: f64) -> Self {
+        self.height_off = value;
+        self
+    }
+
+    /// These options with [`ContactOptions::speed_on`] set to `value`.
+    #[must_use]
+    pub fn with_speed_on(mut self, value: f64) -> Self {
+        self.speed_on = value;
+        self
+    }
+
+    /// These options with [`ContactOptions::speed_off`] set to `value`.
+    #[must_use]
+    pub fn with_speed_off(mut self, value: f64) -> Self {
+        self.speed_off = value;
+        self
+    }
+
+    /// These options with [`ContactOptions::min_frames`] set to `value`.
+    #[must_use]
+    pub fn with_min_frames(mut self, value: usize) -> Self {
+        self.min_frames = value;
+        self
+    }
 }
 
 impl Default for ContactOptions {

@@ -29,10 +29,20 @@ use crate::body::clip::Clip;
 use crate::body::skeleton::Skeleton;
 
 /// Options for [`RootPath::extract`].
+#[non_exhaustive]
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PathOptions {
     /// Ground speed (m/s) under which a tangent counts as degenerate.
     pub degenerate_speed: f64,
+}
+
+impl PathOptions {
+    /// These options with [`PathOptions::degenerate_speed`] set to `value`.
+    #[must_use]
+    pub fn with_degenerate_speed(mut self, value: f64) -> Self {
+        self.degenerate_speed = value;
+        self
+    }
 }
 
 impl Default for PathOptions {

@@ -144,6 +144,7 @@ pub enum TPoseMode {
 }
 
 /// Options for [`import`].
+#[non_exhaustive]
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct BvhOptions {
     /// Metres per file unit; `None` detects it from the figure's height.
@@ -152,6 +153,29 @@ pub struct BvhOptions {
     pub fps: Option<f64>,
     /// T-pose handling.
     pub tpose: TPoseMode,
+}
+
+impl BvhOptions {
+    /// These options with [`BvhOptions::scale`] set to `value`.
+    #[must_use]
+    pub fn with_scale(mut self, value: Option<f64>) -> Self {
+        self.scale = value;
+        self
+    }
+
+    /// These options with [`BvhOptions::fps`] set to `value`.
+    #[must_use]
+    pub fn with_fps(mut self, value: Option<f64>) -> Self {
+        self.fps = value;
+        self
+    }
+
+    /// These options with [`BvhOptions::tpose`] set to `value`.
+    #[must_use]
+    pub fn with_tpose(mut self, value: TPoseMode) -> Self {
+        self.tpose = value;
+        self
+    }
 }
 
 /// What an import found and converted.
@@ -1076,12 +1100,29 @@ pub fn figure_height(skeleton: &Skeleton, clip: &Clip) -> f64 {
 }
 
 /// Options for [`fn@write`].
+#[non_exhaustive]
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct BvhWriteOptions {
     /// File units per metre (1 writes metres, 100 centimetres).
     pub units_per_metre: f64,
     /// Write CRLF line endings.
     pub crlf: bool,
+}
+
+impl BvhWriteOptions {
+    /// These options with [`BvhWriteOptions::units_per_metre`] set to `value`.
+    #[must_use]
+    pub fn with_units_per_metre(mut self, value: f64) -> Self {
+        self.units_per_metre = value;
+        self
+    }
+
+    /// These options with [`BvhWriteOptions::crlf`] set to `value`.
+    #[must_use]
+    pub fn with_crlf(mut self, value: bool) -> Self {
+        self.crlf = value;
+        self
+    }
 }
 
 impl Default for BvhWriteOptions {

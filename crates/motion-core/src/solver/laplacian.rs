@@ -122,6 +122,7 @@ impl PathSpec {
 }
 
 /// Solver settings.
+#[non_exhaustive]
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Options {
@@ -152,6 +153,71 @@ pub struct Options {
     /// Most rounds of the time-warp active set (count, default 200: each round holds at least one more
     /// step at a bound, so this bounds the steps held).
     pub max_inequality_iterations: usize,
+}
+
+impl Options {
+    /// These options with [`Options::h_min_ratio`] set to `value`.
+    #[must_use]
+    pub fn with_h_min_ratio(mut self, value: f64) -> Self {
+        self.h_min_ratio = value;
+        self
+    }
+
+    /// These options with [`Options::h_max_ratio`] set to `value`.
+    #[must_use]
+    pub fn with_h_max_ratio(mut self, value: f64) -> Self {
+        self.h_max_ratio = value;
+        self
+    }
+
+    /// These options with [`Options::auto_stationary`] set to `value`.
+    #[must_use]
+    pub fn with_auto_stationary(mut self, value: bool) -> Self {
+        self.auto_stationary = value;
+        self
+    }
+
+    /// These options with [`Options::stationary_speed`] set to `value`.
+    #[must_use]
+    pub fn with_stationary_speed(mut self, value: f64) -> Self {
+        self.stationary_speed = value;
+        self
+    }
+
+    /// These options with [`Options::min_stationary_s`] set to `value`.
+    #[must_use]
+    pub fn with_min_stationary_s(mut self, value: f64) -> Self {
+        self.min_stationary_s = value;
+        self
+    }
+
+    /// These options with [`Options::scale_smoothing`] set to `value`.
+    #[must_use]
+    pub fn with_scale_smoothing(mut self, value: f64) -> Self {
+        self.scale_smoothing = value;
+        self
+    }
+
+    /// These options with [`Options::flip_threshold_deg`] set to `value`.
+    #[must_use]
+    pub fn with_flip_threshold_deg(mut self, value: f64) -> Self {
+        self.flip_threshold_deg = value;
+        self
+    }
+
+    /// These options with [`Options::anchor_separation`] set to `value`.
+    #[must_use]
+    pub fn with_anchor_separation(mut self, value: f64) -> Self {
+        self.anchor_separation = value;
+        self
+    }
+
+    /// These options with [`Options::max_inequality_iterations`] set to `value`.
+    #[must_use]
+    pub fn with_max_inequality_iterations(mut self, value: usize) -> Self {
+        self.max_inequality_iterations = value;
+        self
+    }
 }
 
 impl Default for Options {

@@ -90,6 +90,7 @@ pub const MAX_VIEWLESS_COMPONENTS: usize = 1 << 24;
 pub const SYNTHETIC_ROOT_NAME: &str = "root";
 
 /// Options for [`read_file`] and [`read_slice`].
+#[non_exhaustive]
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct GltfOptions {
     /// Frames per second at which every animation is sampled ([`DEFAULT_FPS`] by default).
@@ -99,6 +100,29 @@ pub struct GltfOptions {
     /// Read buffer and image URIs that lead outside the model's folder (`../`, an absolute path, a
     /// symbolic link out of it). Off by default: a model from elsewhere reads only files beside it.
     pub allow_outside_uris: bool,
+}
+
+impl GltfOptions {
+    /// These options with [`GltfOptions::fps`] set to `value`.
+    #[must_use]
+    pub fn with_fps(mut self, value: f64) -> Self {
+        self.fps = value;
+        self
+    }
+
+    /// These options with [`GltfOptions::skin`] set to `value`.
+    #[must_use]
+    pub fn with_skin(mut self, value: Option<usize>) -> Self {
+        self.skin = value;
+        self
+    }
+
+    /// These options with [`GltfOptions::allow_outside_uris`] set to `value`.
+    #[must_use]
+    pub fn with_allow_outside_uris(mut self, value: bool) -> Self {
+        self.allow_outside_uris = value;
+        self
+    }
 }
 
 impl Default for GltfOptions {
