@@ -63,6 +63,9 @@ struct Built {
     edit: SceneEdit,
     /// The handle being dragged (its factorisation kept between [`Ensemble::drag`] calls).
     dragging: Option<Handle>,
+    /// Each character's motion along its edited path, recomposed once per solve for
+    /// [`Ensemble::pose_at`] (cleared by every drag).
+    edited: Vec<Option<Clip>>,
 }
 
 /// What errors call the ensemble's scene.
@@ -132,14 +135,7 @@ impl Ensemble {
     /// Adds a character `name` playing the motion of a BVH, GLB or glTF file (units and T-pose
     /// detected as `troupe` does).
     pub fn add_character_file(&mut self, name: &str, path: &Path) -> Result<(), MotionError> {
-        let seg = Segment {
-            clip: path.to_string_lossy().into_owned(),
-            animation: None,
-            from: 0,
-            to: None,
-            import: crate::scene::ImportSettings::default(),
-        };
-        let (skeleton, clip) = crate::scene::load_clip(path, &seg)?;
+        let (skeleton, clip) = crate::io::load_clip_file(path)?;
         self.add_character(name, skeleton, clip)
     }
 
@@ -267,6 +263,7 @@ impl Ensemble {
             .editor
             .drag_to(Target::Point(DVec2::from_array(target)))
             .map_err(|e| built.edit.paths.error(&built.loaded, &e, FILE))?;
+        built.edited.iter_mut().for_each(|c| *c = None);
         for scene in [&mut self.scene, &mut built.loaded.scene] {
             if let Some(Constraint::PinPosition { target: t, .. }) =
                 scene.constraints.get_mut(handle.0)
@@ -282,12 +279,14 @@ impl Ensemble {
     /// what an interactive view draws while dragging.
     pub fn pose_at(&mut self, name: &str, time: f64) -> Result<Vec<DAffine3>, MotionError> {
         let k = self.character(name)?;
-        let built = self.built()?;
+        self.built()?;
+        let built = self.built.as_mut().expect("built above");
+        let clip =
+            built.edited[k].get_or_insert_with(|| built.edit.path_edited_clip(&built.loaded, k));
         let c = &built.loaded.characters[k];
-        let clip = built.edit.path_edited_clip(&built.loaded, k);
         let times = &built.edit.editor.result().paths[k].times;
         let u = crate::scene::reconstruct::frame_at_time(times, time);
-        Ok(crate::body::clip::pose_at(&c.skeleton, &clip, u))
+        Ok(crate::body::clip::pose_at(&c.skeleton, clip, u))
     }
 
     /// Every character, fully refined (feet planted, end effectors met: Section 4), on the shared
@@ -380,10 +379,12 @@ impl Ensemble {
                         })
                     })?;
             let edit = SceneEdit::new(&loaded, crate::solver::laplacian::Options::default(), FILE)?;
+            let edited = vec![None; loaded.characters.len()];
             self.built = Some(Built {
                 loaded,
                 edit,
                 dragging: None,
+                edited,
             });
         }
         Ok(self.built.as_ref().expect("built above"))

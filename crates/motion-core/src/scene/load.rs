@@ -134,7 +134,7 @@ pub(super) fn at_scene_rate(clip: Clip, frame_time: f64) -> Result<Clip, MotionE
     }
 }
 
-pub(crate) fn load_clip(path: &Path, seg: &Segment) -> Result<(Skeleton, Clip), MotionError> {
+pub(super) fn load_clip(path: &Path, seg: &Segment) -> Result<(Skeleton, Clip), MotionError> {
     let ext = path
         .extension()
         .and_then(|e| e.to_str())

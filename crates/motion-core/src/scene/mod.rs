@@ -18,7 +18,6 @@ pub mod reconstruct;
 #[cfg(feature = "json")]
 use check::check_constraint_keys;
 use check::check_frames;
-pub(crate) use load::load_clip;
 pub use load::load_segment_source;
 
 use std::collections::BTreeMap;
