@@ -60,7 +60,7 @@ fn scene(characters: usize, frames: usize) -> Vec<(Skeleton, Clip, Clip)> {
             let (mid, last) = (frames / 2, frames - 1);
             let turn = DMat2::from_angle(1.05);
             let pin = |frame: usize, target: DVec2| Constraint::PinPosition {
-                path: 0,
+                character: 0,
                 frames: Frames::Instant { frame },
                 target,
                 strength: Strength::hard(),

@@ -521,7 +521,7 @@ const SCENE_CASES: &[(&str, &str, &str)] = &[
     (
         "scene_negative_weight.json",
         "constraints[1].weight",
-        "weight -0.5 must be a positive number",
+        "weight -0.5 is not a positive number up to 1e12",
     ),
     (
         "scene_missing_clip.json",

@@ -22,7 +22,7 @@ fn load(name: &str) -> Option<(motion_core::Skeleton, motion_core::Clip)> {
 
 fn pin(frame: usize, target: DVec2) -> Constraint {
     Constraint::PinPosition {
-        path: 0,
+        character: 0,
         frames: Frames::Instant { frame },
         target,
         strength: Strength::hard(),
@@ -149,13 +149,13 @@ fn time_stretching_start_walk_stop_duplicates_the_idle_part() {
         |_, n| {
             vec![
                 Constraint::AbsoluteTime {
-                    path: 0,
+                    character: 0,
                     frame: 0,
                     time: 0.0,
                     strength: Strength::hard(),
                 },
                 Constraint::AbsoluteTime {
-                    path: 0,
+                    character: 0,
                     frame: n - 1,
                     time: (n - 1) as f64 * H,
                     strength: Strength::hard(),

@@ -11,7 +11,7 @@ const H: f64 = 1.0 / 30.0;
 
 fn pin(path: usize, frame: usize, target: DVec2, hard: bool) -> Constraint {
     Constraint::PinPosition {
-        path,
+        character: path,
         frames: Frames::Instant { frame },
         target,
         strength: if hard {
@@ -162,7 +162,7 @@ fn rigid_motion_of_all_pins_moves_the_scene_rigidly() {
             pin(0, 0, f(a[0] + DVec2::new(0.2, 0.0)), true),
             pin(0, 119, f(a[119] + DVec2::new(0.5, 0.3)), true),
             Constraint::RelativePosition {
-                path: 1,
+                character: 1,
                 frames: Frames::Instant { frame: 60 },
                 other: 0,
                 other_frame: 60,
@@ -249,20 +249,20 @@ fn time_warp_is_monotone_bounded_and_exact() {
     ];
     let cons = vec![
         Constraint::AbsoluteTime {
-            path: 0,
+            character: 0,
             frame: 0,
             time: 0.0,
             strength: Strength::hard(),
         },
         Constraint::Duration {
-            path: 0,
+            character: 0,
             from: 0,
             to: 99,
             duration: 99.0 * H * 1.3,
             strength: Strength::hard(),
         },
         Constraint::Sync {
-            path: 1,
+            character: 1,
             frame: 50,
             other: 0,
             other_frame: 20,
@@ -271,7 +271,7 @@ fn time_warp_is_monotone_bounded_and_exact() {
         },
         // Squeeze the first ten frames hard: the bounds must hold.
         Constraint::Duration {
-            path: 0,
+            character: 0,
             from: 0,
             to: 10,
             duration: 10.0 * H * 0.2,
@@ -361,7 +361,7 @@ fn tangent_flipping_is_detected_and_headings_stay_continuous() {
 fn a_partner_frame_far_out_of_range_is_an_error_not_an_overflow() {
     let paths = vec![PathSpec::new(arc(60), H), PathSpec::new(straight(60), H)];
     let c = Constraint::RelativePosition {
-        path: 1,
+        character: 1,
         frames: Frames::Range {
             frames: [0, 20],
             sample_every: 10,
@@ -378,7 +378,8 @@ fn a_partner_frame_far_out_of_range_is_an_error_not_an_overflow() {
     )
     .unwrap_err();
     assert!(
-        err.to_string().contains("partner frame") && err.to_string().contains("out of range"),
+        err.to_string()
+            .contains("frame 18446744073709551615 out of range 0..60 for path 0"),
         "{err}"
     );
 }

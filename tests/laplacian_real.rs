@@ -29,7 +29,7 @@ fn spec(skel: &Skeleton, clip: &Clip) -> (PathSpec, RootPath) {
 
 fn hard_pin(path: usize, frame: usize, target: DVec2) -> Constraint {
     Constraint::PinPosition {
-        path,
+        character: path,
         frames: Frames::Instant { frame },
         target,
         strength: Strength::hard(),
@@ -74,7 +74,7 @@ fn handshake_pair_keeps_the_relative_position_when_a_is_dragged() {
         hard_pin(0, 0, a0[0]),
         hard_pin(0, last, a0[last]),
         Constraint::RelativePosition {
-            path: 1,
+            character: 1,
             frames: Frames::Instant { frame: shake },
             other: 0,
             other_frame: shake,
@@ -82,7 +82,7 @@ fn handshake_pair_keeps_the_relative_position_when_a_is_dragged() {
             strength: Strength::hard(),
         },
         Constraint::PinPosition {
-            path: 1,
+            character: 1,
             frames: Frames::Instant { frame: 0 },
             target: b0[0],
             strength: Strength::soft(1.0),
@@ -201,13 +201,13 @@ fn salsa_partners_synchronised_and_stretched_by_thirty_percent() {
     let n = p1.points.len().min(p2.points.len());
     let mut constraints = vec![
         Constraint::AbsoluteTime {
-            path: 0,
+            character: 0,
             frame: 0,
             time: 0.0,
             strength: Strength::hard(),
         },
         Constraint::Duration {
-            path: 0,
+            character: 0,
             from: 0,
             to: n - 1,
             duration: 1.3 * (n - 1) as f64 * H,
@@ -217,7 +217,7 @@ fn salsa_partners_synchronised_and_stretched_by_thirty_percent() {
     let syncs: Vec<usize> = (1..6).map(|k| k * (n - 1) / 6).collect();
     for &f in &syncs {
         constraints.push(Constraint::Sync {
-            path: 1,
+            character: 1,
             frame: f,
             other: 0,
             other_frame: f,

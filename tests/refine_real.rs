@@ -17,7 +17,7 @@ const H: f64 = 1.0 / 30.0;
 
 fn pin(frame: usize, target: DVec2) -> Constraint {
     Constraint::PinPosition {
-        path: 0,
+        character: 0,
         frames: Frames::Instant { frame },
         target,
         strength: Strength::hard(),

@@ -44,7 +44,7 @@ fn set_pin(loaded: &mut LoadedScene, index: usize, t: [f64; 2]) {
     let scene::Constraint::PinPosition { target, .. } = &mut loaded.scene.constraints[index] else {
         panic!("the script moves a pin");
     };
-    *target = t;
+    *target = t.into();
 }
 
 fn largest_difference(
@@ -157,7 +157,7 @@ fn load(name: &str) -> Option<PathSpec> {
 
 fn pin(path: usize, frame: usize, target: DVec2, strength: Strength) -> Constraint {
     Constraint::PinPosition {
-        path,
+        character: path,
         frames: Frames::Instant { frame },
         target,
         strength,
@@ -219,7 +219,7 @@ fn moving_every_target_rigidly_moves_the_result_rigidly() {
                 Strength::hard(),
             ),
             Constraint::RelativePosition {
-                path: base + 1,
+                character: base + 1,
                 frames: Frames::Instant { frame: shake_b },
                 other: base,
                 other_frame: shake_a,
@@ -227,7 +227,7 @@ fn moving_every_target_rigidly_moves_the_result_rigidly() {
                 strength: Strength::hard(),
             },
             Constraint::RelativeDirection {
-                path: base + 1,
+                character: base + 1,
                 frames: Frames::Instant { frame: shake_b },
                 other: base,
                 other_frame: shake_a,
@@ -403,7 +403,7 @@ fn true_contradictions_are_named_and_consistent_redundancy_is_met() {
     let e = conflict_of(
         vec![walk.clone()],
         vec![Constraint::Duration {
-            path: 0,
+            character: 0,
             from: 10,
             to: 40,
             duration: 0.2,
@@ -419,7 +419,7 @@ fn true_contradictions_are_named_and_consistent_redundancy_is_met() {
     // same frames, facing the same way.
     let other: Vec<DVec2> = line.iter().map(|p| *p + DVec2::new(2.0, 0.0)).collect();
     let rel = |path: usize, other: usize| Constraint::RelativePosition {
-        path,
+        character: path,
         frames: Frames::Instant { frame: 50 },
         other,
         other_frame: 50,
@@ -437,7 +437,7 @@ fn true_contradictions_are_named_and_consistent_redundancy_is_met() {
     );
     // Two syncs that disagree.
     let sync = |offset: f64| Constraint::Sync {
-        path: 0,
+        character: 0,
         frame: 30,
         other: 1,
         other_frame: 30,

@@ -520,7 +520,7 @@ fn edit_with_huge_coordinates_is_an_error() {
     let line = one_line_error(&run);
     assert!(
         line.ends_with(
-            "constraints[0]: pin_position: target [1e300, 0] is not finite within 1e6 m"
+            "scene.json: constraints[0].target: target [1e300, 0] is not finite within 1e6 m"
         ),
         "{line}"
     );

@@ -144,14 +144,14 @@ pub fn table1_constraints(paths: &[PathSpec]) -> (Vec<Constraint>, usize, Vec<Ta
         let frames = pts.len();
         let last = frames - 1;
         constraints.push(Constraint::PinPosition {
-            path: c,
+            character: c,
             frames: Frames::Instant { frame: 0 },
             target: pts[0],
             strength: hard(),
         });
         drag_constraint = constraints.len();
         constraints.push(Constraint::PinPosition {
-            path: c,
+            character: c,
             frames: Frames::Instant { frame: last },
             target: pts[last],
             strength: hard(),
@@ -160,7 +160,7 @@ pub fn table1_constraints(paths: &[PathSpec]) -> (Vec<Constraint>, usize, Vec<Ta
             // The tangent at the pinned frame f + 2, so that the unedited path meets it.
             let d = pts[f + 3] - pts[f + 1];
             constraints.push(Constraint::PinDirection {
-                path: c,
+                character: c,
                 frames: Frames::Instant { frame: f + 2 },
                 direction: d,
                 strength: hard(),
@@ -169,14 +169,14 @@ pub fn table1_constraints(paths: &[PathSpec]) -> (Vec<Constraint>, usize, Vec<Ta
         for f in spread(frames, 12) {
             if c == 0 {
                 constraints.push(Constraint::PinPosition {
-                    path: c,
+                    character: c,
                     frames: Frames::Instant { frame: f + 1 },
                     target: pts[f + 1],
                     strength: hard(),
                 });
             } else {
                 constraints.push(Constraint::RelativePosition {
-                    path: c,
+                    character: c,
                     frames: Frames::Instant { frame: f + 1 },
                     other: c - 1,
                     other_frame: f + 1,
@@ -186,7 +186,7 @@ pub fn table1_constraints(paths: &[PathSpec]) -> (Vec<Constraint>, usize, Vec<Ta
             }
         }
         constraints.push(Constraint::AbsoluteTime {
-            path: c,
+            character: c,
             frame: 0,
             time: 0.0,
             strength: hard(),
@@ -194,7 +194,7 @@ pub fn table1_constraints(paths: &[PathSpec]) -> (Vec<Constraint>, usize, Vec<Ta
         if c > 0 {
             for f in spread(frames, 12) {
                 constraints.push(Constraint::Sync {
-                    path: c,
+                    character: c,
                     frame: f,
                     other: c - 1,
                     other_frame: f,
@@ -205,7 +205,7 @@ pub fn table1_constraints(paths: &[PathSpec]) -> (Vec<Constraint>, usize, Vec<Ta
         }
         for f in spread(frames, 10) {
             constraints.push(Constraint::PinPosition {
-                path: c,
+                character: c,
                 frames: Frames::Instant { frame: f + 3 },
                 target: pts[f + 3],
                 strength: Strength::soft(1.0),

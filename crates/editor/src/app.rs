@@ -1067,7 +1067,7 @@ impl TroupeApp {
                 .collect();
             let mut by_character = vec![Vec::new(); self.state.scene.characters.len()];
             for (i, c) in self.state.scene.scene.constraints.iter().enumerate() {
-                if let Some(&k) = names.get(c.character()) {
+                if let Some(&k) = names.get(c.character().as_str()) {
                     by_character[k].push(i);
                 }
             }

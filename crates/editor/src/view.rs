@@ -487,7 +487,7 @@ impl SceneView {
                 scene::Constraint::PinPosition {
                     target, strength, ..
                 } => {
-                    let p = DVec2::from(*target);
+                    let p = *target;
                     let col = if strength.hard {
                         [1.0, 1.0, 1.0, 0.95]
                     } else {

@@ -171,17 +171,16 @@ impl Ensemble {
         let k = self.character(name)?;
         let built = self.built()?;
         let points = &built.edit.editor.result().paths[k].points;
-        let Some(p) = points.get(frame) else {
+        let Some(&p) = points.get(frame) else {
             return Err(MotionError::invalid(format!(
                 "character \"{name}\": frame {frame} is outside 0..{}",
                 points.len()
             )));
         };
-        let target = [p.x, p.y];
         self.add_constraint(Constraint::PinPosition {
             character: name.to_owned(),
             frames: Frames::Instant { frame },
-            target,
+            target: p,
             strength: Strength::hard(),
         })
     }
@@ -268,7 +267,7 @@ impl Ensemble {
             if let Some(Constraint::PinPosition { target: t, .. }) =
                 scene.constraints.get_mut(handle.0)
             {
-                *t = target;
+                *t = DVec2::from_array(target);
             }
         }
         Ok(())
@@ -307,7 +306,7 @@ impl Ensemble {
     /// The ground target `(x, z)` of the pin `handle`.
     pub fn target(&self, handle: Handle) -> Result<[f64; 2], MotionError> {
         match self.scene.constraints.get(handle.0) {
-            Some(Constraint::PinPosition { target, .. }) => Ok(*target),
+            Some(Constraint::PinPosition { target, .. }) => Ok(target.to_array()),
             _ => Err(MotionError::invalid(format!(
                 "constraints[{}]: not a pin_position constraint",
                 handle.0
@@ -444,7 +443,7 @@ mod tests {
         let Constraint::PinPosition { target: kept, .. } = &e.scene().constraints[end.0] else {
             unreachable!()
         };
-        assert_eq!(kept.map(f64::to_bits), target.map(f64::to_bits));
+        assert_eq!(kept.to_array().map(f64::to_bits), target.map(f64::to_bits));
         assert_eq!(e.clips().unwrap().len(), 2);
     }
 

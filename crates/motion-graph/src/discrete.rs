@@ -449,7 +449,7 @@ fn explicit_relations(specs: &[PathSpec], constraints: &mut [Constraint]) {
     for c in constraints.iter_mut() {
         match c {
             Constraint::RelativePosition {
-                path,
+                character: path,
                 frames: Frames::Instant { frame },
                 other,
                 other_frame,
@@ -466,7 +466,7 @@ fn explicit_relations(specs: &[PathSpec], constraints: &mut [Constraint]) {
                 *offset = Some(DVec2::new(w.dot(fwd), w.dot(rot_left(fwd))));
             }
             Constraint::RelativeDirection {
-                path,
+                character: path,
                 frames: Frames::Instant { frame },
                 other,
                 other_frame,
@@ -706,7 +706,7 @@ impl DiscreteEditor {
             .iter()
             .filter_map(|c| match c {
                 Constraint::RelativePosition {
-                    path,
+                    character: path,
                     frames: frames @ Frames::Range { .. },
                     other,
                     other_frame,
@@ -717,7 +717,7 @@ impl DiscreteEditor {
                     Some(if *path == k { b } else { other_frame + (b - a) })
                 }
                 Constraint::RelativeDirection {
-                    path,
+                    character: path,
                     frames: frames @ Frames::Range { .. },
                     other,
                     other_frame,
@@ -1346,6 +1346,8 @@ impl Ctx<'_> {
                 Constraint::Sync {
                     frame, other_frame, ..
                 } => keep.push(if mine { *frame } else { *other_frame }),
+                // Scene-only kinds never reach the path solver (its `validate` rejects them).
+                Constraint::PropRelative { .. } | Constraint::EndEffector { .. } => {}
             }
         }
         keep.retain(|&f| f < n);
@@ -1405,7 +1407,7 @@ impl Ctx<'_> {
             match c {
                 Constraint::PinPosition { frames, target, .. } => {
                     sub_constraints.push(Constraint::PinPosition {
-                        path: 0,
+                        character: 0,
                         frames: sub_frames(frames, &idx),
                         target: *target,
                         strength,
@@ -1414,13 +1416,13 @@ impl Ctx<'_> {
                 Constraint::PinDirection {
                     frames, direction, ..
                 } => sub_constraints.push(Constraint::PinDirection {
-                    path: 0,
+                    character: 0,
                     frames: sub_frames(frames, &idx),
                     direction: *direction,
                     strength,
                 }),
                 Constraint::RelativePosition {
-                    path,
+                    character: path,
                     frames,
                     other,
                     other_frame,
@@ -1458,7 +1460,7 @@ impl Ctx<'_> {
                                 partner_tangent(partner, pf_old),
                             );
                             sub_constraints.push(Constraint::PinPosition {
-                                path: 0,
+                                character: 0,
                                 frames: instant(me),
                                 target: pp + rotate(world, turn),
                                 strength: strength.clone(),
@@ -1480,7 +1482,7 @@ impl Ctx<'_> {
                             let turn =
                                 signed_angle(orig_tangent(k, me_old), partner_tangent(k, me_old));
                             sub_constraints.push(Constraint::PinPosition {
-                                path: 0,
+                                character: 0,
                                 frames: instant(me),
                                 target: pp - rotate(world, turn),
                                 strength: strength.clone(),
@@ -1489,7 +1491,7 @@ impl Ctx<'_> {
                     }
                 }
                 Constraint::RelativeDirection {
-                    path,
+                    character: path,
                     frames,
                     other,
                     other_frame,
@@ -1524,7 +1526,7 @@ impl Ctx<'_> {
                             rotate(pt, -ang)
                         };
                         sub_constraints.push(Constraint::PinDirection {
-                            path: 0,
+                            character: 0,
                             frames: instant(me),
                             direction: dir,
                             strength: strength.clone(),
@@ -1533,7 +1535,7 @@ impl Ctx<'_> {
                 }
                 Constraint::AbsoluteTime { frame, time, .. } => {
                     sub_constraints.push(Constraint::AbsoluteTime {
-                        path: 0,
+                        character: 0,
                         frame: idx(*frame),
                         time: *time,
                         strength,
@@ -1542,14 +1544,14 @@ impl Ctx<'_> {
                 Constraint::Duration {
                     from, to, duration, ..
                 } => sub_constraints.push(Constraint::Duration {
-                    path: 0,
+                    character: 0,
                     from: idx(*from),
                     to: idx(*to),
                     duration: *duration,
                     strength,
                 }),
                 Constraint::Sync {
-                    path,
+                    character: path,
                     frame,
                     other,
                     other_frame,
@@ -1572,13 +1574,14 @@ impl Ctx<'_> {
                     };
                     if let Some(time) = time {
                         sub_constraints.push(Constraint::AbsoluteTime {
-                            path: 0,
+                            character: 0,
                             frame: idx(me),
                             time,
                             strength,
                         });
                     }
                 }
+                Constraint::PropRelative { .. } | Constraint::EndEffector { .. } => {}
             }
         }
         let ed = PathEditor::new(vec![sub.clone()], sub_constraints, rigid_opts)?;
@@ -1622,7 +1625,9 @@ impl ConstraintFrames for Constraint {
             Self::PinPosition { frames, .. }
             | Self::PinDirection { frames, .. }
             | Self::RelativePosition { frames, .. }
-            | Self::RelativeDirection { frames, .. } => frames.bounds(),
+            | Self::RelativeDirection { frames, .. }
+            | Self::PropRelative { frames, .. }
+            | Self::EndEffector { frames, .. } => frames.bounds(),
             Self::AbsoluteTime { frame, .. } | Self::Sync { frame, .. } => (*frame, *frame),
             Self::Duration { from, to, .. } => (*from, *to),
         }

@@ -23,7 +23,7 @@ use motion_core::Clip;
 use motion_core::body::path::RootPath;
 use motion_core::body::splice::{append_segment, ground_frame};
 use motion_core::error::MotionError;
-use motion_core::solver::constraints::{Constraint, Frames};
+use motion_core::solver::constraints::Constraint;
 
 use crate::graph::{FrameRef, MotionGraph};
 
@@ -316,32 +316,6 @@ pub struct Blocked {
     pub constraint: usize,
 }
 
-fn map_range(t: &Transformation, a: usize, b: usize, keep_length: bool) -> Option<(usize, usize)> {
-    let (a2, b2) = (t.map(a)?, t.map(b)?);
-    if keep_length && b2 - a2 != b - a {
-        return None;
-    }
-    Some((a2, b2))
-}
-
-fn map_frames(t: &Transformation, f: &Frames, keep_length: bool) -> Option<Frames> {
-    Some(match *f {
-        Frames::Instant { frame } => Frames::Instant {
-            frame: t.map(frame)?,
-        },
-        Frames::Range {
-            frames: [a, b],
-            sample_every,
-        } => {
-            let (a2, b2) = map_range(t, a, b, keep_length)?;
-            Frames::Range {
-                frames: [a2, b2],
-                sample_every,
-            }
-        }
-    })
-}
-
 /// The constraints after `t` is applied to path `path`, or the first constraint it would break: an
 /// instant frame or the boundary of a range removed (the paper's constraint rule), or — for relative
 /// constraints over a range, whose frames pair one to one with the partner's — a range whose length would
@@ -353,59 +327,9 @@ pub fn remap_constraints(
 ) -> Result<Vec<Constraint>, Blocked> {
     let mut out = Vec::with_capacity(constraints.len());
     for (i, c) in constraints.iter().enumerate() {
-        let blocked = Blocked { constraint: i };
         let mut c = c.clone();
-        let mine = c.path() == path;
-        let theirs = c.other() == Some(path);
-        if !mine && !theirs {
-            out.push(c);
-            continue;
-        }
-        match &mut c {
-            Constraint::PinPosition { frames, .. } | Constraint::PinDirection { frames, .. } => {
-                *frames = map_frames(t, frames, false).ok_or(blocked)?;
-            }
-            Constraint::RelativePosition {
-                frames,
-                other_frame,
-                ..
-            }
-            | Constraint::RelativeDirection {
-                frames,
-                other_frame,
-                ..
-            } => {
-                let (a, b) = frames.bounds();
-                if mine {
-                    *frames = map_frames(t, frames, true).ok_or(blocked.clone())?;
-                }
-                if theirs {
-                    let (o2, _) =
-                        map_range(t, *other_frame, *other_frame + (b - a), true).ok_or(blocked)?;
-                    *other_frame = o2;
-                }
-            }
-            Constraint::AbsoluteTime { frame, .. } => *frame = t.map(*frame).ok_or(blocked)?,
-            Constraint::Duration { from, to, .. } => {
-                let (f2, t2) = (t.map(*from), t.map(*to));
-                match (f2, t2) {
-                    (Some(f2), Some(t2)) => {
-                        *from = f2;
-                        *to = t2;
-                    }
-                    _ => return Err(blocked),
-                }
-            }
-            Constraint::Sync {
-                frame, other_frame, ..
-            } => {
-                if mine {
-                    *frame = t.map(*frame).ok_or(blocked.clone())?;
-                }
-                if theirs {
-                    *other_frame = t.map(*other_frame).ok_or(blocked)?;
-                }
-            }
+        if (c.path() == path || c.other() == Some(path)) && !c.remap_frames(&path, &|f| t.map(f)) {
+            return Err(Blocked { constraint: i });
         }
         out.push(c);
     }
@@ -509,6 +433,7 @@ pub fn placement_of(character_path: &RootPath, source: &RootPath, source_frame: 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use motion_core::solver::constraints::Frames;
 
     fn tl() -> Timeline {
         Timeline::new([
@@ -585,7 +510,7 @@ mod tests {
     #[test]
     fn constraints_on_removed_frames_block_the_transformation() {
         let pin = |frame| Constraint::PinPosition {
-            path: 0,
+            character: 0,
             frames: Frames::Instant { frame },
             target: DVec2::ZERO,
             strength: motion_core::solver::constraints::Strength::hard(),
@@ -599,7 +524,10 @@ mod tests {
         assert_eq!(ok[1], pin(5));
         // Another path's constraints are untouched.
         let mut other = pin(5);
-        if let Constraint::PinPosition { path, .. } = &mut other {
+        if let Constraint::PinPosition {
+            character: path, ..
+        } = &mut other
+        {
             *path = 1;
         }
         assert_eq!(

@@ -261,7 +261,7 @@ impl EditorState {
                 frames: Frames::Instant { frame: fk },
                 other: other.clone(),
                 other_frame: fo,
-                offset: Some([mine.z, mine.x]),
+                offset: Some(DVec2::new(mine.z, mine.x)),
                 strength: Strength::hard(),
             });
             added.push(scene::Constraint::RelativeDirection {

@@ -22,13 +22,13 @@ impl EditorState {
                 self.change(|cs| match existing {
                     Some(i) => {
                         if let scene::Constraint::PinPosition { target: t, .. } = &mut cs[i] {
-                            *t = target;
+                            *t = DVec2::from(target);
                         }
                     }
                     None => cs.push(scene::Constraint::PinPosition {
                         character: name,
                         frames: Frames::Instant { frame },
-                        target,
+                        target: DVec2::from(target),
                         strength: Strength::hard(),
                     }),
                 })
@@ -82,7 +82,7 @@ impl EditorState {
                         scene::Constraint::PinPosition {
                             character: s.scene.characters[character].name.clone(),
                             frames: Frames::Instant { frame },
-                            target: [p.x, p.y],
+                            target: p,
                             strength: Strength::hard(),
                         }
                     },
@@ -122,7 +122,7 @@ impl EditorState {
                         scene::Constraint::PinDirection {
                             character: s.scene.characters[character].name.clone(),
                             frames: Frames::Instant { frame },
-                            direction: [t.x, t.y],
+                            direction: t,
                             strength: Strength::hard(),
                         }
                     },
@@ -135,7 +135,7 @@ impl EditorState {
                 }
                 self.drag_target(Target::Point(d), |c| {
                     if let scene::Constraint::PinDirection { direction: t, .. } = c {
-                        *t = direction;
+                        *t = d;
                     }
                 })
             }
@@ -205,7 +205,7 @@ impl EditorState {
                 }
                 self.drag_target(Target::Point(DVec2::from(target)), |c| {
                     if let scene::Constraint::PinPosition { target: t, .. } = c {
-                        *t = target;
+                        *t = DVec2::from(target);
                     }
                 })
             }
@@ -743,9 +743,11 @@ impl EditorState {
                 continue;
             }
             match c {
-                scene::Constraint::PinPosition { target, .. } => *target = point(*target),
+                scene::Constraint::PinPosition { target, .. } => {
+                    *target = DVec2::from(point(target.to_array()));
+                }
                 scene::Constraint::PinDirection { direction, .. } => {
-                    *direction = vector(*direction);
+                    *direction = DVec2::from(vector(direction.to_array()));
                 }
                 scene::Constraint::EndEffector {
                     target: scene::EffectorTarget::World(p),

@@ -48,7 +48,7 @@ impl EditorState {
                 C::PinDirection {
                     character,
                     frames,
-                    direction: [d.x, d.y],
+                    direction: d,
                     strength,
                 }
             }
@@ -62,7 +62,7 @@ impl EditorState {
                 C::PinPosition {
                     character,
                     frames,
-                    target: [p.x, p.y],
+                    target: p,
                     strength,
                 }
             }
@@ -105,7 +105,7 @@ impl EditorState {
                     let t = tangent(o, other_frame)?;
                     let q = self.edited_points(o);
                     let d = points[f] - q[other_frame.min(q.len() - 1)];
-                    Some([d.dot(t), d.dot(DVec2::new(t.y, -t.x))])
+                    Some(DVec2::new(d.dot(t), d.dot(DVec2::new(t.y, -t.x))))
                 });
                 C::RelativePosition {
                     character,

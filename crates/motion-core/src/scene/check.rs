@@ -208,41 +208,20 @@ impl Scene {
                 }
             };
             character_ref(c.character(), "character")?;
-            let s = c.strength();
-            if !(s.weight.is_finite() && s.weight > 0.0) {
-                return Err(json_err(
-                    file,
-                    at("weight"),
-                    format!("weight {} must be a positive number", s.weight),
-                ));
-            }
-            let check_frames = |frames: &Frames| -> Result<(), MotionError> {
-                if let Frames::Range {
-                    frames: [a, b],
-                    sample_every,
-                } = frames
-                {
-                    if a >= b {
-                        return Err(json_err(
-                            file,
-                            at("frames"),
-                            format!("range [{a}, {b}] is empty or reversed"),
-                        ));
-                    }
-                    if *sample_every == 0 {
-                        return Err(json_err(file, at("sample_every"), "must be at least 1"));
-                    }
-                }
-                Ok(())
-            };
-            let finite = |v: &[f64], field: &str| -> Result<(), MotionError> {
-                if v.iter().all(|x| x.is_finite()) {
+            c.check_values()
+                .map_err(|f| json_err(file, at(f.field), f.message))?;
+            let prop_ref = |prop: &str, field: &str| -> Result<(), MotionError> {
+                if props.contains_key(prop) {
                     Ok(())
                 } else {
-                    Err(json_err(file, at(field), "values must be finite"))
+                    Err(json_err(
+                        file,
+                        at(field),
+                        format!("unknown prop \"{prop}\""),
+                    ))
                 }
             };
-            let partner = |other: &str| -> Result<(), MotionError> {
+            if let Some(other) = c.partner() {
                 character_ref(other, "other")?;
                 if other == c.character() {
                     return Err(json_err(
@@ -251,125 +230,17 @@ impl Scene {
                         "a relative constraint needs two different characters",
                     ));
                 }
-                Ok(())
-            };
+            }
             match c {
-                Constraint::PinPosition { frames, target, .. } => {
-                    check_frames(frames)?;
-                    finite(target, "target")?;
-                }
-                Constraint::PinDirection {
-                    frames, direction, ..
-                } => {
-                    check_frames(frames)?;
-                    finite(direction, "direction")?;
-                    if DVec2::from(*direction).length() < 1e-9 {
-                        return Err(json_err(
-                            file,
-                            at("direction"),
-                            "direction must not be zero",
-                        ));
+                Constraint::PropRelative { prop, .. } => prop_ref(prop, "prop")?,
+                Constraint::EndEffector { target, .. } => match target {
+                    EffectorTarget::Prop { prop, .. } => prop_ref(prop, "target.prop.prop")?,
+                    EffectorTarget::Joint { character, .. } => {
+                        character_ref(character, "target.joint.character")?;
                     }
-                }
-                Constraint::RelativePosition {
-                    frames,
-                    other,
-                    offset,
-                    ..
-                } => {
-                    check_frames(frames)?;
-                    partner(other)?;
-                    if let Some(o) = offset {
-                        finite(o, "offset")?;
-                    }
-                }
-                Constraint::RelativeDirection {
-                    frames,
-                    other,
-                    angle,
-                    ..
-                } => {
-                    check_frames(frames)?;
-                    partner(other)?;
-                    if let Some(a) = angle {
-                        finite(&[*a], "angle")?;
-                    }
-                }
-                Constraint::PropRelative {
-                    frames,
-                    prop,
-                    offset,
-                    ..
-                } => {
-                    check_frames(frames)?;
-                    if !props.contains_key(prop.as_str()) {
-                        return Err(json_err(
-                            file,
-                            at("prop"),
-                            format!("unknown prop \"{prop}\""),
-                        ));
-                    }
-                    if let Some(o) = offset {
-                        finite(o, "offset")?;
-                    }
-                }
-                Constraint::EndEffector {
-                    frames,
-                    target,
-                    orientation,
-                    ..
-                } => {
-                    check_frames(frames)?;
-                    match target {
-                        EffectorTarget::World(p) => finite(p, "target.world")?,
-                        EffectorTarget::Prop { prop, offset } => {
-                            finite(offset, "target.prop.offset")?;
-                            if !props.contains_key(prop.as_str()) {
-                                return Err(json_err(
-                                    file,
-                                    at("target.prop.prop"),
-                                    format!("unknown prop \"{prop}\""),
-                                ));
-                            }
-                        }
-                        EffectorTarget::Joint {
-                            character, offset, ..
-                        } => {
-                            finite(offset, "target.joint.offset")?;
-                            character_ref(character, "target.joint.character")?;
-                        }
-                    }
-                    if let Some(q) = orientation {
-                        finite(q, "orientation")?;
-                        if DQuat::from_array(*q).length() < 1e-9 {
-                            return Err(json_err(
-                                file,
-                                at("orientation"),
-                                "orientation quaternion must not be zero",
-                            ));
-                        }
-                    }
-                }
-                Constraint::AbsoluteTime { time, .. } => finite(&[*time], "time")?,
-                Constraint::Duration {
-                    from, to, duration, ..
-                } => {
-                    finite(&[*duration], "duration")?;
-                    if to <= from {
-                        return Err(json_err(
-                            file,
-                            at("to"),
-                            format!("frame {to} is not after frame {from}"),
-                        ));
-                    }
-                    if *duration <= 0.0 {
-                        return Err(json_err(file, at("duration"), "duration must be positive"));
-                    }
-                }
-                Constraint::Sync { other, offset, .. } => {
-                    character_ref(other, "other")?;
-                    finite(&[*offset], "offset")?;
-                }
+                    _ => {}
+                },
+                _ => {}
             }
         }
         let d = &self.discrete;
@@ -419,243 +290,52 @@ impl Scene {
 }
 
 #[cfg(feature = "json")]
-/// Fields each constraint type accepts (besides `type`).
-pub(super) fn constraint_fields(kind: &str) -> Option<&'static [&'static str]> {
-    Some(match kind {
-        "pin_position" => &[
-            "character",
-            "frame",
-            "frames",
-            "sample_every",
-            "target",
-            "hard",
-            "weight",
-        ],
-        "pin_direction" => &[
-            "character",
-            "frame",
-            "frames",
-            "sample_every",
-            "direction",
-            "hard",
-            "weight",
-        ],
-        "relative_position" => &[
-            "character",
-            "frame",
-            "frames",
-            "sample_every",
-            "other",
-            "other_frame",
-            "offset",
-            "hard",
-            "weight",
-        ],
-        "relative_direction" => &[
-            "character",
-            "frame",
-            "frames",
-            "sample_every",
-            "other",
-            "other_frame",
-            "angle",
-            "hard",
-            "weight",
-        ],
-        "prop_relative" => &[
-            "character",
-            "frame",
-            "frames",
-            "sample_every",
-            "prop",
-            "offset",
-            "hard",
-            "weight",
-        ],
-        "end_effector" => &[
-            "character",
-            "joint",
-            "frame",
-            "frames",
-            "sample_every",
-            "target",
-            "orientation",
-            "hard",
-            "weight",
-        ],
-        "absolute_time" => &["character", "frame", "time", "hard", "weight"],
-        "duration" => &["character", "from", "to", "duration", "hard", "weight"],
-        "sync" => &[
-            "character",
-            "frame",
-            "other",
-            "other_frame",
-            "offset",
-            "hard",
-            "weight",
-        ],
-        _ => return None,
-    })
-}
-
-#[cfg(feature = "json")]
 /// Rejects unknown fields in constraints, naming the JSON path (serde cannot, through `flatten`).
 pub(super) fn check_constraint_keys(
     value: &serde_json::Value,
     file: &str,
 ) -> Result<(), MotionError> {
-    let Some(list) = value.get("constraints").and_then(|c| c.as_array()) else {
-        return Ok(());
-    };
-    for (i, c) in list.iter().enumerate() {
-        let Some(obj) = c.as_object() else { continue };
-        let Some(kind) = obj.get("type").and_then(|t| t.as_str()) else {
-            continue;
-        };
-        let Some(allowed) = constraint_fields(kind) else {
-            continue;
-        };
-        for key in obj.keys() {
-            if key != "type" && !allowed.contains(&key.as_str()) {
-                return Err(json_err(
-                    file,
-                    format!("constraints[{i}].{key}"),
-                    format!(
-                        "unknown field for a {kind} constraint (expected one of: {})",
-                        allowed.join(", ")
-                    ),
-                ));
-            }
-        }
-        if obj.contains_key("frame") && obj.contains_key("frames") {
-            return Err(json_err(
-                file,
-                format!("constraints[{i}].frames"),
-                "give either \"frame\" or \"frames\", not both",
-            ));
-        }
-    }
-    Ok(())
+    constraints::check_json_keys(value).map_err(|(path, message)| json_err(file, path, message))
 }
 
 pub(super) fn check_frames(scene: &LoadedScene, file: &str) -> Result<(), MotionError> {
-    let count = |name: &str| {
+    let count = |name: &String| {
         scene
             .character_index(name)
-            .map_or(0, |i| scene.characters[i].clip.frame_count())
+            .map(|i| scene.characters[i].clip.frame_count())
     };
-    let out_of_range = |i: usize, field: &str, frame: usize, name: &str| {
-        json_err(
-            file,
-            format!("constraints[{i}].{field}"),
-            format!(
-                "frame {frame} out of range 0..{} for character \"{name}\"",
-                count(name)
-            ),
-        )
+    let has_joint = |name: &str, joint: &str| {
+        scene
+            .character_index(name)
+            .is_none_or(|i| scene.characters[i].skeleton.find(joint).is_some())
     };
     for (i, c) in scene.scene.constraints.iter().enumerate() {
-        let me = c.character();
-        let n = count(me);
-        let frames_field = |f: &Frames| {
-            if matches!(f, Frames::Instant { .. }) {
-                "frame"
-            } else {
-                "frames"
+        c.check_frames(count, |name| format!("character \"{name}\""))
+            .map_err(|f| json_err(file, format!("constraints[{i}].{}", f.field), f.message))?;
+        if let Constraint::EndEffector {
+            character,
+            joint,
+            target,
+            ..
+        } = c
+        {
+            if !has_joint(character, joint) {
+                return Err(json_err(
+                    file,
+                    format!("constraints[{i}].joint"),
+                    format!("character \"{character}\" has no joint \"{joint}\""),
+                ));
             }
-        };
-        let check = |f: &Frames| -> Result<(), MotionError> {
-            let (_, b) = f.bounds();
-            if b >= n {
-                Err(out_of_range(i, frames_field(f), b, me))
-            } else {
-                Ok(())
-            }
-        };
-        match c {
-            Constraint::PinPosition { frames, .. } | Constraint::PinDirection { frames, .. } => {
-                check(frames)?;
-            }
-            Constraint::RelativePosition {
-                frames,
-                other,
-                other_frame,
-                ..
-            }
-            | Constraint::RelativeDirection {
-                frames,
-                other,
-                other_frame,
-                ..
-            } => {
-                check(frames)?;
-                let (a, b) = frames.bounds();
-                let last = other_frame.saturating_add(b - a);
-                if last >= count(other) {
-                    return Err(out_of_range(i, "other_frame", last, other));
-                }
-            }
-            Constraint::PropRelative { frames, .. } => check(frames)?,
-            Constraint::EndEffector {
-                frames,
-                joint,
-                target,
-                ..
-            } => {
-                check(frames)?;
-                let ci = scene.character_index(me).unwrap_or(0);
-                if scene.characters[ci].skeleton.find(joint).is_none() {
-                    return Err(json_err(
-                        file,
-                        format!("constraints[{i}].joint"),
-                        format!("character \"{me}\" has no joint \"{joint}\""),
-                    ));
-                }
-                if let EffectorTarget::Joint {
-                    character,
-                    joint,
-                    frame,
-                    ..
-                } = target
-                {
-                    let oi = scene.character_index(character).unwrap_or(0);
-                    if scene.characters[oi].skeleton.find(joint).is_none() {
-                        return Err(json_err(
-                            file,
-                            format!("constraints[{i}].target.joint.joint"),
-                            format!("character \"{character}\" has no joint \"{joint}\""),
-                        ));
-                    }
-                    if let Some(f) = frame
-                        && *f >= count(character)
-                    {
-                        return Err(out_of_range(i, "target.joint.frame", *f, character));
-                    }
-                }
-            }
-            Constraint::AbsoluteTime { frame, .. } => {
-                if *frame >= n {
-                    return Err(out_of_range(i, "frame", *frame, me));
-                }
-            }
-            Constraint::Duration { from, to, .. } => {
-                if *to >= n {
-                    return Err(out_of_range(i, "to", *to, me));
-                }
-                let _ = from;
-            }
-            Constraint::Sync {
-                frame,
-                other,
-                other_frame,
-                ..
-            } => {
-                if *frame >= n {
-                    return Err(out_of_range(i, "frame", *frame, me));
-                }
-                if *other_frame >= count(other) {
-                    return Err(out_of_range(i, "other_frame", *other_frame, other));
-                }
+            if let EffectorTarget::Joint {
+                character, joint, ..
+            } = target
+                && !has_joint(character, joint)
+            {
+                return Err(json_err(
+                    file,
+                    format!("constraints[{i}].target.joint.joint"),
+                    format!("character \"{character}\" has no joint \"{joint}\""),
+                ));
             }
         }
     }

@@ -97,97 +97,6 @@ impl ScenePaths {
         let mut scene_index = Vec::new();
         for (i, c) in scene.scene.constraints.iter().enumerate() {
             let converted = match c {
-                scene::Constraint::PinPosition {
-                    character,
-                    frames,
-                    target,
-                    strength,
-                } => Constraint::PinPosition {
-                    path: index(character)?,
-                    frames: frames.clone(),
-                    target: DVec2::from(*target),
-                    strength: strength.clone(),
-                },
-                scene::Constraint::PinDirection {
-                    character,
-                    frames,
-                    direction,
-                    strength,
-                } => Constraint::PinDirection {
-                    path: index(character)?,
-                    frames: frames.clone(),
-                    direction: DVec2::from(*direction),
-                    strength: strength.clone(),
-                },
-                scene::Constraint::RelativePosition {
-                    character,
-                    frames,
-                    other,
-                    other_frame,
-                    offset,
-                    strength,
-                } => Constraint::RelativePosition {
-                    path: index(character)?,
-                    frames: frames.clone(),
-                    other: index(other)?,
-                    other_frame: *other_frame,
-                    offset: offset.map(DVec2::from),
-                    strength: strength.clone(),
-                },
-                scene::Constraint::RelativeDirection {
-                    character,
-                    frames,
-                    other,
-                    other_frame,
-                    angle,
-                    strength,
-                } => Constraint::RelativeDirection {
-                    path: index(character)?,
-                    frames: frames.clone(),
-                    other: index(other)?,
-                    other_frame: *other_frame,
-                    angle: *angle,
-                    strength: strength.clone(),
-                },
-                scene::Constraint::AbsoluteTime {
-                    character,
-                    frame,
-                    time,
-                    strength,
-                } => Constraint::AbsoluteTime {
-                    path: index(character)?,
-                    frame: *frame,
-                    time: *time,
-                    strength: strength.clone(),
-                },
-                scene::Constraint::Duration {
-                    character,
-                    from,
-                    to,
-                    duration,
-                    strength,
-                } => Constraint::Duration {
-                    path: index(character)?,
-                    from: *from,
-                    to: *to,
-                    duration: *duration,
-                    strength: strength.clone(),
-                },
-                scene::Constraint::Sync {
-                    character,
-                    frame,
-                    other,
-                    other_frame,
-                    offset,
-                    strength,
-                } => Constraint::Sync {
-                    path: index(character)?,
-                    frame: *frame,
-                    other: index(other)?,
-                    other_frame: *other_frame,
-                    offset: *offset,
-                    strength: strength.clone(),
-                },
                 scene::Constraint::PropRelative {
                     character,
                     frames,
@@ -224,19 +133,20 @@ impl ScenePaths {
                     let fwd = DVec2::new(f.x, f.z).normalize_or(DVec2::Y);
                     let left = crate::solver::laplacian::rot_left(fwd);
                     let target = match offset {
-                        Some(o) => here + fwd * o[0] + left * o[1],
+                        Some(o) => here + fwd * o.x + left * o.y,
                         // Keep the original relation: where the root was relative to where the prop was
                         // placed (a constant, since the prop rests).
                         None => root_paths[k].points[f0],
                     };
                     Constraint::PinPosition {
-                        path: k,
+                        character: k,
                         frames: frames.clone(),
                         target,
                         strength: strength.clone(),
                     }
                 }
                 scene::Constraint::EndEffector { .. } => continue,
+                other => other.map_characters(|name| index(name))?,
             };
             constraints.push(converted);
             scene_index.push(i);

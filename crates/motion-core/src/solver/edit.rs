@@ -10,7 +10,7 @@
 //! let points: Vec<DVec2> = (0..90).map(|i| DVec2::new(0.0, i as f64 * 0.04)).collect();
 //! let path = PathSpec::new(points, 1.0 / 30.0);
 //! let pin = |frame, target| Constraint::PinPosition {
-//!     path: 0, frames: Frames::Instant { frame }, target, strength: Strength::hard(),
+//!     character: 0, frames: Frames::Instant { frame }, target, strength: Strength::hard(),
 //! };
 //! let constraints = vec![pin(0, DVec2::ZERO), pin(89, DVec2::new(0.0, 3.56))];
 //! let mut editor = PathEditor::new(vec![path], constraints, Options::default()).unwrap();

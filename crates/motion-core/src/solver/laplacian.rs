@@ -44,7 +44,7 @@
 
 use glam::DVec2;
 
-use crate::solver::constraints::{Constraint, Frames, Strength};
+use crate::solver::constraints::{Constraint, Frames, Strength, short_number};
 use crate::solver::sparse::{Kkt, KktError, Refine, RowMatrix};
 
 /// Root of `x` in a union-find forest (with path halving).
@@ -876,16 +876,6 @@ pub const MAX_WEIGHT: f64 = 1e12;
 /// problem: each costs a few rows, and ten million rows would take gigabytes.
 pub const MAX_CONSTRAINT_SAMPLES: usize = 1_000_000;
 
-/// A number as an error message shows it: plainly when it is of ordinary size, in exponent form when
-/// it is huge or tiny (never three hundred digits).
-fn short_number(v: f64) -> String {
-    if v == 0.0 || (1e-4..1e6).contains(&v.abs()) {
-        format!("{v}")
-    } else {
-        format!("{v:e}")
-    }
-}
-
 /// Checks every input before anything is indexed or allocated: paths (at least 3 finite points within
 /// [`MAX_COORDINATE`], a positive frame time, `t0` within [`MAX_TIME`]) and constraints (paths and frames
 /// that exist, a partner other than the path itself, weights in `(0, MAX_WEIGHT]`, finite targets within
@@ -931,149 +921,39 @@ pub fn validate_constraints(
     paths: &[PathSpec],
     constraints: &[Constraint],
 ) -> Result<(), EditError> {
-    let n = |k: usize| paths.get(k).map(|p| p.points.len());
+    let n = |k: &usize| paths.get(*k).map(|p| p.points.len());
     let mut samples = 0usize;
     for (index, c) in constraints.iter().enumerate() {
         let fail = |message: String| invalid(index, c, message);
-        let len = n(c.path()).ok_or_else(|| {
-            fail(format!(
-                "path {} does not exist ({} paths)",
-                c.path(),
-                paths.len()
-            ))
-        })?;
-        let frame_ok = |f: usize, len: usize, what: &str| -> Result<(), EditError> {
-            if f < len {
-                Ok(())
-            } else {
-                Err(fail(format!("{what} {f} out of range 0..{len}")))
-            }
-        };
-        if let Some(o) = c.other() {
-            let other_len = n(o)
-                .ok_or_else(|| fail(format!("path {o} does not exist ({} paths)", paths.len())))?;
-            if o == c.path() {
-                return Err(fail(
-                    "a relative constraint needs two different paths".into(),
-                ));
-            }
-            let (first, last) = match c {
-                Constraint::RelativePosition { frames, .. }
-                | Constraint::RelativeDirection { frames, .. } => frames.bounds(),
-                Constraint::Sync { frame, .. } => (*frame, *frame),
-                _ => (0, 0),
-            };
-            let other_frame = match c {
-                Constraint::RelativePosition { other_frame, .. }
-                | Constraint::RelativeDirection { other_frame, .. }
-                | Constraint::Sync { other_frame, .. } => *other_frame,
-                _ => 0,
-            };
-            frame_ok(
-                other_frame.saturating_add(last.saturating_sub(first)),
-                other_len,
-                "partner frame",
-            )?;
+        if c.is_scene_only() {
+            return Err(fail(
+                "needs a scene (a prop's rest pose or a skeleton's joint): the path solver does not take it"
+                    .into(),
+            ));
         }
-        let w = c.strength().weight;
-        if !(w.is_finite() && w > 0.0 && w <= MAX_WEIGHT) {
-            return Err(fail(format!(
-                "weight {} is not a positive number up to {MAX_WEIGHT:e}",
-                short_number(w)
-            )));
-        }
-        let point = |v: DVec2, what: &str| -> Result<(), EditError> {
-            if v.is_finite() && v.abs().max_element() <= MAX_COORDINATE {
-                Ok(())
-            } else {
-                Err(fail(format!(
-                    "{what} [{}, {}] is not finite within {MAX_COORDINATE:e} m",
-                    short_number(v.x),
-                    short_number(v.y)
-                )))
-            }
-        };
-        let time = |t: f64, what: &str| -> Result<(), EditError> {
-            if t.is_finite() && t.abs() <= MAX_TIME {
-                Ok(())
-            } else {
-                Err(fail(format!(
-                    "{what} {} s is not within ±{MAX_TIME:e} s",
-                    short_number(t)
-                )))
-            }
-        };
-        let frames = match c {
-            Constraint::PinPosition { frames, target, .. } => {
-                point(*target, "target")?;
-                Some(frames)
-            }
-            Constraint::PinDirection {
-                frames, direction, ..
-            } => {
-                point(*direction, "direction")?;
-                if direction.length() < 1e-12 {
-                    return Err(fail("direction is zero".into()));
-                }
-                Some(frames)
-            }
-            Constraint::RelativePosition { frames, offset, .. } => {
-                if let Some(o) = offset {
-                    point(*o, "offset")?;
-                }
-                Some(frames)
-            }
-            Constraint::RelativeDirection { frames, angle, .. } => {
-                if let Some(a) = angle
-                    && !a.is_finite()
-                {
-                    return Err(fail(format!("angle {a} is not finite")));
-                }
-                Some(frames)
-            }
-            Constraint::AbsoluteTime { frame, time: t, .. } => {
-                frame_ok(*frame, len, "frame")?;
-                time(*t, "time")?;
-                samples += 1;
-                None
-            }
-            Constraint::Duration {
-                from, to, duration, ..
-            } => {
-                frame_ok(*from, len, "frame")?;
-                frame_ok(*to, len, "frame")?;
-                time(*duration, "duration")?;
-                samples += 1;
-                None
-            }
-            Constraint::Sync { frame, offset, .. } => {
-                frame_ok(*frame, len, "frame")?;
-                time(*offset, "offset")?;
-                samples += 1;
-                None
-            }
-        };
-        if let Some(frames) = frames {
-            if let Frames::Range {
-                frames: [a, b],
-                sample_every,
-            } = frames
-                && (a >= b || *sample_every == 0)
-            {
+        for k in std::iter::once(c.path()).chain(c.other()) {
+            if n(&k).is_none() {
                 return Err(fail(format!(
-                    "frame range [{a}, {b}] every {sample_every} is empty"
+                    "path {k} does not exist ({} paths)",
+                    paths.len()
                 )));
             }
-            let (_, b) = frames.bounds();
-            frame_ok(b, len, "frame")?;
-            samples = samples.saturating_add(match frames {
-                Frames::Instant { .. } => 1,
-                Frames::Range {
-                    frames: [a, b],
-                    sample_every,
-                } => (b - a) / (*sample_every).max(1) + 2,
-            });
         }
+        if c.other() == Some(c.path()) {
+            return Err(fail(
+                "a relative constraint needs two different paths".into(),
+            ));
+        }
+        c.check_values().map_err(|f| fail(f.message))?;
+        c.check_frames(n, |k| format!("path {k}"))
+            .map_err(|f| fail(f.message))?;
+        samples = samples.saturating_add(match c.frames() {
+            None | Some(Frames::Instant { .. }) => 1,
+            Some(Frames::Range {
+                frames: [a, b],
+                sample_every,
+            }) => (b - a) / (*sample_every).max(1) + 2,
+        });
         if samples > MAX_CONSTRAINT_SAMPLES {
             return Err(fail(format!(
                 "the constraints reach {samples} samples, more than the limit of {MAX_CONSTRAINT_SAMPLES}"
@@ -1287,7 +1167,11 @@ impl SpatialSystem {
                 .filter(|c| !c.is_temporal() && layout.base[c.path()] != usize::MAX)
             {
                 match c {
-                    Constraint::PinPosition { path, frames, .. } => {
+                    Constraint::PinPosition {
+                        character: path,
+                        frames,
+                        ..
+                    } => {
                         for f in frames.samples() {
                             pinned_frames.insert((*path, f));
                         }
@@ -1571,7 +1455,7 @@ fn constraint_rows2(
     let mut rows = Vec::new();
     match c {
         Constraint::PinPosition {
-            path,
+            character: path,
             frames,
             target,
             ..
@@ -1586,7 +1470,7 @@ fn constraint_rows2(
             }
         }
         Constraint::PinDirection {
-            path,
+            character: path,
             frames,
             direction,
             ..
@@ -1614,7 +1498,7 @@ fn constraint_rows2(
             }
         }
         Constraint::RelativePosition {
-            path,
+            character: path,
             frames,
             other,
             other_frame,
@@ -1664,7 +1548,7 @@ fn constraint_rows2(
             }
         }
         Constraint::RelativeDirection {
-            path,
+            character: path,
             frames,
             other,
             other_frame,
@@ -1714,8 +1598,12 @@ fn constraint_rows2(
                 });
             }
         }
-        Constraint::AbsoluteTime { .. } | Constraint::Duration { .. } | Constraint::Sync { .. } => {
-        }
+        // Temporal rows are the time warp's; scene-only kinds never pass `validate`.
+        Constraint::AbsoluteTime { .. }
+        | Constraint::Duration { .. }
+        | Constraint::Sync { .. }
+        | Constraint::PropRelative { .. }
+        | Constraint::EndEffector { .. } => {}
     }
     Ok(rows)
 }

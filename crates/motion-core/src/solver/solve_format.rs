@@ -150,29 +150,9 @@ impl Problem {
             path,
             message,
         };
-        if let Ok(value) = serde_json::from_str::<serde_json::Value>(text)
-            && let Some(list) = value.get("constraints").and_then(|c| c.as_array())
-        {
-            for (i, c) in list.iter().enumerate() {
-                let Some(obj) = c.as_object() else { continue };
-                let Some(kind) = obj.get("type").and_then(|t| t.as_str()) else {
-                    continue;
-                };
-                let Some(allowed) = Constraint::json_fields(kind) else {
-                    continue;
-                };
-                for key in obj.keys() {
-                    if key != "type" && !allowed.contains(&key.as_str()) {
-                        return Err(err(
-                            format!("constraints[{i}].{key}"),
-                            format!(
-                                "unknown field for a {kind} constraint (expected one of: {})",
-                                allowed.join(", ")
-                            ),
-                        ));
-                    }
-                }
-            }
+        if let Ok(value) = serde_json::from_str::<serde_json::Value>(text) {
+            crate::solver::constraints::check_json_keys(&value)
+                .map_err(|(path, message)| err(path, message))?;
         }
         let mut de = serde_json::Deserializer::from_str(text);
         let problem = serde_path_to_error::deserialize(&mut de).map_err(|e| {
@@ -329,7 +309,15 @@ pub fn describe_constraint<T: serde::Serialize>(c: &T) -> String {
         Some(x.as_str().map_or_else(|| x.to_string(), str::to_owned))
     };
     let mut out = text("type").unwrap_or_default();
-    if let Some(who) = text("character").or_else(|| text("path").map(|p| format!("path {p}"))) {
+    // Solver constraints number their characters (paths), scene constraints name them.
+    let who = text("character").map(|c| {
+        if v.get("character").is_some_and(serde_json::Value::is_number) {
+            format!("path {c}")
+        } else {
+            c
+        }
+    });
+    if let Some(who) = who {
         out.push(' ');
         out.push_str(&who);
     }
