@@ -46,7 +46,7 @@ use motion_core::body::path::{PathOptions, RootPath};
 use motion_core::clock::Stopwatch;
 use motion_core::solver::constraints::{Constraint, Frames, Strength, Target};
 use motion_core::solver::edit::{EditResult, PathEditor};
-use motion_core::solver::laplacian::{EditError, Options, PathSpec, RigidRuns, rot_left};
+use motion_core::solver::laplacian::{EditError, Options, PathSpec, rot_left, stationary_runs};
 use rayon::prelude::*;
 
 use crate::graph::{FrameRef, MotionGraph};
@@ -1310,8 +1310,8 @@ impl Ctx<'_> {
             keep.extend([s.saturating_sub(1), s, (s + m).min(n - 1)]);
         }
         let mut rigid_opts = self.options.clone();
-        let rigid_full = RigidRuns::detect(&full, &rigid_opts);
-        for r in &rigid_full.runs {
+        let rigid_full = stationary_runs(&full, &rigid_opts);
+        for r in &rigid_full {
             keep.extend([r[0], r[1]]);
         }
         for c in &new_constraints {
@@ -1373,7 +1373,6 @@ impl Ctx<'_> {
             facings: facings.map(|v| keep.iter().map(|&f| v[f]).collect()),
             planted: None,
             rigid: rigid_full
-                .runs
                 .iter()
                 .map(|r| [idx(r[0]), idx(r[1])])
                 .filter(|r| r[1] > r[0])

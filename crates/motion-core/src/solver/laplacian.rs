@@ -307,15 +307,23 @@ pub(crate) enum Stencil {
 
 /// The rigid structure of one path: stationary runs and their anchors.
 #[derive(Clone, Debug, PartialEq)]
-pub struct RigidRuns {
+pub(crate) struct RigidRuns {
     /// Rigid runs `[a, b]` (both included), sorted, disjoint.
-    pub runs: Vec<[usize; 2]>,
+    pub(crate) runs: Vec<[usize; 2]>,
     /// Anchor frames `(lo, hi)` of each run; `None` when the whole path is one rigid body.
-    pub anchors: Vec<Option<(usize, usize)>>,
+    pub(crate) anchors: Vec<Option<(usize, usize)>>,
     /// Per frame: index of its run.
-    pub run_of: Vec<Option<usize>>,
+    pub(crate) run_of: Vec<Option<usize>>,
     /// The path never moves (all frames rigid with no anchors): it may only translate.
-    pub whole: bool,
+    pub(crate) whole: bool,
+}
+
+/// The frame ranges `[a, b]` (both included, sorted, disjoint) that the solver keeps rigid on `path`
+/// under `options` (Section 4.2's stationary sub-paths, found automatically, with `path.rigid` and the
+/// planted frames): what a sub-problem over some of its frames must keep rigid too.
+#[must_use]
+pub fn stationary_runs(path: &PathSpec, options: &Options) -> Vec<[usize; 2]> {
+    RigidRuns::detect(path, options).runs
 }
 
 fn smoothed_speeds(points: &[DVec2], h: f64) -> Vec<f64> {
@@ -337,7 +345,7 @@ fn smoothed_speeds(points: &[DVec2], h: f64) -> Vec<f64> {
 impl RigidRuns {
     /// Finds the rigid runs of `path` under `options`.
     #[must_use]
-    pub fn detect(path: &PathSpec, options: &Options) -> Self {
+    pub(crate) fn detect(path: &PathSpec, options: &Options) -> Self {
         let n = path.points.len();
         let mut rigid = vec![false; n];
         if options.auto_stationary && n > 1 {
@@ -416,7 +424,7 @@ impl RigidRuns {
 
     /// Whether frame `i` is rigid.
     #[must_use]
-    pub fn is_rigid(&self, i: usize) -> bool {
+    pub(crate) fn is_rigid(&self, i: usize) -> bool {
         self.run_of.get(i).is_some_and(Option::is_some)
     }
 }
@@ -829,7 +837,7 @@ impl SpatialStats {
 
 /// Spatial side of the editor: structure, cached factorisations and the latest result.
 #[derive(Debug)]
-pub struct SpatialSystem {
+pub(crate) struct SpatialSystem {
     pub(crate) rigid: Vec<RigidRuns>,
     pub(crate) components: Vec<Component>,
     /// The original points of every path.
@@ -966,7 +974,7 @@ pub fn validate_constraints(
 impl SpatialSystem {
     /// Builds the structure (components, rows, factorisations) for `paths` under `constraints`.
     #[allow(clippy::too_many_lines)]
-    pub fn build(
+    pub(crate) fn build(
         paths: &[PathSpec],
         constraints: &[Constraint],
         options: &Options,
@@ -1225,7 +1233,7 @@ impl SpatialSystem {
     }
 
     /// Solves both phases for every component. Factorisations are made when missing and reused otherwise.
-    pub fn solve(
+    pub(crate) fn solve(
         &mut self,
         paths: &[PathSpec],
         options: &Options,
@@ -1289,7 +1297,7 @@ impl SpatialSystem {
     ///
     /// Returns `false` when the constraint's coefficients depend on the target (relative constraints with
     /// an offset or angle), in which case the caller rebuilds.
-    pub fn retarget(
+    pub(crate) fn retarget(
         &mut self,
         index: usize,
         constraint: &Constraint,
@@ -2118,3 +2126,6 @@ fn detect_flips(
     }
     flipped
 }
+
+#[cfg(test)]
+mod tests;
