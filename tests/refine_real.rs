@@ -159,7 +159,7 @@ fn handshake_grip_is_kept_after_the_pair_is_dragged() {
             {"type": "relative_position", "character": "B", "frame": shake, "other": "A", "other_frame": shake, "hard": true},
             {"type": "relative_direction", "character": "B", "frame": shake, "other": "A", "other_frame": shake, "hard": true},
             {"type": "end_effector", "character": "A", "joint": "RightHand", "frames": [shake - 3, shake + 3],
-             "target": {"joint": {"character": "B", "joint": "RightHand", "offset": [grip.x, grip.y, grip.z]}}}
+             "target": {"joint": {"character": "B", "joint": "RightHand", "offset": [grip.x, grip.y, grip.z]}}, "hard": true}
         ]
     });
     let tmp = tempfile::tempdir().unwrap();
@@ -211,6 +211,7 @@ fn a_hand_reaches_a_world_target_and_lets_go_smoothly() {
         frames: frames.clone(),
         targets: vec![target; frames.len()],
         orientations: None,
+        pull: 1.0,
     };
     let (out, reports) = motion_core::body::refine::refine_effectors(&skel, &clip, &[goal]);
     assert_eq!(reports[0].unreachable_frames, 0);
@@ -263,8 +264,8 @@ fn a_carried_box_follows_its_carrier_and_the_hands_stay_on_it() {
         "constraints": [
             {"type": "pin_position", "character": "A", "frame": 0, "target": [p[0].x, p[0].y], "hard": true},
             {"type": "pin_position", "character": "A", "frame": n - 1, "target": [end.x, end.y], "hard": true},
-            {"type": "end_effector", "character": "A", "joint": "LeftHand", "frames": [0, n - 1], "target": {"prop": {"prop": "box", "offset": [0.2, 0.0, 0.0]}}},
-            {"type": "end_effector", "character": "A", "joint": "RightHand", "frames": [0, n - 1], "target": {"prop": {"prop": "box", "offset": [-0.2, 0.0, 0.0]}}}
+            {"type": "end_effector", "character": "A", "joint": "LeftHand", "frames": [0, n - 1], "target": {"prop": {"prop": "box", "offset": [0.2, 0.0, 0.0]}}, "hard": true},
+            {"type": "end_effector", "character": "A", "joint": "RightHand", "frames": [0, n - 1], "target": {"prop": {"prop": "box", "offset": [-0.2, 0.0, 0.0]}}, "hard": true}
         ]
     });
     let tmp = tempfile::tempdir().unwrap();
@@ -425,6 +426,7 @@ fn a_target_beyond_the_arm_is_reached_by_leaning_the_spine() {
         frames: frames.clone(),
         targets: vec![target; frames.len()],
         orientations: None,
+        pull: 1.0,
     };
     let (out, reports) = motion_core::body::refine::refine_effectors(&skel, &clip, &[goal]);
     println!(
@@ -474,11 +476,11 @@ fn a_box_handed_over_between_two_characters_stays_in_both_pairs_of_hands() {
                 {"type": "pin_position", "character": "A", "frame": 0, "target": [p[0].x, p[0].y], "hard": true},
                 {"type": "pin_position", "character": "A", "frame": 120, "target": [end.x, end.y], "hard": true},
                 {"type": "relative_position", "character": "B", "frame": k, "other": "A", "other_frame": k, "offset": [0.7, 0.0], "hard": true},
-                {"type": "end_effector", "character": "A", "joint": "LeftHand", "frames": [0, k], "target": {"prop": {"prop": "box", "offset": [0.2, 0.0, 0.0]}}},
-                {"type": "end_effector", "character": "A", "joint": "RightHand", "frames": [0, k], "target": {"prop": {"prop": "box", "offset": [-0.2, 0.0, 0.0]}}},
+                {"type": "end_effector", "character": "A", "joint": "LeftHand", "frames": [0, k], "target": {"prop": {"prop": "box", "offset": [0.2, 0.0, 0.0]}}, "hard": true},
+                {"type": "end_effector", "character": "A", "joint": "RightHand", "frames": [0, k], "target": {"prop": {"prop": "box", "offset": [-0.2, 0.0, 0.0]}}, "hard": true},
                 // B faces the other way: its left hand takes the box's -x side.
-                {"type": "end_effector", "character": "B", "joint": "LeftHand", "frames": [k, 180], "target": {"prop": {"prop": "box", "offset": [-0.2, 0.0, 0.0]}}},
-                {"type": "end_effector", "character": "B", "joint": "RightHand", "frames": [k, 180], "target": {"prop": {"prop": "box", "offset": [0.2, 0.0, 0.0]}}}
+                {"type": "end_effector", "character": "B", "joint": "LeftHand", "frames": [k, 180], "target": {"prop": {"prop": "box", "offset": [-0.2, 0.0, 0.0]}}, "hard": true},
+                {"type": "end_effector", "character": "B", "joint": "RightHand", "frames": [k, 180], "target": {"prop": {"prop": "box", "offset": [0.2, 0.0, 0.0]}}, "hard": true}
             ]
         })
     };
@@ -537,4 +539,55 @@ fn a_box_handed_over_between_two_characters_stays_in_both_pairs_of_hands() {
     }
     // Moving A's end moves the meeting point, and B with it.
     assert!((handover_points[1] - handover_points[0]).length() > 0.2);
+}
+
+/// A soft end effector goes part of the way: `w·h / (1 + w·h)` of it (`refine::soft_pull`), measured by
+/// forward kinematics of the written clips on a captured wave (CMU `141_16`, shipped in `assets/mocap`).
+#[test]
+fn a_soft_hand_goes_part_of_the_way_by_its_weight() {
+    use motion_core::Ensemble;
+    use motion_core::scene::{self, EffectorTarget};
+    let file = troupe::workspace_root().join("assets/mocap/cmu_141_16_wave_hello.bvh");
+    let mut distances = Vec::new();
+    let (mut reach, mut target) = (0.0, glam::DVec3::ZERO);
+    for strength in [
+        Strength::soft(1.0),
+        Strength::soft(30.0),
+        Strength::soft(300.0),
+        Strength::hard(),
+    ] {
+        let mut e = Ensemble::new(30.0);
+        e.add_character_file("A", &file).unwrap();
+        let hand = e.joint("A", "RightHand").unwrap();
+        let skeleton = e.skeleton("A").unwrap().clone();
+        let before = e.clips().unwrap().remove(0);
+        let mut world = Vec::new();
+        before.world_positions(&skeleton, 60, &mut world);
+        // 25 cm forward-up-left of where the captured hand is at frame 60, within the arm's reach.
+        target = world[hand] + glam::DVec3::new(0.1, 0.15, 0.17);
+        reach = (target - world[hand]).length();
+        e.add_constraint(scene::Constraint::EndEffector {
+            character: "A".into(),
+            joint: "RightHand".into(),
+            frames: Frames::Instant { frame: 60 },
+            target: EffectorTarget::World(target.to_array()),
+            orientation: None,
+            strength: strength.clone(),
+        })
+        .unwrap();
+        let after = e.clips().unwrap().remove(0);
+        after.world_positions(&skeleton, 60, &mut world);
+        distances.push((world[hand] - target).length());
+    }
+    println!("captured hand {reach:.3} m from the target; soft 1, 30, 300, hard: {distances:.3?}");
+    let h = 1.0 / 30.0;
+    for (w, d) in [1.0, 30.0, 300.0].iter().zip(&distances) {
+        let expected = reach * (1.0 - motion_core::body::refine::soft_pull(*w, h));
+        assert!(
+            (d - expected).abs() < 0.01,
+            "weight {w}: {d} m from the target, expected {expected}"
+        );
+    }
+    assert!(distances[3] < 0.005, "hard: {} m", distances[3]);
+    assert!(target.is_finite());
 }

@@ -183,7 +183,7 @@ impl EditorState {
                             frame: None,
                         },
                         orientation: None,
-                        strength: Strength::soft(1.0),
+                        strength: Strength::hard(),
                     });
                 })
             }
@@ -616,7 +616,7 @@ impl EditorState {
                                 offset: [x, 0.0, 0.0],
                             },
                             orientation: None,
-                            strength: Strength::soft(1.0),
+                            strength: Strength::hard(),
                         });
                     }
                 })

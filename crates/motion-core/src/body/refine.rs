@@ -413,6 +413,21 @@ pub struct EffectorGoal {
     pub targets: Vec<DVec3>,
     /// World target orientation per frame, if constrained.
     pub orientations: Option<Vec<DQuat>>,
+    /// How far the joint goes from where the motion has it to the target: 1 for a hard effector (all
+    /// the way), less for a soft one ([`soft_pull`]).
+    pub pull: f64,
+}
+
+/// The pull of a soft end effector of weight `weight` on a character at `frame_time` seconds per frame:
+/// `w·h / (1 + w·h)`, the fraction of the way to its target where the joint minimises
+/// `|x − x₀|² + w·h·|x − c|²` (x₀ where the motion has the joint, c the target). Soft rows are weighted
+/// by `w·h` throughout (see [`crate::solver::constraints::Strength`]), so weight `1/h` (30 at 30 fps)
+/// goes half way, like a soft path constraint against one frame's shape row; weight 300 goes 91 % of the
+/// way, weight 1 only 3 %.
+#[must_use]
+pub fn soft_pull(weight: f64, frame_time: f64) -> f64 {
+    let wh = (weight * frame_time).max(0.0);
+    if wh.is_finite() { wh / (1.0 + wh) } else { 1.0 }
 }
 
 /// How well an end-effector goal was met.
@@ -431,8 +446,10 @@ pub struct EffectorReport {
 /// chain above each joint at its goal frames — with up to three joints above the limb (shoulder, chest,
 /// spine) leaning towards a target the limb cannot reach, each by at most 30° (two sweeps of
 /// [`ik::lean_towards`]) —
-/// blended in and out with a displacement map, exact at the goal frames where reachable. Goals are applied
-/// in order; later goals win where chains overlap.
+/// blended in and out with a displacement map, exact at the goal frames where reachable. A soft goal
+/// (`pull` < 1) aims at the point that fraction of the way from where `clip` has the joint to the target
+/// (and turns that fraction of the way to its orientation). Goals are applied in order; later goals win
+/// where chains overlap.
 #[must_use]
 pub fn refine_effectors(
     skeleton: &Skeleton,
@@ -471,6 +488,31 @@ pub fn refine_effectors(
             .chain([chain.upper, chain.middle, chain.end])
             .collect();
         let set = closure(skeleton, &[chain.upper, chain.middle, chain.end]);
+        // A soft goal's aim, from the joint as the input motion has it (fixed before any fix blends in).
+        let pull = goal.pull.clamp(0.0, 1.0);
+        let (aims, aim_orientations) = if pull < 1.0 {
+            let mut world = Vec::new();
+            let mut aims = Vec::with_capacity(goal.targets.len());
+            let mut turns = Vec::with_capacity(goal.targets.len());
+            for (k, target) in goal.targets.iter().enumerate() {
+                let f = goal
+                    .frames
+                    .get(k)
+                    .copied()
+                    .unwrap_or(0)
+                    .min(n.saturating_sub(1));
+                partial_world(skeleton, clip, f, &set, &mut world);
+                let here = world[chain.end];
+                aims.push(here.translation.lerp(*target, pull));
+                if let Some(o) = goal.orientations.as_ref().and_then(|o| o.get(k)) {
+                    turns.push(rotation_of(&here).slerp(*o, pull).normalize());
+                }
+            }
+            let turns = goal.orientations.as_ref().map(|_| turns);
+            (aims, turns)
+        } else {
+            (goal.targets.clone(), goal.orientations.clone())
+        };
         let solve = |out: &Clip,
                      k: usize,
                      world: &mut Vec<DAffine3>|
@@ -478,7 +520,7 @@ pub fn refine_effectors(
             let f = goal.frames[k];
             partial_world(skeleton, out, f, &set, world);
             let mut local = out.rotations(f).to_vec();
-            let target = goal.targets[k];
+            let target = aims[k];
             let mut r =
                 ik::solve_two_bone_in(skeleton, world, &mut local, chain, target, Some(&set));
             // Two leaning sweeps at most: each spine joint turns by no more than 2 × MAX_LEAN (30°).
@@ -489,7 +531,7 @@ pub fn refine_effectors(
                 ik::lean_towards(skeleton, world, &mut local, &spine, chain.end, target, &set);
                 r = ik::solve_two_bone_in(skeleton, world, &mut local, chain, target, Some(&set));
             }
-            if let Some(o) = &goal.orientations {
+            if let Some(o) = &aim_orientations {
                 let delta = (o[k] * rotation_of(&world[chain.end]).inverse()).normalize();
                 ik::apply_world_delta_in(skeleton, world, &mut local, chain.end, delta, Some(&set));
             }

@@ -575,7 +575,7 @@ impl SceneEdit {
                 frames,
                 target,
                 orientation,
-                ..
+                strength,
             } = c
             else {
                 continue;
@@ -666,6 +666,11 @@ impl SceneEdit {
                 frames: frame_list,
                 targets,
                 orientations,
+                pull: if strength.hard {
+                    1.0
+                } else {
+                    crate::body::refine::soft_pull(strength.weight, me.clip.frame_time())
+                },
             });
         }
         goals
@@ -694,8 +699,25 @@ impl SceneEdit {
                 continue;
             }
             let skel = &scene.characters[k].skeleton;
-            let (clip, mut reports) =
-                crate::body::refine::refine_effectors(skel, &clips[k], &goals);
+            // Only hard goals are met again here: a soft one pulled the character's own frames part of
+            // the way, which the written frames interpolate; pulling it again would pull it twice.
+            let hard: Vec<_> = goals.iter().filter(|g| g.pull >= 1.0).cloned().collect();
+            let (clip, hard_reports) =
+                crate::body::refine::refine_effectors(skel, &clips[k], &hard);
+            let mut hard_reports = hard_reports.into_iter();
+            let mut reports: Vec<crate::body::refine::EffectorReport> = goals
+                .iter()
+                .map(|g| {
+                    if g.pull >= 1.0 {
+                        hard_reports.next().unwrap_or_default()
+                    } else {
+                        crate::body::refine::EffectorReport {
+                            constraint: g.constraint,
+                            ..Default::default()
+                        }
+                    }
+                })
+                .collect();
             let mut world = Vec::new();
             for (goal, report) in goals.iter().zip(&mut reports) {
                 let mut worst = 0.0f64;
