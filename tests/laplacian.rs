@@ -353,3 +353,24 @@ fn a_partner_frame_far_out_of_range_is_an_error_not_an_overflow() {
         "{err}"
     );
 }
+
+#[test]
+fn misuse_and_bad_options_are_their_own_errors() {
+    let paths = vec![PathSpec::new(straight(30), H)];
+    let mut editor = PathEditor::new(
+        paths.clone(),
+        vec![pin(0, 0, DVec2::ZERO, true)],
+        Options::default(),
+    )
+    .unwrap();
+    // Dragging before a drag begins names the misuse, not a constraint.
+    let e = editor.drag_to(Target::Point(DVec2::ONE)).unwrap_err();
+    assert_eq!(e, motion_core::solver::laplacian::EditError::NoDrag);
+    let bad = Options::default().with_h_min_ratio(1.5);
+    let e = PathEditor::new(paths, vec![pin(0, 0, DVec2::ZERO, true)], bad).unwrap_err();
+    assert!(
+        matches!(e, motion_core::solver::laplacian::EditError::Options { .. }),
+        "{e}"
+    );
+    assert!(e.to_string().contains("h_min_ratio"), "{e}");
+}

@@ -256,11 +256,7 @@ impl PathEditor {
     /// Moves the dragged constraint's target.
     pub fn drag_to(&mut self, target: Target) -> Result<&EditResult, EditError> {
         let Some(index) = self.dragging else {
-            return Err(EditError::Invalid {
-                index: usize::MAX,
-                kind: "drag",
-                message: "no drag in progress".into(),
-            });
+            return Err(EditError::NoDrag);
         };
         self.set_target(index, target)
     }

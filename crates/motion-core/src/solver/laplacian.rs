@@ -288,6 +288,15 @@ pub enum EditError {
         /// Detail.
         detail: String,
     },
+    /// The solver options are out of range (e.g. `h_min_ratio` above 1).
+    #[error("options: {message}")]
+    Options {
+        /// What is wrong.
+        message: String,
+    },
+    /// [`crate::solver::edit::PathEditor::drag_to`] without a drag begun.
+    #[error("no drag in progress (begin_drag first)")]
+    NoDrag,
 }
 
 /// How a constraint frame's local tangent is measured: `T = p_hi − p_lo`, or a fixed vector for a path

@@ -359,8 +359,9 @@ pub fn edit_error(
             index,
             kind,
             message,
-        } if *index != usize::MAX => (path_of(*index), format!("{kind}: {message}")),
-        EditError::Invalid { message, .. } => ("options".to_owned(), message.clone()),
+        } => (path_of(*index), format!("{kind}: {message}")),
+        EditError::Options { message } => ("options".to_owned(), message.clone()),
+        EditError::NoDrag => ("(drag)".to_owned(), e.to_string()),
         EditError::Path { path, message } => (path_name(*path), message.clone()),
         EditError::Unsolved { detail } => (
             "(solution)".to_owned(),

@@ -99,9 +99,7 @@ pub fn solve_cached(
         && options.h_min_ratio <= 1.0
         && options.h_max_ratio >= 1.0)
     {
-        return Err(EditError::Invalid {
-            index: usize::MAX,
-            kind: "options",
+        return Err(EditError::Options {
             message: "need 0 < h_min_ratio ≤ 1 ≤ h_max_ratio".into(),
         });
     }
