@@ -98,8 +98,9 @@ pub fn closest_frame(
         .expect("both clips have frames")
 }
 
-/// The solver's input for a clip, as a scene builds it: its root path, facings, and the frames with both
-/// feet planted (stationary), with the root path itself.
+/// The solver's input for a clip, as a scene builds it ([`PathSpec::from_clip`] from frame 0 at 0 s).
+///
+/// [`PathSpec::from_clip`]: motion_core::solver::laplacian::PathSpec::from_clip
 #[must_use]
 pub fn path_spec(
     skeleton: &motion_core::body::skeleton::Skeleton,
@@ -108,23 +109,7 @@ pub fn path_spec(
     motion_core::solver::laplacian::PathSpec,
     motion_core::body::path::RootPath,
 ) {
-    use motion_core::body::path::{PathOptions, RootPath};
-    let rp = RootPath::extract(skeleton, clip, &PathOptions::default());
-    let contacts = motion_core::body::contact::detect(
-        skeleton,
-        clip,
-        &motion_core::body::contact::ContactOptions::default(),
-    );
-    let spec = motion_core::solver::laplacian::PathSpec {
-        points: rp.points.clone(),
-        frame_time: clip.frame_time(),
-        t0: 0.0,
-        facings: Some(rp.facings.clone()),
-        planted: Some(contacts.both()),
-        rigid: Vec::new(),
-        steps: None,
-    };
-    (spec, rp)
+    motion_core::solver::laplacian::PathSpec::from_clip(skeleton, clip, 0.0)
 }
 
 /// Root paths (at frame time `h`) of the clips the benchmarks build scenes from: every shared captured

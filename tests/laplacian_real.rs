@@ -293,3 +293,71 @@ fn a_single_pin_moves_a_clip_with_stops_without_breaking_it() {
         assert!(worst < 0.03, "pin at {frame}: {worst} m from a translation");
     }
 }
+
+/// What an embedder gets from the solver's own constructors on a captured clip (CMU 18_01, shipped in
+/// `assets/mocap`) is what a scene builds, and `EditedPath::apply_to` turns a stationary stretch by the
+/// solver's rigid rotation (which `RootPath::apply` cannot know).
+#[test]
+fn a_clip_gives_the_solver_the_same_input_as_a_scene() {
+    use motion_core::scene::reconstruct::ScenePaths;
+    let file = troupe::workspace_root().join("assets/mocap/cmu_18_01_walk_shake_hands_subjA.bvh");
+    let dir = tempfile::tempdir().unwrap();
+    let scene_file = dir.path().join("a.json");
+    let scene = serde_json::json!({
+        "version": 1,
+        "characters": [{"name": "A", "segments": [{"clip": file.to_string_lossy()}]}],
+    });
+    std::fs::write(&scene_file, scene.to_string()).unwrap();
+    let loaded = motion_core::scene::Scene::load(&scene_file).unwrap();
+    let scene_paths = ScenePaths::new(&loaded, "a.json").unwrap();
+    let (skel, clip) = (&loaded.characters[0].skeleton, &loaded.characters[0].clip);
+    let (from_clip, rp) = PathSpec::from_clip(skel, clip, 0.0);
+    assert_eq!(from_clip.points, scene_paths.specs[0].points);
+    assert_eq!(from_clip.facings, scene_paths.specs[0].facings);
+    assert_eq!(from_clip.planted, scene_paths.specs[0].planted);
+    let bare = PathSpec::new(from_clip.points.clone(), H);
+    let count = |p: &PathSpec| -> usize {
+        motion_core::solver::laplacian::stationary_runs(p, &Options::default())
+            .iter()
+            .map(|r| r[1] - r[0] + 1)
+            .sum()
+    };
+    let (with_contacts, without) = (count(&from_clip), count(&bare));
+    println!("stationary frames: {with_contacts} from the clip, {without} from bare points");
+    assert!(with_contacts >= without);
+    // Turn the whole walk by 0.4 rad about its start: the stationary handshake stretch turns rigidly.
+    let n = from_clip.points.len();
+    let p0 = from_clip.points[0];
+    let end = p0 + DMat2::from_angle(0.4) * (from_clip.points[n - 1] - p0);
+    let cons = vec![hard_pin(0, 0, p0), hard_pin(0, n - 1, end)];
+    let ed = PathEditor::new(vec![from_clip], cons, Options::default()).unwrap();
+    let edited = &ed.result().paths[0];
+    let ours = edited.apply_to(&rp, clip);
+    let yaw = |c: &Clip, f: usize| {
+        let z = c.rotations(f)[0] * glam::DVec3::Z;
+        z.x.atan2(z.z)
+    };
+    let rigid: Vec<(usize, f64)> = edited
+        .rigid_rotation
+        .iter()
+        .enumerate()
+        .filter_map(|(i, a)| a.map(|a| (i, a)))
+        .collect();
+    assert!(!rigid.is_empty(), "the handshake stop is stationary");
+    for &(i, alpha) in &rigid {
+        let turned = yaw(&ours, i) - yaw(clip, i);
+        let d = (turned - alpha).sin().abs();
+        assert!(
+            d < 1e-6,
+            "frame {i}: turned {turned}, rigid rotation {alpha}"
+        );
+    }
+    println!(
+        "{} rigid frames turned by {:.3} rad",
+        rigid.len(),
+        rigid[0].1
+    );
+    // The root follows the edited points.
+    let root = ours.translations(n - 1)[0];
+    assert!((DVec2::new(root.x, root.z) - edited.points[n - 1]).length() < 0.05);
+}

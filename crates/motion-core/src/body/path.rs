@@ -421,7 +421,10 @@ impl RootPath {
             .collect()
     }
 
-    /// Writes the clip's root along new points into a copy of `clip` (the rest of the body rides along).
+    /// Writes the clip's root along new points into a copy of `clip` (the rest of the body rides along),
+    /// turned by the bend of the points alone. For the solver's result use
+    /// [`crate::solver::edit::EditedPath::apply_to`], which also applies its rigid rotations and
+    /// flipped-tangent headings (without them a turned stationary stretch faces the old way).
     #[must_use]
     pub fn apply(&self, clip: &Clip, new_points: &[DVec2]) -> Clip {
         let roots = self.recompose(new_points);

@@ -9,8 +9,8 @@
 use glam::{DAffine3, DVec2};
 
 use crate::body::clip::{Clip, slerp_short};
-use crate::body::contact::{self, ContactOptions};
-use crate::body::path::{PathOptions, RootPath};
+use crate::body::contact::ContactOptions;
+use crate::body::path::RootPath;
 use crate::error::MotionError;
 use crate::scene::{self, LoadedScene};
 use crate::solver::constraints::Constraint;
@@ -75,17 +75,8 @@ impl ScenePaths {
         let mut root_paths = Vec::new();
         let mut specs = Vec::new();
         for (c, spec) in scene.characters.iter().zip(&scene.scene.characters) {
-            let rp = RootPath::extract(&c.skeleton, &c.clip, &PathOptions::default());
-            let contacts = contact::detect(&c.skeleton, &c.clip, &ContactOptions::default());
-            specs.push(PathSpec {
-                points: rp.points.clone(),
-                frame_time: c.clip.frame_time(),
-                t0: spec.time_offset,
-                facings: Some(rp.facings.clone()),
-                planted: contacts.found_feet.then(|| contacts.both()),
-                rigid: Vec::new(),
-                steps: None,
-            });
+            let (path, rp) = PathSpec::from_clip(&c.skeleton, &c.clip, spec.time_offset);
+            specs.push(path);
             root_paths.push(rp);
         }
         let index = |name: &str| {
@@ -162,12 +153,7 @@ impl ScenePaths {
     /// Character `k`'s motion along its edited path, at its own (unwarped) frames.
     #[must_use]
     pub fn edited_clip(&self, k: usize, clip: &Clip, edited: &EditedPath) -> Clip {
-        let roots = self.root_paths[k].recompose_with(
-            &edited.points,
-            &edited.flipped,
-            &edited.rigid_rotation,
-        );
-        with_roots(clip, &roots)
+        edited.apply_to(&self.root_paths[k], clip)
     }
 }
 

@@ -27,6 +27,8 @@ use crate::clock::Stopwatch;
 
 use glam::DVec2;
 
+use crate::body::clip::Clip;
+use crate::body::path::RootPath;
 use crate::solver::constraints::{Constraint, Target};
 use crate::solver::laplacian::{EditError, Options, PathSpec, SpatialStats, SpatialSystem};
 use crate::solver::timewarp::{self, TimeResult};
@@ -44,6 +46,19 @@ pub struct EditedPath {
     pub rigid_rotation: Vec<Option<f64>>,
     /// Frames flagged for tangent flipping (their headings are interpolated).
     pub flipped: Vec<bool>,
+}
+
+impl EditedPath {
+    /// `clip` (the motion `root_path` was extracted from, at its own frames) along this edited path:
+    /// the root follows the new points, turned by the path's bend, by the solver's rigid rotation on
+    /// stationary runs and with interpolated headings where the tangent flipped
+    /// ([`RootPath::recompose_with`]); the rest of the body rides along. The retiming is separate
+    /// (`times`; [`crate::scene::reconstruct::sample_on_clock`] plays it).
+    #[must_use]
+    pub fn apply_to(&self, root_path: &RootPath, clip: &Clip) -> Clip {
+        let roots = root_path.recompose_with(&self.points, &self.flipped, &self.rigid_rotation);
+        crate::scene::reconstruct::with_roots(clip, &roots)
+    }
 }
 
 /// Wall-clock cost of the last update, milliseconds.

@@ -85,7 +85,35 @@ pub struct PathSpec {
 }
 
 impl PathSpec {
-    /// A path from points alone.
+    /// The solver input for a captured motion, as a scene builds it, with the root path it comes from:
+    /// the root's ground points and facings (the frame relative offsets are measured in,
+    /// [`crate::body::path::RootPath::extract`]) and the frames where both feet are planted
+    /// ([`crate::body::contact::detect`], held stationary like a standing stretch), frame 0 at `t0`
+    /// seconds. [`PathSpec::new`] knows neither facings nor contacts, so it finds fewer stationary frames
+    /// on the same motion; use it for bare points.
+    #[must_use]
+    pub fn from_clip(
+        skeleton: &crate::body::skeleton::Skeleton,
+        clip: &crate::body::clip::Clip,
+        t0: f64,
+    ) -> (Self, crate::body::path::RootPath) {
+        use crate::body::contact::{self, ContactOptions};
+        use crate::body::path::{PathOptions, RootPath};
+        let rp = RootPath::extract(skeleton, clip, &PathOptions::default());
+        let contacts = contact::detect(skeleton, clip, &ContactOptions::default());
+        let spec = Self {
+            points: rp.points.clone(),
+            frame_time: clip.frame_time(),
+            t0,
+            facings: Some(rp.facings.clone()),
+            planted: contacts.found_feet.then(|| contacts.both()),
+            rigid: Vec::new(),
+            steps: None,
+        };
+        (spec, rp)
+    }
+
+    /// A path from points alone (no facings, no planted frames: see [`PathSpec::from_clip`]).
     #[must_use]
     pub fn new(points: Vec<DVec2>, frame_time: f64) -> Self {
         Self {
