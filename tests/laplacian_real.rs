@@ -294,7 +294,7 @@ fn a_single_pin_moves_a_clip_with_stops_without_breaking_it() {
     }
 }
 
-/// What an embedder gets from the solver's own constructors on a captured clip (CMU 18_01, shipped in
+/// What an embedder gets from the solver's own constructors on a captured clip (CMU `18_01`, shipped in
 /// `assets/mocap`) is what a scene builds, and `EditedPath::apply_to` turns a stationary stretch by the
 /// solver's rigid rotation (which `RootPath::apply` cannot know).
 #[test]
