@@ -743,11 +743,11 @@ impl DiscreteEditor {
         let held = relevant
             .iter()
             .filter_map(|c| {
-                let (a, b) = c.frames_bounds();
+                let (a, b) = c.frame_span();
                 if c.path() == k {
                     Some(b)
                 } else if c.other() == Some(k) {
-                    Some(c.other_frame_value() + (b - a))
+                    Some(c.partner_frame().unwrap_or(0) + (b - a))
                 } else {
                     None
                 }
@@ -1201,8 +1201,8 @@ impl Ctx<'_> {
             let mine = c.path() == k;
             if let Some(o) = c.other() {
                 let partner = if mine { o } else { c.path() };
-                let (a, b) = c.frames_bounds();
-                let first = if mine { c.other_frame_value() } else { a };
+                let (a, b) = c.frame_span();
+                let first = if mine { c.partner_frame().unwrap_or(0) } else { a };
                 for f in first..=first + (b - a) {
                     push_partner(partner, f, &mut v);
                 }
@@ -1429,8 +1429,8 @@ impl Ctx<'_> {
                     ..
                 } => {
                     let (a, _) = frames.bounds();
-                    let (old_a, _) = old.frames_bounds();
-                    let old_other = old.other_frame_value();
+                    let (old_a, _) = old.frame_span();
+                    let old_other = old.partner_frame().unwrap_or(0);
                     for f in frames.samples() {
                         let d = f - a;
                         // The partner keeps its frame numbers (only this character's change), so its
@@ -1498,8 +1498,8 @@ impl Ctx<'_> {
                     ..
                 } => {
                     let (a, _) = frames.bounds();
-                    let (old_a, _) = old.frames_bounds();
-                    let old_other = old.other_frame_value();
+                    let (old_a, _) = old.frame_span();
+                    let old_other = old.partner_frame().unwrap_or(0);
                     for f in frames.samples() {
                         let d = f - a;
                         let (me, partner, pf_old) = if mine {
@@ -1559,13 +1559,13 @@ impl Ctx<'_> {
                 } => {
                     // t_path(frame) = t_other(other_frame) + offset.
                     let (me, time) = if mine {
-                        let old_of = old.other_frame_value();
+                        let old_of = old.partner_frame().unwrap_or(0);
                         (
                             *frame,
                             result.paths[*other].times.get(old_of).map(|t| t + offset),
                         )
                     } else {
-                        let (old_f, _) = old.frames_bounds();
+                        let (old_f, _) = old.frame_span();
                         (
                             *other_frame,
                             result.paths[*path].times.get(old_f).map(|t| t - offset),
@@ -1609,35 +1609,6 @@ fn sub_frames(frames: &Frames, idx: &dyn Fn(usize) -> usize) -> Frames {
             frames: [idx(*a), idx(*b)],
             sample_every: 1,
         },
-    }
-}
-
-/// Bounds and partner frame of a constraint, for the evaluation's bookkeeping.
-trait ConstraintFrames {
-    fn frames_bounds(&self) -> (usize, usize);
-    fn other_frame_value(&self) -> usize;
-}
-
-impl ConstraintFrames for Constraint {
-    fn frames_bounds(&self) -> (usize, usize) {
-        match self {
-            Self::PinPosition { frames, .. }
-            | Self::PinDirection { frames, .. }
-            | Self::RelativePosition { frames, .. }
-            | Self::RelativeDirection { frames, .. }
-            | Self::PropRelative { frames, .. }
-            | Self::EndEffector { frames, .. } => frames.bounds(),
-            Self::AbsoluteTime { frame, .. } | Self::Sync { frame, .. } => (*frame, *frame),
-            Self::Duration { from, to, .. } => (*from, *to),
-        }
-    }
-    fn other_frame_value(&self) -> usize {
-        match self {
-            Self::RelativePosition { other_frame, .. }
-            | Self::RelativeDirection { other_frame, .. }
-            | Self::Sync { other_frame, .. } => *other_frame,
-            _ => 0,
-        }
     }
 }
 

@@ -416,6 +416,28 @@ impl<C> Constraint<C> {
         }
     }
 
+    /// First and last frame of the character's own that it names: a timing's bounds, an instant's frame
+    /// twice, a duration's `from` and `to`.
+    #[must_use]
+    pub fn frame_span(&self) -> (usize, usize) {
+        match self {
+            Self::AbsoluteTime { frame, .. } | Self::Sync { frame, .. } => (*frame, *frame),
+            Self::Duration { from, to, .. } => (*from, *to),
+            _ => self.frames().map_or((0, 0), Frames::bounds),
+        }
+    }
+
+    /// The partner's (first) frame of a relative or sync constraint.
+    #[must_use]
+    pub fn partner_frame(&self) -> Option<usize> {
+        match self {
+            Self::RelativePosition { other_frame, .. }
+            | Self::RelativeDirection { other_frame, .. }
+            | Self::Sync { other_frame, .. } => Some(*other_frame),
+            _ => None,
+        }
+    }
+
     /// Strength.
     #[must_use]
     pub fn strength(&self) -> &Strength {
