@@ -226,6 +226,7 @@ mod tests {
         assert!((w - DVec3::X).length() < 1e-12, "{w}");
     }
 
+    #[cfg(feature = "json")]
     #[test]
     fn load_names_the_json_path() {
         let dir = tempfile::tempdir().unwrap();
