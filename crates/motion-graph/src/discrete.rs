@@ -1202,7 +1202,11 @@ impl Ctx<'_> {
             if let Some(o) = c.other() {
                 let partner = if mine { o } else { c.path() };
                 let (a, b) = c.frame_span();
-                let first = if mine { c.partner_frame().unwrap_or(0) } else { a };
+                let first = if mine {
+                    c.partner_frame().unwrap_or(0)
+                } else {
+                    a
+                };
                 for f in first..=first + (b - a) {
                     push_partner(partner, f, &mut v);
                 }
