@@ -1,4 +1,5 @@
-//! `troupe bench laplacian` and `troupe bench table1` (the editor's bench is in `gui`).
+//! `troupe bench laplacian`, and the dispatch of `table1` (`table1.rs`), `scale` (`scale.rs`) and `editor`
+//! (`gui`).
 
 #![allow(clippy::wildcard_imports)]
 
@@ -56,6 +57,10 @@ pub(crate) fn bench(args: &BenchArgs) -> anyhow::Result<()> {
     }
     if matches!(args.kind, BenchKind::Editor) {
         return gui::bench_editor(args);
+    }
+    if matches!(args.kind, BenchKind::Scale) {
+        let clips = workspace_file("assets/clips");
+        return crate::scale::run(&clips, &args.scene, args.runs, args.out.as_ref(), args.json);
     }
     if matches!(args.kind, BenchKind::Table1) {
         let dir = demo_scene()

@@ -34,6 +34,7 @@ mod graph;
 #[cfg(feature = "editor")]
 mod gui;
 mod inspect;
+mod scale;
 mod table1;
 
 use bench::bench;
@@ -210,6 +211,10 @@ pub enum BenchKind {
     /// The paper's Table 1 on the demo scenes (`assets/scenes`): per-update discrete evaluation and
     /// Laplacian editing over each scene's scripted drag, beside the paper's figures.
     Table1,
+    /// How each stage's cost grows with the crowd: relay crowds of about 10, 78, 300 and 1 000
+    /// characters (the spiral relay's procedure), each dragged by its handle (`--scene 78` for one size;
+    /// `--runs` drag updates per size, at most the script's 24; the 1 000 crowd takes minutes).
+    Scale,
 }
 
 /// `troupe bench`.
@@ -230,7 +235,7 @@ pub struct BenchArgs {
     /// Only these scenes (e.g. `8x250`, or `relay` for table1); all when absent.
     #[arg(long)]
     pub scene: Vec<String>,
-    /// table1: also write table1.json, table1.svg and table1.txt to this directory.
+    /// table1, scale: also write the JSON, an SVG plot and the text table to this directory.
     #[arg(long)]
     pub out: Option<PathBuf>,
 }
@@ -393,7 +398,7 @@ pub fn demo_scene() -> PathBuf {
 #[must_use]
 pub fn workspace_file(relative: &str) -> PathBuf {
     let here = PathBuf::from(relative);
-    if here.is_file() {
+    if here.exists() {
         return here;
     }
     Path::new(env!("CARGO_MANIFEST_DIR"))

@@ -280,6 +280,57 @@ fn scene_errors_name_the_json_path_in_one_line() {
 }
 
 #[test]
+fn bench_scale_reports_the_rows_an_issue_asks_for_and_writes_a_plot() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = troupe(&[
+        "bench".as_ref(),
+        "scale".as_ref(),
+        "--scene".as_ref(),
+        "10".as_ref(),
+        "--runs".as_ref(),
+        "2".as_ref(),
+        "--json".as_ref(),
+        "--out".as_ref(),
+        dir.path().as_os_str(),
+    ]);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let rows: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    let rows = rows.as_array().unwrap();
+    assert_eq!(rows.len(), 1);
+    let r = &rows[0];
+    // Two relay groups of four and the two bystanders.
+    assert_eq!(r["characters"], 10);
+    assert_eq!(r["updates"], 2);
+    let frames = r["frames"].as_u64().unwrap();
+    assert!(frames > 1000, "{frames}");
+    let update = r["update_ms"].as_f64().unwrap();
+    let p95 = r["update_p95_ms"].as_f64().unwrap();
+    assert!(update > 0.0 && p95 >= update, "{update} {p95}");
+    // A whole update holds its stages.
+    let stages = r["continuous_ms"]["median"].as_f64().unwrap()
+        + r["discrete_ms"]["median"].as_f64().unwrap();
+    assert!(update >= 0.5 * stages, "{update} vs {stages}");
+    for key in ["laplacian_ms", "discrete_ms", "continuous_ms", "apply_ms"] {
+        assert!(r[key]["median"].as_f64().is_some(), "{key}: {r}");
+    }
+    assert!(r["refine_ms"].as_f64().unwrap() > 0.0);
+    if cfg!(target_os = "linux") {
+        assert!(r["peak_rss_mb"].as_f64().unwrap() > 1.0, "{r}");
+    }
+    let svg = std::fs::read_to_string(dir.path().join("scale.svg")).unwrap();
+    assert!(svg.starts_with("<svg") && svg.contains("polyline"), "{svg}");
+    let saved: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("scale.json")).unwrap())
+            .unwrap();
+    assert_eq!(saved[0]["characters"], 10);
+}
+
+#[test]
 fn bench_table1_prints_the_table_and_writes_json_and_a_plot() {
     let dir = tempfile::tempdir().unwrap();
     let out = troupe(&[

@@ -1,6 +1,7 @@
-//! Generated crowds for the editor's benchmarks: `characters` walkers 1.5 m apart, each pinned at its
-//! start, held 1.5 m to the right of the previous one at frames 40 and 100 and synchronised with it at
-//! frame 70; the first one's end pin is the drag handle.
+//! Generated crowds for the benchmarks. The editor's ([`crowd_scene`]): `characters` walkers 1.5 m
+//! apart, each pinned at its start, held 1.5 m to the right of the previous one at frames 40 and 100 and
+//! synchronised with it at frame 70; the first one's end pin is the drag handle. The scaling
+//! benchmark's ([`relay_crowd`]): the spiral relay's procedure at 10 to 1 000 characters.
 
 use std::path::{Path, PathBuf};
 
@@ -46,4 +47,20 @@ pub fn crowd_scene(
     let text = serde_json::to_string_pretty(&scene).expect("a JSON value always serialises");
     motion_core::io::write_atomic(&path, text.as_bytes())?;
     Ok(path)
+}
+
+/// Sizes of the scaling benchmark (`troupe bench scale`, criterion `scale`): relay groups of the spiral
+/// relay's procedure ([`crate::demo_scenes::relay_crowd`]) and the characters they make (4 per group and
+/// two bystanders): about 10, 78, 300 and 1 000.
+pub const SCALE_GROUPS: [usize; 4] = [2, 19, 75, 250];
+
+/// The relay crowd of `groups` groups over the clips in `clips_dir` (the project's `assets/clips`),
+/// loaded in memory: no scene file is written.
+pub fn relay_crowd(
+    clips_dir: &Path,
+    groups: usize,
+) -> Result<motion_core::scene::LoadedScene, MotionError> {
+    let scene = crate::demo_scenes::relay_crowd(clips_dir, ".", groups)?;
+    let name = format!("relay crowd of {} characters", 4 * groups + 2);
+    scene.resolve(clips_dir, &name)
 }

@@ -1184,21 +1184,48 @@ impl SpiralTurns {
 /// its box (Eq. 1, hard), so the copies form one chain that follows a drag; the first group's start is
 /// pinned hard and its first hand-over is the scripted drag's handle.
 pub fn spiral_relay(clips: &Path) -> Result<Scene, MotionError> {
-    // The chain's length along its corners, measured on a straight build (the corners' spacing does
-    // not depend on the turns), sets the spiral's outer radius.
-    let length = spiral_chain(clips, SpiralTurns::new(0.0, 11.0, 0.0), 0.0)?
-        .1
-        .s;
-    Ok(spiral_chain(clips, SpiralTurns::new(length, 11.0, 4.0), 1.0)?.0)
+    relay_crowd(clips, "../clips", 19)
 }
 
-/// Builds the spiral relay with the corners' turns from `turns` scaled by `bend` (0: straight).
+/// The spiral relay's procedure at any size: `groups` relay groups of four chained along the spiral,
+/// and the two bystanders, `4 · groups + 2` characters (19 groups are [`spiral_relay`]; 2, 75 and 250
+/// give the crowds of 10, 302 and 1 002 that `troupe bench scale` measures). The scene names its clips
+/// `clips_rel/NAME.bvh` (an absolute directory lets the scene live anywhere).
+pub fn relay_crowd(clips: &Path, clips_rel: &str, groups: usize) -> Result<Scene, MotionError> {
+    if groups == 0 {
+        return Err(err("a relay crowd needs at least one group"));
+    }
+    // The chain's length along its corners, measured on a straight build (the corners' spacing does
+    // not depend on the turns), sets the spiral's outer radius.
+    let length = spiral_chain(
+        clips,
+        clips_rel,
+        groups,
+        SpiralTurns::new(0.0, 11.0, 0.0),
+        0.0,
+    )?
+    .1
+    .s;
+    Ok(spiral_chain(
+        clips,
+        clips_rel,
+        groups,
+        SpiralTurns::new(length, 11.0, 4.0),
+        1.0,
+    )?
+    .0)
+}
+
+/// Builds `groups` relay groups along the spiral with the corners' turns from `turns` scaled by `bend`
+/// (0: straight).
 fn spiral_chain(
     clips: &Path,
+    clips_rel: &str,
+    groups_wanted: usize,
     mut turns: SpiralTurns,
     bend: f64,
 ) -> Result<(Scene, SpiralTurns), MotionError> {
-    let mut b = SceneBuilder::new(clips, "../clips");
+    let mut b = SceneBuilder::new(clips, clips_rel);
     let mut groups: Vec<Vec<usize>> = Vec::new();
     let mut start = ([0.0, 0.0], 0.0);
     // The radius at each carrier's leg, for bending it.
@@ -1210,7 +1237,7 @@ fn spiral_chain(
         radii.push((k, turns.radius(turns.s)));
         bend * a
     };
-    for g in 0..19 {
+    for g in 0..groups_wanted {
         let mut turn = |b: &SceneBuilder, k: usize, f: usize| {
             corner(&mut turns, &mut radii, k, b.root(k, f).0)
         };
@@ -1259,7 +1286,7 @@ fn spiral_chain(
     let handle = b.pin(groups[0][0], first_give, true);
     // Two bystanders at the spiral's centre.
     // The spiral's centre: the centre of curvature at its inner end (to the left of the last carrier).
-    let last = groups[18][3];
+    let last = groups[groups.len() - 1][3];
     let (p, psi) = b.root(last, b.frames(last) - 1);
     let centre = p + DQuat::from_rotation_y(psi) * DVec3::X * turns.radius(turns.s);
     let w1 = b.add(
@@ -1281,7 +1308,10 @@ fn spiral_chain(
     b.pin(w2, 0, true);
     b.script(handle, [-1.2, -0.8], 24)?;
     let scene = b.finish(
-        "spiral relay: 19 relay groups along a spiral (78 characters)",
+        &format!(
+            "spiral relay: {groups_wanted} relay groups along a spiral ({} characters)",
+            4 * groups_wanted + 2
+        ),
         false,
     )?;
     Ok((scene, turns))
