@@ -535,21 +535,36 @@ impl SceneEdit {
                 frame_at_time(frame_times(c), t),
             )
         };
-        let arms: Vec<Option<[crate::body::ik::Chain; 2]>> = scene
-            .characters
-            .iter()
-            .map(|c| crate::body::ik::arm_chains(&c.skeleton))
-            .collect();
+        // Arms of the characters whose hands are asked for (found once each, on demand: a crowd's
+        // character needs its own carriers', not everyone's).
+        let arms: Vec<std::cell::OnceCell<Option<[crate::body::ik::Chain; 2]>>> =
+            vec![std::cell::OnceCell::new(); scene.characters.len()];
         let hands_at = |c: usize, t: f64| -> Option<[glam::DVec3; 2]> {
-            let [l, r] = arms[c]?;
-            let u = frame_at_time(frame_times(c), t);
             let sk = &scene.characters[c].skeleton;
+            let [l, r] = (*arms[c].get_or_init(|| crate::body::ik::arm_chains(sk)))?;
+            let u = frame_at_time(frame_times(c), t);
             Some([l.end, r.end].map(|j| joint_world_at(sk, &clips[c], j, u).translation))
         };
+        // The motion of the props this character's effectors target, and no other: building every
+        // prop's motion for every character made a crowd's refinement quadratic.
+        let targeted: std::collections::BTreeSet<&str> = scene
+            .scene
+            .constraints
+            .iter()
+            .filter_map(|c| match c {
+                scene::Constraint::EndEffector {
+                    character,
+                    target: scene::EffectorTarget::Prop { prop, .. },
+                    ..
+                } if *character == me.name => Some(prop.as_str()),
+                _ => None,
+            })
+            .collect();
         let props: Vec<crate::scene::props::PropMotion> = scene
             .scene
             .props
             .iter()
+            .filter(|p| targeted.contains(p.name.as_str()))
             .map(|p| crate::scene::props::PropMotion::new(p, scene, &root_at, &hands_at))
             .collect();
         let own_last = me.clip.frame_count().saturating_sub(1);
