@@ -66,6 +66,12 @@ pub struct Row {
     pub apply_ms: Spread,
     /// Updates that applied a discrete change.
     pub changes: usize,
+    /// Candidates evaluated per update (median): those locality and the energy gate left.
+    pub evaluated: usize,
+    /// Candidates whose scores were reused per update (median): their characters' inputs did not change.
+    pub reused: usize,
+    /// Candidates skipped per update (median) because their characters were too little deformed.
+    pub gated: usize,
     /// Full-body refinement of every character, ms (once).
     pub refine_ms: f64,
     /// Peak resident memory of the process after this size, MB (`None` where it cannot be read).
@@ -133,6 +139,7 @@ pub fn measure(clips: &Path, groups: usize, updates: usize) -> anyhow::Result<Ro
     let (mut update, mut continuous, mut discrete, mut apply) =
         (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     let mut changes = 0;
+    let (mut evaluated, mut reused, mut gated) = (Vec::new(), Vec::new(), Vec::new());
     for k in 0..updates {
         let t = Instant::now();
         ed.set_target(index, targets[k % targets.len()])?;
@@ -143,7 +150,14 @@ pub fn measure(clips: &Path, groups: usize, updates: usize) -> anyhow::Result<Ro
         discrete.push(r.discrete_ms);
         apply.push(r.continuous_ms);
         changes += usize::from(r.change.is_some());
+        evaluated.push(r.evaluated);
+        reused.push(r.reused);
+        gated.push(r.gated);
     }
+    let median_count = |v: &mut Vec<usize>| {
+        v.sort_unstable();
+        v.get(v.len() / 2).copied().unwrap_or(0)
+    };
     let update_spread = spread(&update);
     Ok(Row {
         characters: loaded.characters.len(),
@@ -159,6 +173,9 @@ pub fn measure(clips: &Path, groups: usize, updates: usize) -> anyhow::Result<Ro
         discrete_ms: spread(&discrete),
         apply_ms: spread(&apply),
         changes,
+        evaluated: median_count(&mut evaluated),
+        reused: median_count(&mut reused),
+        gated: median_count(&mut gated),
         refine_ms,
         peak_rss_mb: peak_rss_mb(),
     })
