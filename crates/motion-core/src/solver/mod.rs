@@ -5,6 +5,7 @@
 
 pub mod constraints;
 pub mod edit;
+mod envelope;
 pub mod laplacian;
 pub mod solve_format;
 pub mod sparse;

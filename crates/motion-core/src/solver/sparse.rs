@@ -8,8 +8,9 @@
 //!   factored matrix and its certificate `Σ c_j h_j` checked at each solve, so consistent redundancy is
 //!   met exactly and a conflict is reported with exactly the rows that contradict each other;
 //! - hard rows are equilibrated and enter a quasi-definite block `−δ I` ([`QUASI_DEFINITE`]), factored
-//!   stably by faer's sparse `LDLᵀ` (AMD ordering, supernodal when it pays, dynamic regularisation told
-//!   the expected pivot signs);
+//!   stably by an `LDLᵀ` with dynamic regularisation told the expected pivot signs: an envelope
+//!   factorisation in frame order where the system is banded (one path, [`crate::solver::envelope`]),
+//!   faer's sparse `LDLᵀ` (AMD ordering, supernodal when it pays) otherwise;
 //! - heavy soft rows ([`HEAVY_ROW`]) stay out of `MᵀM`, in the augmented block;
 //! - freedoms no row fixes are resolved by a small gauge term ([`GAUGE_WEIGHT`]; least deformation
 //!   with the caller's rows), not by a Tikhonov term on `x`;
@@ -34,6 +35,8 @@ use faer::sparse::linalg::cholesky::{
 };
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
 use faer::{Conj, MatMut, Par, Side, Spec};
+
+use crate::solver::envelope::Envelope;
 
 /// Rows of a sparse matrix, stored row by row (CSR).
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -398,11 +401,9 @@ pub(crate) struct Kkt {
     mt_src: Vec<u32>,
     mt_val: Vec<f64>,
     pattern: SymbolicSparseColMat<usize>,
-    symbolic: SymbolicCholesky<usize>,
+    backend: Backend,
     signs: Vec<i8>,
-    factor: Vec<f64>,
     values: Vec<f64>,
-    scratch: std::sync::Mutex<MemBuffer>,
     gauge_eps: f64,
     mean: f64,
     condition: f64,
@@ -417,9 +418,54 @@ impl std::fmt::Debug for Kkt {
             .field("heavy", &self.heavy)
             .field("dependent", &self.rank.dependent.len())
             .field("nnz", &self.values.len())
-            .field("factor_nnz", &self.factor.len())
+            .field("factor_nnz", &self.backend.len())
             .field("condition", &self.condition)
             .finish_non_exhaustive()
+    }
+}
+
+/// How a [`Kkt`] factors: the envelope `LDLᵀ` where the system is banded in its natural order (one
+/// path, [`crate::solver::envelope`]), faer's sparse `LDLᵀ` with AMD ordering otherwise.
+enum Backend {
+    Envelope(Envelope),
+    General {
+        symbolic: Box<SymbolicCholesky<usize>>,
+        factor: Vec<f64>,
+        scratch: std::sync::Mutex<MemBuffer>,
+    },
+}
+
+impl Backend {
+    /// faer's symbolic analysis of the upper-triangle pattern.
+    fn general(size: usize, col_ptr: &[usize], row_idx: &[usize]) -> Result<Self, KktError> {
+        let pattern =
+            SymbolicSparseColMat::new_checked(size, size, col_ptr.to_vec(), None, row_idx.to_vec());
+        let symbolic = factorize_symbolic_cholesky(
+            pattern.as_ref(),
+            Side::Upper,
+            SymmetricOrdering::Amd,
+            CholeskySymbolicParams::default(),
+        )
+        .map_err(|e| KktError::Factorisation(format!("{e:?}")))?;
+        let factor = vec![0.0; symbolic.len_val()];
+        let scratch = MemBuffer::try_new(StackReq::any_of(&[
+            symbolic.factorize_numeric_ldlt_scratch::<f64>(Par::Seq, Spec::default()),
+            symbolic.solve_in_place_scratch::<f64>(1, Par::Seq),
+        ]))
+        .map_err(|e| KktError::Factorisation(format!("{e:?}")))?;
+        Ok(Self::General {
+            symbolic: Box::new(symbolic),
+            factor,
+            scratch: std::sync::Mutex::new(scratch),
+        })
+    }
+
+    /// Stored factor entries.
+    fn len(&self) -> usize {
+        match self {
+            Self::Envelope(e) => e.len(),
+            Self::General { factor, .. } => factor.len(),
+        }
     }
 }
 
@@ -649,20 +695,11 @@ impl Kkt {
             }
         }
         let mt_val = vec![0.0; mt_ptr[n]];
+        let backend = match Envelope::analyse(size, n, &col_ptr, &row_idx) {
+            Some(envelope) => Backend::Envelope(envelope),
+            None => Backend::general(size, &col_ptr, &row_idx)?,
+        };
         let pattern = SymbolicSparseColMat::new_checked(size, size, col_ptr.clone(), None, row_idx);
-        let symbolic = factorize_symbolic_cholesky(
-            pattern.as_ref(),
-            Side::Upper,
-            SymmetricOrdering::Amd,
-            CholeskySymbolicParams::default(),
-        )
-        .map_err(|e| KktError::Factorisation(format!("{e:?}")))?;
-        let factor = vec![0.0; symbolic.len_val()];
-        let scratch = MemBuffer::try_new(StackReq::any_of(&[
-            symbolic.factorize_numeric_ldlt_scratch::<f64>(Par::Seq, Spec::default()),
-            symbolic.solve_in_place_scratch::<f64>(1, Par::Seq),
-        ]))
-        .map_err(|e| KktError::Factorisation(format!("{e:?}")))?;
         let mut signs = vec![1i8; size];
         signs[n..].iter_mut().for_each(|s| *s = -1);
         let mut kkt = Self {
@@ -688,11 +725,9 @@ impl Kkt {
             mt_src,
             mt_val,
             pattern,
-            symbolic,
+            backend,
             signs,
-            factor,
             values: vec![0.0; nnz],
-            scratch: std::sync::Mutex::new(scratch),
             gauge_eps: 0.0,
             mean: 1.0,
             condition: f64::INFINITY,
@@ -895,28 +930,39 @@ impl Kkt {
     }
 
     fn factor_numeric(&mut self, mean: f64) -> Result<(), KktError> {
-        let mat = SparseColMatRef::new(self.pattern.as_ref(), &self.values);
-        let regularization = LdltRegularization {
-            dynamic_regularization_signs: Some(&self.signs),
-            dynamic_regularization_delta: 1e-8 * mean,
-            dynamic_regularization_epsilon: 1e-13 * mean,
-        };
-        let mut scratch = self
-            .scratch
-            .lock()
-            .unwrap_or_else(std::sync::PoisonError::into_inner);
-        self.symbolic
-            .factorize_numeric_ldlt(
-                &mut self.factor,
-                mat,
-                Side::Upper,
-                regularization,
-                Par::Seq,
-                MemStack::new(&mut scratch),
-                Spec::default(),
-            )
-            .map(|_| ())
-            .map_err(|e| KktError::Factorisation(format!("{e:?}")))
+        let (delta, epsilon) = (1e-8 * mean, 1e-13 * mean);
+        match &mut self.backend {
+            Backend::Envelope(envelope) => envelope
+                .factor(&self.values, &self.signs, delta, epsilon)
+                .map_err(KktError::Factorisation),
+            Backend::General {
+                symbolic,
+                factor,
+                scratch,
+            } => {
+                let mat = SparseColMatRef::new(self.pattern.as_ref(), &self.values);
+                let regularization = LdltRegularization {
+                    dynamic_regularization_signs: Some(&self.signs),
+                    dynamic_regularization_delta: delta,
+                    dynamic_regularization_epsilon: epsilon,
+                };
+                let scratch = scratch
+                    .get_mut()
+                    .unwrap_or_else(std::sync::PoisonError::into_inner);
+                symbolic
+                    .factorize_numeric_ldlt(
+                        factor,
+                        mat,
+                        Side::Upper,
+                        regularization,
+                        Par::Seq,
+                        MemStack::new(scratch),
+                        Spec::default(),
+                    )
+                    .map(|_| ())
+                    .map_err(|e| KktError::Factorisation(format!("{e:?}")))
+            }
+        }
     }
 
     /// 1-norm condition estimate of the last factorisation (of the equilibrated, gauge-regularised
@@ -927,18 +973,26 @@ impl Kkt {
     }
 
     pub(crate) fn solve_raw(&self, rhs: &mut [f64]) {
-        let n = rhs.len();
-        let mat = MatMut::from_column_major_slice_mut(rhs, n, 1);
-        let mut scratch = self
-            .scratch
-            .lock()
-            .unwrap_or_else(std::sync::PoisonError::into_inner);
-        LdltRef::new(&self.symbolic, &self.factor).solve_in_place_with_conj(
-            Conj::No,
-            mat,
-            Par::Seq,
-            MemStack::new(&mut scratch),
-        );
+        match &self.backend {
+            Backend::Envelope(envelope) => envelope.solve_in_place(rhs),
+            Backend::General {
+                symbolic,
+                factor,
+                scratch,
+            } => {
+                let n = rhs.len();
+                let mat = MatMut::from_column_major_slice_mut(rhs, n, 1);
+                let mut scratch = scratch
+                    .lock()
+                    .unwrap_or_else(std::sync::PoisonError::into_inner);
+                LdltRef::new(symbolic, factor).solve_in_place_with_conj(
+                    Conj::No,
+                    mat,
+                    Par::Seq,
+                    MemStack::new(&mut scratch),
+                );
+            }
+        }
     }
 
     /// Estimate of `‖A‖₁ ‖A⁻¹‖₁`: the first step of Hager's method, `‖A⁻¹ x‖₁` for `x = 1/size` (one
