@@ -469,7 +469,9 @@ impl Backend {
     }
 }
 
-/// Pattern builder: upper-triangle entries `(row ≤ col)` column by column.
+/// Pattern builder: upper-triangle entries `(row ≤ col)` column by column. Every [`PatternBuilder::add`]
+/// gets the position its entry takes in the finished pattern (duplicates share one), so the scatter
+/// maps need no search.
 struct PatternBuilder {
     count: Vec<usize>,
     pairs: Vec<(u32, u32)>,
@@ -488,35 +490,48 @@ impl PatternBuilder {
         self.count[c + 1] += 1;
         self.pairs.push((c as u32, r as u32));
     }
-    /// Column pointers and sorted, deduplicated row indices.
-    fn finish(self) -> (Vec<usize>, Vec<usize>) {
+    /// Column pointers, sorted and deduplicated row indices, and per added entry (in the order of the
+    /// `add` calls) its position in the row indices.
+    #[allow(clippy::cast_possible_truncation)] // entry counts are checked against u32 by the caller
+    fn finish(self) -> (Vec<usize>, Vec<usize>, Vec<u32>) {
         let size = self.count.len() - 1;
         let mut start = self.count;
         for c in 0..size {
             start[c + 1] += start[c];
         }
-        let mut raw = vec![0usize; start[size]];
+        // Bucket the entries by column, each with the index of its `add` call.
+        let mut raw = vec![(0u32, 0u32); start[size]];
         let mut fill = start.clone();
-        for (c, r) in self.pairs {
+        for (id, &(c, r)) in self.pairs.iter().enumerate() {
             let c = c as usize;
-            raw[fill[c]] = r as usize;
+            raw[fill[c]] = (r, id as u32);
             fill[c] += 1;
         }
         let mut col_ptr = vec![0usize; size + 1];
         let mut row_idx = Vec::with_capacity(raw.len());
+        let mut slot_of_pair = vec![0u32; self.pairs.len()];
+        // Per row: the column it was last seen in, and its position there.
+        let mut seen = vec![u32::MAX; size];
+        let mut position = vec![0u32; size];
         for c in 0..size {
-            let column = &mut raw[start[c]..start[c + 1]];
-            column.sort_unstable();
-            let mut last = usize::MAX;
-            for &r in column.iter() {
-                if r != last {
-                    row_idx.push(r);
-                    last = r;
+            let column = &raw[start[c]..start[c + 1]];
+            let begin = row_idx.len();
+            for &(r, _) in column {
+                if seen[r as usize] != c as u32 {
+                    seen[r as usize] = c as u32;
+                    row_idx.push(r as usize);
                 }
+            }
+            row_idx[begin..].sort_unstable();
+            for (k, &r) in row_idx[begin..].iter().enumerate() {
+                position[r] = (begin + k) as u32;
+            }
+            for &(r, id) in column {
+                slot_of_pair[id as usize] = position[r as usize];
             }
             col_ptr[c + 1] = row_idx.len();
         }
-        (col_ptr, row_idx)
+        (col_ptr, row_idx, slot_of_pair)
     }
 }
 
@@ -621,26 +636,32 @@ impl Kkt {
         for j in 0..size {
             pb.add(j, j);
         }
-        let (col_ptr, row_idx) = pb.finish();
-        let slot_of = |r: usize, c: usize| -> usize {
-            let (r, c) = if r <= c { (r, c) } else { (c, r) };
-            let (a, b) = (col_ptr[c], col_ptr[c + 1]);
-            a + row_idx[a..b]
-                .binary_search(&r)
-                .unwrap_or_else(|_| unreachable!("pattern holds every entry"))
+        if u32::try_from(pb.pairs.len()).is_err() {
+            return Err(KktError::Factorisation(format!(
+                "{} matrix entries are more than this solver indexes",
+                pb.pairs.len()
+            )));
+        }
+        let (col_ptr, row_idx, slot_of_pair) = pb.finish();
+        // The entries in the order they were added above.
+        let mut next_slot = slot_of_pair.into_iter();
+        let mut slot = || {
+            next_slot
+                .next()
+                .unwrap_or_else(|| unreachable!("one slot per added entry"))
         };
-        let mut scatter_soft = Vec::new();
+        let mut scatter_soft = Vec::with_capacity(light_pairs);
         let mut scatter_heavy = Vec::new();
-        for (r, slot) in slots.iter().enumerate() {
+        for (r, kind) in slots.iter().enumerate() {
             let start = soft.ptr[r];
             let (c, _) = soft.row(r);
-            match slot {
+            match kind {
                 Slot::Light => {
                     for (ia, &a) in c.iter().enumerate() {
                         for (ib, &b) in c.iter().enumerate() {
                             if a <= b {
                                 scatter_soft.push((
-                                    slot_of(a, b) as u32,
+                                    slot(),
                                     (start + ia) as u32,
                                     (start + ib) as u32,
                                 ));
@@ -649,24 +670,16 @@ impl Kkt {
                     }
                 }
                 Slot::Heavy(q) => {
-                    for (ia, &a) in c.iter().enumerate() {
-                        scatter_heavy.push((slot_of(a, n + m + q), start + ia, *q));
+                    for ia in 0..c.len() {
+                        scatter_heavy.push((slot() as usize, start + ia, *q));
                     }
                 }
             }
         }
-        let scatter_gauge = gauge_pairs
-            .iter()
-            .map(|&(a, b, v)| (slot_of(a, b) as u32, v))
-            .collect();
-        let mut scatter_hard = Vec::with_capacity(hard.col.len());
-        for i in 0..m {
-            for &col in hard.row(i).0 {
-                scatter_hard.push(slot_of(col, n + i));
-            }
-        }
-        let diag = (0..n).map(|j| slot_of(j, j)).collect();
-        let multiplier_diag = (n..size).map(|j| slot_of(j, j)).collect();
+        let scatter_gauge = gauge_pairs.iter().map(|&(_, _, v)| (slot(), v)).collect();
+        let scatter_hard: Vec<usize> = (0..hard.col.len()).map(|_| slot() as usize).collect();
+        let diag = (0..n).map(|_| slot() as usize).collect();
+        let multiplier_diag = (n..size).map(|_| slot() as usize).collect();
         let nnz = row_idx.len();
         // Transpose of the light soft rows.
         let mut mt_ptr = vec![0usize; n + 1];
