@@ -115,6 +115,15 @@ fn bench(c: &mut Criterion) {
         // Each iteration follows a new drag step (untimed: that is the continuous solve), alternating
         // between two neighbouring targets so that every update sees changed constraints.
         let targets = [scene.drag_targets[half], scene.drag_targets[half - 1]];
+        scene
+            .editor
+            .set_target(scene.drag_constraint, targets[0])
+            .expect("drag step solves");
+        let (timed, _) = scene.editor.propose();
+        eprintln!(
+            "{characters}×{frames}, one timed update: {} evaluated, {} reused, {} skipped as too little deformed",
+            timed.evaluated, timed.reused, timed.gated
+        );
         let mut flip = 0usize;
         group.bench_function(
             troupe::bench_id(&format!("evaluate_{characters}x{frames}")),
