@@ -13,12 +13,22 @@
 //! sign disagrees with the expected one are regularised exactly as faer's dynamic regularisation does),
 //! and the caller ([`crate::solver::sparse`]) refines every solve against the exact system either way.
 //! [`Envelope::analyse`] declines systems whose envelope is wide (several paths linked by relative
-//! constraints far apart in frame order): those keep the general solver.
+//! constraints far apart in frame order) and large ones (a scene's, factored once per drag): those keep
+//! the general solver.
 
 /// Average envelope width (entries per row, diagonal included) up to which the envelope factorisation
 /// is used. A single path's shape rows give widths of 3–12 (interleaved `x, y`, widened stencils over
 /// stationary stretches); a row linking two paths far apart in the ordering makes it hundreds.
 pub(crate) const MAX_MEAN_WIDTH: usize = 24;
+
+/// Largest system (unknowns and multipliers) factored by envelope. Above it the one-off cost of AMD and
+/// the symbolic analysis is small against the solves a factorisation serves (a scene's drag reuses one
+/// for every update), and rows linking paths far apart in frame order can keep the mean width under
+/// [`MAX_MEAN_WIDTH`] while costing more than AMD's fill in every solve: without this limit the
+/// whole-scene drags of `troupe bench table1` ran 1.3–1.8× slower (relay 1.9–2.6 → 3.4–3.5 ms, stacking
+/// 2.9–4.5 → 5.6–6.1 ms per update); with it they use AMD as before. The discrete evaluation's
+/// subsampled single-path systems have about a hundred (80–180 on the stacking scene).
+pub(crate) const MAX_SIZE: usize = 400;
 
 /// An envelope factorisation of a symmetric matrix given by its upper triangle (CSC), in the order
 /// chosen by [`Envelope::analyse`].
@@ -39,14 +49,17 @@ pub(crate) struct Envelope {
 impl Envelope {
     /// The envelope of the matrix with upper-triangle pattern `col_ptr`, `row_idx` (`size` columns,
     /// rows sorted within a column) in the order "unknowns `0..n` as they are, every other index (a
-    /// multiplier) right after the last unknown it touches"; `None` when the mean row width exceeds
-    /// [`MAX_MEAN_WIDTH`].
+    /// multiplier) right after the last unknown it touches"; `None` when the system is larger than
+    /// [`MAX_SIZE`] or its mean row width exceeds [`MAX_MEAN_WIDTH`].
     pub(crate) fn analyse(
         size: usize,
         n: usize,
         col_ptr: &[usize],
         row_idx: &[usize],
     ) -> Option<Self> {
+        if size > MAX_SIZE {
+            return None;
+        }
         // Position key of every index: an unknown at its own column, a multiplier after the last
         // unknown it touches (ties broken by index, so the order is deterministic).
         let mut last_unknown = vec![0usize; size];
@@ -250,5 +263,26 @@ mod tests {
         }
         let (cp, ri, _) = upper(&a);
         assert!(Envelope::analyse(size, size, &cp, &ri).is_none());
+    }
+
+    #[test]
+    fn declines_a_large_system() {
+        // A tridiagonal matrix: width 2 everywhere, accepted up to the size limit and not beyond.
+        let tridiagonal = |size: usize| {
+            let mut col_ptr = vec![0];
+            let mut rows = Vec::new();
+            for c in 0..size {
+                if c > 0 {
+                    rows.push(c - 1);
+                }
+                rows.push(c);
+                col_ptr.push(rows.len());
+            }
+            (col_ptr, rows)
+        };
+        let (cp, ri) = tridiagonal(MAX_SIZE);
+        assert!(Envelope::analyse(MAX_SIZE, MAX_SIZE, &cp, &ri).is_some());
+        let (cp, ri) = tridiagonal(MAX_SIZE + 1);
+        assert!(Envelope::analyse(MAX_SIZE + 1, MAX_SIZE + 1, &cp, &ri).is_none());
     }
 }
