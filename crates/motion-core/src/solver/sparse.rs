@@ -9,8 +9,9 @@
 //!   met exactly and a conflict is reported with exactly the rows that contradict each other;
 //! - hard rows are equilibrated and enter a quasi-definite block `−δ I` ([`QUASI_DEFINITE`]), factored
 //!   stably by an `LDLᵀ` with dynamic regularisation told the expected pivot signs: an envelope
-//!   factorisation in frame order where the system is banded (one path, [`crate::solver::envelope`]),
-//!   faer's sparse `LDLᵀ` (AMD ordering, supernodal when it pays) otherwise;
+//!   factorisation in frame order where the system is small and banded (one path; the private
+//!   `solver::envelope` module), faer's sparse `LDLᵀ` (AMD ordering, supernodal when it pays)
+//!   otherwise;
 //! - heavy soft rows ([`HEAVY_ROW`]) stay out of `MᵀM`, in the augmented block;
 //! - freedoms no row fixes are resolved by a small gauge term ([`GAUGE_WEIGHT`]; least deformation
 //!   with the caller's rows), not by a Tikhonov term on `x`;
