@@ -340,6 +340,16 @@ pub fn run(
     out: Option<&PathBuf>,
     json: bool,
 ) -> anyhow::Result<()> {
+    let sizes: Vec<String> = troupe_content::crowd::SCALE_GROUPS
+        .iter()
+        .map(|g| (4 * g + 2).to_string())
+        .collect();
+    if let Some(unknown) = only.iter().find(|o| !sizes.contains(o)) {
+        anyhow::bail!(
+            "no relay crowd of {unknown} characters: `--scene` takes {}",
+            sizes.join(", ")
+        );
+    }
     motion_core::solver::sparse::use_one_thread();
     let mut rows = Vec::new();
     for groups in troupe_content::crowd::SCALE_GROUPS {

@@ -368,6 +368,17 @@ pub fn plot(rows: &[Row]) -> String {
 /// Runs the bench on the demo scenes in `dir` (those named in `only`, all when empty) and writes
 /// `table1.json` and `table1.svg` to `out` when given.
 pub fn run(dir: &Path, only: &[String], out: Option<&PathBuf>, json: bool) -> anyhow::Result<()> {
+    let names: Vec<&str> = SCENES
+        .iter()
+        .chain(&troupe_content::demo_scenes::MOCAP_SCENES)
+        .copied()
+        .collect();
+    if let Some(unknown) = only.iter().find(|o| !names.contains(&o.as_str())) {
+        anyhow::bail!(
+            "no Table 1 scene named {unknown:?}: `--scene` takes {}",
+            names.join(", ")
+        );
+    }
     motion_core::solver::sparse::use_one_thread();
     let mut rows = Vec::new();
     for name in SCENES

@@ -331,6 +331,20 @@ fn bench_scale_reports_the_rows_an_issue_asks_for_and_writes_a_plot() {
 }
 
 #[test]
+fn a_bench_scene_that_does_not_exist_is_an_error_naming_those_that_do() {
+    let line = one_line_error(&troupe_str(&["bench", "scale", "--scene", "1000"]));
+    assert!(
+        line.contains("no relay crowd of 1000 characters") && line.contains("10, 78, 302, 1002"),
+        "{line}"
+    );
+    let line = one_line_error(&troupe_str(&["bench", "table1", "--scene", "highfive"]));
+    assert!(
+        line.contains("\"highfive\"") && line.contains("high-five") && line.contains("mocap-relay"),
+        "{line}"
+    );
+}
+
+#[test]
 fn bench_table1_prints_the_table_and_writes_json_and_a_plot() {
     let dir = tempfile::tempdir().unwrap();
     let out = troupe(&[
