@@ -381,10 +381,7 @@ pub fn run(dir: &Path, only: &[String], out: Option<&PathBuf>, json: bool) -> an
     }
     motion_core::solver::sparse::use_one_thread();
     let mut rows = Vec::new();
-    for name in SCENES
-        .iter()
-        .chain(&troupe_content::demo_scenes::MOCAP_SCENES)
-    {
+    for name in names {
         if !only.is_empty() && !only.iter().any(|o| o == name) {
             continue;
         }

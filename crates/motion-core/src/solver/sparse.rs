@@ -425,8 +425,8 @@ impl std::fmt::Debug for Kkt {
     }
 }
 
-/// How a [`Kkt`] factors: the envelope `LDLᵀ` where the system is banded in its natural order (one
-/// path, [`crate::solver::envelope`]), faer's sparse `LDLᵀ` with AMD ordering otherwise.
+/// How a [`Kkt`] factors: the envelope `LDLᵀ` where the system is small and banded in its natural
+/// order (one path, [`crate::solver::envelope`]), faer's sparse `LDLᵀ` with AMD ordering otherwise.
 enum Backend {
     Envelope(Envelope),
     General {
@@ -438,9 +438,7 @@ enum Backend {
 
 impl Backend {
     /// faer's symbolic analysis of the upper-triangle pattern.
-    fn general(size: usize, col_ptr: &[usize], row_idx: &[usize]) -> Result<Self, KktError> {
-        let pattern =
-            SymbolicSparseColMat::new_checked(size, size, col_ptr.to_vec(), None, row_idx.to_vec());
+    fn general(pattern: &SymbolicSparseColMat<usize>) -> Result<Self, KktError> {
         let symbolic = factorize_symbolic_cholesky(
             pattern.as_ref(),
             Side::Upper,
@@ -709,11 +707,12 @@ impl Kkt {
             }
         }
         let mt_val = vec![0.0; mt_ptr[n]];
-        let backend = match Envelope::analyse(size, n, &col_ptr, &row_idx) {
-            Some(envelope) => Backend::Envelope(envelope),
-            None => Backend::general(size, &col_ptr, &row_idx)?,
-        };
+        let envelope = Envelope::analyse(size, n, &col_ptr, &row_idx);
         let pattern = SymbolicSparseColMat::new_checked(size, size, col_ptr.clone(), None, row_idx);
+        let backend = match envelope {
+            Some(envelope) => Backend::Envelope(envelope),
+            None => Backend::general(&pattern)?,
+        };
         let mut signs = vec![1i8; size];
         signs[n..].iter_mut().for_each(|s| *s = -1);
         let mut kkt = Self {
