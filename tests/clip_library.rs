@@ -258,6 +258,28 @@ fn a_jump_leaves_the_ground_and_a_carry_keeps_the_box_steady() {
         println!("jump: {foot} {y:.3} m up at mid-flight");
         assert!(y > 0.2, "{foot} only {y} m up");
     }
+    // The vault's hands are where the annotation says at the plant, 0.8-0.9 m up (a crouching back),
+    // and its feet clear a metre at the top of the flight, over the back.
+    let (_, skel, clip, notes) = all.iter().find(|c| c.0 == "vault").unwrap();
+    let plant = notes.event("plant").unwrap();
+    for (hand, at) in &plant.joints {
+        println!("vault: {hand} at {at:?} at the plant");
+        assert!((0.7..0.95).contains(&at[1]), "{hand} at {} m", at[1]);
+    }
+    let (takeoff, land) = (
+        notes.event("takeoff").unwrap().frame,
+        notes.event("land").unwrap().frame,
+    );
+    let top = (takeoff..land)
+        .map(|f| {
+            ["LeftToe", "RightToe"]
+                .map(|toe| world_at(skel, clip, f, toe).y)
+                .into_iter()
+                .fold(f64::INFINITY, f64::min)
+        })
+        .fold(0.0, f64::max);
+    println!("vault: both toes up to {top:.3} m");
+    assert!(top > 1.0, "the vault's toes rise only {top} m");
     let (_, skel, clip, _) = all.iter().find(|c| c.0 == "carry").unwrap();
     let frames = root_frames(skel, clip);
     let mut spread = 0.0f64;

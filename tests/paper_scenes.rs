@@ -524,8 +524,9 @@ fn the_sitter_sits_on_the_carried_chair_in_the_written_files() {
     );
 }
 
-/// Issue 19: the adventure's point — the pushes land on the chest, and the jumper and the duck-walker
-/// do not run into each other — read from the written files after the drag.
+/// Issue 19: the adventure's point — the pushes land on the chest, and the vaulter jumps over the
+/// duck-walker, hands on its back, without touching it otherwise — read from the written files after
+/// the drag.
 #[test]
 fn the_adventure_pushes_land_on_the_chest_in_the_written_files() {
     let (loaded, edit, _) = replay(&scenes_dir().join("adventure.json"));
@@ -567,31 +568,151 @@ fn the_adventure_pushes_land_on_the_chest_in_the_written_files() {
         println!("{character} {joint} on {other}'s {other_joint} at {t:.2} s: {d:.3} m");
         assert!(
             d < 0.06,
-            "{character}'s {joint} is {d} m from {other}'s chest"
+            "{character}'s {joint} is {d} m from {other}'s {other_joint}"
         );
         pushes += 1;
     }
-    assert_eq!(pushes, 4, "two pushes, both hands");
-    // The jumper leaps across the duck-walker's way ahead of it and the two never touch: the nearest
-    // joints of the two stay apart over the whole written scene.
+    assert_eq!(pushes, 6, "two pushes and a vault, both hands each");
     let (j, d) = (
-        loaded.character_index("jump1").unwrap(),
+        loaded.character_index("vault1").unwrap(),
         loaded.character_index("duck1").unwrap(),
     );
+    // Over: the vaulter's pelvis crosses the duck-walker's middle (the vertical plane through its spine
+    // along its heading), and every joint of the vaulter's legs that passes above the duck-walker's
+    // body (within 0.15 m of that plane, from behind its hips to ahead of its head) is higher than
+    // every joint of the duck-walker's trunk.
+    let name = |k: usize, n: &str| w.skeletons[k].find(n).unwrap();
+    let legs: Vec<usize> = w.skeletons[j]
+        .names()
+        .iter()
+        .enumerate()
+        .filter(|(_, n)| {
+            ["UpLeg", "Leg", "Foot", "Toe"]
+                .iter()
+                .any(|s| n.ends_with(s))
+        })
+        .map(|(i, _)| i)
+        .collect();
     let (mut pj, mut pd) = (Vec::new(), Vec::new());
-    let mut nearest = f64::INFINITY;
-    for f in 0..w.clips[j].frame_count() {
+    let (mut sides, mut over, mut margin) = (Vec::new(), 0, f64::INFINITY);
+    for f in 0..w.clips[j].frame_count().min(w.clips[d].frame_count()) {
         w.clips[j].world_positions(&w.skeletons[j], f, &mut pj);
         w.clips[d].world_positions(&w.skeletons[d], f, &mut pd);
-        for a in &pj {
-            for b in &pd {
-                nearest = nearest.min(a.distance(*b));
+        let spine = pd[name(d, "Spine")];
+        let mut ahead = pd[name(d, "Chest")] - pd[name(d, "Hips")];
+        ahead.y = 0.0;
+        let ahead = ahead.normalize();
+        let left = glam::DVec3::new(ahead.z, 0.0, -ahead.x);
+        sides.push((pj[name(j, "Hips")] - spine).dot(left));
+        let top = ["Hips", "Spine", "Chest", "Neck", "Head"]
+            .iter()
+            .map(|n| pd[name(d, n)].y)
+            .fold(f64::NEG_INFINITY, f64::max);
+        let head = (pd[name(d, "Head")] - spine).dot(ahead);
+        for &i in &legs {
+            let r = pj[i] - spine;
+            if r.dot(left).abs() < 0.15 && (-0.35..head + 0.15).contains(&r.dot(ahead)) {
+                over += 1;
+                margin = margin.min(pj[i].y - top);
             }
         }
     }
-    println!("jumper and duck-walker: nearest joints {nearest:.3} m apart");
-    assert!(
-        nearest > 0.15,
-        "the jumper and the duck-walker come {nearest} m close"
+    let crossed = sides.windows(2).any(|s| s[0].signum() != s[1].signum());
+    println!(
+        "vault: the pelvis crosses the duck-walker's middle: {crossed}; {over} leg joint positions above its body, the lowest {margin:.3} m above its highest trunk joint"
     );
+    assert!(crossed, "the vaulter does not cross the duck-walker's way");
+    assert!(
+        over > 0,
+        "the vaulter's legs never pass above the duck-walker"
+    );
+    assert!(
+        margin > 0.0,
+        "a leg of the vaulter passes {margin} m below the top of the duck-walker's trunk"
+    );
+    // Clear: the two bodies as capsules round their bones (the radii of the editor's figure) never
+    // meet, the vaulter's arms apart (its hands are on the back at the plant).
+    let gap = nearest_gap(&w, j, d, &["ForeArm", "Hand"]);
+    println!("vaulter and duck-walker: smallest gap between their bodies {gap:.3} m");
+    assert!(
+        gap > 0.02,
+        "the vaulter comes within {gap} m of the duck-walker"
+    );
+}
+
+/// Radius of the capsule round the bone ending at joint `name` (the editor's figure, 1.75 m tall).
+fn bone_radius(name: &str) -> f64 {
+    const PARTS: [(&str, f64); 8] = [
+        ("UpLeg", 0.085),
+        ("Leg", 0.075),
+        ("Foot", 0.05),
+        ("Toe", 0.04),
+        ("ForeArm", 0.045),
+        ("Hand", 0.036),
+        ("Arm", 0.045),
+        ("Head", 0.08),
+    ];
+    PARTS
+        .iter()
+        .find(|(suffix, _)| name.ends_with(suffix))
+        .map_or(0.085, |p| p.1)
+}
+
+/// Shortest distance between the segments `a0–a1` and `b0–b1`.
+fn segment_distance(a0: glam::DVec3, a1: glam::DVec3, b0: glam::DVec3, b1: glam::DVec3) -> f64 {
+    let (d1, d2, r) = (a1 - a0, b1 - b0, a0 - b0);
+    let (a, e, f) = (d1.length_squared(), d2.length_squared(), d2.dot(r));
+    let (c, b) = (d1.dot(r), d1.dot(d2));
+    let denom = a * e - b * b;
+    let mut s = if denom > 1e-12 {
+        ((b * f - c * e) / denom).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let mut t = if e > 1e-12 { (b * s + f) / e } else { 0.0 };
+    if t < 0.0 {
+        t = 0.0;
+        s = if a > 1e-12 {
+            (-c / a).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+    } else if t > 1.0 {
+        t = 1.0;
+        s = if a > 1e-12 {
+            ((b - c) / a).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+    }
+    (a0 + d1 * s).distance(b0 + d2 * t)
+}
+
+/// Smallest gap between the bodies of characters `a` and `b` of the written scene over all its frames,
+/// each bone a capsule of [`bone_radius`]; bones of `a` whose end joint's name contains one of `skip`
+/// are left out.
+fn nearest_gap(w: &Written, a: usize, b: usize, skip: &[&str]) -> f64 {
+    let bones = |k: usize, skip: &[&str]| -> Vec<(usize, usize, f64)> {
+        let s = &w.skeletons[k];
+        s.parents()
+            .iter()
+            .enumerate()
+            .filter_map(|(i, p)| p.map(|p| (p, i)))
+            .filter(|&(_, i)| !skip.iter().any(|x| s.names()[i].contains(x)))
+            .map(|(p, i)| (p, i, bone_radius(&s.names()[i])))
+            .collect()
+    };
+    let (ba, bb) = (bones(a, skip), bones(b, &[]));
+    let (mut pa, mut pb) = (Vec::new(), Vec::new());
+    let mut gap = f64::INFINITY;
+    for f in 0..w.clips[a].frame_count().min(w.clips[b].frame_count()) {
+        w.clips[a].world_positions(&w.skeletons[a], f, &mut pa);
+        w.clips[b].world_positions(&w.skeletons[b], f, &mut pb);
+        for &(p, i, r) in &ba {
+            for &(q, k, s) in &bb {
+                gap = gap.min(segment_distance(pa[p], pa[i], pb[q], pb[k]) - r - s);
+            }
+        }
+    }
+    gap
 }

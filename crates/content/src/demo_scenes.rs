@@ -681,7 +681,7 @@ pub fn chair(clips: &Path) -> Result<Scene, MotionError> {
 }
 
 /// Eight characters interacting in sequence: a pusher dodged by one, pushes another, who stumbles back
-/// into a third (who shrinks back); a jumper leaps across in front of a duck-walker; the same again
+/// into a third (who shrinks back); a vaulter jumps over a duck-walker, hands on its back; the same again
 /// further on, chained by synchronisation.
 pub fn adventure(clips: &Path) -> Result<Scene, MotionError> {
     let mut b = SceneBuilder::new(clips, "../clips");
@@ -740,7 +740,8 @@ pub fn adventure(clips: &Path) -> Result<Scene, MotionError> {
         b.meet(d, fd, p, 18);
         handle = b.pin(p, 0, true);
         b.anchor_time(p, 0);
-        // A jump across the duck-walker's way just ahead of it, chained after the shove.
+        // A squat vault over the duck-walker, chained after the shove: the vaulter comes from the
+        // duck-walker's left, puts both hands on its lower back and leaps over it as it walks on.
         {
             let w = b.add(
                 "duck1",
@@ -750,12 +751,38 @@ pub fn adventure(clips: &Path) -> Result<Scene, MotionError> {
                 t0 + 1.0,
             )?;
             let fw = 60;
-            // Taking off from the duck-walker's way 1.2 m ahead of it and landing 0.9 m to its
-            // right, across the way and clear of it as it comes on.
-            let at = b.ahead(w, fw, [1.2, -0.9], -90.0);
-            let j = b.add_at_event("jump1", &[whole("jump")], 0, "land", at, b.time(w, fw))?;
-            let fj = b.frame(j, 0, "jump", "land")?;
+            let back = b
+                .joint_transform(w, fw, "Spine")
+                .ok_or_else(|| err("duck_walk has no Spine"))?;
+            let heading = b.root(w, fw).1 - std::f64::consts::FRAC_PI_2;
+            let plant = b.event("vault", "plant")?.clone();
+            let hand = |name: &str| {
+                plant
+                    .joints
+                    .get(name)
+                    .map(|p| DVec3::from_array(*p))
+                    .ok_or_else(|| err(format!("the vault's plant has no {name}")))
+            };
+            let mid = 0.5 * (hand("LeftHand")? + hand("RightHand")?);
+            let root = back.translation - DQuat::from_rotation_y(heading) * mid;
+            let j = b.add_at_event(
+                "vault1",
+                &[whole("vault")],
+                0,
+                "plant",
+                (DVec3::new(root.x, 0.0, root.z), heading),
+                b.time(w, fw),
+            )?;
+            let fj = b.frame(j, 0, "vault", "plant")?;
             b.meet(j, fj, w, fw);
+            // Both hands on the back where they come down (Eq. 3 against the duck-walker's spine).
+            for side in ["LeftHand", "RightHand"] {
+                let at = b
+                    .joint_world(j, fj, side)
+                    .ok_or_else(|| err(format!("vault has no {side}")))?;
+                let offset = back.inverse().transform_point3(at);
+                b.hand_on_joint(j, side, fj, w, "Spine", fw, offset.to_array().map(round));
+            }
             b.sync(j, fj, v, fv, 1.5);
             b.meet_space(w, 0, v, fv, true);
             prev_end = Some((w, b.frames(w) - 1));
@@ -764,7 +791,7 @@ pub fn adventure(clips: &Path) -> Result<Scene, MotionError> {
     b.script(handle, [-0.8, -1.0], 24)?;
     b.handles(10, 2.0);
     b.finish(
-        "adventure: dodge, push, stumble, shrink back, jump, duck",
+        "adventure: dodge, push, stumble, shrink back, vault over a duck-walker",
         true,
     )
 }

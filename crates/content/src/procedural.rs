@@ -860,7 +860,17 @@ const FOREARM: f64 = 0.26;
 /// `target`, the elbow pushed towards `pole`, given the rest of the pose in `rot` and the pelvis at `p`
 /// (analytic two-bone IK through [`solve_chain`]; the elbow is a hinge about the forearm's local X axis,
 /// as in [`swing_arm`]).
-fn reach_arm(side: usize, rot: &[DQuat; 21], p: DVec3, target: DVec3, pole: DVec3) -> [DQuat; 3] {
+/// With `soft`, a target beyond `soft` metres of the arm's full length is brought in along the line from
+/// the shoulder with [`soft_cap`], so that the elbow straightens and bends again smoothly as a target
+/// leaves and re-enters the arm's reach (without it, the elbow snaps straight at the edge of reach).
+fn reach_arm(
+    side: usize,
+    rot: &[DQuat; 21],
+    p: DVec3,
+    target: DVec3,
+    pole: DVec3,
+    soft: Option<f64>,
+) -> [DQuat; 3] {
     let sign = side_sign(side);
     let [shoulder, _, _, hand] = ARM_JOINTS[side];
     let spine = rot[HIPS] * rot[SPINE];
@@ -870,6 +880,19 @@ fn reach_arm(side: usize, rot: &[DQuat; 21], p: DVec3, target: DVec3, pole: DVec
     let ball = chest_pos
         + chest * DVec3::new(0.03 * sign, 0.19, 0.0)
         + clavicle * DVec3::new(0.15 * sign, 0.0, 0.0);
+    let target = match soft {
+        Some(k) => {
+            let d = target - ball;
+            let len = d.length();
+            let reach = soft_cap(len, UPPER_ARM + FOREARM - 1e-3, k);
+            if len > 1e-9 {
+                ball + d * (reach / len)
+            } else {
+                target
+            }
+        }
+        None => target,
+    };
     let (elbow, wrist, n) = solve_chain(ball, target, pole, UPPER_ARM, FOREARM);
     let upper = (elbow - ball).normalize();
     let fore = (wrist - elbow).normalize();
@@ -991,7 +1014,7 @@ fn synthesize(plan: &Plan) -> Clip {
                 let frame = DQuat::from_rotation_y(heading);
                 let target = ground + frame * reach.target;
                 let pole = frame * reach.pole;
-                let ik = reach_arm(side, &rot, p, target, pole);
+                let ik = reach_arm(side, &rot, p, target, pole, acts.soft_reach());
                 for (k, j) in ARM_JOINTS[side].iter().enumerate().skip(1) {
                     rot[*j] = rot[*j].slerp(ik[k - 1], reach.weight);
                 }

@@ -1,7 +1,7 @@
 //! Actions layered over the gait model: crouching, leaning, reaching hands (two-bone arm IK towards
 //! targets in the character's ground frame), jumps — and the clips of the paper's scenes built from them
-//! (pick up, put down, carry, relay, high five, push and pushed, jump, duck walk, dodge, shrink back, sit
-//! down, carrying a chair with a partner), each annotated with its moments of contact
+//! (pick up, put down, carry, relay, high five, push and pushed, jump, duck walk, vault, dodge, shrink
+//! back, sit down, carrying a chair with a partner), each annotated with its moments of contact
 //! ([`motion_core::scene::annotation`]).
 //!
 //! Every action is a set of keyed curves ([`Eased`]: each key a pose, eased in and out between keys with
@@ -12,8 +12,8 @@
 //! ground position and heading without the idle sway), so a box held in both hands keeps its place while
 //! the pelvis bobs and sways under it.
 //!
-//! About 1 200 lines: one builder per annotated clip of the library (pick up, put down on the ground or
-//! on a stack, carry, side carry, push, relay, high five, jump, duck walk, …) over the shared action
+//! About 1 350 lines: one builder per annotated clip of the library (pick up, put down on the ground or
+//! on a stack, carry, side carry, push, relay, high five, jump, duck walk, vault, …) over the shared action
 //! channels above; each is short, and they are read together when a clip's timing is tuned.
 
 use std::collections::BTreeMap;
@@ -114,6 +114,8 @@ struct Flight {
     height: f64,
     /// Extra lift of the feet at mid-flight (the legs tuck).
     tuck: f64,
+    /// Fraction of the flight by which the tuck is undone (1: at landing; its peak is at half this).
+    tuck_end: f64,
 }
 
 /// Actions layered over a gait plan; all empty by default (plain gaits).
@@ -125,6 +127,9 @@ pub(super) struct Actions {
     side_lean: Option<Eased>,
     reach: [Option<ReachTrack>; 2],
     flights: Vec<Flight>,
+    /// Softness of the arms' reach near full length, metres (see `reach_arm`); `None` keeps the plain
+    /// two-bone solution.
+    soft_reach: Option<f64>,
 }
 
 #[allow(clippy::unnecessary_wraps)] // it fills the optional curves of `Actions`
@@ -168,10 +173,18 @@ impl Actions {
         for f in &self.flights {
             if f.takeoff < t && t < f.land {
                 let u = (t - f.takeoff) / (f.land - f.takeoff);
-                return (4.0 * f.height * u * (1.0 - u), f.tuck * bump(u, 0.0, 1.0));
+                return (
+                    4.0 * f.height * u * (1.0 - u),
+                    f.tuck * bump(u, 0.0, f.tuck_end),
+                );
             }
         }
         (0.0, 0.0)
+    }
+
+    /// Softness of the arms' reach near full length, metres, if set.
+    pub fn soft_reach(&self) -> Option<f64> {
+        self.soft_reach
     }
 
     /// The reach of hand `side` (0 left, 1 right) at `t`, if it reaches.
@@ -921,6 +934,7 @@ fn jump() -> (Plan, Vec<EventSpec>) {
             land,
             height: 0.25,
             tuck: 0.12,
+            tuck_end: 1.0,
         }],
         ..Actions::default()
     };
@@ -936,8 +950,121 @@ fn jump() -> (Plan, Vec<EventSpec>) {
     (plan(feet, WALK_STYLE, 4.0, actions), events)
 }
 
-/// Walking bent low (pelvis 0.3 m down, trunk leaning forward) in short 0.45 m steps at 0.8 m/s, as under
-/// a low beam; 4.4 s, looping.
+/// Where the vault's hands go down: on a crouching back `VAULT_AHEAD` metres in front of the standing
+/// vaulter.
+const VAULT_AHEAD: f64 = 0.85;
+/// Height of the vault's wrists on the back they push off, metres.
+const VAULT_PLANT: f64 = 0.8;
+/// Speed of the back under the vault's hands, to the vaulter's left (a duck-walker walking by), m/s.
+const VAULT_DRIFT: f64 = 0.8;
+
+/// A squat vault over a crouching person's back from a standstill (the paper's adventure: "jumps over
+/// the green character"): crouch and bend forward, both hands down at 1.38 s on a back 0.85 m ahead
+/// that walks by to the vaulter's left at 0.8 m/s (wrists 0.2 m apart, the left 0.87 m up and the right
+/// 0.76 m, where the back rises towards the walker's head; the hands move with it), take off at 1.45 s
+/// pushing on them, the body rising 0.55 m and held back early in the flight, the knees pulled up to the
+/// chest over the back (the toes reach 1.1 m), the hands off at 1.5 s and up for balance, land 1.5 m
+/// ahead at 2.1 s, absorb and stand; 4 s.
+fn vault() -> (Plan, Vec<EventSpec>) {
+    let (plant, takeoff, release, land) = (1.38, 1.45, 1.5, 2.1);
+    let mut planner = Planner::stand(DVec3::ZERO, 0.0, takeoff);
+    let ahead = DVec3::new(0.0, 0.0, 1.5);
+    for side in [0, 1] {
+        let p = Planner::foot_at(ahead, 0.0, STAND_HALF_WIDTH, side);
+        planner.time = takeoff;
+        planner.step(
+            side,
+            p,
+            STAND_TOE_OUT * side_sign(side),
+            0.0,
+            land - takeoff,
+            0.0,
+        );
+    }
+    let mut feet = planner.finish();
+    for f in &mut feet {
+        f[0].heel_off = takeoff - 0.15;
+        f[0].push = 0.8;
+    }
+    let mut plan = plan(feet, WALK_STYLE, 4.0, Actions::default());
+    // The hands stay where they were put on the back while the pelvis moves on: their targets (in the
+    // pelvis's moving ground frame) go back as it goes forward.
+    let pelvis = super::PelvisPlan::new(&plan);
+    // They go down on a back that walks on to the vaulter's left at `VAULT_DRIFT` and move with it.
+    // The back rises to the vaulter's left (towards the duck-walker's head): the left hand goes down
+    // higher than the right.
+    let on_back = |t: f64, side: usize| {
+        let z = VAULT_AHEAD - pelvis.z.sample(t).0;
+        let y = VAULT_PLANT + [0.06, -0.12][side];
+        let [x, y, z] = side_target(side, [0.1, y, z]);
+        [x + VAULT_DRIFT * (t - plant), y, z]
+    };
+    let balance = [0.26, 1.5, 0.45];
+    plan.actions = Actions {
+        // The push on the hands turns the run of the body upwards: the pelvis keeps back early in the
+        // flight and catches up by the landing.
+        shift: curve(&[(takeoff, 0.0), (takeoff + 0.18, -0.2), (land - 0.05, 0.0)]),
+        crouch: curve(&[
+            (0.7, 0.0),
+            (1.3, -0.24),
+            (takeoff, -0.1),
+            (land, 0.0),
+            (land + 0.22, -0.24),
+            (3.3, 0.0),
+        ]),
+        lean: curve(&[
+            (0.7, 0.0),
+            (1.3, 0.8),
+            (takeoff, 0.55),
+            (release + 0.15, 0.45),
+            (land, 0.15),
+            (land + 0.22, 0.4),
+            (3.3, 0.0),
+        ]),
+        reach: [0, 1].map(|side| {
+            let pole = [0.7 * side_sign(side), 0.2, -0.7];
+            Some(ReachTrack::new(&[
+                (0.8, 0.0, side_target(side, LOW), pole),
+                (plant, 1.0, on_back(plant, side), pole),
+                (release, 1.0, on_back(release, side), pole),
+                (
+                    release + 0.15,
+                    1.0,
+                    side_target(side, [0.22, 1.0, 0.75]),
+                    pole,
+                ),
+                (release + 0.5, 0.8, side_target(side, balance), pole),
+                (land + 0.1, 0.7, side_target(side, balance), pole),
+                (land + 0.8, 0.0, side_target(side, LOW), pole),
+            ]))
+        }),
+        flights: vec![Flight {
+            takeoff,
+            land,
+            height: 0.55,
+            tuck: 0.45,
+            tuck_end: 0.85,
+        }],
+        // The arms straighten pushing off and bend again in the air: softly, never snapping.
+        soft_reach: Some(0.08),
+        ..Actions::default()
+    };
+    let events = vec![
+        event("plant", EventKind::Contact, plant, HANDS),
+        event(
+            "takeoff",
+            EventKind::Takeoff,
+            takeoff,
+            &["LeftToe", "RightToe"],
+        ),
+        event("release", EventKind::Release, release, HANDS),
+        event("land", EventKind::Land, land, &["LeftFoot", "RightFoot"]),
+    ];
+    (plan, events)
+}
+
+/// Walking crouched low (pelvis 0.42 m down, the trunk bent well forward, the back about 0.9 m up) in
+/// short 0.44 m steps at 0.8 m/s, as under a low beam; 4.4 s, looping.
 fn duck_walk() -> (Plan, Vec<EventSpec>) {
     let path = super::GroundPath {
         segments: Vec::new(),
@@ -952,8 +1079,13 @@ fn duck_walk() -> (Plan, Vec<EventSpec>) {
         ..super::WALK_SPEC
     };
     let actions = Actions {
-        crouch: curve(&[(0.0, -0.3)]),
-        lean: curve(&[(0.0, 0.45)]),
+        crouch: curve(&[(0.0, -0.4)]),
+        lean: curve(&[(0.0, 1.15)]),
+        // The arms held forward over the knees, out of the way of anyone vaulting its back.
+        reach: [0, 1].map(|side| {
+            let (at, pole) = (side_target(side, [0.2, 0.62, 0.5]), hold_pole(side));
+            Some(ReachTrack::new(&[(0.0, 1.0, at, pole)]))
+        }),
         ..Actions::default()
     };
     let style = Style {
@@ -1177,14 +1309,14 @@ fn carry_beside(chair_on_right: bool, what: Beside) -> (Plan, Vec<EventSpec>) {
 /// The action clips with their annotations, in a fixed order; all animate [`super::biped_skeleton`].
 ///
 /// Names: `pick_up`, `put_down`, `carry`, `relay`, `high_five`, `push`, `pushed`, `jump`, `duck_walk`,
-/// `dodge`, `shrink_back`, `sit_down`, `carry_chair_left` (the carrier on the chair's left: the chair is
-/// to its right), `carry_chair_right`, `put_down_on_one` and `put_down_on_two` (setting a box down on a
+/// `vault` (a squat vault over a crouching back), `dodge`, `shrink_back`, `sit_down`,
+/// `carry_chair_left` (the carrier on the chair's left: the chair is to its right), `carry_chair_right`, `put_down_on_one` and `put_down_on_two` (setting a box down on a
 /// stack one or two boxes high), `push_box`, `carry_box_side_left` (the carrier on the box's left) and
 /// `carry_box_side_right`.
 #[must_use]
 pub fn action_library() -> Vec<(String, Clip, ClipAnnotations)> {
     type Make = fn() -> (Plan, Vec<EventSpec>);
-    let clips: [(&str, Make); 19] = [
+    let clips: [(&str, Make); 20] = [
         ("pick_up", pick_up),
         ("put_down", put_down),
         ("carry", carry),
@@ -1194,6 +1326,7 @@ pub fn action_library() -> Vec<(String, Clip, ClipAnnotations)> {
         ("pushed", pushed),
         ("jump", jump),
         ("duck_walk", duck_walk),
+        ("vault", vault),
         ("dodge", dodge),
         ("shrink_back", shrink_back),
         ("sit_down", sit_down),
