@@ -463,3 +463,46 @@ fn the_editor_types_can_live_in_shared_state() {
     shareable::<PathEditor>();
     shareable::<SceneEdit>();
 }
+
+/// A prop-relative constraint on the frame a prop is picked up from the ground holds the picker's root
+/// by the resting prop, even when the pick-up time, as solver output, falls a few 1e-8 s before that
+/// frame (seen on the relay after discrete changes elsewhere: `troupe edit` refused the scene); a
+/// constraint on a frame well inside the carry is still refused, naming it.
+#[test]
+fn a_prop_relative_constraint_on_the_pick_up_frame_is_not_inside_the_carry() {
+    let clips = troupe::workspace_root().join("assets").join("clips");
+    let grasp = troupe_content::procedural::annotate("pick_up")
+        .unwrap()
+        .event("grasp")
+        .unwrap()
+        .frame;
+    let scene = |frame: usize, pick_up: f64| {
+        let text = serde_json::json!({
+            "version": 1,
+            "characters": [{"name": "A", "segments": [{"clip": "pick_up.bvh"}]}],
+            "props": [{"name": "box", "kind": "box", "size": [0.36, 0.44, 0.32],
+                "placement": {"position": [0.0, 0.5]},
+                "attachments": [{"characters": ["A"], "pick_up": pick_up, "put_down": 4.4}]}],
+            "constraints": [
+                {"type": "prop_relative", "character": "A", "frame": frame, "prop": "box", "hard": true}
+            ]
+        })
+        .to_string();
+        let loaded = Scene::from_json(&text, "s.json")
+            .unwrap()
+            .resolve(&clips, "s.json")
+            .unwrap();
+        SceneEdit::new(&loaded, Options::default(), "s.json").map(|_| ())
+    };
+    // The clip's frame time is the BVH's rounded 0.033333333 s, so the frame plays a few 1e-9 s
+    // before grasp / 30; the pick-up at the frame, and 3e-8 s before it.
+    let at = grasp as f64 / 30.0;
+    scene(grasp, at).unwrap();
+    scene(grasp, at - 3e-8).unwrap();
+    let err = scene(grasp + 10, at).unwrap_err().to_string();
+    println!("{err}");
+    assert!(
+        err.contains("constraints[0]") && err.contains("carried from"),
+        "{err}"
+    );
+}

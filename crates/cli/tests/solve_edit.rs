@@ -257,7 +257,7 @@ fn graph_reports_the_shipped_clips() {
         String::from_utf8_lossy(&run.stderr)
     );
     let v: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
-    assert_eq!(v["sources"], 28);
+    assert_eq!(v["sources"], 29);
     assert_eq!(v["groups"], 1);
     assert!(v["similar_pairs"].as_u64().unwrap() > 100, "{v}");
     assert_eq!(v["transitions"], 2 * v["similar_pairs"].as_u64().unwrap());

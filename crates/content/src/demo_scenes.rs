@@ -28,6 +28,7 @@ use crate::procedural;
 use motion_core::error::MotionError;
 use motion_core::scene::annotation::{ClipAnnotations, ClipEvent, from_ground_frame, root_frames};
 use motion_core::scene::{Scene, load_segment_source};
+use motion_core::solver::laplacian::{Options, PathSpec, stationary_runs};
 
 /// A segment of a character being placed: clip name (in the clips directory, without `.bvh`), first
 /// frame and end frame (exclusive; `None` = the clip's end).
@@ -673,10 +674,13 @@ pub fn chair(clips: &Path) -> Result<Scene, MotionError> {
         Some([fr_grasp, fr_release]),
     )?;
     b.script(handle, [-1.5, 0.0], 24)?;
-    // No handles on the chair: the sitter is held in the left carrier's frame where the chair is set
-    // down, so a handle on the sitter's walk turns that frame under the scripted drag, and the chair
-    // between the carriers leaves their hands (0.23 m, measured); handles on the carriers pull the
-    // pair apart the same way. Its soft constraints are the carriers' variational side-by-side hold.
+    // The sitter's handles are light (weight 0.1; 2.0 elsewhere). It is held in the left carrier's frame
+    // where the chair is set down (Eq. 1, hard), so under the scripted 1.5 m drag its handles pull on
+    // that frame like a lever: at weight 0.2 or more they turn the carriers round the set-down (a small
+    // loop of the left carrier's path before it turns the rigid stretch there by 180°; Eq. 3's rows are
+    // rotation and scale invariant, so the loop costs little) and the chair leaves their hands by
+    // 0.21-0.23 m. The carriers get none (`handles` leaves out a pair held side by side over the carry).
+    b.handles(10, 0.1);
     b.finish("chair: two carry a chair, a third sits on it", true)
 }
 
@@ -1376,7 +1380,8 @@ impl SceneBuilder {
 
     /// The animator's path handles, as the paper's scenes carry them (about ten soft user constraints
     /// per character, Table 1): for every character, soft pins (weight `weight`) at its root where it
-    /// is, at evenly spaced frames more than a second from any constraint on it, until it has
+    /// is, at evenly spaced frames more than a second from any constraint on it and off any stationary
+    /// stretch that holds one (as the solver finds them, [`stationary_runs`]), until it has
     /// `per_character` soft path constraints (fewer where its free stretches are short).
     pub fn handles(&mut self, per_character: usize, weight: f64) {
         for k in 0..self.chars.len() {
@@ -1441,8 +1446,19 @@ impl SceneBuilder {
                     Some([r.first()?.as_u64()?, r.get(1)?.as_u64()?])
                 })
                 .collect();
+            // The stationary stretches the solver holds rigid, as it finds them on this clip: one that
+            // holds a constrained instant is that instant's (the sitter's wait by the chair and its
+            // sitting down are one such stretch).
+            let c = &self.chars[k];
+            let (spec, _) = PathSpec::from_clip(&c.skeleton, &c.clip, 0.0);
+            let runs = stationary_runs(&spec, &Options::default());
+            let tied: Vec<[usize; 2]> = runs
+                .into_iter()
+                .filter(|[a, b]| busy.iter().any(|g| (*a..=*b).contains(g)))
+                .collect();
             let free: Vec<usize> = (0..self.frames(k))
                 .filter(|&f| !held.iter().any(|[a, b]| (*a..=*b).contains(&(f as u64))))
+                .filter(|&f| !tied.iter().any(|[a, b]| (*a..=*b).contains(&f)))
                 .filter(|&f| {
                     busy.iter().all(|&g| {
                         f.abs_diff(g) > near && self.root(k, f).0.distance(self.root(k, g).0) > 0.1

@@ -50,9 +50,15 @@ fn every_paper_scene_opens_plays_edits_and_undoes() {
         // Drags the scripted handle through the first third of its script.
         let script = s.scene.scene.script[0].clone();
         let steps = &script.targets[..script.targets.len() / 3];
-        let (k, frame) = drag_script(&mut s, steps);
+        let (k, _) = drag_script(&mut s, steps);
         let last = steps[steps.len() - 1];
-        let at = s.edited_points(k)[frame];
+        // The handle's frame as the scene has it now: a discrete change earlier on the character's
+        // timeline renumbers it.
+        let Constraint::PinPosition { frames, .. } = &s.scene.scene.constraints[script.constraint]
+        else {
+            panic!("{name}: the script moves a pin");
+        };
+        let at = s.edited_points(k)[frames.bounds().0];
         assert!(
             (at - DVec2::new(last[0], last[1])).length() < 1e-6,
             "{name}: the handle is at {at}, not {last:?}"

@@ -271,8 +271,9 @@ fn retime_attachments(scene: &mut Scene, ed: &DiscreteEditor, held: &[HeldTime])
                     x if x > 1.0 - 1e-6 => t1,
                     x => t0 + x * (t1 - t0),
                 };
-                // A moment the changes did not move (to solver round-off) keeps its written value.
-                let t = if (t - old[j][end]).abs() < 1e-9 {
+                // A moment the changes did not move (to solver round-off: a re-solve after a change
+                // elsewhere moves it by a few 1e-8 s) keeps its written value.
+                let t = if (t - old[j][end]).abs() < 1e-6 {
                     old[j][end]
                 } else {
                     t

@@ -17,6 +17,10 @@ use crate::solver::constraints::Constraint;
 use crate::solver::edit::EditedPath;
 use crate::solver::laplacian::PathSpec;
 
+/// Seconds by which a prop's pick-up or put-down may fall inside a prop-relative constraint's frames
+/// and still count as on its edge (solver round-off and rounded clip rates, far below a frame).
+const TIME_TOLERANCE: f64 = 1e-6;
+
 /// Every character's path, as the solver needs them.
 #[derive(Clone, Debug)]
 pub struct ScenePaths {
@@ -104,11 +108,12 @@ impl ScenePaths {
                         + f0 as f64 * scene.characters[k].clip.frame_time();
                     let t1 = scene.scene.characters[k].time_offset
                         + f1 as f64 * scene.characters[k].clip.frame_time();
-                    if let Some(a) = spec
-                        .attachments
-                        .iter()
-                        .find(|a| a.pick_up <= t1 && t0 <= a.put_down)
-                    {
+                    // Carried for more than a microsecond inside the constrained frames: a pick-up or
+                    // put-down on the frame itself leaves the prop resting there (the times are solver
+                    // output and the frame times a clip's rounded rate, both a few 1e-9 s off).
+                    if let Some(a) = spec.attachments.iter().find(|a| {
+                        a.pick_up + TIME_TOLERANCE < t1 && t0 < a.put_down - TIME_TOLERANCE
+                    }) {
                         return Err(MotionError::Json {
                             file: file.to_owned(),
                             path: format!("constraints[{i}]"),
