@@ -515,8 +515,9 @@ fn the_sitter_sits_on_the_carried_chair_in_the_written_files() {
     let above = hips.y - troupe_content::procedural::SEAT_HEIGHT;
     println!("seated at {t:.2} s: hips {flat:.3} m from the seat's centre, {above:.3} m above it");
     assert!(centre.y.abs() < 0.02, "the chair floats {} m", centre.y);
-    // On the seat (0.46 m square): measured 2.6 cm from its centre (11 cm without the handles) after the 1.5 m drag (the chair
-    // sits where the carriers' hands leave it, the sitter where its root is held to theirs).
+    // On the seat (0.46 m square): measured 2.6 cm from its centre after the 1.5 m drag (11 cm
+    // before the sitter had handles; the chair sits where the carriers' hands leave it, the sitter
+    // where its root is held to theirs).
     assert!(flat < 0.15, "hips {flat} m off the seat's centre");
     assert!(
         (0.02..0.2).contains(&above),
