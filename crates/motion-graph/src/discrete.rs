@@ -46,7 +46,9 @@ use motion_core::body::path::{PathOptions, RootPath};
 use motion_core::clock::Stopwatch;
 use motion_core::solver::constraints::{Constraint, Frames, Strength, Target};
 use motion_core::solver::edit::{EditResult, PathEditor};
-use motion_core::solver::laplacian::{EditError, Options, PathSpec, rot_left, stationary_runs};
+use motion_core::solver::laplacian::{
+    EditError, Options, PathSpec, Tangents, rot_left, stationary_runs,
+};
 use rayon::prelude::*;
 
 use crate::graph::{FrameRef, MotionGraph};
@@ -431,6 +433,8 @@ pub struct DiscreteEditor {
     /// Frames of other constraints (end effectors, say) that no transformation may remove.
     protected: Vec<(usize, Frames)>,
     history: Vec<Change>,
+    /// Per character, the tangents the solver measures on its path (see [`Tangents`]).
+    tangents: Vec<Tangents>,
 }
 
 impl std::fmt::Debug for DiscreteEditor {
@@ -444,8 +448,9 @@ impl std::fmt::Debug for DiscreteEditor {
 }
 
 /// Replaces "keep the current relation" in instant relative constraints by the explicit offset or angle
-/// (the same numbers), so that the relation survives transformations that move the frames' sources.
-fn explicit_relations(specs: &[PathSpec], constraints: &mut [Constraint]) {
+/// (the same numbers: directions measured with the solver's `tangents`), so that the relation survives
+/// transformations that move the frames' sources.
+fn explicit_relations(specs: &[PathSpec], tangents: &[Tangents], constraints: &mut [Constraint]) {
     for c in constraints.iter_mut() {
         match c {
             Constraint::RelativePosition {
@@ -474,8 +479,8 @@ fn explicit_relations(specs: &[PathSpec], constraints: &mut [Constraint]) {
                 ..
             } if angle.is_none() => {
                 let (ta, tb) = (
-                    tangent(&specs[*path].points, *frame),
-                    tangent(&specs[*other].points, *other_frame),
+                    tangents[*path].at(&specs[*path].points, *frame),
+                    tangents[*other].at(&specs[*other].points, *other_frame),
                 );
                 if ta.length() > 1e-9 && tb.length() > 1e-9 {
                     *angle = Some(signed_angle(tb, ta));
@@ -524,7 +529,8 @@ impl DiscreteEditor {
         settings: Settings,
     ) -> Result<Self, EditError> {
         let specs: Vec<PathSpec> = characters.iter().map(|c| c.spec.clone()).collect();
-        explicit_relations(&specs, &mut constraints);
+        let tangents: Vec<Tangents> = specs.iter().map(|s| Tangents::new(s, &options)).collect();
+        explicit_relations(&specs, &tangents, &mut constraints);
         let mut options = options;
         let editor = match PathEditor::new(specs.clone(), constraints.clone(), options.clone()) {
             // A time stretch beyond the step bounds (Section 4.4) is what inserting or removing frames
@@ -550,6 +556,7 @@ impl DiscreteEditor {
             settings,
             editor,
             history: Vec::new(),
+            tangents,
         })
     }
 
@@ -940,6 +947,7 @@ impl DiscreteEditor {
             options: &self.options,
             settings: &self.settings,
             result: self.editor.result(),
+            tangents: &self.tangents,
         }
     }
 
@@ -1088,6 +1096,7 @@ impl DiscreteEditor {
         let mut specs: Vec<PathSpec> = self.characters.iter().map(|c| c.spec.clone()).collect();
         specs[k] = spec.clone();
         let editor = PathEditor::new(specs, constraints.clone(), self.options.clone())?;
+        self.tangents[k] = Tangents::new(&spec, &self.options);
         let ch = &mut self.characters[k];
         ch.timeline = timeline;
         ch.clip = clip;
@@ -1177,6 +1186,7 @@ struct Ctx<'a> {
     options: &'a Options,
     settings: &'a Settings,
     result: &'a EditResult,
+    tangents: &'a [Tangents],
 }
 
 impl Ctx<'_> {
@@ -1189,7 +1199,11 @@ impl Ctx<'_> {
             if let (Some(q), Some(t)) = (p.points.get(f), p.times.get(f)) {
                 v.extend([q.x.to_bits(), q.y.to_bits(), t.to_bits()]);
             }
-            for d in [f.saturating_sub(1), f + 1] {
+            // The frames its tangent is measured between (relative constraints turn with it).
+            let (lo, hi) = self.tangents[j]
+                .frames(f)
+                .unwrap_or((f.saturating_sub(1), f + 1));
+            for d in [lo, hi] {
                 if let Some(q) = p.points.get(d) {
                     v.extend([q.x.to_bits(), q.y.to_bits()]);
                 }
@@ -1324,18 +1338,26 @@ impl Ctx<'_> {
             if !mine && !theirs {
                 continue;
             }
+            // A direction constraint holds the tangent `p_{i+1} − p_{i−1}` at its frame: the frame's
+            // immediate neighbours are kept with it (as the paper's subsampling keeps them), so that
+            // the subsampled tangent is the full path's and the unchanged motion meets the constraint
+            // (without them, a chord across the neighbouring samples stood in for the tangent: the
+            // relay's carriers scored 0.37–0.48 unchanged against 0.01–0.04 exactly, or had no
+            // tangent at all where they stand).
+            let with_neighbours = |keep: &mut Vec<usize>, f: usize| {
+                keep.extend([f.saturating_sub(1), f, f + 1]);
+            };
             match c {
-                Constraint::PinPosition { frames, .. }
-                | Constraint::PinDirection { frames, .. } => {
+                Constraint::PinPosition { frames, .. } => {
                     let (a, b) = frames.bounds();
                     keep.extend([a, b]);
                 }
-                Constraint::RelativePosition {
-                    frames,
-                    other_frame,
-                    ..
+                Constraint::PinDirection { frames, .. } => {
+                    for f in frames.samples() {
+                        with_neighbours(&mut keep, f);
+                    }
                 }
-                | Constraint::RelativeDirection {
+                Constraint::RelativePosition {
                     frames,
                     other_frame,
                     ..
@@ -1343,6 +1365,16 @@ impl Ctx<'_> {
                     let (a, _) = frames.bounds();
                     for f in frames.samples() {
                         keep.push(if mine { f } else { other_frame + (f - a) });
+                    }
+                }
+                Constraint::RelativeDirection {
+                    frames,
+                    other_frame,
+                    ..
+                } => {
+                    let (a, _) = frames.bounds();
+                    for f in frames.samples() {
+                        with_neighbours(&mut keep, if mine { f } else { other_frame + (f - a) });
                     }
                 }
                 Constraint::AbsoluteTime { frame, .. } => keep.push(*frame),
@@ -1388,8 +1420,13 @@ impl Ctx<'_> {
         rigid_opts.h_max_ratio = rigid_opts.h_max_ratio.max(10.0);
         // The partners, as the last full solve left them.
         let partner_point = |j: usize, f: usize| result.paths[j].points.get(f).copied();
-        let partner_tangent = |j: usize, f: usize| tangent(&result.paths[j].points, f);
-        let orig_tangent = |j: usize, f: usize| tangent(&self.characters[j].spec.points, f);
+        // Directions as the solvers measure them: the partners' on their full paths, this character's
+        // on the subsample it is solved on.
+        let partner_tangent = |j: usize, f: usize| self.tangents[j].at(&result.paths[j].points, f);
+        let orig_tangent =
+            |j: usize, f: usize| self.tangents[j].at(&self.characters[j].spec.points, f);
+        let sub_tangents = Tangents::new(&sub, &rigid_opts);
+        let my_tangent = |f: usize| sub_tangents.at(&sub.points, idx(f));
         let mut sub_constraints: Vec<Constraint> = Vec::new();
         for (old, c) in self.relevant[k].iter().zip(&new_constraints) {
             let mine = c.path() == k;
@@ -1418,12 +1455,18 @@ impl Ctx<'_> {
                 }
                 Constraint::PinDirection {
                     frames, direction, ..
-                } => sub_constraints.push(Constraint::PinDirection {
-                    character: 0,
-                    frames: sub_frames(frames, &idx),
-                    direction: *direction,
-                    strength,
-                }),
+                } => {
+                    // A subsample that is one rigid body (it may only translate) has no direction
+                    // to hold.
+                    if sub_tangents.frames(idx(frames.bounds().0)).is_some() {
+                        sub_constraints.push(Constraint::PinDirection {
+                            character: 0,
+                            frames: sub_frames(frames, &idx),
+                            direction: *direction,
+                            strength,
+                        });
+                    }
+                }
                 Constraint::RelativePosition {
                     character: path,
                     frames,
@@ -1512,14 +1555,14 @@ impl Ctx<'_> {
                             (other_frame + d, *path, old_a + d)
                         };
                         let pt = partner_tangent(partner, pf_old);
-                        if pt.length() < 1e-12 {
+                        if pt.length() < 1e-12 || sub_tangents.frames(idx(me)).is_none() {
                             continue;
                         }
                         let ang = angle.unwrap_or_else(|| {
                             let (ta, tb) = if mine {
-                                (tangent(&full.points, me), orig_tangent(partner, pf_old))
+                                (my_tangent(me), orig_tangent(partner, pf_old))
                             } else {
-                                (orig_tangent(partner, pf_old), tangent(&full.points, me))
+                                (orig_tangent(partner, pf_old), my_tangent(me))
                             };
                             signed_angle(tb, ta)
                         });

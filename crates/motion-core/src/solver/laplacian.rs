@@ -355,6 +355,52 @@ pub(crate) struct RigidRuns {
     pub(crate) whole: bool,
 }
 
+/// The local tangent `T = p_hi − p_lo` the solver measures at each frame of a path (the frame of Eq. 3's
+/// shape rows and of Eq. 1 and Eq. 2's relative constraints): across a stationary run the chord between
+/// its anchors, elsewhere the neighbouring frames, widened where they coincide. A sub-problem that
+/// restates a constraint in its own terms (discrete editing's subsampled evaluation) measures directions
+/// with these so that it agrees with the solver on the unchanged motion; a central difference does not
+/// where a character stands (its neighbours are a few millimetres of sway apart).
+#[derive(Clone, Debug)]
+pub struct Tangents {
+    /// `(lo, hi)` per frame; `None` for every frame of a path that never moves.
+    frames: Vec<Option<(usize, usize)>>,
+}
+
+impl Tangents {
+    /// The stencils of `path` under `options` (its stationary runs found as the solver finds them).
+    #[must_use]
+    pub fn new(path: &PathSpec, options: &Options) -> Self {
+        let rigid = RigidRuns::detect(path, options);
+        let n = path.points.len();
+        let frames = (0..n)
+            .map(
+                |f| match stencil(&path.points, &rigid, f, options.anchor_separation) {
+                    Stencil::Frames { lo, hi } => Some((lo, hi)),
+                    Stencil::Fixed(_) => None,
+                },
+            )
+            .collect();
+        Self { frames }
+    }
+
+    /// The frames `(lo, hi)` whose difference is frame `f`'s tangent, if the path moves at all.
+    #[must_use]
+    pub fn frames(&self, f: usize) -> Option<(usize, usize)> {
+        self.frames.get(f).copied().flatten()
+    }
+
+    /// Frame `f`'s tangent on `points` (the path's original points or an edited version of them); zero
+    /// when the path never moves or `f` is out of range.
+    #[must_use]
+    pub fn at(&self, points: &[DVec2], f: usize) -> DVec2 {
+        match self.frames(f) {
+            Some((lo, hi)) if hi < points.len() => points[hi] - points[lo],
+            _ => DVec2::ZERO,
+        }
+    }
+}
+
 /// The frame ranges `[a, b]` (both included, sorted, disjoint) that the solver keeps rigid on `path`
 /// under `options` (Section 4.2's stationary sub-paths, found automatically, with `path.rigid` and the
 /// planted frames): what a sub-problem over some of its frames must keep rigid too.

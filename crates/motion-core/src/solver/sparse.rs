@@ -169,8 +169,18 @@ pub enum Refine {
 /// solve whose hard residual is still above [`HARD_TOLERANCE`].
 pub const EXTRA_REFINE_STEPS: usize = 8;
 
-/// Largest hard-row residual accepted, relative to `max(1, |h|∞)`.
+/// Largest hard-row residual accepted, relative to `max(1, |h|∞)`, of a well-conditioned system (see
+/// [`ROUNDING_PER_CONDITION`] for the others).
 pub const HARD_TOLERANCE: f64 = 1e-9;
+
+/// The hard-row residual that rounding alone leaves, relative, per unit of condition number (about
+/// 4.5 machine epsilons): a system whose condition estimate is `κ` is accepted with a residual up to
+/// `max(HARD_TOLERANCE, ROUNDING_PER_CONDITION · κ)`. Below that no refinement can go in double
+/// precision; the small evaluation systems of discrete editing on the relay (κ ≈ 2e8) stopped at
+/// 1e-8–1e-7 m and were called unsolved, so their characters were never scored. The path solver's own
+/// limit on what a hard constraint may miss ([`crate::solver::laplacian::HARD_TOLERANCE`], 0.1 mm)
+/// still applies on top.
+pub const ROUNDING_PER_CONDITION: f64 = 1e-15;
 
 /// A hard row whose left-hand side, after elimination against the rows before it, is below this
 /// fraction of its own largest entry counts as a combination of them (numerical rank threshold).
@@ -1238,7 +1248,12 @@ impl Kkt {
                 z = self.refine_from(soft, hard, &b, z, Refine::Fixed(EXTRA_REFINE_STEPS));
                 worst = worst_of(&z);
             }
-            if worst.is_nan() || worst > HARD_TOLERANCE * scale {
+            let accept = if self.condition.is_finite() {
+                HARD_TOLERANCE.max(ROUNDING_PER_CONDITION * self.condition)
+            } else {
+                HARD_TOLERANCE
+            };
+            if worst.is_nan() || worst > accept * scale {
                 return Err(KktError::Singular {
                     residual: worst,
                     condition: self.condition,
