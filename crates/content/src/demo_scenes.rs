@@ -779,7 +779,8 @@ pub fn adventure(clips: &Path) -> Result<Scene, MotionError> {
             )?;
             let fj = b.frame(j, 0, "vault", "plant")?;
             b.meet(j, fj, w, fw);
-            // Both hands on the back where they come down (Eq. 3 against the duck-walker's spine).
+            // Both hands on the back where they come down: hard end-effector constraints against the
+            // duck-walker's Spine, met by full-body refinement (Section 4.3).
             for side in ["LeftHand", "RightHand"] {
                 let at = b
                     .joint_world(j, fj, side)
