@@ -882,14 +882,14 @@ fn pushed() -> (Plan, Vec<EventSpec>) {
     (plan(planner.finish(), WALK_STYLE, 4.5, actions), events)
 }
 
-/// A standing jump 0.8 m forward: crouch, swing the arms, take off at 1.5 s, 0.25 m up, land at 2.0 s,
-/// absorb and stand; 4 s.
-fn jump() -> (Plan, Vec<EventSpec>) {
-    let (takeoff, land) = (1.5, 2.0);
+/// Standing at the origin facing +Z, both feet leave the ground together at `takeoff` (heels up `heel`
+/// seconds before, pushing off by `push`) and land side by side `ahead` metres forward at `land`: the
+/// footsteps of a standing jump or vault.
+fn two_footed_leap(ahead: f64, takeoff: f64, land: f64, heel: f64, push: f64) -> [Vec<Stance>; 2] {
     let mut planner = Planner::stand(DVec3::ZERO, 0.0, takeoff);
-    let ahead = DVec3::new(0.0, 0.0, 0.8);
+    let at = DVec3::new(0.0, 0.0, ahead);
     for side in [0, 1] {
-        let p = Planner::foot_at(ahead, 0.0, STAND_HALF_WIDTH, side);
+        let p = Planner::foot_at(at, 0.0, STAND_HALF_WIDTH, side);
         planner.time = takeoff;
         planner.step(
             side,
@@ -902,9 +902,17 @@ fn jump() -> (Plan, Vec<EventSpec>) {
     }
     let mut feet = planner.finish();
     for f in &mut feet {
-        f[0].heel_off = takeoff - 0.18;
-        f[0].push = 0.75;
+        f[0].heel_off = takeoff - heel;
+        f[0].push = push;
     }
+    feet
+}
+
+/// A standing jump 0.8 m forward: crouch, swing the arms, take off at 1.5 s, 0.25 m up, land at 2.0 s,
+/// absorb and stand; 4 s.
+fn jump() -> (Plan, Vec<EventSpec>) {
+    let (takeoff, land) = (1.5, 2.0);
+    let feet = two_footed_leap(0.8, takeoff, land, 0.18, 0.75);
     let arms = [0.24, 1.45, 0.4];
     let actions = Actions {
         crouch: curve(&[
@@ -967,25 +975,7 @@ const VAULT_DRIFT: f64 = 0.8;
 /// ahead at 2.1 s, absorb and stand; 4 s.
 fn vault() -> (Plan, Vec<EventSpec>) {
     let (plant, takeoff, release, land) = (1.38, 1.45, 1.5, 2.1);
-    let mut planner = Planner::stand(DVec3::ZERO, 0.0, takeoff);
-    let ahead = DVec3::new(0.0, 0.0, 1.5);
-    for side in [0, 1] {
-        let p = Planner::foot_at(ahead, 0.0, STAND_HALF_WIDTH, side);
-        planner.time = takeoff;
-        planner.step(
-            side,
-            p,
-            STAND_TOE_OUT * side_sign(side),
-            0.0,
-            land - takeoff,
-            0.0,
-        );
-    }
-    let mut feet = planner.finish();
-    for f in &mut feet {
-        f[0].heel_off = takeoff - 0.15;
-        f[0].push = 0.8;
-    }
+    let feet = two_footed_leap(1.5, takeoff, land, 0.15, 0.8);
     let mut plan = plan(feet, WALK_STYLE, 4.0, Actions::default());
     // The hands stay where they were put on the back while the pelvis moves on: their targets (in the
     // pelvis's moving ground frame) go back as it goes forward.
