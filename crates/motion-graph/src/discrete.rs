@@ -1338,26 +1338,18 @@ impl Ctx<'_> {
             if !mine && !theirs {
                 continue;
             }
-            // A direction constraint holds the tangent `p_{i+1} − p_{i−1}` at its frame: the frame's
-            // immediate neighbours are kept with it (as the paper's subsampling keeps them), so that
-            // the subsampled tangent is the full path's and the unchanged motion meets the constraint
-            // (without them, a chord across the neighbouring samples stood in for the tangent: the
-            // relay's carriers scored 0.37–0.48 unchanged against 0.01–0.04 exactly, or had no
-            // tangent at all where they stand).
-            let with_neighbours = |keep: &mut Vec<usize>, f: usize| {
-                keep.extend([f.saturating_sub(1), f, f + 1]);
-            };
             match c {
-                Constraint::PinPosition { frames, .. } => {
+                Constraint::PinPosition { frames, .. }
+                | Constraint::PinDirection { frames, .. } => {
                     let (a, b) = frames.bounds();
                     keep.extend([a, b]);
                 }
-                Constraint::PinDirection { frames, .. } => {
-                    for f in frames.samples() {
-                        with_neighbours(&mut keep, f);
-                    }
-                }
                 Constraint::RelativePosition {
+                    frames,
+                    other_frame,
+                    ..
+                }
+                | Constraint::RelativeDirection {
                     frames,
                     other_frame,
                     ..
@@ -1365,16 +1357,6 @@ impl Ctx<'_> {
                     let (a, _) = frames.bounds();
                     for f in frames.samples() {
                         keep.push(if mine { f } else { other_frame + (f - a) });
-                    }
-                }
-                Constraint::RelativeDirection {
-                    frames,
-                    other_frame,
-                    ..
-                } => {
-                    let (a, _) = frames.bounds();
-                    for f in frames.samples() {
-                        with_neighbours(&mut keep, if mine { f } else { other_frame + (f - a) });
                     }
                 }
                 Constraint::AbsoluteTime { frame, .. } => keep.push(*frame),
