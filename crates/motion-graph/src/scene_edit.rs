@@ -273,7 +273,7 @@ fn retime_attachments(scene: &mut Scene, ed: &DiscreteEditor, held: &[HeldTime])
                 };
                 // A moment the changes did not move (to solver round-off: a re-solve after a change
                 // elsewhere moves it by a few 1e-8 s) keeps its written value.
-                let t = if (t - old[j][end]).abs() < 1e-6 {
+                let t = if (t - old[j][end]).abs() < motion_core::scene::props::TIME_ROUND_OFF {
                     old[j][end]
                 } else {
                     t

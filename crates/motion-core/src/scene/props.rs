@@ -259,6 +259,11 @@ pub fn retime(t: f64, old: &[f64], new: &[f64]) -> f64 {
     new[i] + (u - i as f64) * (new[i + 1] - new[i])
 }
 
+/// Seconds within which an attachment time counts as unmoved, or as on the edge of a constrained frame:
+/// re-solving after discrete changes elsewhere moves pick-ups and put-downs by a few 1e-8 s, and clips
+/// store a rounded frame time (0.033333333 s), both far below a frame.
+pub const TIME_ROUND_OFF: f64 = 1e-6;
+
 /// Whether a put-down at `a` and a pick-up at `b` are one hand-over (the same moment, to round-off).
 #[must_use]
 pub fn is_hand_over(a: f64, b: f64) -> bool {

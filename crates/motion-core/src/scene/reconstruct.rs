@@ -12,14 +12,11 @@ use crate::body::clip::{Clip, slerp_short};
 use crate::body::contact::ContactOptions;
 use crate::body::path::RootPath;
 use crate::error::MotionError;
+use crate::scene::props::TIME_ROUND_OFF;
 use crate::scene::{self, LoadedScene};
 use crate::solver::constraints::Constraint;
 use crate::solver::edit::EditedPath;
 use crate::solver::laplacian::PathSpec;
-
-/// Seconds by which a prop's pick-up or put-down may fall inside a prop-relative constraint's frames
-/// and still count as on its edge (solver round-off and rounded clip rates, far below a frame).
-const TIME_TOLERANCE: f64 = 1e-6;
 
 /// Every character's path, as the solver needs them.
 #[derive(Clone, Debug)]
@@ -112,7 +109,7 @@ impl ScenePaths {
                     // put-down on the frame itself leaves the prop resting there (the times are solver
                     // output and the frame times a clip's rounded rate, both a few 1e-9 s off).
                     if let Some(a) = spec.attachments.iter().find(|a| {
-                        a.pick_up + TIME_TOLERANCE < t1 && t0 < a.put_down - TIME_TOLERANCE
+                        a.pick_up + TIME_ROUND_OFF < t1 && t0 < a.put_down - TIME_ROUND_OFF
                     }) {
                         return Err(MotionError::Json {
                             file: file.to_owned(),
